@@ -1,0 +1,34 @@
+"""2.5D terrain: maps, map sets, the shared cost model and the Gymnasium environment.
+
+Everything that scores a path in lopa-bench goes through :mod:`terrain.cost`; see
+``../shared/SPEC.md`` (sections 1-3) for the contract this package implements.
+"""
+
+from terrain.cost import CostModel, EdgeCosts, PathMetrics, path_metrics, validate_path
+from terrain.errors import (
+    InvalidPathError,
+    LopaBenchError,
+    ManifestError,
+    MapError,
+    QueryError,
+)
+from terrain.maps import TerrainMap, load_map, save_map
+from terrain.moves import MOVES, Cell
+
+__all__ = [
+    "MOVES",
+    "Cell",
+    "CostModel",
+    "EdgeCosts",
+    "InvalidPathError",
+    "LopaBenchError",
+    "ManifestError",
+    "MapError",
+    "PathMetrics",
+    "QueryError",
+    "TerrainMap",
+    "load_map",
+    "path_metrics",
+    "save_map",
+    "validate_path",
+]

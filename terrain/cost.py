@@ -1,0 +1,192 @@
+"""The shared 2.5D cost model (SPEC section 2): the one place where a move is priced.
+
+For a move from cell ``u`` to neighbour ``v``::
+
+    d_xy = cell_size * sqrt(dr^2 + dc^2)       horizontal length, m
+    dh   = z[v] - z[u]                         height change, m
+    phi  = atan2(dh, d_xy)                     slope of the move
+    s    = sqrt(d_xy^2 + dh^2)                 3-D length, m     ("Distance")
+    e    = max(0, mass*g*(mu*d_xy + dh))/1000  energy, kJ        ("Energy")
+    cost = w_energy * e + w_distance * s
+    impassable when |phi| > max_slope
+
+Every planner, the environment and the evaluator use this module: the planners take
+:meth:`CostModel.edge_costs` (all moves of a grid at once), the evaluator takes
+:func:`path_metrics`, and every reported path goes through :func:`validate_path`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from terrain.errors import InvalidPathError
+from terrain.maps import TerrainMap
+from terrain.moves import MOVE_LENGTH_CELLS, MOVES, Cell
+
+
+@dataclass(frozen=True)
+class CostModel:
+    """Parameters of the cost model, with SPEC's defaults.
+
+    Arguments:
+        mass: vehicle mass, kg.
+        g: gravity, m/s^2.
+        mu: rolling-resistance coefficient.
+        max_slope_deg: moves steeper than this (up or down) are impassable, degrees.
+        w_energy: weight of energy (kJ) in the objective.
+        w_distance: weight of 3-D distance (m) in the objective.
+    """
+
+    mass: float = 1000.0
+    g: float = 9.81
+    mu: float = 0.1
+    max_slope_deg: float = 30.0
+    w_energy: float = 1.0
+    w_distance: float = 1.0
+
+    @property
+    def weight_kn(self) -> float:
+        """``mass * g / 1000``: the energy in kJ per metre of climb."""
+        return self.mass * self.g / 1000.0
+
+    @property
+    def max_slope_rad(self) -> float:
+        return math.radians(self.max_slope_deg)
+
+    def move_terms(
+        self, d_xy: np.ndarray | float, dh: np.ndarray | float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Energy (kJ), 3-D distance (m), cost and passability of moves, elementwise.
+
+        ``d_xy`` and ``dh`` broadcast against each other; so do the results.
+        """
+        d_xy = np.asarray(d_xy, dtype=np.float64)
+        dh = np.asarray(dh, dtype=np.float64)
+        distance = np.hypot(d_xy, dh)
+        energy = np.maximum(0.0, self.weight_kn * (self.mu * d_xy + dh))
+        cost = self.w_energy * energy + self.w_distance * distance
+        passable = np.abs(np.arctan2(dh, d_xy)) <= self.max_slope_rad
+        return energy, distance, cost, passable
+
+    def edge_costs(self, terrain: TerrainMap) -> EdgeCosts:
+        """Price every move of the grid at once.
+
+        Returns arrays of shape ``(8, rows, cols)``: entry ``[a, r, c]`` is the move
+        ``a`` (see :mod:`terrain.moves`) out of cell ``(r, c)``. A move that leaves the
+        map or is too steep is marked not passable and its cost is ``inf``.
+        """
+        z = terrain.elevation
+        rows, cols = z.shape
+        shape = (len(MOVES), rows, cols)
+        dh = np.zeros(shape)
+        inside = np.zeros(shape, dtype=bool)
+        for a, (dr, dc) in enumerate(MOVES):
+            src_r = slice(max(0, -dr), rows - max(0, dr))
+            src_c = slice(max(0, -dc), cols - max(0, dc))
+            dst_r = slice(max(0, dr), rows - max(0, -dr))
+            dst_c = slice(max(0, dc), cols - max(0, -dc))
+            dh[a, src_r, src_c] = z[dst_r, dst_c] - z[src_r, src_c]
+            inside[a, src_r, src_c] = True
+        d_xy = (terrain.cell_size * MOVE_LENGTH_CELLS)[:, None, None]
+        energy, distance, cost, passable = self.move_terms(d_xy, dh)
+        passable &= inside
+        cost = np.where(passable, cost, np.inf)
+        return EdgeCosts(energy=energy, distance=distance, cost=cost, passable=passable)
+
+
+@dataclass(frozen=True)
+class EdgeCosts:
+    """All moves of a grid, priced; each array has shape ``(8, rows, cols)``.
+
+    ``cost`` is ``inf`` where ``passable`` is False (off the map or too steep);
+    ``energy`` and ``distance`` there are meaningless and must not be used.
+    """
+
+    energy: np.ndarray
+    distance: np.ndarray
+    cost: np.ndarray
+    passable: np.ndarray
+
+
+@dataclass(frozen=True)
+class PathMetrics:
+    """SPEC's path metrics: ``sum = energy_kj + distance_m``; ``cost`` is the weighted objective."""
+
+    energy_kj: float
+    distance_m: float
+    sum: float
+    cost: float
+    steps: int
+
+
+def path_metrics(
+    terrain: TerrainMap, path: Sequence[Cell], model: CostModel | None = None
+) -> PathMetrics:
+    """Energy, Distance, Sum and Cost of a path, move by move.
+
+    The path is not validated here beyond being inside the map: call
+    :func:`validate_path` first for anything that is reported.
+    """
+    model = model or CostModel()
+    cells = np.asarray(path, dtype=np.int64).reshape(-1, 2)
+    if len(cells) < 2:
+        return PathMetrics(0.0, 0.0, 0.0, 0.0, 0)
+    z = terrain.elevation[cells[:, 0], cells[:, 1]]
+    steps = np.diff(cells, axis=0)
+    d_xy = terrain.cell_size * np.hypot(steps[:, 0], steps[:, 1])
+    energy, distance, cost, _ = model.move_terms(d_xy, np.diff(z))
+    e, s = float(energy.sum()), float(distance.sum())
+    return PathMetrics(e, s, e + s, float(cost.sum()), len(steps))
+
+
+def validate_path(
+    terrain: TerrainMap,
+    path: Sequence[Cell],
+    start: Cell,
+    goal: Cell,
+    model: CostModel | None = None,
+) -> None:
+    """SPEC's validator: raise :class:`InvalidPathError` unless ``path`` is a valid path.
+
+    Valid: a non-empty list of cells, first the start, last the goal, every cell inside
+    the map, every step one of the 8 moves, and no move steeper than ``max_slope``.
+    """
+    model = model or CostModel()
+    where = f"map {terrain.name!r}" if terrain.name else "map"
+    try:
+        cells = np.asarray(path, dtype=np.int64)
+    except (TypeError, ValueError) as exc:
+        raise InvalidPathError(f"{where}: path is not a list of (row, col) cells: {exc}") from exc
+    if cells.ndim != 2 or cells.shape[1] != 2 or len(cells) == 0:
+        raise InvalidPathError(f"{where}: path is not a non-empty list of (row, col) cells")
+    if tuple(cells[0]) != tuple(start):
+        raise InvalidPathError(f"{where}: path starts at {tuple(cells[0])}, not the start {start}")
+    if tuple(cells[-1]) != tuple(goal):
+        raise InvalidPathError(f"{where}: path ends at {tuple(cells[-1])}, not the goal {goal}")
+    rows, cols = terrain.shape
+    outside = (cells[:, 0] < 0) | (cells[:, 0] >= rows) | (cells[:, 1] < 0) | (cells[:, 1] >= cols)
+    if outside.any():
+        i = int(np.argmax(outside))
+        raise InvalidPathError(f"{where}: cell {i} {tuple(cells[i])} is outside the {rows}x{cols} map")
+    steps = np.diff(cells, axis=0)
+    bad_step = (np.abs(steps).max(axis=1, initial=0) != 1) if len(steps) else np.zeros(0, bool)
+    if bad_step.any():
+        i = int(np.argmax(bad_step))
+        raise InvalidPathError(
+            f"{where}: step {i} {tuple(cells[i])} -> {tuple(cells[i + 1])} is not one of the 8 moves"
+        )
+    if len(steps):
+        z = terrain.elevation[cells[:, 0], cells[:, 1]]
+        d_xy = terrain.cell_size * np.hypot(steps[:, 0], steps[:, 1])
+        _, _, _, passable = model.move_terms(d_xy, np.diff(z))
+        if not passable.all():
+            i = int(np.argmin(passable))
+            raise InvalidPathError(
+                f"{where}: step {i} {tuple(cells[i])} -> {tuple(cells[i + 1])} is steeper than "
+                f"{model.max_slope_deg:g} degrees"
+            )
+

@@ -1,0 +1,150 @@
+"""The in-memory map type and SPEC's ``.npz`` map file (SPEC sections 1 and 3).
+
+A :class:`TerrainMap` is an elevation grid in metres, indexed ``[row, col]``, with
+square cells of ``cell_size`` metres. It checks itself on construction, so any map
+that exists is usable: finite, 2-D, at least 2 x 2, ``cell_size > 0``.
+
+:func:`save_map` writes byte-identical files for identical maps (fixed zip timestamps),
+which is what lets the shipped map sets regenerate byte for byte.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from terrain.errors import MapError
+from terrain.moves import Cell
+
+_ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)
+
+
+@dataclass(frozen=True, eq=False)
+class TerrainMap:
+    """A 2.5D map: elevation in metres on a square grid.
+
+    Arguments:
+        elevation: 2-D array ``[row, col]`` of finite elevations, metres (stored as float64,
+            read-only).
+        cell_size: horizontal size of a cell, metres, > 0.
+        name: a name for messages and tables.
+        metadata: free-form facts about the map (``seed``, ``generator`` parameters, source file).
+        source: the file the map came from, used in error messages.
+    """
+
+    elevation: np.ndarray
+    cell_size: float
+    name: str = ""
+    metadata: dict[str, Any] = field(default_factory=dict)
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        where = self.source or self.name or "map"
+        try:
+            z = np.array(self.elevation, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise MapError(f"{where}: elevation is not numeric: {exc}") from exc
+        if z.ndim != 2:
+            raise MapError(f"{where}: elevation must be 2-D, got shape {z.shape}")
+        if z.shape[0] < 2 or z.shape[1] < 2:
+            raise MapError(f"{where}: map must be at least 2 x 2 cells, got {z.shape[0]} x {z.shape[1]}")
+        if not np.isfinite(z).all():
+            bad = np.argwhere(~np.isfinite(z))[0]
+            raise MapError(
+                f"{where}: elevation has {int((~np.isfinite(z)).sum())} NaN/inf values "
+                f"(first at row {bad[0]}, col {bad[1]})"
+            )
+        try:
+            cell_size = float(self.cell_size)
+        except (TypeError, ValueError) as exc:
+            raise MapError(f"{where}: cell_size is not a number: {self.cell_size!r}") from exc
+        if not np.isfinite(cell_size) or cell_size <= 0:
+            raise MapError(f"{where}: cell_size must be a finite number > 0, got {cell_size}")
+        z.setflags(write=False)
+        object.__setattr__(self, "elevation", z)
+        object.__setattr__(self, "cell_size", cell_size)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.elevation.shape  # type: ignore[return-value]
+
+    @property
+    def rows(self) -> int:
+        return self.elevation.shape[0]
+
+    @property
+    def cols(self) -> int:
+        return self.elevation.shape[1]
+
+    def contains(self, cell: Cell) -> bool:
+        """Whether ``cell`` lies inside the map."""
+        return 0 <= cell[0] < self.rows and 0 <= cell[1] < self.cols
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, TerrainMap):
+            return NotImplemented
+        return self.cell_size == other.cell_size and np.array_equal(self.elevation, other.elevation)
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+def save_map(terrain: TerrainMap, path: str | Path) -> Path:
+    """Write ``terrain`` as SPEC's ``.npz`` (deflated; byte-identical for identical maps)."""
+    path = Path(path)
+    arrays: dict[str, np.ndarray] = {
+        "elevation": terrain.elevation,
+        "cell_size": np.float64(terrain.cell_size),
+    }
+    if terrain.name:
+        arrays["name"] = np.str_(terrain.name)
+    if "seed" in terrain.metadata:
+        arrays["seed"] = np.int64(terrain.metadata["seed"])
+    if "generator" in terrain.metadata:
+        arrays["generator"] = np.str_(json.dumps(terrain.metadata["generator"], sort_keys=True))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        for key, value in arrays.items():
+            buffer = io.BytesIO()
+            np.lib.format.write_array(buffer, np.asarray(value), allow_pickle=False)
+            info = zipfile.ZipInfo(f"{key}.npy", date_time=_ZIP_EPOCH)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            zf.writestr(info, buffer.getvalue())
+    tmp.replace(path)
+    return path
+
+
+def load_map(path: str | Path) -> TerrainMap:
+    """Read SPEC's ``.npz`` map file; :class:`MapError` naming the file if it is unusable."""
+    path = Path(path)
+    if not path.is_file():
+        raise MapError(f"{path}: no such map file")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            if "elevation" not in data.files or "cell_size" not in data.files:
+                raise MapError(
+                    f"{path}: not a lopa-bench map (needs 'elevation' and 'cell_size', "
+                    f"has {sorted(data.files)})"
+                )
+            elevation = data["elevation"]
+            cell_size = data["cell_size"]
+            name = str(data["name"]) if "name" in data.files else path.stem
+            metadata: dict[str, Any] = {}
+            if "seed" in data.files:
+                metadata["seed"] = int(data["seed"])
+            if "generator" in data.files:
+                metadata["generator"] = json.loads(str(data["generator"]))
+    except MapError:
+        raise
+    except Exception as exc:  # zipfile, numpy and json all raise their own types
+        raise MapError(f"{path}: corrupt or not an .npz map file ({type(exc).__name__}: {exc})") from exc
+    if np.ndim(cell_size) != 0:
+        raise MapError(f"{path}: cell_size must be a scalar, got shape {np.shape(cell_size)}")
+    return TerrainMap(elevation, float(cell_size), name=name, metadata=metadata, source=str(path))
