@@ -4,7 +4,14 @@ Everything that scores a path in lopa-bench goes through :mod:`terrain.cost`; se
 ``../shared/SPEC.md`` (sections 1-3) for the contract this package implements.
 """
 
-from terrain.cost import CostModel, EdgeCosts, PathMetrics, path_metrics, validate_path
+from terrain.cost import (
+    CostModel,
+    EdgeCosts,
+    PathMetrics,
+    cost_lower_bound,
+    path_metrics,
+    validate_path,
+)
 from terrain.errors import (
     InvalidPathError,
     LopaBenchError,
@@ -27,6 +34,7 @@ __all__ = [
     "PathMetrics",
     "QueryError",
     "TerrainMap",
+    "cost_lower_bound",
     "load_map",
     "path_metrics",
     "save_map",

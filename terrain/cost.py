@@ -190,3 +190,26 @@ def validate_path(
                 f"{model.max_slope_deg:g} degrees"
             )
 
+
+
+def cost_lower_bound(terrain: TerrainMap, goal: Cell, model: CostModel | None = None) -> np.ndarray:
+    """A consistent lower bound of the optimal Cost from every cell to ``goal``, shape (rows, cols).
+
+    With ``L`` the octile (8-connected) horizontal distance to the goal and ``dz`` the
+    goal's height minus the cell's, any path to the goal has::
+
+        Distance >= sqrt(L^2 + dz^2)                  (Minkowski: sum of 2-D norms)
+        Energy   >= max(0, mass*g*(mu*L + dz)) / 1000  (sum of max(0, x) >= max(0, sum x))
+
+    Both terms satisfy the triangle inequality move by move, so the bound is consistent
+    (``h(u) <= cost(u, v) + h(v)``): A* with it expands each cell once and returns the
+    optimum, and the environment's potential-based shaping with it never rewards a move.
+    """
+    model = model or CostModel()
+    rows, cols = terrain.shape
+    dr = np.abs(np.arange(rows)[:, None] - goal[0]).astype(np.float64)
+    dc = np.abs(np.arange(cols)[None, :] - goal[1]).astype(np.float64)
+    octile = terrain.cell_size * (np.maximum(dr, dc) + (np.sqrt(2.0) - 1.0) * np.minimum(dr, dc))
+    dz = terrain.elevation[goal] - terrain.elevation
+    energy = np.maximum(0.0, model.weight_kn * (model.mu * octile + dz))
+    return model.w_energy * energy + model.w_distance * np.hypot(octile, dz)
