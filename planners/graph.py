@@ -1,0 +1,55 @@
+"""The map as a weighted 8-connected graph, and exact costs-to-go on it.
+
+Node ``r * cols + c`` is cell ``(r, c)``; each passable move is an edge weighted by the
+shared model's cost. :func:`cost_to_go` runs one Dijkstra from the goal over the
+reversed graph and so gives the optimal Cost from *every* cell to the goal at once:
+the reference optimum of a query, and the expert's next move for LOPA's
+expert-guided training.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse
+import scipy.sparse.csgraph
+
+from terrain.cost import CostModel
+from terrain.maps import TerrainMap
+from terrain.moves import MOVE_ARRAY, Cell
+
+
+def grid_graph(terrain: TerrainMap, model: CostModel | None = None) -> scipy.sparse.csr_matrix:
+    """The directed graph of passable moves, weighted by Cost, as a CSR matrix (nodes x nodes)."""
+    model = model or CostModel()
+    edges = model.edge_costs(terrain)
+    rows, cols = terrain.shape
+    action, r, c = np.nonzero(edges.passable)
+    src = r * cols + c
+    dst = (r + MOVE_ARRAY[action, 0]) * cols + (c + MOVE_ARRAY[action, 1])
+    n = rows * cols
+    return scipy.sparse.csr_matrix((edges.cost[action, r, c], (src, dst)), shape=(n, n))
+
+
+def cost_to_go(terrain: TerrainMap, goal: Cell, model: CostModel | None = None) -> np.ndarray:
+    """Optimal Cost from every cell to ``goal``, shape (rows, cols); ``inf`` where unreachable."""
+    graph = grid_graph(terrain, model)
+    rows, cols = terrain.shape
+    dist = scipy.sparse.csgraph.dijkstra(graph.T.tocsr(), directed=True, indices=goal[0] * cols + goal[1])
+    return dist.reshape(rows, cols)
+
+
+def best_moves(terrain: TerrainMap, to_go: np.ndarray, model: CostModel | None = None) -> np.ndarray:
+    """For every cell, the action of an optimal next move given ``to_go``; -1 at the goal or if stuck.
+
+    ``to_go`` is :func:`cost_to_go`'s result; the action minimises ``cost(move) + to_go[next]``.
+    """
+    model = model or CostModel()
+    edges = model.edge_costs(terrain)
+    rows, cols = terrain.shape
+    padded = np.pad(to_go, 1, constant_values=np.inf)
+    total = np.empty_like(edges.cost)
+    for a, (dr, dc) in enumerate(MOVE_ARRAY):
+        total[a] = edges.cost[a] + padded[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols]
+    action = np.argmin(total, axis=0)
+    stuck = ~np.isfinite(np.min(total, axis=0)) | (to_go == 0)
+    return np.where(stuck, -1, action)
