@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import abc
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from terrain.cost import CostModel
@@ -74,6 +75,10 @@ class Planner(abc.ABC):
     """Base class of planners. Subclasses implement :meth:`plan`; callers use :meth:`run`."""
 
     name: str = ""
+
+    def model_files(self) -> list[Path]:
+        """Files the planner's behaviour depends on (weights), hashed into ``meta.json``."""
+        return []
 
     @abc.abstractmethod
     def plan(self, terrain: TerrainMap, start: Cell, goal: Cell, options: PlanOptions) -> PlanResult:
