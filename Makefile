@@ -1,0 +1,43 @@
+# Set-up and the main jobs. Every target creates .venv on first use (Python 3.11 + pip),
+# installing the package editable with torch pinned by constraints.txt (a CPU build).
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: bench test benchmark maps train lint clean
+
+$(STAMP): pyproject.toml constraints.txt
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -c constraints.txt -e ".[test]"
+	touch $(STAMP)
+
+## The main job: the benchmark on the shipped test maps with the shipped LOPA weights.
+bench: $(STAMP)
+	$(BIN)/python -m bench.run --maps test --planners lopa,astar,h3dm,rrt
+
+## The tests (fast ones; `$(BIN)/pytest -m slow` runs the slow ones) and the linter.
+test: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/python -m pytest
+
+## Planner timings with pytest-benchmark, saved as JSON.
+benchmark: $(STAMP)
+	$(BIN)/python -m pytest tests/benchmarks -m benchmark --benchmark-enable \
+		--benchmark-json results/benchmarks.json
+
+## Regenerate the shipped map sets from their seeds (byte for byte).
+maps: $(STAMP)
+	$(BIN)/python -m terrain.mapsets build
+
+## Retrain LOPA with the CPU configuration (resumable: rerun to continue).
+train: $(STAMP)
+	$(BIN)/python -m lopa.train --maps train --val val --config cpu --out runs/lopa_cpu --resume
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+
+clean:
+	rm -rf $(VENV) .pytest_cache .ruff_cache
