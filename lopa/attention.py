@@ -1,0 +1,236 @@
+"""LOPA's attention model: the global and local "dynamic views" of paper section III.A.1.
+
+The network never sees the whole map. It sees two views rebuilt at every step from the raw
+observation (elevation in metres, the agent's cell, the target's cell):
+
+* the **global view**, float32 ``(3, 100, 100)``: the rectangle spanned by agent and target,
+  widened by ``MARGIN`` cells on every side, centred on a zero canvas. Layer 0 is terrain,
+  layer 1 marks the agent, layer 2 marks the target (one-hot).
+* the **local view**, float32 ``(1, 20, 20)``: the terrain around the agent at full resolution.
+
+Conventions (the paper leaves them open; they are fixed here, once):
+
+Terrain normalisation
+    ``(z - z_agent) / cell_size``: height relative to the agent's own cell, in units of one
+    cell's horizontal length. The value is a slope-like number, invariant to the map's absolute
+    height and to its cell size, so one trained agent reads any map alike; paper maps (0..200 m,
+    100 m cells) give roughly -2..2 and a step of one cell that changes the value by more than
+    ``tan(30 deg) = 0.58`` is impassable at the default cost model. Outside the window the
+    global view's terrain layer is 0, as in the paper.
+
+Global window and centring
+    Rows ``min(agent_r, target_r) - MARGIN .. max(agent_r, target_r) + MARGIN`` (likewise
+    columns), clipped to the map. A window of ``h x w`` cells is placed with its top-left corner
+    at ``((size - h) // 2, (size - w) // 2)``: when the leftover ``size - h`` is odd, the extra
+    zero row goes to the **bottom** (the extra column to the **right**).
+
+Downsampling (maps larger than the canvas, "plan arbitrarily")
+    When ``max(h, w) > size``, the window is reduced by the integer factor
+    ``s = ceil(max(h, w) / size)`` on both axes (aspect kept) by **block mean**: view pixel
+    ``(i, j)`` is the mean of cells ``[i*s, (i+1)*s) x [j*s, (j+1)*s)`` of the window (the last
+    block in each axis may be partial; it averages the cells it has). Block mean, not nearest
+    sampling, so a narrow ridge between samples is not lost. Heights are then divided by the
+    effective cell size ``s * cell_size``, so neighbouring view pixels still differ by a slope.
+    The agent and target marks go to the blocks that contain their cells. For ``s = 1`` this is
+    the exact paper view.
+
+Local window
+    ``size`` even: the agent sits at index ``(size // 2, size // 2)``, i.e. ``(10, 10)`` for 20,
+    with ``size // 2`` cells above/left of it and ``size // 2 - 1`` below/right. (For odd sizes
+    the agent is at the exact centre.) Cells outside the map are padded with the constant
+    ``OUTSIDE_WALL = 4.0``: a "wall" far above any passable step, so the network sees the map's
+    edge as impassable, which it is (a move off the map is invalid). Edge replication was
+    rejected because it paints a flat, inviting continuation beyond the edge.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from terrain.errors import MapError, QueryError
+from terrain.moves import Cell
+
+GLOBAL_SIZE = 100
+"""Side of the global view's canvas, cells (paper: 100 x 100 x 3)."""
+LOCAL_SIZE = 20
+"""Side of the local view, cells (paper: 20 x 20 x 1)."""
+MARGIN = 10
+"""Cells added on every side of the agent-target rectangle (paper: "extend by 10 steps")."""
+OUTSIDE_WALL = 4.0
+"""Local-view value of cells outside the map (normalised units; see the module docstring)."""
+
+AGENT_LAYER = 1
+TARGET_LAYER = 2
+
+
+def _check_map(elevation: np.ndarray, cell_size: float) -> None:
+    if elevation.ndim != 2 or elevation.size == 0:
+        raise MapError(f"attention: elevation must be a non-empty 2-D array, got shape {elevation.shape}")
+    if not cell_size > 0:
+        raise MapError(f"attention: cell_size must be > 0, got {cell_size}")
+
+
+def _check_cell(elevation: np.ndarray, cell: Cell, what: str) -> tuple[int, int]:
+    r, c = int(cell[0]), int(cell[1])
+    rows, cols = elevation.shape
+    if not (0 <= r < rows and 0 <= c < cols):
+        raise QueryError(f"attention: {what} cell {(r, c)} is outside the {rows}x{cols} map")
+    return r, c
+
+
+def _block_mean(window: np.ndarray, scale: int) -> np.ndarray:
+    """Mean of ``scale x scale`` blocks of ``window``; partial last blocks average what they have."""
+    starts_r = np.arange(0, window.shape[0], scale)
+    starts_c = np.arange(0, window.shape[1], scale)
+    sums = np.add.reduceat(np.add.reduceat(window, starts_r, axis=0), starts_c, axis=1)
+    counts_r = np.diff(np.append(starts_r, window.shape[0]))
+    counts_c = np.diff(np.append(starts_c, window.shape[1]))
+    return sums / np.outer(counts_r, counts_c)
+
+
+def _fill_global(
+    out: np.ndarray,
+    elevation: np.ndarray,
+    cell_size: float,
+    agent: tuple[int, int],
+    target: tuple[int, int],
+    margin: int,
+) -> None:
+    """Write the global view into the zeroed ``out`` of shape (3, size, size)."""
+    size = out.shape[1]
+    rows, cols = elevation.shape
+    (ar, ac), (tr, tc) = agent, target
+    r0, r1 = max(min(ar, tr) - margin, 0), min(max(ar, tr) + margin, rows - 1)
+    c0, c1 = max(min(ac, tc) - margin, 0), min(max(ac, tc) + margin, cols - 1)
+    window = elevation[r0 : r1 + 1, c0 : c1 + 1]
+    scale = max(1, -(-max(window.shape) // size))  # ceil division
+    if scale > 1:
+        window = _block_mean(window, scale)
+    h, w = window.shape
+    top, left = (size - h) // 2, (size - w) // 2
+    out[0, top : top + h, left : left + w] = (window - elevation[ar, ac]) / (cell_size * scale)
+    out[AGENT_LAYER, top + (ar - r0) // scale, left + (ac - c0) // scale] = 1.0
+    out[TARGET_LAYER, top + (tr - r0) // scale, left + (tc - c0) // scale] = 1.0
+
+
+def _fill_local(out: np.ndarray, elevation: np.ndarray, cell_size: float, agent: tuple[int, int]) -> None:
+    """Write the local view into ``out`` of shape (1, size, size); any prior content is overwritten."""
+    size = out.shape[1]
+    rows, cols = elevation.shape
+    ar, ac = agent
+    half = size // 2
+    r0, c0 = ar - half, ac - half  # map cell shown at view index (0, 0)
+    rs, re = max(r0, 0), min(r0 + size, rows)
+    cs, ce = max(c0, 0), min(c0 + size, cols)
+    out[0].fill(OUTSIDE_WALL)
+    out[0, rs - r0 : re - r0, cs - c0 : ce - c0] = (elevation[rs:re, cs:ce] - elevation[ar, ac]) / cell_size
+
+
+def global_view(
+    elevation: np.ndarray,
+    cell_size: float,
+    agent: Cell,
+    target: Cell,
+    *,
+    size: int = GLOBAL_SIZE,
+    margin: int = MARGIN,
+) -> np.ndarray:
+    """The global dynamic view, float32 ``(3, size, size)`` (terrain, agent, target layers).
+
+    See the module docstring for the window, centring, downsampling and normalisation rules.
+    Raises MapError for an unusable map and QueryError for a cell outside it.
+    """
+    elevation = np.asarray(elevation)
+    _check_map(elevation, cell_size)
+    a = _check_cell(elevation, agent, "agent")
+    t = _check_cell(elevation, target, "target")
+    out = np.zeros((3, size, size), dtype=np.float32)
+    _fill_global(out, elevation, float(cell_size), a, t, margin)
+    return out
+
+
+def local_view(elevation: np.ndarray, cell_size: float, agent: Cell, *, size: int = LOCAL_SIZE) -> np.ndarray:
+    """The local view, float32 ``(1, size, size)``, agent at index ``(size // 2, size // 2)``.
+
+    Cells outside the map read ``OUTSIDE_WALL``. Raises MapError / QueryError on bad input.
+    """
+    elevation = np.asarray(elevation)
+    _check_map(elevation, cell_size)
+    a = _check_cell(elevation, agent, "agent")
+    out = np.empty((1, size, size), dtype=np.float32)
+    _fill_local(out, elevation, float(cell_size), a)
+    return out
+
+
+def batch_views(
+    elevations: Sequence[np.ndarray],
+    cell_sizes: Sequence[float],
+    map_ids: np.ndarray,
+    agents: np.ndarray,
+    targets: np.ndarray,
+    *,
+    global_size: int = GLOBAL_SIZE,
+    local_size: int = LOCAL_SIZE,
+    margin: int = MARGIN,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Global and local views for a batch: ``(B, 3, G, G)`` and ``(B, 1, L, L)``, float32.
+
+    Sample ``i`` shows map ``elevations[map_ids[i]]`` with the agent at ``agents[i]`` and the
+    target at ``targets[i]`` (both ``(row, col)``). Used by the trainer to rebuild views from
+    the compact integer states of the replay buffer; outputs are preallocated and filled by
+    slicing, so a batch of 128 costs a few milliseconds. Maps are checked once per call.
+    """
+    map_ids = np.asarray(map_ids, dtype=np.int64).reshape(-1)
+    agents = np.asarray(agents, dtype=np.int64).reshape(-1, 2)
+    targets = np.asarray(targets, dtype=np.int64).reshape(-1, 2)
+    n = len(map_ids)
+    if len(agents) != n or len(targets) != n:
+        raise QueryError(f"batch_views: {n} map ids but {len(agents)} agents and {len(targets)} targets")
+    if len(elevations) != len(cell_sizes):
+        raise MapError(f"batch_views: {len(elevations)} elevation arrays but {len(cell_sizes)} cell sizes")
+    if n and (map_ids.min() < 0 or map_ids.max() >= len(elevations)):
+        raise MapError(f"batch_views: map ids must lie in 0..{len(elevations) - 1}")
+    maps = [np.asarray(e) for e in elevations]
+    for m in np.unique(map_ids):
+        _check_map(maps[m], cell_sizes[m])
+        rows, cols = maps[m].shape
+        cells = np.concatenate([agents[map_ids == m], targets[map_ids == m]])
+        if (cells < 0).any() or (cells[:, 0] >= rows).any() or (cells[:, 1] >= cols).any():
+            raise QueryError(f"batch_views: an agent or target cell is outside map {m} ({rows}x{cols})")
+    glob = np.zeros((n, 3, global_size, global_size), dtype=np.float32)
+    loc = np.empty((n, 1, local_size, local_size), dtype=np.float32)
+    for i in range(n):
+        m = map_ids[i]
+        a = (int(agents[i, 0]), int(agents[i, 1]))
+        t = (int(targets[i, 0]), int(targets[i, 1]))
+        _fill_global(glob[i], maps[m], float(cell_sizes[m]), a, t, margin)
+        _fill_local(loc[i], maps[m], float(cell_sizes[m]), a)
+    return glob, loc
+
+
+class AttentionModel:
+    """Turns the environment's observation dict into the two views the network reads.
+
+    The observation is ``{"elevation": (rows, cols) metres, "agent": (r, c), "target": (r, c)}``.
+    Sizes default to the paper's and can be changed for small test networks.
+    """
+
+    def __init__(self, global_size: int = GLOBAL_SIZE, local_size: int = LOCAL_SIZE, margin: int = MARGIN):
+        self.global_size = global_size
+        self.local_size = local_size
+        self.margin = margin
+
+    def views(self, obs: Mapping[str, Any], cell_size: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(global (3, G, G), local (1, L, L))`` float32 views of one observation."""
+        missing = {"elevation", "agent", "target"} - set(obs)
+        if missing:
+            raise QueryError(f"AttentionModel.views: observation lacks {sorted(missing)}")
+        elevation = obs["elevation"]
+        agent = tuple(np.asarray(obs["agent"]).tolist())
+        target = tuple(np.asarray(obs["target"]).tolist())
+        g = global_view(elevation, cell_size, agent, target, size=self.global_size, margin=self.margin)
+        loc = local_view(elevation, cell_size, agent, size=self.local_size)
+        return g, loc

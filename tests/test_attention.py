@@ -1,0 +1,148 @@
+"""Tests of LOPA's attention model (global and local dynamic views)."""
+
+import time
+
+import numpy as np
+import pytest
+
+from lopa.attention import (
+    GLOBAL_SIZE,
+    LOCAL_SIZE,
+    MARGIN,
+    OUTSIDE_WALL,
+    AttentionModel,
+    batch_views,
+    global_view,
+    local_view,
+)
+from terrain.errors import MapError, QueryError
+
+
+def ramp(rows: int, cols: int) -> np.ndarray:
+    """Elevation whose value encodes its cell: z = 1000*r + c (metres), easy to read back."""
+    r, c = np.mgrid[0:rows, 0:cols]
+    return (1000.0 * r + c).astype(np.float64)
+
+
+def test_global_view_window_is_centred_and_normalised() -> None:
+    z = ramp(100, 100)
+    agent, target = (30, 40), (50, 45)
+    view = global_view(z, 10.0, agent, target)
+    assert view.shape == (3, GLOBAL_SIZE, GLOBAL_SIZE) and view.dtype == np.float32
+    # window rows 20..60 (41), cols 30..55 (26); top = (100-41)//2 = 29, left = (100-26)//2 = 37
+    h, w, top, left = 41, 26, 29, 37
+    expected = (z[20:61, 30:56] - z[agent]) / 10.0
+    np.testing.assert_allclose(view[0, top : top + h, left : left + w], expected, rtol=1e-6)
+    outside = np.ones((GLOBAL_SIZE, GLOBAL_SIZE), dtype=bool)
+    outside[top : top + h, left : left + w] = False
+    assert not view[0][outside].any()
+    assert view[1].sum() == 1 and view[1, top + 10, left + 10] == 1
+    assert view[2].sum() == 1 and view[2, top + 30, left + 15] == 1
+
+
+def test_global_view_odd_leftover_goes_to_bottom_right() -> None:
+    z = ramp(100, 100) + 1.0
+    view = global_view(z, 1.0, (50, 50), (50, 50))  # 21x21 window, leftover 79 -> 39 above, 40 below
+    nonzero_rows = np.flatnonzero(np.abs(view[0]).sum(axis=1) > 0)
+    assert nonzero_rows.min() == 39 and nonzero_rows.max() == 59
+    assert view[1, 49, 49] == 1 and view[2, 49, 49] == 1
+
+
+def test_global_view_clips_window_at_map_edge() -> None:
+    z = ramp(30, 30)
+    view = global_view(z, 1.0, (0, 0), (5, 29))
+    # rows 0..15 (16), cols 0..29 (30): top = 42, left = 35
+    assert view[1, 42, 35] == 1
+    assert view[2, 42 + 5, 35 + 29] == 1
+    np.testing.assert_allclose(view[0, 42:58, 35:65], z[0:16, 0:30] - z[0, 0])
+
+
+def test_global_view_downsamples_large_maps_by_block_mean() -> None:
+    rng = np.random.default_rng(0)
+    z = rng.uniform(0, 500, size=(250, 230))
+    agent, target = (0, 0), (249, 229)
+    view = global_view(z, 50.0, agent, target)
+    # window 250x230 -> scale ceil(250/100) = 3 -> 84 x 77 pixels, top 8, left 11
+    s, h, w, top, left = 3, 84, 77, 8, 11
+    block = z[3:6, 6:9].mean()
+    np.testing.assert_allclose(view[0, top + 1, left + 2], (block - z[agent]) / (50.0 * s), rtol=1e-5)
+    last = z[249:250, 228:230].mean()  # partial last block: 1 row x 2 cols
+    np.testing.assert_allclose(view[0, top + h - 1, left + w - 1], (last - z[agent]) / (50.0 * s), rtol=1e-5)
+    assert view[1, top, left] == 1
+    assert view[2, top + 249 // s, left + 229 // s] == 1
+    assert view[1].sum() == 1 and view[2].sum() == 1
+
+
+def test_local_view_centres_agent_and_pads_with_wall() -> None:
+    z = ramp(100, 100)
+    view = local_view(z, 5.0, (50, 60))
+    assert view.shape == (1, LOCAL_SIZE, LOCAL_SIZE) and view.dtype == np.float32
+    assert view[0, 10, 10] == 0.0
+    np.testing.assert_allclose(view[0], (z[40:60, 50:70] - z[50, 60]) / 5.0, rtol=1e-6)
+    corner = local_view(z, 5.0, (0, 99))
+    assert (corner[0, :10, :] == OUTSIDE_WALL).all()  # rows -10..-1 lie outside
+    assert (corner[0, :, 11:] == OUTSIDE_WALL).all()  # cols 100..108 lie outside
+    np.testing.assert_allclose(corner[0, 10:, :11], (z[0:10, 89:100] - z[0, 99]) / 5.0, rtol=1e-6)
+
+
+def test_normalisation_is_invariant_to_height_offset_and_units() -> None:
+    rng = np.random.default_rng(1)
+    z = rng.uniform(0, 200, size=(60, 60))
+    a = global_view(z, 100.0, (10, 10), (40, 50))
+    b = global_view(3.0 * z + 1234.0, 300.0, (10, 10), (40, 50))
+    np.testing.assert_allclose(a, b, atol=1e-5)
+
+
+def test_batch_views_match_single_views_and_are_fast() -> None:
+    rng = np.random.default_rng(2)
+    maps = [rng.uniform(0, 200, size=(100, 100)), rng.uniform(0, 200, size=(64, 80))]
+    sizes = [100.0, 50.0]
+    n = 128
+    ids = rng.integers(0, 2, size=n)
+    shape = np.array([m.shape for m in maps])[ids]
+    agents = (rng.random((n, 2)) * shape).astype(np.int64)
+    targets = (rng.random((n, 2)) * shape).astype(np.int64)
+    glob, loc = batch_views(maps, sizes, ids, agents, targets)
+    assert glob.shape == (n, 3, GLOBAL_SIZE, GLOBAL_SIZE) and loc.shape == (n, 1, LOCAL_SIZE, LOCAL_SIZE)
+    for i in range(0, n, 17):
+        m = ids[i]
+        a, t = tuple(agents[i]), tuple(targets[i])
+        np.testing.assert_array_equal(glob[i], global_view(maps[m], sizes[m], a, t))
+        np.testing.assert_array_equal(loc[i], local_view(maps[m], sizes[m], a))
+    start = time.perf_counter()
+    for _ in range(5):
+        batch_views(maps, sizes, ids, agents, targets)
+    assert (time.perf_counter() - start) / 5 < 0.05  # a few ms expected; generous bound for a busy CPU
+
+
+def test_attention_model_reads_observation_dict() -> None:
+    z = ramp(40, 40)
+    obs = {"elevation": z, "agent": np.array([3, 4]), "target": np.array([20, 30])}
+    g, loc = AttentionModel().views(obs, 2.0)
+    np.testing.assert_array_equal(g, global_view(z, 2.0, (3, 4), (20, 30)))
+    np.testing.assert_array_equal(loc, local_view(z, 2.0, (3, 4)))
+    small = AttentionModel(global_size=30, local_size=6, margin=2)
+    g, loc = small.views(obs, 2.0)
+    assert g.shape == (3, 30, 30) and loc.shape == (1, 6, 6)
+    with pytest.raises(QueryError, match="lacks"):
+        AttentionModel().views({"elevation": z}, 2.0)
+
+
+def test_bad_input_raises_package_errors() -> None:
+    z = ramp(10, 10)
+    with pytest.raises(QueryError, match="outside"):
+        global_view(z, 1.0, (0, 0), (10, 3))
+    with pytest.raises(QueryError, match="outside"):
+        local_view(z, 1.0, (-1, 0))
+    with pytest.raises(MapError, match="cell_size"):
+        local_view(z, 0.0, (1, 1))
+    with pytest.raises(MapError, match="2-D"):
+        global_view(np.zeros(5), 1.0, (0, 0), (0, 0))
+    with pytest.raises(QueryError, match="outside map"):
+        batch_views([z], [1.0], np.array([0]), np.array([[0, 0]]), np.array([[3, 10]]))
+    with pytest.raises(MapError, match="map ids"):
+        batch_views([z], [1.0], np.array([1]), np.array([[0, 0]]), np.array([[3, 3]]))
+
+
+def test_margin_constant_matches_paper() -> None:
+    assert (GLOBAL_SIZE, LOCAL_SIZE, MARGIN) == (100, 20, 10)
