@@ -4,6 +4,8 @@ Everything that scores a path in lopa-bench goes through :mod:`terrain.cost`; se
 ``../shared/SPEC.md`` (sections 1-3) for the contract this package implements.
 """
 
+import gymnasium
+
 from terrain.cost import (
     CostModel,
     EdgeCosts,
@@ -40,3 +42,5 @@ __all__ = [
     "save_map",
     "validate_path",
 ]
+
+gymnasium.register(id="lopa_bench/MarioTerrain-v0", entry_point="terrain.env:TerrainEnv")

@@ -1,0 +1,498 @@
+"""The Gymnasium environment "Mario searches for the mushroom" on a 2.5D terrain map.
+
+An agent (Mario) walks the 8-connected grid of a :class:`~terrain.maps.TerrainMap` from a
+start cell to a target cell (the mushroom). Every move is priced by the shared cost model
+(:mod:`terrain.cost`), so the reward an agent maximises is the objective every planner of
+the suite minimises. Registered as ``"lopa_bench/MarioTerrain-v0"`` in :mod:`terrain`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, SupportsFloat
+
+import gymnasium
+import numpy as np
+import scipy.sparse.csgraph
+from gymnasium import spaces
+
+from planners.graph import grid_graph
+from terrain.cost import CostModel, EdgeCosts, cost_lower_bound
+from terrain.errors import LopaBenchError, MapError, QueryError
+from terrain.maps import TerrainMap
+from terrain.moves import MOVES, N_ACTIONS, Cell
+
+_PIXELS_PER_CELL = 4
+_MAX_DRAWS = 1000
+_RESET_OPTIONS = frozenset({"map", "start", "goal"})
+
+# Render colours (RGB): a green-brown-white terrain ramp, and the markers drawn on top of it.
+_RAMP_STOPS = np.array([0.0, 0.35, 0.7, 1.0])
+_RAMP_COLOURS = np.array([[40, 110, 60], [150, 185, 95], [175, 140, 95], [245, 245, 240]], dtype=np.float64)
+_PATH_COLOUR = (220, 30, 30)
+_START_COLOUR = (30, 80, 230)
+_TARGET_COLOUR = (255, 210, 0)
+_AGENT_COLOUR = (0, 0, 0)
+
+
+class EnvError(LopaBenchError, ValueError):
+    """The environment was used wrongly: a bad action, a bad configuration, a step before reset."""
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """How the environment turns the cost model into rewards; see :class:`TerrainEnv` (Rewards).
+
+    Arguments:
+        scale: divides every cost, so one reward unit is ``scale`` units of Cost. ``None`` (default)
+            uses the Cost of one straight move on flat ground of the current map,
+            ``cell_size * (w_distance + w_energy * mass * g * mu / 1000)`` (198.1 for 100 m cells at
+            SPEC's defaults): rewards then read as "flat moves' worth" on every map.
+        invalid_move_penalty: subtracted (in reward units) for a move that leaves the map or is
+            impassable; the agent stays where it is.
+        goal_bonus: added on the step that reaches the target.
+        truncation_penalty: subtracted on the step that ends the episode by the step limit without
+            reaching the target. The shaping already charges the remaining lower bound ``h(final)``,
+            so 0 (default) keeps a truncated return comparable with a finished one.
+        shaping_gamma: the ``gamma`` of the potential-based shaping. 1 (default) makes every step
+            reward <= 0 and the return formula exact; set it to the agent's discount to keep the
+            discounted optimal policy unchanged in Ng et al.'s strict sense.
+    """
+
+    scale: float | None = None
+    invalid_move_penalty: float = 1.0
+    goal_bonus: float = 10.0
+    truncation_penalty: float = 0.0
+    shaping_gamma: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.scale is not None and not (math.isfinite(self.scale) and self.scale > 0):
+            raise EnvError(f"RewardConfig: scale must be a finite number > 0 or None, got {self.scale}")
+        for name in ("invalid_move_penalty", "goal_bonus", "truncation_penalty"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise EnvError(f"RewardConfig: {name} must be a finite number >= 0, got {value}")
+        if not 0.0 <= self.shaping_gamma <= 1.0:
+            raise EnvError(f"RewardConfig: shaping_gamma must lie in [0, 1], got {self.shaping_gamma}")
+
+    def scale_for(self, terrain: TerrainMap, model: CostModel) -> float:
+        """The reward scale on ``terrain``: ``scale``, or the Cost of one flat straight move."""
+        if self.scale is not None:
+            return float(self.scale)
+        return terrain.cell_size * (model.w_distance + model.w_energy * model.weight_kn * model.mu)
+
+
+@dataclass(frozen=True)
+class _MapCache:
+    """What the environment precomputes once per map: edge prices, reachability, render base."""
+
+    edges: EdgeCosts
+    component: np.ndarray  # (rows, cols) id of the strongly connected component of each cell
+    component_size: np.ndarray  # (rows, cols) size of that component
+    elevation32: np.ndarray
+    scale: float
+    image: np.ndarray  # (rows, cols, 3) uint8 shaded terrain, without markers
+
+
+class TerrainEnv(gymnasium.Env):
+    """Mario searches for the mushroom: reach a target cell on a 2.5D map at the least Cost.
+
+    ## Description
+
+    The map is a grid of elevations in metres (SPEC section 1). Each episode takes one map of
+    ``maps``, a start cell and a target cell; the agent moves to one of its 8 neighbours per step.
+    Every move is priced by the shared cost model (SPEC section 2): energy in kJ plus 3-D distance
+    in metres, the objective every planner of lopa-bench minimises, and moves steeper than
+    ``max_slope`` are impassable. A good policy reaches the target along a cheap path.
+
+    ## Action Space
+
+    ``Discrete(8)``: the action ids of :mod:`terrain.moves`, clockwise from north: 0 N, 1 NE, 2 E,
+    3 SE, 4 S, 5 SW, 6 W, 7 NW (north is row - 1).
+
+    ## Observation Space
+
+    A ``Dict``:
+
+    - ``"elevation"``: ``Box(-inf, inf, (rows, cols), float32)``, the map's elevations in metres;
+    - ``"agent"``: ``Box(0, [rows - 1, cols - 1], (2,), int64)``, the agent's cell ``(row, col)``;
+    - ``"target"``: the same kind of box, the target cell.
+
+    All maps of one environment have the same shape, so the space is fixed.
+
+    ## Rewards
+
+    With ``h = terrain.cost.cost_lower_bound(terrain, target)``, a consistent lower bound of the
+    Cost-to-go (``h(u) <= cost(u, v) + h(v)``, ``h(target) = 0``), a step from ``u`` to ``v`` earns::
+
+        r = -(cost(u, v) + shaping_gamma * h(v) - h(u)) / scale
+            - invalid_move_penalty   if the move left the map or was impassable (then v = u, cost = 0)
+            + goal_bonus             if v is the target
+            - truncation_penalty     if the step limit ends the episode elsewhere
+
+    Why: the cost term makes the return a (negative) Cost, so a higher return means a cheaper
+    path. The shaping ``gamma * h(v) - h(u)`` is potential-based (Ng, Harada and Russell, 1999), so
+    it does not change which policy is optimal, but it turns a sparse "pay now, reach later" signal
+    into a dense one: a move along an optimal path costs little, a move away from the target
+    costs a lot. As ``h`` is consistent, every step reward (before bonus) is <= 0 at
+    ``shaping_gamma = 1``: no move is ever paid for, so the agent cannot farm reward by walking in
+    circles. At ``shaping_gamma = 1`` the sum telescopes and the undiscounted return of an episode
+    is exactly::
+
+        (h(start) - h(final) - Cost(path)) / scale - invalid_move_penalty * n_invalid
+            + goal_bonus * reached - truncation_penalty * truncated_elsewhere
+
+    For an episode that reaches the target (``h(final) = 0``) without invalid moves this is
+    ``(h(start) - Cost(path)) / scale + goal_bonus``: for one query, the return is a decreasing
+    function of the path's Cost, and ``ratio = Cost / optimum`` can be read back from it.
+    ``scale`` (see :class:`RewardConfig`) makes one reward unit one flat straight move's Cost.
+
+    ## Starting State
+
+    ``reset(seed, options)`` picks the map, start and target. ``options`` may give ``"map"`` (index
+    or name), ``"start"`` and ``"goal"`` (cells ``(row, col)``). Missing ones are drawn from
+    ``self.np_random``: a uniformly random map; a start uniformly among cells that have a
+    passable move; a target uniformly among the cells reachable from the start whose Euclidean
+    distance from it is at least ``min_start_goal_cells`` cells. A given start or goal outside
+    the map, a goal equal to the start, or a goal no valid path reaches raises
+    :class:`~terrain.errors.QueryError`. Reachability uses the strongly connected components of
+    the passable-move graph (computed once per map).
+
+    ## Episode End
+
+    - Termination: the agent reaches the target.
+    - Truncation: ``max_steps`` steps (150 by default, as in the paper) without reaching it.
+
+    ## Arguments
+
+    - ``maps``: a sequence of :class:`~terrain.maps.TerrainMap` (all the same shape), or the name or
+      path of a map set (loaded with :func:`terrain.mapsets.load_map_set`).
+    - ``max_steps``: the step limit of an episode.
+    - ``cost_model``: the shared :class:`~terrain.cost.CostModel` (SPEC defaults if ``None``).
+    - ``reward``: a :class:`RewardConfig` (defaults if ``None``).
+    - ``min_start_goal_cells``: least Euclidean start-target distance, in cells, of a drawn query.
+    - ``render_mode``: ``None`` or ``"rgb_array"`` (a shaded map with the path, 4 x 4 pixels a cell).
+
+    ``info`` of every step holds ``map_index``, ``map_name``, ``moved``, ``is_success`` (at the
+    target), and this step's ``energy_kj``, ``distance_m`` and ``cost`` (0 when the agent did not
+    move) and the cumulative ``path_cost``.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        maps: Sequence[TerrainMap] | str,
+        *,
+        max_steps: int = 150,
+        cost_model: CostModel | None = None,
+        reward: RewardConfig | None = None,
+        min_start_goal_cells: float = 10,
+        render_mode: str | None = None,
+    ) -> None:
+        self.maps: list[TerrainMap] = _resolve_maps(maps)
+        if int(max_steps) != max_steps or max_steps < 1:
+            raise EnvError(f"TerrainEnv: max_steps must be a positive integer, got {max_steps!r}")
+        if not (math.isfinite(min_start_goal_cells) and min_start_goal_cells >= 0):
+            raise EnvError(f"TerrainEnv: min_start_goal_cells must be >= 0, got {min_start_goal_cells!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise EnvError(
+                f"TerrainEnv: render_mode must be None or one of {self.metadata['render_modes']}, "
+                f"got {render_mode!r}"
+            )
+        self.max_steps = int(max_steps)
+        self.cost_model = cost_model or CostModel()
+        self.reward_config = reward or RewardConfig()
+        self.min_start_goal_cells = float(min_start_goal_cells)
+        self.render_mode = render_mode
+
+        rows, cols = self.maps[0].shape
+        cell_high = np.array([rows - 1, cols - 1], dtype=np.int64)
+        self.observation_space = spaces.Dict(
+            {
+                "elevation": spaces.Box(-np.inf, np.inf, (rows, cols), np.float32),
+                "agent": spaces.Box(np.zeros(2, np.int64), cell_high, (2,), np.int64),
+                "target": spaces.Box(np.zeros(2, np.int64), cell_high, (2,), np.int64),
+            }
+        )
+        self.action_space = spaces.Discrete(N_ACTIONS)
+
+        self._caches: dict[int, _MapCache] = {}
+        self.map_index: int = -1
+        self.terrain: TerrainMap | None = None
+        self.agent: Cell = (-1, -1)
+        self.target: Cell = (-1, -1)
+        self.path: list[Cell] = []
+        self.path_cost = 0.0
+        self.steps = 0
+        self._h = np.zeros((rows, cols))
+
+    # ------------------------------------------------------------------ Gymnasium API
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = set(options) - _RESET_OPTIONS
+        if unknown:
+            raise QueryError(
+                f"reset options: unknown keys {sorted(unknown)}; known: {sorted(_RESET_OPTIONS)}"
+            )
+        self.map_index = self._pick_map(options.get("map"))
+        self.terrain = self.maps[self.map_index]
+        cache = self._cache(self.map_index)
+        start = self._given_cell(options.get("start"), "start")
+        goal = self._given_cell(options.get("goal"), "goal")
+        if start is not None and goal is not None:
+            self._check_query(cache, start, goal)
+        elif start is not None:
+            self._check_has_moves(cache, start, "start")
+            goal = self._draw_goal(cache, start, "start")
+        elif goal is not None:
+            # One strongly connected component: a start drawn from the goal's reaches the goal.
+            self._check_has_moves(cache, goal, "goal")
+            start = self._draw_goal(cache, goal, "goal")
+        else:
+            start, goal = self._draw_query(cache)
+        self.agent, self.target = start, goal
+        self.path = [start]
+        self.path_cost = 0.0
+        self.steps = 0
+        self._h = cost_lower_bound(self.terrain, goal, self.cost_model)
+        return self._observation(), self._info(0.0, 0.0, 0.0, moved=False)
+
+    def step(self, action: Any) -> tuple[dict[str, np.ndarray], SupportsFloat, bool, bool, dict[str, Any]]:
+        if self.terrain is None:
+            raise EnvError("TerrainEnv: call reset() before step()")
+        if not self.action_space.contains(action):
+            raise EnvError(f"TerrainEnv: action must be an integer in 0..{N_ACTIONS - 1}, got {action!r}")
+        a = int(action)
+        cache = self._caches[self.map_index]
+        config = self.reward_config
+        r, c = self.agent
+        moved = bool(cache.edges.passable[a, r, c])
+        if moved:
+            energy = float(cache.edges.energy[a, r, c])
+            distance = float(cache.edges.distance[a, r, c])
+            cost = float(cache.edges.cost[a, r, c])
+            nxt = (r + MOVES[a][0], c + MOVES[a][1])
+        else:
+            energy = distance = cost = 0.0
+            nxt = self.agent
+        h_now, h_next = float(self._h[self.agent]), float(self._h[nxt])
+        reward = -(cost + config.shaping_gamma * h_next - h_now) / cache.scale
+        if not moved:
+            reward -= config.invalid_move_penalty
+        self.agent = nxt
+        if moved:
+            self.path.append(nxt)
+        self.path_cost += cost
+        self.steps += 1
+        terminated = nxt == self.target
+        truncated = not terminated and self.steps >= self.max_steps
+        if terminated:
+            reward += config.goal_bonus
+        elif truncated:
+            reward -= config.truncation_penalty
+        return self._observation(), reward, terminated, truncated, self._info(energy, distance, cost, moved)
+
+    def render(self) -> np.ndarray | None:
+        """``rgb_array``: the shaded map, path red, start blue, target yellow, agent black."""
+        if self.render_mode is None:
+            gymnasium.logger.warn("TerrainEnv.render() called without a render_mode; nothing to draw")
+            return None
+        if self.terrain is None:
+            raise EnvError("TerrainEnv: call reset() before render()")
+        image = self._caches[self.map_index].image.copy()
+        cells = np.asarray(self.path, dtype=np.int64)
+        image[cells[:, 0], cells[:, 1]] = _PATH_COLOUR
+        image[self.path[0]] = _START_COLOUR
+        image[self.target] = _TARGET_COLOUR
+        image[self.agent] = _AGENT_COLOUR
+        return np.repeat(np.repeat(image, _PIXELS_PER_CELL, axis=0), _PIXELS_PER_CELL, axis=1)
+
+    # ------------------------------------------------------------------ read-only facts
+
+    @property
+    def reward_scale(self) -> float:
+        """The reward scale on the current map (see :class:`RewardConfig`)."""
+        if self.terrain is None:
+            raise EnvError("TerrainEnv: call reset() before reading reward_scale")
+        return self._caches[self.map_index].scale
+
+    # ------------------------------------------------------------------ internals
+
+    def _observation(self) -> dict[str, np.ndarray]:
+        return {
+            # A fresh writable copy: consumers such as torch.from_numpy reject read-only arrays.
+            "elevation": self._caches[self.map_index].elevation32.copy(),
+            "agent": np.array(self.agent, dtype=np.int64),
+            "target": np.array(self.target, dtype=np.int64),
+        }
+
+    def _info(self, energy: float, distance: float, cost: float, moved: bool) -> dict[str, Any]:
+        return {
+            "map_index": self.map_index,
+            "map_name": self.terrain.name if self.terrain is not None else "",
+            "moved": moved,
+            "is_success": self.agent == self.target,
+            "energy_kj": energy,
+            "distance_m": distance,
+            "cost": cost,
+            "path_cost": self.path_cost,
+        }
+
+    def _cache(self, index: int) -> _MapCache:
+        if index not in self._caches:
+            terrain = self.maps[index]
+            edges = self.cost_model.edge_costs(terrain)
+            n_comp, labels = scipy.sparse.csgraph.connected_components(
+                grid_graph(terrain, self.cost_model), directed=True, connection="strong"
+            )
+            sizes = np.bincount(labels, minlength=n_comp)
+            self._caches[index] = _MapCache(
+                edges=edges,
+                component=labels.reshape(terrain.shape),
+                component_size=sizes[labels].reshape(terrain.shape),
+                elevation32=terrain.elevation.astype(np.float32),
+                scale=self.reward_config.scale_for(terrain, self.cost_model),
+                image=_shaded_relief(terrain),
+            )
+        return self._caches[index]
+
+    def _pick_map(self, choice: Any) -> int:
+        if choice is None:
+            return int(self.np_random.integers(len(self.maps)))
+        if isinstance(choice, str):
+            for i, terrain in enumerate(self.maps):
+                if terrain.name == choice:
+                    return i
+            names = [m.name for m in self.maps][:10]
+            raise QueryError(f"reset option 'map': no map named {choice!r} (maps: {names}...)")
+        if isinstance(choice, (int, np.integer)) and not isinstance(choice, bool):
+            if 0 <= choice < len(self.maps):
+                return int(choice)
+            raise QueryError(f"reset option 'map': index {choice} outside 0..{len(self.maps) - 1}")
+        raise QueryError(f"reset option 'map' must be a map index or name, got {choice!r}")
+
+    def _given_cell(self, value: Any, what: str) -> Cell | None:
+        if value is None:
+            return None
+        try:
+            cell = np.asarray(value)
+            ok = cell.shape == (2,) and np.issubdtype(cell.dtype, np.integer)
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise QueryError(f"reset option {what!r} must be a (row, col) pair of integers, got {value!r}")
+        result = (int(cell[0]), int(cell[1]))
+        assert self.terrain is not None
+        if not self.terrain.contains(result):
+            raise QueryError(
+                f"map {self.terrain.name!r}: {what} {result} is outside the "
+                f"{self.terrain.rows}x{self.terrain.cols} map"
+            )
+        return result
+
+    def _check_has_moves(self, cache: _MapCache, cell: Cell, what: str) -> None:
+        if cache.component_size[cell] < 2:
+            assert self.terrain is not None
+            raise QueryError(
+                f"map {self.terrain.name!r}: {what} {cell} is impassable (every move out of or into it "
+                f"is steeper than {self.cost_model.max_slope_deg:g} degrees)"
+            )
+
+    def _check_query(self, cache: _MapCache, start: Cell, goal: Cell) -> None:
+        assert self.terrain is not None
+        where = f"map {self.terrain.name!r}"
+        if start == goal:
+            raise QueryError(f"{where}: start and goal are the same cell {start}")
+        self._check_has_moves(cache, goal, "goal")
+        if cache.component[start] != cache.component[goal]:
+            raise QueryError(f"{where}: goal {goal} is unreachable from start {start} (no valid path)")
+
+    def _draw_query(self, cache: _MapCache) -> tuple[Cell, Cell]:
+        candidates = np.flatnonzero(cache.component_size.ravel() >= 2)
+        assert self.terrain is not None
+        if candidates.size:
+            for _ in range(_MAX_DRAWS):
+                flat = int(candidates[self.np_random.integers(candidates.size)])
+                start = (flat // self.terrain.cols, flat % self.terrain.cols)
+                goal = self._draw_partner(cache, start)
+                if goal is not None:
+                    return start, goal
+        raise QueryError(
+            f"map {self.terrain.name!r}: found no start and goal joined by a valid path and at least "
+            f"{self.min_start_goal_cells:g} cells apart in {_MAX_DRAWS} draws"
+        )
+
+    def _draw_goal(self, cache: _MapCache, anchor: Cell, what: str) -> Cell:
+        partner = self._draw_partner(cache, anchor)
+        if partner is None:
+            assert self.terrain is not None
+            raise QueryError(
+                f"map {self.terrain.name!r}: no cell reachable from the {what} {anchor} lies at least "
+                f"{self.min_start_goal_cells:g} cells away"
+            )
+        return partner
+
+    def _draw_partner(self, cache: _MapCache, anchor: Cell) -> Cell | None:
+        """A uniformly random cell in ``anchor``'s component at least min_start_goal_cells away."""
+        rows, cols = cache.component.shape
+        far = np.hypot(np.arange(rows)[:, None] - anchor[0], np.arange(cols)[None, :] - anchor[1])
+        ok = (cache.component == cache.component[anchor]) & (far >= self.min_start_goal_cells)
+        ok[anchor] = False
+        choices = np.flatnonzero(ok.ravel())
+        if choices.size == 0:
+            return None
+        flat = int(choices[self.np_random.integers(choices.size)])
+        return (flat // cols, flat % cols)
+
+
+def _resolve_maps(maps: Sequence[TerrainMap] | str) -> list[TerrainMap]:
+    """The maps of an environment: a list as given, or every map of a named map set."""
+    if isinstance(maps, str):
+        from terrain.mapsets import load_map_set  # imported here: only map-set users need it
+
+        map_set = load_map_set(maps)
+        resolved = [map_set.load(name) for name in map_set.map_names()]
+        where = f"map set {maps!r}"
+    else:
+        resolved = list(maps)
+        where = "TerrainEnv maps"
+    if not resolved:
+        raise MapError(f"{where}: no maps to pick from")
+    for i, terrain in enumerate(resolved):
+        if not isinstance(terrain, TerrainMap):
+            raise MapError(f"{where}: item {i} is a {type(terrain).__name__}, not a TerrainMap")
+    shape = resolved[0].shape
+    for terrain in resolved[1:]:
+        if terrain.shape != shape:
+            raise MapError(
+                f"{where}: map {terrain.name or terrain.source!r} is {terrain.rows}x{terrain.cols}, "
+                f"but the first map is {shape[0]}x{shape[1]}; all maps must have one shape"
+            )
+    return resolved
+
+
+def _shaded_relief(terrain: TerrainMap) -> np.ndarray:
+    """An RGB image (rows, cols, 3) of the map: terrain colours by height, lit from the north-west.
+
+    Built with numpy alone, once per map, so that render() stays cheap.
+    """
+    z = terrain.elevation
+    span = float(z.max() - z.min())
+    height = (z - z.min()) / span if span > 0 else np.zeros_like(z)
+    colour = np.stack([np.interp(height, _RAMP_STOPS, _RAMP_COLOURS[:, k]) for k in range(3)], axis=-1)
+    exaggeration = 3.0  # paper maps rise 200 m over 10 km: without it the relief is invisible
+    d_row, d_col = np.gradient(z * exaggeration, terrain.cell_size)
+    # Surface normal in (east, north, up) = (col, -row, z); light from azimuth 315 deg, altitude 45 deg.
+    normal = np.stack([-d_col, d_row, np.ones_like(z)], axis=-1)
+    normal /= np.linalg.norm(normal, axis=-1, keepdims=True)
+    light = np.array([-0.5, 0.5, math.sqrt(0.5)])
+    shade = np.clip(normal @ light, 0.0, 1.0)
+    image = colour * (0.55 + 0.45 * shade[..., None])
+    return np.clip(image, 0, 255).astype(np.uint8)
