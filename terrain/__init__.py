@@ -15,6 +15,7 @@ from terrain.cost import (
     validate_path,
 )
 from terrain.errors import (
+    EnvError,
     InvalidPathError,
     LopaBenchError,
     ManifestError,
@@ -29,6 +30,7 @@ __all__ = [
     "Cell",
     "CostModel",
     "EdgeCosts",
+    "EnvError",
     "InvalidPathError",
     "LopaBenchError",
     "ManifestError",

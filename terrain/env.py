@@ -20,7 +20,7 @@ from gymnasium import spaces
 
 from planners.graph import grid_graph
 from terrain.cost import CostModel, EdgeCosts, cost_lower_bound
-from terrain.errors import LopaBenchError, MapError, QueryError
+from terrain.errors import EnvError, MapError, QueryError
 from terrain.maps import TerrainMap
 from terrain.moves import MOVES, N_ACTIONS, Cell
 
@@ -35,10 +35,6 @@ _PATH_COLOUR = (220, 30, 30)
 _START_COLOUR = (30, 80, 230)
 _TARGET_COLOUR = (255, 210, 0)
 _AGENT_COLOUR = (0, 0, 0)
-
-
-class EnvError(LopaBenchError, ValueError):
-    """The environment was used wrongly: a bad action, a bad configuration, a step before reset."""
 
 
 @dataclass(frozen=True)

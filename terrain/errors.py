@@ -24,3 +24,7 @@ class QueryError(LopaBenchError, ValueError):
 
 class InvalidPathError(LopaBenchError, ValueError):
     """A path fails SPEC's validator; the message says which rule it broke, and where."""
+
+
+class EnvError(LopaBenchError, ValueError):
+    """The environment was used wrongly: a bad action, a bad configuration, a step before reset."""

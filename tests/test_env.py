@@ -13,8 +13,8 @@ from gymnasium.utils.env_checker import check_env
 import terrain  # noqa: F401  (registers lopa_bench/MarioTerrain-v0)
 from planners.graph import best_moves, cost_to_go
 from terrain.cost import CostModel, cost_lower_bound, path_metrics
-from terrain.env import EnvError, RewardConfig, TerrainEnv
-from terrain.errors import MapError, QueryError
+from terrain.env import RewardConfig, TerrainEnv
+from terrain.errors import EnvError, MapError, QueryError
 from terrain.maps import TerrainMap
 from terrain.moves import MOVES, action_of
 
