@@ -1,0 +1,152 @@
+"""Tests of the sum tree and the proportional prioritized replay buffer."""
+
+import numpy as np
+import pytest
+
+from lopa.replay import PrioritizedReplayBuffer, SumTree, linear_schedule
+
+
+def filled_buffer(n: int, capacity: int | None = None, state_dim: int = 5) -> PrioritizedReplayBuffer:
+    buf = PrioritizedReplayBuffer(capacity or n, state_dim)
+    for i in range(n):
+        s = np.full(state_dim, i, dtype=np.int32)
+        buf.add(s, i % 8, float(i), s + 1, i % 3 == 0)
+    return buf
+
+
+@pytest.mark.parametrize("capacity", [1, 2, 7, 8, 100, 1000])
+def test_sum_tree_total_and_find_match_brute_force(capacity: int) -> None:
+    rng = np.random.default_rng(capacity)
+    tree = SumTree(capacity)
+    values = rng.uniform(0, 5, capacity) * (rng.random(capacity) > 0.3)  # some zero leaves
+    values[0] = 1.0
+    tree.update(np.arange(capacity), values)
+    assert tree.total == pytest.approx(values.sum())
+    cum = np.cumsum(values)
+    prefix = rng.uniform(0, values.sum(), 2000)
+    expected = np.searchsorted(cum, prefix, side="right")
+    np.testing.assert_array_equal(tree.find(prefix), expected)
+    assert (values[tree.find(prefix)] > 0).all()
+
+
+def test_sum_tree_incremental_updates_keep_exact_sums() -> None:
+    rng = np.random.default_rng(0)
+    tree = SumTree(37)
+    values = np.zeros(37)
+    for _ in range(500):
+        idx = rng.integers(0, 37, size=4)
+        vals = rng.uniform(0, 10, size=4)
+        tree.update(idx, vals)
+        for i, v in zip(idx, vals, strict=True):
+            values[i] = v
+        one = int(rng.integers(0, 37))  # the scalar fast path
+        values[one] = rng.uniform(0, 10)
+        tree.update(one, values[one])
+    np.testing.assert_allclose(tree.leaves, values)
+    assert tree.total == pytest.approx(values.sum(), rel=1e-12)
+    assert tree.find(values.sum() * 2)[0] == np.flatnonzero(values)[-1]  # beyond total: last non-zero
+
+
+def test_sum_tree_rejects_bad_values() -> None:
+    tree = SumTree(4)
+    with pytest.raises(ValueError):
+        tree.update(0, -1.0)
+    with pytest.raises(IndexError):
+        tree.update(4, 1.0)
+    with pytest.raises(ValueError):
+        SumTree(0)
+
+
+def test_sampling_frequencies_follow_priorities() -> None:
+    n, alpha = 10, 0.6
+    buf = PrioritizedReplayBuffer(n, 2, alpha=alpha)
+    for i in range(n):
+        buf.add(np.array([i, i]), 0, 0.0, np.array([i, i]), False)
+    td = np.arange(1, n + 1, dtype=float) ** 2
+    buf.update_priorities(np.arange(n), td)
+    expected_p = (td + buf.eps) ** alpha / ((td + buf.eps) ** alpha).sum()
+    rng = np.random.default_rng(42)
+    draws = 400
+    counts = np.zeros(n)
+    for _ in range(draws):
+        sample = buf.sample(64, beta=0.5, rng=rng)
+        np.testing.assert_array_equal(sample.states[:, 0], sample.indices)
+        counts += np.bincount(sample.indices, minlength=n)
+    total = draws * 64
+    chi2 = (((counts - total * expected_p) ** 2) / (total * expected_p)).sum()
+    assert chi2 < 27.9  # chi-square 99.9% quantile with 9 degrees of freedom
+    np.testing.assert_allclose(counts / total, expected_p, atol=0.01)
+
+
+def test_importance_weights_formula() -> None:
+    buf = filled_buffer(6)
+    td = np.array([0.1, 0.5, 1.0, 2.0, 3.0, 4.0])
+    buf.update_priorities(np.arange(6), td)
+    beta = 0.7
+    sample = buf.sample(32, beta=beta, rng=np.random.default_rng(1))
+    p = (td + buf.eps) ** buf.alpha
+    probs = p / p.sum()
+    w_all = (6 * probs) ** -beta
+    expected = w_all[sample.indices] / w_all.max()
+    np.testing.assert_allclose(sample.weights, expected, rtol=1e-5)
+    assert sample.weights.dtype == np.float32 and sample.weights.max() <= 1.0
+    assert sample.indices.dtype == np.int64 and sample.actions.dtype == np.int64
+    assert sample.states.dtype == np.int32 and sample.rewards.dtype == np.float32
+    assert sample.terminated.dtype == bool
+
+
+def test_stratified_sampling_covers_every_segment() -> None:
+    buf = filled_buffer(16)  # all priorities equal: segment k holds exactly slot k
+    sample = buf.sample(16, beta=0.4, rng=np.random.default_rng(3))
+    np.testing.assert_array_equal(sample.indices, np.arange(16))
+    np.testing.assert_array_equal(sample.weights, np.ones(16, dtype=np.float32))
+
+
+def test_wraparound_overwrites_oldest() -> None:
+    buf = filled_buffer(13, capacity=5)
+    assert len(buf) == 5
+    # slots hold transitions 10, 11, 12, 8, 9 (13 adds into 5 slots)
+    np.testing.assert_array_equal(buf.states[:, 0], [10, 11, 12, 8, 9])
+    np.testing.assert_array_equal(buf.next_states[:, 0], [11, 12, 13, 9, 10])
+    np.testing.assert_array_equal(buf.rewards, [10, 11, 12, 8, 9])
+    np.testing.assert_array_equal(buf.terminated, [False, False, True, False, True])
+    sample = buf.sample(200, beta=1.0, rng=np.random.default_rng(0))
+    assert set(sample.states[:, 0]) <= {8, 9, 10, 11, 12}
+
+
+def test_new_transitions_get_max_priority_and_updates_shift_sampling() -> None:
+    buf = filled_buffer(4, capacity=8)
+    np.testing.assert_allclose(buf.priorities, 1.0)
+    buf.update_priorities(np.array([0, 1, 2, 3]), np.array([1.0, 1.0, 1.0, 31.0]))
+    high = (31.0 + buf.eps) ** 0.6
+    assert buf.priorities[3] == pytest.approx(high, rel=1e-9)
+    buf.add(np.zeros(5), 0, 0.0, np.zeros(5), False)
+    assert buf.priorities[4] == pytest.approx(high, rel=1e-9)
+    sample = buf.sample(1000, beta=0.4, rng=np.random.default_rng(5))
+    share_high = np.isin(sample.indices, [3, 4]).mean()
+    low = (1.0 + buf.eps) ** 0.6
+    expected = 2 * high / (2 * high + 3 * low)
+    assert share_high == pytest.approx(expected, abs=0.01)
+
+
+def test_bad_input_is_rejected() -> None:
+    buf = PrioritizedReplayBuffer(4, 3)
+    with pytest.raises(ValueError, match="empty"):
+        buf.sample(2, 0.4, np.random.default_rng(0))
+    with pytest.raises(ValueError, match="shape"):
+        buf.add(np.zeros(2), 0, 0.0, np.zeros(3), False)
+    buf.add(np.zeros(3), 0, 0.0, np.zeros(3), False)
+    with pytest.raises(IndexError):
+        buf.update_priorities(np.array([1]), np.array([1.0]))
+    with pytest.raises(ValueError, match="finite"):
+        buf.update_priorities(np.array([0]), np.array([np.nan]))
+
+
+def test_linear_schedule() -> None:
+    beta = linear_schedule(0.4, 1.0, 100)
+    assert beta(0) == pytest.approx(0.4)
+    assert beta(50) == pytest.approx(0.7)
+    assert beta(100) == pytest.approx(1.0)
+    assert beta(1000) == pytest.approx(1.0)
+    with pytest.raises(ValueError):
+        linear_schedule(0.0, 1.0, 0)
