@@ -1,0 +1,126 @@
+"""Importers: ESRI ASCII grids and bare .npy arrays become the same TerrainMap as .npz."""
+
+import numpy as np
+import pytest
+
+from terrain.errors import MapError
+from terrain.importers import import_map, load_asc, load_npy
+from terrain.maps import save_map
+
+HEADER = "ncols 3\nnrows 2\nxllcorner 1000.0\nyllcorner 2000.0\ncellsize 30\nNODATA_value -9999\n"
+
+
+def write(tmp_path, name, text):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_asc_rows_stay_north_first(tmp_path):
+    path = write(tmp_path, "dem.asc", HEADER + "1 2 3\n4 5 6\n")
+    terrain = load_asc(path)
+    assert terrain.shape == (2, 3)
+    assert terrain.cell_size == 30.0
+    assert terrain.elevation[0].tolist() == [1.0, 2.0, 3.0]  # first (northernmost) row is row 0
+    assert terrain.elevation[1, 2] == 6.0
+    assert terrain.name == "dem"
+    assert terrain.metadata["xll"] == 1000.0 and terrain.metadata["yll"] == 2000.0
+
+
+def test_asc_header_is_case_insensitive_and_centre_keys(tmp_path):
+    text = "NCOLS 2\nNROWS 2\nXLLCENTER 0\nYLLCENTER 0\nCELLSIZE 10.5\n1.5 2.5\n3.5 4.5\n"
+    terrain = load_asc(write(tmp_path, "upper.asc", text))
+    assert terrain.cell_size == 10.5
+    assert terrain.metadata["xll_is_center"] is True
+    assert terrain.elevation.tolist() == [[1.5, 2.5], [3.5, 4.5]]
+
+
+def test_asc_values_may_wrap_lines(tmp_path):
+    terrain = load_asc(write(tmp_path, "wrapped.asc", HEADER + "1 2\n3 4 5 6\n"))
+    assert terrain.elevation.tolist() == [[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]]
+
+
+def test_asc_nodata_names_file_and_count(tmp_path):
+    path = write(tmp_path, "holes.asc", HEADER + "1 -9999 3\n-9999 5 6\n")
+    with pytest.raises(MapError, match=r"holes.asc: 2 NODATA cells"):
+        load_asc(path)
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("ncols 3\nnrows 2\n", "missing cellsize"),
+        ("ncols 3\n", "missing nrows, cellsize"),
+        ("", "missing"),
+        ("ncols three\nnrows 2\ncellsize 30\n1 2 3\n4 5 6\n", "bad ESRI ASCII header value"),
+        ("ncols 3 4\nnrows 2\ncellsize 30\n", "not 'key value'"),
+        (HEADER + "1 2 3\n4 5\n", "6 values, file has 5"),
+        (HEADER + "1 2 3\n4 5 6 7\n", "6 values, file has 7"),
+        (HEADER + "1 2 3\n4 x 6\n", "non-numeric"),
+        (HEADER.replace("cellsize 30", "cellsize 0") + "1 2 3\n4 5 6\n", "cell_size"),
+        ("ncols 3\nnrows 1\ncellsize 30\n1 2 3\n", "at least 2 x 2"),
+    ],
+)
+def test_asc_bad_input_names_the_file(tmp_path, text, message):
+    path = write(tmp_path, "bad.asc", text)
+    with pytest.raises(MapError, match=message) as info:
+        load_asc(path)
+    assert "bad.asc" in str(info.value)
+
+
+def test_asc_missing_file(tmp_path):
+    with pytest.raises(MapError, match="absent.asc"):
+        load_asc(tmp_path / "absent.asc")
+
+
+def test_npy(tmp_path):
+    path = tmp_path / "grid.npy"
+    np.save(path, np.arange(12, dtype=np.int32).reshape(3, 4))
+    terrain = load_npy(path, 25.0)
+    assert terrain.shape == (3, 4) and terrain.cell_size == 25.0
+    assert terrain.elevation.dtype == np.float64 and terrain.elevation[2, 3] == 11.0
+
+
+@pytest.mark.parametrize(
+    ("array", "message"),
+    [
+        (np.zeros(4), "2-D"),
+        (np.array([[1.0, np.nan], [0.0, 0.0]]), "NaN"),
+        (np.array([["a", "b"]]), "numeric"),
+    ],
+)
+def test_npy_bad_arrays_name_the_file(tmp_path, array, message):
+    path = tmp_path / "odd.npy"
+    np.save(path, array)
+    with pytest.raises(MapError, match=message) as info:
+        load_npy(path, 10.0)
+    assert "odd.npy" in str(info.value)
+
+
+def test_npy_not_an_array(tmp_path):
+    path = write(tmp_path, "text.npy", "hello\n")
+    with pytest.raises(MapError, match="text.npy"):
+        load_npy(path, 10.0)
+
+
+def test_import_map_dispatches_on_suffix(tmp_path, small_map):
+    npz = save_map(small_map, tmp_path / "m.npz")
+    npy = tmp_path / "m.npy"
+    np.save(npy, small_map.elevation)
+    asc = write(tmp_path, "m.ASC", HEADER + "1 2 3\n4 5 6\n")
+    assert import_map(npz) == small_map
+    assert import_map(npz, cell_size=100.0) == small_map
+    assert import_map(npy, cell_size=100.0) == small_map
+    assert import_map(asc).shape == (2, 3)
+
+
+def test_import_map_errors(tmp_path, small_map):
+    npz = save_map(small_map, tmp_path / "m.npz")
+    npy = tmp_path / "m.npy"
+    np.save(npy, small_map.elevation)
+    with pytest.raises(MapError, match="m.npy: a .npy map needs a cell size"):
+        import_map(npy)
+    with pytest.raises(MapError, match="m.npz: file says cell size 100"):
+        import_map(npz, cell_size=30.0)
+    with pytest.raises(MapError, match=r"m.tif: unknown map format '.tif'"):
+        import_map(tmp_path / "m.tif")

@@ -1,0 +1,112 @@
+"""SPEC's .npz map file and the TerrainMap checks: round trip, determinism, bad input."""
+
+import io
+import zipfile
+
+import numpy as np
+import pytest
+
+from terrain.errors import MapError
+from terrain.maps import TerrainMap, load_map, save_map
+
+
+def test_round_trip(small_map, tmp_path):
+    path = save_map(small_map, tmp_path / "small.npz")
+    loaded = load_map(path)
+    assert loaded == small_map
+    assert loaded.elevation.tobytes() == small_map.elevation.tobytes()
+    assert loaded.name == "small"
+    assert loaded.metadata == small_map.metadata
+    assert loaded.source == str(path)
+
+
+def test_save_is_byte_identical(small_map, tmp_path):
+    a = save_map(small_map, tmp_path / "a.npz").read_bytes()
+    b = save_map(small_map, tmp_path / "b.npz").read_bytes()
+    assert a == b
+
+
+def test_name_defaults_to_file_stem(tmp_path):
+    path = save_map(TerrainMap(np.zeros((2, 3)), 5.0), tmp_path / "plain.npz")
+    loaded = load_map(path)
+    assert loaded.name == "plain" and loaded.metadata == {} and loaded.cell_size == 5.0
+
+
+def test_elevation_is_read_only(small_map):
+    with pytest.raises(ValueError):
+        small_map.elevation[0, 0] = 1.0
+
+
+@pytest.mark.parametrize(
+    ("elevation", "message"),
+    [
+        (np.array([[0.0, np.nan], [0.0, 0.0]]), "NaN/inf"),
+        (np.array([[0.0, np.inf], [0.0, 0.0]]), "NaN/inf"),
+        (np.zeros(5), "2-D"),
+        (np.zeros((2, 2, 2)), "2-D"),
+        (np.zeros((1, 5)), "at least 2 x 2"),
+    ],
+)
+def test_bad_elevation(elevation, message):
+    with pytest.raises(MapError, match=message):
+        TerrainMap(elevation, 100.0, source="bad.npz")
+    with pytest.raises(MapError, match="bad.npz"):
+        TerrainMap(elevation, 100.0, source="bad.npz")
+
+
+@pytest.mark.parametrize("cell_size", [0.0, -1.0, float("nan")])
+def test_bad_cell_size(cell_size):
+    with pytest.raises(MapError, match="cell_size"):
+        TerrainMap(np.zeros((2, 2)), cell_size)
+
+
+def test_bad_elevation_in_a_file_names_the_file(tmp_path):
+    path = tmp_path / "holes.npz"
+    np.savez(path, elevation=np.array([[0.0, np.nan], [1.0, 2.0]]), cell_size=np.float64(10.0))
+    with pytest.raises(MapError, match="holes.npz.*NaN"):
+        load_map(path)
+
+
+def test_bad_cell_size_in_a_file_names_the_file(tmp_path):
+    path = tmp_path / "flat.npz"
+    np.savez(path, elevation=np.zeros((3, 3)), cell_size=np.float64(-1.0))
+    with pytest.raises(MapError, match="flat.npz.*cell_size"):
+        load_map(path)
+
+
+def test_truncated_file(small_map, tmp_path):
+    good = save_map(small_map, tmp_path / "good.npz").read_bytes()
+    path = tmp_path / "cut.npz"
+    path.write_bytes(good[: len(good) // 2])
+    with pytest.raises(MapError, match="cut.npz"):
+        load_map(path)
+
+
+def test_foreign_npz(tmp_path):
+    path = tmp_path / "foreign.npz"
+    np.savez(path, weights=np.ones(3))
+    with pytest.raises(MapError, match=r"foreign.npz.*not a lopa-bench map"):
+        load_map(path)
+
+
+def test_text_file_named_npz(tmp_path):
+    path = tmp_path / "notes.npz"
+    path.write_text("this is not a map\n")
+    with pytest.raises(MapError, match="notes.npz"):
+        load_map(path)
+
+
+def test_zip_with_a_broken_member(tmp_path):
+    path = tmp_path / "broken.npz"
+    with zipfile.ZipFile(path, "w") as zf:
+        zf.writestr("elevation.npy", b"garbage")
+        buffer = io.BytesIO()
+        np.save(buffer, np.float64(1.0))
+        zf.writestr("cell_size.npy", buffer.getvalue())
+    with pytest.raises(MapError, match="broken.npz"):
+        load_map(path)
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(MapError, match="nothing.npz"):
+        load_map(tmp_path / "nothing.npz")

@@ -1,0 +1,241 @@
+"""Map-set folders and the shipped train/val/test sets (SPEC section 3)."""
+
+import hashlib
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from planners.graph import cost_to_go
+from terrain.errors import ManifestError, QueryError
+from terrain.generator import GeneratorParams, generate_map
+from terrain.mapsets import (
+    SHIPPED_SETS_DIR,
+    MapSet,
+    Query,
+    build_shipped_sets,
+    load_map_set,
+    main,
+    shipped_sets,
+    write_map_set,
+)
+
+CASES = ["case1", "case2", "case3", "case4"]
+
+
+def distance_m(terrain, q: Query) -> float:
+    return terrain.cell_size * float(np.hypot(q.start[0] - q.goal[0], q.start[1] - q.goal[1]))
+
+
+@pytest.fixture
+def tiny_set(tmp_path):
+    """A two-map set of 10 x 10 maps with three queries, written to tmp_path/tiny."""
+    params = GeneratorParams(rows=10, cols=10)
+    maps = [generate_map(s, params, name=f"m{s}") for s in (1, 2)]
+    queries = [
+        Query("m1", "a", (0, 0), (9, 9)),
+        Query("m2", "a", (1, 2), (3, 4)),
+        Query("m1", "b", (5, 5), (0, 9)),
+    ]
+    return write_map_set(tmp_path / "tiny", maps, queries)
+
+
+def test_shipped_sets_load():
+    assert shipped_sets() == ["test", "train", "val"]
+    for name, n_maps in (("train", 50), ("val", 10), ("test", 20)):
+        map_set = load_map_set(name)
+        assert map_set.name == name and map_set.root == SHIPPED_SETS_DIR / name
+        assert len(map_set.map_names()) == n_maps
+        for map_name in map_set.map_names():
+            terrain = map_set.load(map_name)
+            assert terrain.name == map_name and terrain.shape == (100, 100) and terrain.cell_size == 100.0
+        assert map_set.load(map_set.map_names()[0]) is map_set.load(map_set.map_names()[0])  # cached
+
+
+def test_manifest_hashes_match_the_files():
+    for name in shipped_sets():
+        map_set = load_map_set(name)
+        hashes = map_set.file_hashes()
+        assert len(hashes) == len(map_set.map_names())
+        for file_name, digest in hashes.items():
+            assert hashlib.sha256((map_set.root / file_name).read_bytes()).hexdigest() == digest
+        manifest_bytes = (map_set.root / "manifest.csv").read_bytes()
+        assert map_set.manifest_sha256() == hashlib.sha256(manifest_bytes).hexdigest()
+
+
+def test_tampered_map_is_caught(tmp_path):
+    copy = shutil.copytree(SHIPPED_SETS_DIR / "val", tmp_path / "val")
+    target = copy / "val_003.npz"
+    data = bytearray(target.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    target.write_bytes(bytes(data))
+    map_set = load_map_set(copy)
+    map_set.load("val_002")  # the others are fine
+    with pytest.raises(ManifestError, match=r"val_003.npz: sha256 .* does not match"):
+        map_set.load("val_003")
+
+
+def test_held_out_maps_are_new_and_seeds_disjoint():
+    sets = {name: load_map_set(name) for name in shipped_sets()}
+    seeds = {name: {s.load(m).metadata["seed"] for m in s.map_names()} for name, s in sets.items()}
+    assert not seeds["train"] & seeds["val"] and not seeds["train"] & seeds["test"]
+    assert not seeds["val"] & seeds["test"]
+    train_maps = [sets["train"].load(m).elevation for m in sets["train"].map_names()]
+    for name in ("val", "test"):
+        for m in sets[name].map_names():
+            z = sets[name].load(m).elevation
+            assert not any(np.array_equal(z, t) for t in train_maps), m
+
+
+def test_test_queries_follow_the_recipe():
+    test = load_map_set("test")
+    cases = test.queries_for(",".join(CASES))
+    assert [q.query for q in cases] == CASES
+    assert len({q.map for q in cases}) == 4
+    for q in cases:
+        assert 7000.0 <= distance_m(test.load(q.map), q) <= 9000.0
+    for map_name in test.map_names():
+        terrain = test.load(map_name)
+        others = [q for q in test.queries if q.map == map_name and q.query not in CASES]
+        assert len(others) >= 5
+        for q in others + [c for c in cases if c.map == map_name]:
+            assert distance_m(terrain, q) >= 5000.0
+            assert np.isfinite(cost_to_go(terrain, q.goal)[q.start]), q
+
+
+@pytest.mark.parametrize("name", ["train", "val"])
+def test_train_and_val_queries(name):
+    map_set = load_map_set(name)
+    for map_name in map_set.map_names():
+        mine = [q for q in map_set.queries if q.map == map_name]
+        assert [q.query for q in mine] == ["q0", "q1", "q2", "q3", "q4"]
+        assert all(distance_m(map_set.load(map_name), q) >= 5000.0 for q in mine)
+
+
+def test_rebuild_reproduces_the_shipped_files(tmp_path):
+    build_shipped_sets(tmp_path)
+    for name in shipped_sets():
+        shipped = sorted(p.name for p in (SHIPPED_SETS_DIR / name).iterdir())
+        assert sorted(p.name for p in (tmp_path / name).iterdir()) == shipped
+        for file_name in shipped:
+            assert (tmp_path / name / file_name).read_bytes() == (
+                SHIPPED_SETS_DIR / name / file_name
+            ).read_bytes()
+
+
+def test_write_map_set_is_sorted_and_deterministic(tiny_set, tmp_path):
+    lines = (tiny_set / "queries.csv").read_text().splitlines()
+    assert lines == [
+        "map,query,start_row,start_col,goal_row,goal_col",
+        "m1,a,0,0,9,9",
+        "m1,b,5,5,0,9",
+        "m2,a,1,2,3,4",
+    ]
+    manifest = (tiny_set / "manifest.csv").read_bytes()
+    assert manifest.startswith(b"map,file,rows,cols,cell_size,sha256\nm1,m1.npz,10,10,100.0,")
+    assert b"\r" not in manifest
+    map_set = MapSet(tiny_set)
+    again = write_map_set(
+        tmp_path / "again", [map_set.load("m2"), map_set.load("m1")], list(reversed(map_set.queries))
+    )
+    assert (again / "manifest.csv").read_bytes() == manifest
+
+
+def test_load_map_set_by_path_and_name(tiny_set):
+    assert load_map_set(tiny_set).name == "tiny"
+    assert load_map_set(str(tiny_set) + "/").map_names() == ["m1", "m2"]
+    assert load_map_set("test/").name == "test"
+    with pytest.raises(ManifestError, match=r"nowhere: no such map-set folder .*shipped: test, train, val"):
+        load_map_set("nowhere")
+
+
+def test_queries_for(tiny_set):
+    map_set = load_map_set(tiny_set)
+    assert map_set.queries_for("all") == map_set.queries
+    assert [(q.map, q.query) for q in map_set.queries_for("a")] == [("m1", "a"), ("m2", "a")]
+    assert [q.query for q in map_set.queries_for(["b"])] == ["b"]
+    assert map_set.queries_for(" a , b ") == map_set.queries
+    with pytest.raises(QueryError, match=r"unknown query ids \['zz'\].*has: a, b"):
+        map_set.queries_for("a,zz")
+
+
+@pytest.mark.parametrize(
+    ("row", "message"),
+    [
+        ("m1,x,0,0,10,0", r"row 5: goal \(10, 0\) of query 'x' is outside the 10x10 map"),
+        ("m1,x,-1,0,3,3", r"row 5: start \(-1, 0\) .* outside"),
+        ("m1,x,4,4,4,4", "row 5: query 'x' has start == goal"),
+        ("m1,x,a,0,3,3", "row 5: start and goal must be integer cells"),
+        ("m9,x,0,0,3,3", "row 5: map 'm9' is not in the manifest"),
+        ("m1,a,1,1,3,3", "row 5: query id 'a' is empty or repeated"),
+    ],
+)
+def test_bad_queries_name_the_file(tiny_set, row, message):
+    path = tiny_set / "queries.csv"
+    path.write_text(path.read_text() + row + "\n")
+    with pytest.raises(QueryError, match=message) as info:
+        load_map_set(tiny_set)
+    assert str(path) in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("file_name", "text", "message"),
+    [
+        ("manifest.csv", "map,file\n", "header must be map,file,rows,cols,cell_size,sha256"),
+        ("manifest.csv", "map,file,rows,cols,cell_size,sha256\nm1,m1.npz,ten,10,100.0,ab\n", "row 2"),
+        ("manifest.csv", "map,file,rows,cols,cell_size,sha256\n", "lists no maps"),
+        ("queries.csv", "map,query\nm1,a\n", "header must be"),
+        ("queries.csv", "map,query,start_row,start_col,goal_row,goal_col\nm1,a,1\n", "row 2 has 3 fields"),
+    ],
+)
+def test_malformed_files(tiny_set, file_name, text, message):
+    (tiny_set / file_name).write_text(text)
+    with pytest.raises(ManifestError, match=message) as info:
+        load_map_set(tiny_set)
+    assert str(tiny_set / file_name) in str(info.value)
+
+
+def test_missing_files(tiny_set):
+    (tiny_set / "m2.npz").unlink()
+    with pytest.raises(ManifestError, match="m2.npz: listed in .* but missing"):
+        load_map_set(tiny_set).load("m2")
+    (tiny_set / "queries.csv").unlink()
+    with pytest.raises(ManifestError, match="queries.csv: missing"):
+        load_map_set(tiny_set)
+
+
+def test_summary_command(tiny_set, capsys):
+    assert main(["summary", str(tiny_set)]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].split() == [
+        "set",
+        "maps",
+        "size",
+        "elevation_m",
+        "queries",
+        "mean_start_goal_km",
+        "impassable_moves",
+    ]
+    assert out[1].split()[:5] == ["tiny", "2", "10x10x100m", "0.0..200.0", "3"]
+
+
+def test_cli_error_is_one_line_and_exit_2(capsys):
+    assert main(["summary", "no_such_set"]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert captured.err.count("\n") == 1 and captured.err.startswith(
+        "error: no_such_set: no such map-set folder"
+    )
+
+
+def test_cli_as_a_module_exits_2(tmp_path):
+    result = subprocess.run(
+        [sys.executable, "-m", "terrain.mapsets", "summary", str(tmp_path / "absent")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert result.returncode == 2
+    assert result.stderr.strip().startswith("error:") and len(result.stderr.strip().splitlines()) == 1
