@@ -123,9 +123,7 @@ class PathMetrics:
     steps: int
 
 
-def path_metrics(
-    terrain: TerrainMap, path: Sequence[Cell], model: CostModel | None = None
-) -> PathMetrics:
+def path_metrics(terrain: TerrainMap, path: Sequence[Cell], model: CostModel | None = None) -> PathMetrics:
     """Energy, Distance, Sum and Cost of a path, move by move.
 
     The path is not validated here beyond being inside the map: call
@@ -189,7 +187,6 @@ def validate_path(
                 f"{where}: step {i} {tuple(cells[i])} -> {tuple(cells[i + 1])} is steeper than "
                 f"{model.max_slope_deg:g} degrees"
             )
-
 
 
 def cost_lower_bound(terrain: TerrainMap, goal: Cell, model: CostModel | None = None) -> np.ndarray:
