@@ -1,0 +1,115 @@
+"""``meta.json``: what a result depends on, so anyone can tell whether two runs are comparable.
+
+It records the command line, seed and options, package versions, the git commit of the code,
+the CPU (timings mean nothing without it), and the sha256 of every map file and model file
+the run read. Package versions come from the installed distributions' metadata, so no heavy
+package (torch) is imported just to ask its version.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.metadata
+import json
+import os
+import platform
+import subprocess
+import sys
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+from bench.records import atomic_write_text
+
+PACKAGES: tuple[str, ...] = ("numpy", "scipy", "torch", "gymnasium", "ompl", "pandas", "matplotlib")
+
+
+def package_versions(packages: Iterable[str] = PACKAGES) -> dict[str, str | None]:
+    """Installed version of each package (``None`` if not installed), plus ``python``."""
+    versions: dict[str, str | None] = {"python": platform.python_version()}
+    for name in packages:
+        try:
+            versions[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            versions[name] = None
+    return versions
+
+
+def git_commit(where: str | Path | None = None) -> str | None:
+    """``git rev-parse HEAD`` of the code's checkout (with ``-dirty`` if it has local changes), or None."""
+    where = Path(where) if where else Path(__file__).resolve().parent
+    try:
+        head = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=where, capture_output=True, text=True, timeout=10, check=True
+        ).stdout.strip()
+        status = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=where,
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        ).stdout
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return head + ("-dirty" if status.strip() else "") if head else None
+
+
+def cpu_model() -> str:
+    """The CPU's model name from ``/proc/cpuinfo``, else what :mod:`platform` knows."""
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.exists():
+        for line in cpuinfo.read_text(errors="replace").splitlines():
+            if line.lower().startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return platform.processor() or platform.machine()
+
+
+def sha256_file(path: str | Path) -> str:
+    """The sha256 of a file's bytes, hex."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def build_meta(
+    *,
+    command: list[str],
+    options: dict[str, Any],
+    map_files: dict[str, str],
+    model_files: dict[str, list[str | Path]],
+    extra: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """The ``meta.json`` object. ``model_files`` maps a planner to its files, hashed here."""
+    return {
+        "command": command,
+        "options": options,
+        "seed": options.get("seed"),
+        "packages": package_versions(),
+        "git_commit": git_commit(),
+        "cpu": cpu_model(),
+        "cpu_count": os.cpu_count(),
+        "platform": platform.platform(),
+        "python_executable": sys.executable,
+        "map_files": dict(sorted(map_files.items())),
+        "model_files": {
+            planner: {str(path): sha256_file(path) for path in files}
+            for planner, files in model_files.items()
+        },
+        **(extra or {}),
+    }
+
+
+def write_meta(path: str | Path, meta: dict[str, Any]) -> Path:
+    """Write ``meta`` as indented, key-sorted JSON, atomically."""
+    return atomic_write_text(path, json.dumps(meta, indent=2, sort_keys=True, default=str) + "\n")
+
+
+def read_meta(path: str | Path) -> dict[str, Any] | None:
+    """A previous run's ``meta.json``, or None if there is none or it is unreadable."""
+    try:
+        return json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
