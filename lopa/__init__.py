@@ -1,0 +1,8 @@
+"""LOPA, "Learn Once Plan Arbitrarily": the attention-enhanced dueling DQN planner and its training.
+
+Modules: :mod:`lopa.attention` (global/local views), :mod:`lopa.network` (dual-channel Q network),
+:mod:`lopa.replay` (prioritized replay), :mod:`lopa.config` (presets ``paper`` and ``cpu``),
+:mod:`lopa.exploration` (hybrid exploration), :mod:`lopa.agent` (Double DQN), :mod:`lopa.train`
+(``python -m lopa.train``), :mod:`lopa.evaluate` (greedy rollouts on queries),
+:mod:`lopa.weights` (safetensors + JSON sidecar) and :mod:`lopa.planner` (the ``lopa`` planner).
+"""

@@ -1,0 +1,168 @@
+"""Greedy rollouts of a Q network, and their evaluation on a map set's queries.
+
+A greedy rollout starts at the start and takes, at every step, the action with the highest
+Q value among the moves that are passable and lead to a cell not yet visited. Never
+revisiting a cell rules out loops (a greedy policy that oscillates between two cells would
+otherwise run to the step limit), and it keeps the path simple. The rollout fails when every
+move is blocked (stuck) or after :func:`step_limit` moves.
+
+Many rollouts run together: each step asks the network once for all unfinished ones. The
+planner runs a batch of one; :class:`QueryEvaluator` runs a map set's queries, which is how
+training picks its best checkpoint on ``val`` (never on ``test``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from lopa.agent import MapTable, compact_states
+from planners.graph import cost_to_go
+from terrain.cost import CostModel, path_metrics, validate_path
+from terrain.errors import InvalidPathError
+from terrain.moves import MOVE_ARRAY, Cell
+
+QFunction = Callable[[MapTable, np.ndarray], np.ndarray]
+"""Compact states (B, 5) on a table -> Q values (B, 8)."""
+
+
+def step_limit(rows: int, cols: int) -> int:
+    """Most moves a rollout may take: enough for a winding path on any map size."""
+    return max(150, 4 * (rows + cols))
+
+
+@dataclass
+class Rollout:
+    """One greedy rollout: ``path`` (all cells visited, start first) and ``error`` ("" on success)."""
+
+    path: list[Cell]
+    error: str = ""
+
+    @property
+    def success(self) -> bool:
+        return not self.error
+
+
+def greedy_rollouts(
+    q_function: QFunction,
+    table: MapTable,
+    passable: Sequence[np.ndarray],
+    map_ids: Sequence[int],
+    starts: Sequence[Cell],
+    goals: Sequence[Cell],
+    max_steps: int | None = None,
+) -> list[Rollout]:
+    """Roll out the greedy loop-free policy for each (map, start, goal), batched.
+
+    ``passable[m]`` is ``CostModel.edge_costs(map m).passable``, shape (8, rows, cols).
+    """
+    n = len(map_ids)
+    rollouts = [Rollout([tuple(map(int, s))]) for s in starts]
+    visited = []
+    for m, s in zip(map_ids, starts, strict=True):
+        grid = np.zeros(table.elevations[m].shape, dtype=bool)
+        grid[s[0], s[1]] = True
+        visited.append(grid)
+    limits = [max_steps if max_steps is not None else step_limit(*table.elevations[m].shape) for m in map_ids]
+    active = [i for i in range(n) if tuple(starts[i]) != tuple(goals[i])]
+    while active:
+        agents = np.array([rollouts[i].path[-1] for i in active], dtype=np.int64)
+        states = compact_states(
+            np.asarray(map_ids)[active], agents, np.asarray(goals, dtype=np.int64).reshape(-1, 2)[active]
+        )
+        q = q_function(table, states)
+        still = []
+        for k, i in enumerate(active):
+            r, c = agents[k]
+            grid = visited[i]
+            allowed = passable[map_ids[i]][:, r, c].copy()
+            nxt = np.array([r, c]) + MOVE_ARRAY
+            for a in np.flatnonzero(allowed):
+                allowed[a] = not grid[nxt[a, 0], nxt[a, 1]]
+            if not allowed.any():
+                rollouts[
+                    i
+                ].error = f"stuck at {(int(r), int(c))}: every move is impassable or revisits a cell"
+                continue
+            a = int(np.argmax(np.where(allowed, q[k], -np.inf)))
+            cell = (int(nxt[a, 0]), int(nxt[a, 1]))
+            grid[cell] = True
+            rollouts[i].path.append(cell)
+            if cell == tuple(goals[i]):
+                continue
+            if len(rollouts[i].path) - 1 >= limits[i]:
+                rollouts[i].error = f"step limit of {limits[i]} moves reached"
+                continue
+            still.append(i)
+        active = still
+    return rollouts
+
+
+@dataclass(frozen=True)
+class EvalResult:
+    """Greedy evaluation on queries: success rate, mean Cost/optimum over successes, per-query rows."""
+
+    n_queries: int
+    success_rate: float
+    mean_ratio: float
+    rows: list[dict]
+
+    def score(self) -> tuple[float, float]:
+        """Higher is better: success first, then a low ratio (``-inf`` ratio if nothing succeeded)."""
+        return (self.success_rate, -self.mean_ratio if np.isfinite(self.mean_ratio) else -np.inf)
+
+    def summary(self) -> dict[str, float]:
+        return {"n_queries": self.n_queries, "success_rate": self.success_rate, "mean_ratio": self.mean_ratio}
+
+
+class QueryEvaluator:
+    """The first ``max_queries`` queries of a map set that have an optimum, ready to evaluate often.
+
+    Maps, passability and optima are computed once, here; :meth:`evaluate` only rolls out.
+    """
+
+    def __init__(self, map_set, max_queries: int | None = None, model: CostModel | None = None) -> None:
+        self.model = model or CostModel()
+        names = map_set.map_names()
+        self.maps = [map_set.load(name) for name in names]
+        index = {name: i for i, name in enumerate(names)}
+        self.table = MapTable.from_maps(self.maps)
+        self.passable = [self.model.edge_costs(m).passable for m in self.maps]
+        self.queries = []
+        for query in map_set.queries:
+            if max_queries is not None and len(self.queries) >= max_queries:
+                break
+            m = index[query.map]
+            start, goal = tuple(map(int, query.start)), tuple(map(int, query.goal))
+            optimum = float(cost_to_go(self.maps[m], goal, self.model)[start])
+            if np.isfinite(optimum) and optimum > 0:
+                self.queries.append((query, m, start, goal, optimum))
+
+    def evaluate(self, q_function: QFunction) -> EvalResult:
+        """Greedy rollouts of ``q_function`` on every query; each path is checked by the validator."""
+        rollouts = greedy_rollouts(
+            q_function,
+            self.table,
+            self.passable,
+            [q[1] for q in self.queries],
+            [q[2] for q in self.queries],
+            [q[3] for q in self.queries],
+        )
+        rows = []
+        for (query, m, start, goal, optimum), rollout in zip(self.queries, rollouts, strict=True):
+            row = {"map": query.map, "query": query.query, "success": rollout.success, "optimum": optimum}
+            if rollout.success:
+                try:
+                    validate_path(self.maps[m], rollout.path, start, goal, self.model)
+                except InvalidPathError as exc:
+                    rollout.error = str(exc)
+            if rollout.success:
+                cost = path_metrics(self.maps[m], rollout.path, self.model).cost
+                row.update(cost=cost, ratio=cost / optimum, steps=len(rollout.path) - 1)
+            row["success"], row["error"] = rollout.success, rollout.error
+            rows.append(row)
+        ratios = [row["ratio"] for row in rows if row["success"]]
+        success = float(np.mean([row["success"] for row in rows])) if rows else 0.0
+        return EvalResult(len(rows), success, float(np.mean(ratios)) if ratios else float("inf"), rows)

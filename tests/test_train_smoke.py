@@ -1,0 +1,98 @@
+"""A tiny end-to-end LOPA training run: checkpoint, CSV logs, curve, best weights + sidecar, resume."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from lopa.config import PRESETS, TrainConfig
+from lopa.train import Trainer, main
+from planners.graph import cost_to_go
+from terrain.generator import GeneratorParams, generate_map
+from terrain.mapsets import Query, write_map_set
+
+TINY = TrainConfig(
+    episodes=8,
+    max_steps=25,
+    n_envs=2,
+    batch_size=16,
+    target_batch_size=2,
+    batches_per_training=2,
+    learning_starts=32,
+    replay_capacity=2_000,
+    target_replay_capacity=200,
+    heuristic="expert",
+    eval_every_episodes=4,
+    eval_max_queries=2,
+    checkpoint_every_s=0.0,
+    num_threads=1,
+)
+
+
+def small_set(root, prefix, seeds):
+    params = GeneratorParams(rows=30, cols=30)
+    maps = [generate_map(seed, params, name=f"{prefix}{seed}") for seed in seeds]
+    queries = []
+    for terrain in maps:
+        to_go = cost_to_go(terrain, (25, 25))
+        start = tuple(int(x) for x in np.argwhere(np.isfinite(to_go) & (to_go > 0))[0])
+        queries.append(Query(terrain.name, "q0", start, (25, 25)))
+    return write_map_set(root, maps, queries)
+
+
+@pytest.fixture(scope="module")
+def sets(tmp_path_factory):
+    root = tmp_path_factory.mktemp("sets")
+    return small_set(root / "train", "t", [1, 2]), small_set(root / "val", "v", [3])
+
+
+def read_rows(path):
+    with path.open(newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_training_writes_everything_and_resumes(sets, tmp_path):
+    train, val = sets
+    out = tmp_path / "run"
+    progress = Trainer(TINY, str(train), str(val), out, seed=1, command="test").run()
+    assert progress.episode == TINY.episodes
+    for name in ("checkpoint.pt", "episodes.csv", "eval.csv", "curve.png", "lopa.safetensors", "lopa.json"):
+        assert (out / name).is_file(), name
+    rows = read_rows(out / "episodes.csv")
+    assert [int(r["episode"]) for r in rows] == list(range(TINY.episodes))
+    assert {r["map"] for r in rows} <= {"t1", "t2"}
+    assert all(float(r["optimum"]) > 0 for r in rows)
+    assert any(int(r["updates"]) > 0 for r in rows)
+    sidecar = json.loads((out / "lopa.json").read_text())
+    assert sidecar["config"]["episodes"] == TINY.episodes and sidecar["command"] == "test"
+    assert len(sidecar["train_manifest_sha256"]) == 64 and 0 <= sidecar["val"]["success_rate"] <= 1
+    state = torch.load(out / "checkpoint.pt", weights_only=True)
+    assert state["episode"] == TINY.episodes and state["agent"]["updates"] > 0
+
+    longer = TrainConfig(**{**TINY.to_dict(), "episodes": 12})
+    resumed = Trainer(longer, str(train), str(val), out, seed=1).run(resume=True)
+    assert resumed.episode == 12
+    assert [int(r["episode"]) for r in read_rows(out / "episodes.csv")] == list(range(12))
+    again = torch.load(out / "checkpoint.pt", weights_only=True)
+    assert again["agent"]["updates"] > state["agent"]["updates"]
+
+
+def test_cli_reports_a_bad_map_set(tmp_path, capsys):
+    assert main(["--maps", str(tmp_path / "nowhere"), "--val", "val", "--out", str(tmp_path / "o")]) == 2
+    assert "nowhere" in capsys.readouterr().err
+
+
+def test_presets_follow_table_ii():
+    paper = PRESETS["paper"]
+    assert (paper.learning_rate, paper.gamma, paper.replay_capacity, paper.batch_size) == (
+        5e-4,
+        0.99,
+        50_000,
+        128,
+    )
+    assert (paper.episodes, paper.batches_per_training, paper.target_batch_size, paper.max_steps) == (
+        50_000, 20, 10, 150,
+    )  # fmt: skip
+    assert paper.heuristic == "greedy" and PRESETS["cpu"].heuristic == "expert"
