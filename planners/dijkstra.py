@@ -1,0 +1,50 @@
+"""``dijkstra``: the exact optimum of a query over the 8-connected graph (the reference).
+
+scipy's compiled Dijkstra runs from the start over :func:`planners.graph.grid_graph`
+(scipy has no single-target early exit, so it settles every reachable cell: a few
+milliseconds on 100x100 maps). The path is read off the predecessor array. ``expanded`` is
+the number of cells given a finite distance, i.e. the cells reachable from the start, and
+``extras["optimum"]`` is the exact optimal Cost.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse.csgraph
+
+from planners.base import Planner, PlanOptions, PlanResult
+from planners.graph import grid_graph
+from planners.registry import register_planner
+from planners.search import check_query, isolation_error
+from terrain.maps import TerrainMap
+from terrain.moves import Cell
+
+
+@register_planner("dijkstra")
+class DijkstraPlanner(Planner):
+    """Exact shortest path under the shared Cost, via ``scipy.sparse.csgraph.dijkstra``."""
+
+    def plan(self, terrain: TerrainMap, start: Cell, goal: Cell, options: PlanOptions) -> PlanResult:
+        check_query(terrain, start, goal)
+        model = options.cost_model
+        isolated = isolation_error(model.edge_costs(terrain).passable, start, goal, model.max_slope_deg)
+        if isolated:
+            return PlanResult(path=None, expanded=0, error=isolated)
+        cols = terrain.shape[1]
+        graph = grid_graph(terrain, model)
+        source, target = start[0] * cols + start[1], goal[0] * cols + goal[1]
+        dist, pred = scipy.sparse.csgraph.dijkstra(
+            graph, directed=True, indices=source, return_predecessors=True
+        )
+        reached = int(np.isfinite(dist).sum())
+        if not np.isfinite(dist[target]):
+            return PlanResult(
+                path=None,
+                expanded=reached,
+                error=f"no path: goal unreachable, not among the {reached} cells reachable from start",
+            )
+        nodes = [target]
+        while nodes[-1] != source:
+            nodes.append(int(pred[nodes[-1]]))
+        path = [(node // cols, node % cols) for node in reversed(nodes)]
+        return PlanResult(path=path, expanded=reached, extras={"optimum": float(dist[target])})

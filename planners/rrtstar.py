@@ -1,0 +1,58 @@
+"""``rrtstar``: OMPL's RRT* with the shared Cost as its optimization objective.
+
+Same state space, peak/valley filter, motion check, seeding and path conversion as
+:mod:`planners.rrt`. The objective is a custom ``ob.OptimizationObjective`` whose
+``motionCost`` is the exact shared-model Cost of the segment's grid walk (the same walk the
+final path is made of), so RRT* minimises precisely the Cost the harness scores, up to
+the loops that the conversion cuts out (which only lower it). ``stateCost`` is zero.
+``motionCostHeuristic`` is the 3-D distance lower bound (horizontal distance in metres),
+admissible because every move costs at least its 3-D length.
+
+RRT* keeps improving after its first solution, so it always runs its full iteration
+budget (``max_iterations``, default 1000): that budget, not the clock, decides the tree,
+so a seeded run repeats exactly.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ompl import base as ob
+from ompl import geometric as og
+
+from planners.registry import register_planner
+from planners.rrt import GridSegments, RRTPlanner, state_cell
+
+
+class GridCostObjective(ob.OptimizationObjective):
+    """The shared Cost of a segment's grid walk (``inf`` if it has no valid walk)."""
+
+    def __init__(self, si: ob.SpaceInformation, segments: GridSegments, cell_size: float) -> None:
+        super().__init__(si)
+        self._segments = segments
+        self._cell_size = cell_size
+
+    def stateCost(self, state: ob.State) -> ob.Cost:  # noqa: N802 (OMPL's name)
+        return ob.Cost(0.0)
+
+    def motionCost(self, s1: ob.State, s2: ob.State) -> ob.Cost:  # noqa: N802 (OMPL's name)
+        return ob.Cost(self._segments.walk(state_cell(s1), state_cell(s2))[1])
+
+    def motionCostHeuristic(self, s1: ob.State, s2: ob.State) -> ob.Cost:  # noqa: N802 (OMPL's name)
+        return ob.Cost(self._cell_size * math.hypot(s1[0] - s2[0], s1[1] - s2[1]))
+
+
+@register_planner("rrtstar")
+class RRTStarPlanner(RRTPlanner):
+    """OMPL RRT* minimising the shared Cost, run for a fixed iteration budget."""
+
+    def __init__(self, max_iterations: int = 1000, **kwargs: float) -> None:
+        super().__init__(max_iterations=max_iterations, **kwargs)
+
+    def make_planner(self, si: ob.SpaceInformation) -> ob.Planner:
+        return og.RRTstar(si)
+
+    def objective(
+        self, si: ob.SpaceInformation, segments: GridSegments, cell_size: float
+    ) -> ob.OptimizationObjective:
+        return GridCostObjective(si, segments, cell_size)

@@ -1,0 +1,106 @@
+"""OMPL RRT / RRT*: exact repeatability under a seed, grid conversion of segments, tree extras."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.ndimage
+from hypothesis import given
+from hypothesis import strategies as st
+
+from planners import PlanOptions, get_planner
+from planners.rrt import GridSegments, allowed_cells, join_walks, line_cells
+from terrain.cost import CostModel, path_metrics, validate_path
+from terrain.maps import TerrainMap
+
+
+def rough_map(seed: int, size: int = 30) -> TerrainMap:
+    """Smooth hills (0..200 m) plus rough detail on 100 m cells."""
+    rng = np.random.default_rng(seed)
+    hills = scipy.ndimage.gaussian_filter(rng.normal(size=(size, size)), 3.0)
+    detail = scipy.ndimage.gaussian_filter(rng.normal(size=(size, size)), 1.0)
+    z = 200.0 * (hills - hills.min()) / np.ptp(hills) + 40.0 * detail / np.abs(detail).max()
+    return TerrainMap(z, 100.0, name=f"rough{seed}")
+
+
+TERRAIN = rough_map(5)
+START, GOAL = (2, 3), (27, 26)
+
+cells = st.tuples(st.integers(-20, 20), st.integers(-20, 20))
+
+
+@given(a=cells, b=cells)
+def test_line_cells_is_an_8_connected_walk_between_the_end_points(a, b):
+    line = line_cells(a, b)
+    assert line[0] == a and line[-1] == b
+    assert len(line) == max(abs(b[0] - a[0]), abs(b[1] - a[1])) + 1
+    steps = np.abs(np.diff(np.array(line).reshape(-1, 2), axis=0))
+    assert (steps.max(axis=1, initial=1) == 1).all()
+
+
+def test_join_walks_drops_repeats_and_cuts_loops():
+    walks = [[(0, 0), (0, 1), (1, 2)], [(1, 2), (1, 1), (0, 1)], [(0, 1), (0, 2)]]
+    assert join_walks(walks) == [(0, 0), (0, 1), (0, 2)]
+
+
+def test_impassable_diagonal_is_split_into_two_straight_steps():
+    # the diagonal climbs 100 m over 141 m (35 deg), each straight half 50 m over 100 m (27 deg)
+    terrain = TerrainMap(np.array([[0.0, 50.0], [50.0, 100.0]]), 100.0)
+    edges = CostModel().edge_costs(terrain)
+    walk, cost = GridSegments(edges, np.ones((2, 2), bool)).walk((0, 0), (1, 1))
+    assert walk is not None and len(walk) == 3 and walk[1] in {(0, 1), (1, 0)}
+    validate_path(terrain, walk, (0, 0), (1, 1))
+    assert cost == pytest.approx(path_metrics(terrain, walk).cost)
+    blocked = np.ones((2, 2), bool)
+    blocked[0, 1] = blocked[1, 0] = False
+    assert GridSegments(edges, blocked).walk((0, 0), (1, 1)) == (None, np.inf)
+
+
+def test_segment_cost_is_the_shared_cost_of_its_walk():
+    segments = GridSegments(CostModel().edge_costs(TERRAIN), np.ones(TERRAIN.shape, bool))
+    walk, cost = segments.walk((3, 4), (11, 9))
+    validate_path(TERRAIN, walk, (3, 4), (11, 9))
+    assert cost == pytest.approx(path_metrics(TERRAIN, walk).cost, rel=1e-12)
+
+
+def test_filter_rejects_peaks_and_valleys_but_keeps_start_and_goal():
+    z = TERRAIN.elevation.copy()
+    z[10, 10] += 150.0
+    z[20, 5] -= 150.0
+    allowed = allowed_cells(TerrainMap(z, 100.0), START, GOAL, 0.05, 1.5, 0.25)
+    assert not allowed[10, 10] and not allowed[20, 5]
+    assert allowed[START] and allowed[GOAL] and allowed.mean() > 0.5
+
+
+@pytest.mark.parametrize("name", ["rrt", "rrtstar"])
+def test_seeded_run_repeats_exactly(name):
+    first = get_planner(name).run(TERRAIN, START, GOAL, PlanOptions(seed=11))
+    other = get_planner(name).run(TERRAIN, START, GOAL, PlanOptions(seed=12))
+    again = get_planner(name).run(TERRAIN, START, GOAL, PlanOptions(seed=11))
+    assert first.path is not None, first.error
+    validate_path(TERRAIN, first.path, START, GOAL)
+    assert again.path == first.path and again.expanded == first.expanded
+    np.testing.assert_array_equal(again.extras["tree"], first.extras["tree"])
+    assert not np.array_equal(other.extras["tree"], first.extras["tree"])
+
+
+def test_tree_extras_are_the_tree_edges():
+    result = get_planner("rrt").run(TERRAIN, START, GOAL, PlanOptions(seed=1))
+    tree = result.extras["tree"]
+    assert tree.shape == (result.expanded - 1, 2, 2)
+    assert (tree >= 0).all() and (tree <= TERRAIN.rows - 1).all()
+    assert any(tuple(edge[0]) == START for edge in tree)
+
+
+def test_rrtstar_improves_on_rrt_on_average():
+    rrt = rrtstar = 0.0
+    for seed in range(3):
+        options = PlanOptions(seed=seed)
+        rrt += path_metrics(TERRAIN, get_planner("rrt").run(TERRAIN, START, GOAL, options).path).cost
+        rrtstar += path_metrics(TERRAIN, get_planner("rrtstar").run(TERRAIN, START, GOAL, options).path).cost
+    assert rrtstar < rrt
+
+
+def test_time_limit_is_a_safety_net():
+    result = get_planner("rrtstar").run(TERRAIN, START, GOAL, PlanOptions(time_limit=0.0))
+    assert result.path is None and result.error.startswith("time limit 0 s exceeded")
