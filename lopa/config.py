@@ -14,9 +14,9 @@ Two presets:
 ``"cpu"``
     What trains a good agent in about 75 minutes on 2 shared CPU cores. The levers are
     the ones that change cost, not the method: vectorized environments (one forward pass
-    serves ``n_envs`` agents), fewer but full-size updates per episode (4 instead of 20:
-    measured ~4.6 updates/s and ~600 environment steps/s on the shared cores, so 4 500
-    episodes take about 75 minutes), and the
+    serves ``n_envs`` agents), fewer but full-size updates per episode (3 instead of 20:
+    measured 1.7-4.6 updates/s of batch 128 and ~600 environment steps/s, depending on
+    what else runs on the 2 shared cores, so 2 200 episodes take about 75 minutes), and the
     expert-guided heuristic (the exact planner's next move instead of the greedy move
     toward the target), which shows the agent optimal transitions from the start.
 
@@ -149,9 +149,9 @@ class TrainConfig:
 PRESETS: dict[str, TrainConfig] = {
     "paper": TrainConfig(),
     "cpu": TrainConfig(
-        episodes=4_500,
+        episodes=2_200,
         n_envs=16,
-        batches_per_training=4,
+        batches_per_training=3,
         train_every_episodes=1,
         learning_starts=2_000,
         target_update_interval=250,
@@ -162,8 +162,8 @@ PRESETS: dict[str, TrainConfig] = {
         p_random_end=0.02,
         p_heuristic_end=0.03,
         p_network_end=0.95,
-        anneal_fraction=0.6,
-        eval_every_episodes=250,
+        anneal_fraction=0.5,
+        eval_every_episodes=200,
         eval_max_queries=60,
         checkpoint_every_s=240.0,
         num_threads=2,
