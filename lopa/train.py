@@ -447,6 +447,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--config", default="cpu", help="preset: paper or cpu")
     parser.add_argument("--out", required=True, help="output folder")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--agent", default="lopa", choices=("lopa", "dqn", "ldqn"), help="agent to train (default lopa)"
+    )
     parser.add_argument("--episodes", type=int, help="override the preset's episode count")
     parser.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", help="override a config field"
@@ -467,7 +470,10 @@ def main(argv: list[str] | None = None) -> int:
         config = get_config(args.config).with_overrides(overrides)
         reproduce = [a for a in argv if a != "--resume"]
         command = shlex.join(["python", "-m", "lopa.train", *reproduce])
-        trainer = Trainer(config, args.maps, args.val, args.out, seed=args.seed, command=command)
+        from lopa.baselines import agent_spec
+
+        spec = agent_spec(args.agent)
+        trainer = Trainer(config, args.maps, args.val, args.out, seed=args.seed, spec=spec, command=command)
         progress = trainer.run(resume=args.resume)
     except LopaBenchError as exc:
         print(f"error: {exc}", file=sys.stderr)
