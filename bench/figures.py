@@ -69,30 +69,23 @@ def planner_colours(planners: list[str]) -> dict[str, tuple]:
 
 
 def _hillshade(ax: plt.Axes, terrain: TerrainMap, colour: bool = True) -> None:
-    """The map as a hillshade (coloured by elevation, or light grey under search areas) with contours."""
+    """The map under paths: a coloured hillshade with contour lines, or (``colour=False``, under
+    search areas) flat grey elevation bands, which keep a many-panel PNG far under 1 MB."""
     z = terrain.elevation
     extent = (-0.5, terrain.cols - 0.5, terrain.rows - 0.5, -0.5)
-    light = LightSource(azdeg=315, altdeg=45)
+    grid = (np.arange(terrain.cols), np.arange(terrain.rows), z)
     if colour:
-        shade = light.shade(
+        shade = LightSource(azdeg=315, altdeg=45).shade(
             z, cmap=plt.get_cmap("gist_earth"), vert_exag=5, dx=terrain.cell_size, dy=terrain.cell_size,
             blend_mode="soft",
         )  # fmt: skip
         ax.imshow(shade, extent=extent, interpolation="bilinear")
+        if np.ptp(z) > 0:
+            ax.contour(
+                *grid, levels=np.linspace(z.min(), z.max(), 12)[1:-1], colors="k", linewidths=0.4, alpha=0.5
+            )
     else:
-        shade = light.hillshade(z, vert_exag=5, dx=terrain.cell_size, dy=terrain.cell_size)
-        ax.imshow(0.55 + 0.45 * shade, cmap="gray", vmin=0, vmax=1, extent=extent, interpolation="bilinear")
-    levels = np.linspace(z.min(), z.max(), 12)[1:-1] if np.ptp(z) > 0 else None
-    if levels is not None:
-        ax.contour(
-            np.arange(terrain.cols),
-            np.arange(terrain.rows),
-            z,
-            levels=levels,
-            colors="k",
-            linewidths=0.4,
-            alpha=0.5,
-        )
+        ax.contourf(*grid, levels=10, cmap="Greys", alpha=0.35)
     ax.set_xlim(extent[0], extent[1])
     ax.set_ylim(extent[2], extent[3])
     ax.set_xlabel("col")
@@ -155,7 +148,7 @@ def draw_search(
     shown = [name for name, data in extras.items() if "expanded_cells" in data or "tree" in data]
     if not shown:
         return None
-    ncols = min(len(shown), 3)
+    ncols = min(len(shown), 2)
     nrows = -(-len(shown) // ncols)
     fig, axes = plt.subplots(nrows, ncols, figsize=(4.6 * ncols, 4.6 * nrows), squeeze=False)
     for ax in axes.flat[len(shown) :]:
@@ -177,7 +170,7 @@ def draw_search(
         if "tree" in data and len(data["tree"]):
             # (row, col) -> (x, y) = (col, row)
             edges = np.asarray(data["tree"], dtype=float).reshape(-1, 2, 2)[:, :, ::-1]
-            ax.add_collection(LineCollection(edges, colors=[colours[name]], linewidths=0.4, alpha=0.6))
+            ax.add_collection(LineCollection(edges, colors=[colours[name]], linewidths=0.6, alpha=0.7))
             what.append(f"{len(edges)} tree edges")
         if name in paths:
             ax.plot(paths[name][:, 1], paths[name][:, 0], color="k", linewidth=1.5)

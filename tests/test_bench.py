@@ -394,3 +394,14 @@ def test_store_round_trips_rows(tmp_path):
     again = RunStore(tmp_path)
     assert again.rows[row.key] == row
     assert again.rows["m", "q", "bad", 0].error == "why, with a comma"
+
+
+@pytest.mark.slow
+def test_dask_scheduler_gives_the_same_paths_as_serial(map_set, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    serial = run_benchmark(config(map_set, tmp_path / "serial", ("dijkstra", "astar")))
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster:
+        on_dask = config(map_set, tmp_path / "dask", ("dijkstra", "astar"), workers=2)
+        on_dask = BenchConfig(**{**on_dask.__dict__, "scheduler": cluster.scheduler_address})
+        clustered = run_benchmark(on_dask)
+    assert read_paths(serial) == read_paths(clustered)
