@@ -1,0 +1,318 @@
+"""The paper's three experiments: ``python -m bench.experiments exp1|exp2|exp3 ...``.
+
+``exp1`` (Fig. 4, convergence)
+    Trains LOPA and the whole-map dueling DQN multi-task on ONE generated map (default 50 x 50,
+    seed ``EXP1_MAP_SEED``, disjoint from the shipped sets' seeds), ``--max-steps`` per episode,
+    one run per (method, seed) with the same :class:`lopa.train.Trainer`, config preset,
+    replay and exploration. Every run lives in ``OUT/runs/<method>_seed<k>/`` (its
+    ``episodes.csv``, ``eval.csv``, checkpoint and best weights); a rerun resumes each run from
+    its checkpoint. ``OUT/episodes.csv`` gathers all runs' per-episode rows and
+    ``OUT/fig4_training.png`` draws reward, steps and failed episodes per window. The map
+    (with 20 random queries that the trainer's periodic greedy evaluation uses) is written to
+    ``OUT/map/`` as a map set: in this experiment the training map is the evaluation map.
+
+``exp2`` (Figs. 5-8, globality)
+    :func:`bench.run.run_benchmark` on the test set with ``lopa,ldqn,dijkstra``: its
+    ``figures/paths_case*.png`` (3-D and 2-D paths) and ``profile_case*.png`` (energy and
+    length along the path) are the paper's Figs. 5-8. ``OUT/exp2_table.csv`` / ``.md``: per
+    planner, success and ratio to the optimum over all test queries, and over the queries
+    that every planner solved (a like-for-like comparison).
+
+``exp3`` (Tables III-VI)
+    :func:`bench.run.run_benchmark` on the test set with ``lopa,astar,h3dm,rrt``.
+
+A learned planner whose weights are missing is left out of exp2/exp3 with a warning on stderr
+and a note in ``OUT/experiment.json`` (e.g. LOPA before its training run has finished): the
+other planners still run, and a rerun once the weights exist adds the missing rows.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from bench.exp_figures import draw_training_curves, save_png
+from bench.records import atomic_write_text, csv_text
+from bench.run import BenchConfig, run_benchmark
+from bench.tables import display_name
+from terrain.errors import LopaBenchError
+from terrain.generator import GeneratorParams, generate_map
+from terrain.maps import TerrainMap
+from terrain.mapsets import sample_query, write_map_set
+
+EXP1_MAP_SEED = 5050
+"""Seed of experiment 1's map; the shipped sets use 1000-1049, 2000-2009 and 3000-3019."""
+EXP1_QUERIES = 20
+EXP1_METHODS = ("lopa", "dqn")
+EXP2_PLANNERS = ("lopa", "ldqn", "dijkstra")
+EXP3_PLANNERS = ("lopa", "astar", "h3dm", "rrt")
+LEARNED = ("lopa", "dqn", "ldqn")
+
+
+class ExperimentError(LopaBenchError):
+    """A bad experiment option."""
+
+
+# ---------------------------------------------------------------------------------------- exp1
+
+
+def experiment1_map(size: int, seed: int = EXP1_MAP_SEED) -> TerrainMap:
+    """Experiment 1's single ``size`` x ``size`` map of paper-style 100 m cells."""
+    return generate_map(seed, GeneratorParams(rows=size, cols=size), name=f"exp1_{size}x{size}_s{seed}")
+
+
+def write_experiment1_map(folder: Path, size: int, seed: int, n_queries: int = EXP1_QUERIES) -> Path:
+    """Write the map and ``n_queries`` seeded random queries (at least a third of the side apart)."""
+    terrain = experiment1_map(size, seed)
+    rng = np.random.default_rng([seed, 1])
+    taken: set = set()
+    min_m = terrain.cell_size * size / 3
+    queries = [sample_query(terrain, f"q{k}", rng, min_m, taken=taken) for k in range(n_queries)]
+    return write_map_set(folder, [terrain], queries)
+
+
+def _spec(method: str, map_size: int):
+    from lopa.baselines import agent_spec
+
+    return agent_spec(method, map_size=map_size) if method == "dqn" else agent_spec(method)
+
+
+def run_experiment1(
+    out: Path,
+    episodes: int,
+    seeds: Sequence[int],
+    methods: Sequence[str] = EXP1_METHODS,
+    map_size: int = 50,
+    map_seed: int = EXP1_MAP_SEED,
+    max_steps: int = 150,
+    preset: str = "cpu",
+    overrides: dict[str, str] | None = None,
+    window: int | None = None,
+    note: str = "",
+    command: str = "",
+) -> Path:
+    """Train (or resume) every (method, seed) run, then write ``episodes.csv`` and Fig. 4; returns the PNG."""
+    from lopa.config import get_config
+    from lopa.train import Trainer
+
+    unknown = [m for m in methods if m not in LEARNED]
+    if unknown or not methods:
+        raise ExperimentError(f"exp1: --methods must name learned agents of {LEARNED}, got {list(methods)}")
+    out.mkdir(parents=True, exist_ok=True)
+    map_dir = write_experiment1_map(out / "map", map_size, map_seed)
+    settings = {"episodes": str(episodes), "max_steps": str(max_steps), "eval_max_queries": str(EXP1_QUERIES)}
+    config = get_config(preset).with_overrides({**settings, **(overrides or {})})
+    for seed in seeds:
+        for method in methods:
+            run_dir = out / "runs" / f"{method}_seed{seed}"
+            trainer = Trainer(
+                config, str(map_dir), str(map_dir), run_dir, seed=seed, spec=_spec(method, map_size),
+                command=command,
+            )  # fmt: skip
+            trainer.run(resume=True)
+    logs = collect_experiment1_logs(out, methods, seeds)
+    frames = [frame.assign(method=m, seed=s) for m, by_seed in logs.items() for s, frame in by_seed.items()]
+    atomic_write_text(out / "episodes.csv", pd.concat(frames).to_csv(index=False))
+    window = window or max(1, episodes // 50)
+    seed_list = ",".join(map(str, seeds))
+    title = (
+        f"Experiment 1: one {map_size}x{map_size} map, {episodes} episodes x seeds {seed_list}, "
+        f"<= {config.max_steps} steps, preset {preset!r}; window {window} episodes"
+    )
+    if note:
+        title += f"\n{note}"
+    fig = draw_training_curves(logs, window, title, max_steps=config.max_steps)
+    return save_png(fig, out / "fig4_training.png")
+
+
+def collect_experiment1_logs(
+    out: Path, methods: Sequence[str], seeds: Sequence[int]
+) -> dict[str, dict[int, pd.DataFrame]]:
+    """Each run's ``episodes.csv`` as ``logs[method][seed]``; ExperimentError naming a missing file."""
+    logs: dict[str, dict[int, pd.DataFrame]] = {}
+    for method in methods:
+        logs[method] = {}
+        for seed in seeds:
+            path = out / "runs" / f"{method}_seed{seed}" / "episodes.csv"
+            if not path.is_file():
+                raise ExperimentError(f"{path}: no episode log (the run did not start)")
+            logs[method][seed] = pd.read_csv(path)
+    return logs
+
+
+# ----------------------------------------------------------------------------------- exp2/exp3
+
+
+def usable_planners(planners: Sequence[str]) -> tuple[list[str], dict[str, str]]:
+    """The planners that can be built, and ``{name: reason}`` for learned ones that cannot.
+
+    Only learned planners (missing or unreadable weights) are dropped; any other failure is an
+    error, since the benchmark would stop on it anyway.
+    """
+    from planners.base import PlannerError
+    from planners.registry import get_planner
+
+    usable, missing = [], {}
+    for name in planners:
+        try:
+            get_planner(name)
+        except PlannerError as exc:
+            if name not in LEARNED:
+                raise
+            missing[name] = " ".join(str(exc).split())
+            continue
+        usable.append(name)
+    return usable, missing
+
+
+def run_bench_experiment(
+    name: str,
+    maps: str,
+    planners: Sequence[str],
+    out: Path,
+    queries: str = "all",
+    workers: int = 1,
+    seed: int = 0,
+    progress: bool = True,
+    command: Sequence[str] = (),
+) -> tuple[Path, dict[str, str]]:
+    """bench.run with the planners that are available; returns the folder and the left-out ones."""
+    usable, missing = usable_planners(planners)
+    for planner, reason in missing.items():
+        print(f"warning: {name}: planner {planner} left out: {reason}", file=sys.stderr)
+    if not usable:
+        raise ExperimentError(f"{name}: none of the planners {list(planners)} is available")
+    out.mkdir(parents=True, exist_ok=True)
+    record = {"experiment": name, "requested": list(planners), "run": usable, "left_out": missing,
+              "maps": maps, "command": shlex.join(command)}  # fmt: skip
+    atomic_write_text(out / "experiment.json", json.dumps(record, indent=2) + "\n")
+    config = BenchConfig(maps=maps, planners=tuple(usable), queries=queries, out=out, seed=seed,
+                         workers=workers, progress=progress, command=tuple(command))  # fmt: skip
+    return run_benchmark(config), missing
+
+
+def globality_table(runs: pd.DataFrame, planners: Sequence[str]) -> pd.DataFrame:
+    """Per planner: queries, success rate and Cost/optimum, over all and over commonly solved queries."""
+    runs = runs[runs["repeat"] == 0].copy()
+    runs["success"] = runs["success"].astype(str).str.lower() == "true"
+    solved = runs[runs["success"]].groupby(["map", "query"])["planner"].nunique()
+    present = [p for p in planners if p in set(runs["planner"])]
+    common = set(solved[solved == len(present)].index)
+    rows = []
+    for planner in present:
+        mine = runs[runs["planner"] == planner]
+        ok = mine[mine["success"]]
+        in_common = np.array([key in common for key in zip(ok["map"], ok["query"], strict=True)], dtype=bool)
+        shared = ok[in_common]
+        ratio = ok["ratio"].astype(float)
+        rows.append(
+            {
+                "Method": display_name(planner),
+                "Queries": len(mine),
+                "Success rate": len(ok) / len(mine) if len(mine) else float("nan"),
+                "Mean ratio": ratio.mean(),
+                "Median ratio": ratio.median(),
+                "Max ratio": ratio.max(),
+                "Common queries": len(shared),
+                "Mean ratio (common)": shared["ratio"].astype(float).mean(),
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def write_globality_table(out: Path, planners: Sequence[str]) -> list[Path]:
+    """``OUT/exp2_table.csv`` and ``.md`` from ``OUT/runs.csv``."""
+    table = globality_table(pd.read_csv(out / "runs.csv"), planners)
+
+    def cell(value: object) -> str:
+        return f"{value:.3f}" if isinstance(value, float) and np.isfinite(value) else str(value)
+
+    csv_path = atomic_write_text(out / "exp2_table.csv", csv_text(list(table.columns), table.values.tolist()))
+    lines = ["| " + " | ".join(table.columns) + " |", "|" + "---|" * len(table.columns)]
+    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in table.itertuples(index=False)]
+    md_path = atomic_write_text(out / "exp2_table.md", "\n".join(lines) + "\n")
+    return [csv_path, md_path]
+
+
+# ----------------------------------------------------------------------------------- the CLI
+
+
+def _ints(text: str) -> list[int]:
+    try:
+        return [int(x) for x in text.split(",") if x.strip()]
+    except ValueError as exc:
+        raise ExperimentError(f"--seeds takes comma-separated integers, got {text!r}") from exc
+
+
+def _names(text: str) -> list[str]:
+    return [x.strip() for x in text.split(",") if x.strip()]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m bench.experiments", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="experiment", required=True)
+    exp1 = sub.add_parser("exp1", help="Fig. 4: LOPA vs dueling-DQN training on one map")
+    exp1.add_argument("--episodes", type=int, default=5000)
+    exp1.add_argument("--seeds", default="0,1,2", help="comma-separated training seeds")
+    exp1.add_argument("--out", type=Path, default=Path("results/exp1"))
+    exp1.add_argument("--methods", default=",".join(EXP1_METHODS), help="learned agents to train")
+    exp1.add_argument("--map-size", type=int, default=50)
+    exp1.add_argument("--map-seed", type=int, default=EXP1_MAP_SEED)
+    exp1.add_argument("--max-steps", type=int, default=150, help="step limit of an episode")
+    exp1.add_argument("--config", default="cpu", help="training preset: cpu or paper")
+    exp1.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="config override")
+    exp1.add_argument("--window", type=int, default=None, help="episodes per window (default episodes/50)")
+    exp1.add_argument("--note", default="", help="a line added to the figure's title")
+    for name, planners, help_text in (
+        ("exp2", EXP2_PLANNERS, "Figs. 5-8 and globality table: LOPA vs LDQN"),
+        ("exp3", EXP3_PLANNERS, "Tables III-VI: LOPA vs A*, H3DM, RRT"),
+    ):
+        p = sub.add_parser(name, help=help_text)
+        p.add_argument("--maps", default="test", help="map set (default: the held-out test set)")
+        p.add_argument("--planners", default=",".join(planners))
+        p.add_argument("--queries", default="all")
+        p.add_argument("--out", type=Path, default=Path(f"results/{name}"))
+        p.add_argument("--workers", type=int, default=1)
+        p.add_argument("--seed", type=int, default=0)
+        p.add_argument("--no-progress", action="store_true")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """The command line; bad input prints one ``error: ...`` line and returns 2."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser().parse_args(argv)
+    command = ["python", "-m", "bench.experiments", *argv]
+    try:
+        if args.experiment == "exp1":
+            if any("=" not in item for item in args.set):
+                raise ExperimentError(f"--set takes KEY=VALUE, got {args.set}")
+            figure = run_experiment1(
+                args.out, args.episodes, _ints(args.seeds), _names(args.methods), args.map_size,
+                args.map_seed, args.max_steps, args.config, dict(s.split("=", 1) for s in args.set),
+                args.window, args.note, shlex.join(command),
+            )  # fmt: skip
+            print(f"figure in {figure}")
+            return 0
+        out, _ = run_bench_experiment(
+            args.experiment, args.maps, _names(args.planners), args.out, args.queries, args.workers,
+            args.seed, not args.no_progress, command,
+        )  # fmt: skip
+        if args.experiment == "exp2":
+            write_globality_table(out, _names(args.planners))
+    except LopaBenchError as exc:
+        print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
+    print(f"results in {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,133 @@
+"""Smoke tests of ``python -m bench.experiments`` on tiny maps, and of its table and figure helpers."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from bench.exp_figures import windowed
+from bench.experiments import EXP1_MAP_SEED, experiment1_map, globality_table, main
+from lopa.baselines import ldqn_spec
+from lopa.weights import save_weights
+from terrain.generator import GeneratorParams, generate_map
+from terrain.mapsets import load_map_set, sample_query, write_map_set
+
+
+@pytest.fixture
+def tiny_set(tmp_path):
+    """Two 12 x 12 maps with a ``case1`` and two random queries."""
+    maps, queries = [], []
+    for i in range(2):
+        terrain = generate_map(900 + i, GeneratorParams(rows=12, cols=12), name=f"tiny_{i}")
+        rng = np.random.default_rng(i)
+        taken: set = set()
+        ids = ["case1", "q0"] if i == 0 else ["q0", "q1"]
+        queries += [sample_query(terrain, q, rng, 500.0, taken=taken) for q in ids]
+        maps.append(terrain)
+    return write_map_set(tmp_path / "tiny", maps, queries)
+
+
+@pytest.fixture
+def random_ldqn(tmp_path, monkeypatch):
+    spec = ldqn_spec()
+    sidecar = {"planner": "ldqn", "network_kwargs": spec.network_kwargs}
+    path = save_weights(tmp_path / "ldqn.safetensors", spec.build_network().state_dict(), sidecar)
+    monkeypatch.setenv("LDQN_WEIGHTS", str(path))
+    monkeypatch.setenv("LOPA_WEIGHTS", str(tmp_path / "no_lopa.safetensors"))
+    return path
+
+
+def test_experiment1_map_is_seeded_and_sized():
+    a, b = experiment1_map(50), experiment1_map(50)
+    assert a.elevation.shape == (50, 50) and a.metadata["seed"] == EXP1_MAP_SEED
+    np.testing.assert_array_equal(a.elevation, b.elevation)
+
+
+def test_exp1_two_episodes_writes_logs_and_figure(tmp_path):
+    out = tmp_path / "exp1"
+    code = main(["exp1", "--episodes", "2", "--seeds", "0", "--out", str(out), "--map-size", "12",
+                 "--max-steps", "5", "--set", "n_envs=2", "--set", "eval_max_queries=2",
+                 "--set", "num_threads=1"])  # fmt: skip
+    assert code == 0
+    assert (out / "fig4_training.png").stat().st_size > 10_000
+    episodes = pd.read_csv(out / "episodes.csv")
+    assert set(episodes["method"]) == {"lopa", "dqn"}
+    assert (episodes.groupby("method").size() >= 2).all()
+    assert (episodes["steps"] <= 5).all()
+    assert (out / "runs" / "dqn_seed0" / "dqn.safetensors").is_file()
+    assert load_map_set(out / "map").map_names() == ["exp1_12x12_s5050"]
+
+
+def test_exp1_rejects_unknown_methods_and_bad_seeds(tmp_path, capsys):
+    assert main(["exp1", "--episodes", "2", "--out", str(tmp_path), "--methods", "ppo"]) == 2
+    assert main(["exp1", "--episodes", "2", "--out", str(tmp_path), "--seeds", "a,b"]) == 2
+    assert "--seeds" in capsys.readouterr().err
+
+
+def test_windowed_counts_failures_per_window():
+    success = [True, False, False, True, "False"]
+    frame = pd.DataFrame(
+        {
+            "episode": range(5),
+            "return": [1.0, 3.0, 5.0, 7.0, 9.0],
+            "steps": [10, 20, 30, 40, 50],
+            "success": success,
+        }
+    )
+    w = windowed(frame, 2)
+    assert w["episode"].tolist() == [2, 4, 5]
+    assert w["reward"].tolist() == [2.0, 6.0, 9.0]
+    assert w["failed"].tolist() == [1, 1, 1]
+
+
+def test_exp2_runs_ldqn_and_dijkstra_and_leaves_out_missing_lopa(tmp_path, tiny_set, random_ldqn):
+    out = tmp_path / "exp2"
+    assert main(["exp2", "--maps", str(tiny_set), "--out", str(out), "--no-progress"]) == 0
+    record = json.loads((out / "experiment.json").read_text())
+    assert record["run"] == ["ldqn", "dijkstra"] and "no_lopa.safetensors" in record["left_out"]["lopa"]
+    runs = pd.read_csv(out / "runs.csv")
+    assert set(runs["planner"]) == {"ldqn", "dijkstra"} and len(runs) == 8
+    table = pd.read_csv(out / "exp2_table.csv").set_index("Method")
+    assert table.loc["Dijkstra", "Success rate"] == 1.0
+    assert table.loc["Dijkstra", "Mean ratio"] == pytest.approx(1.0)
+    assert (out / "exp2_table.md").read_text().startswith("| Method |")
+    assert (out / "figures" / "paths_case1.png").is_file()
+    assert (out / "figures" / "profile_case1.png").is_file()
+
+
+def test_exp3_runs_the_classical_planners(tmp_path, tiny_set, random_ldqn):
+    out = tmp_path / "exp3"
+    argv = ["exp3", "--maps", str(tiny_set), "--out", str(out), "--planners", "lopa,astar,dijkstra",
+            "--no-progress"]  # fmt: skip
+    assert main(argv) == 0
+    runs = pd.read_csv(out / "runs.csv")
+    assert set(runs["planner"]) == {"astar", "dijkstra"}
+    assert runs["success"].all()
+    assert np.allclose(runs["ratio"], 1.0)
+    assert (out / "tables" / "case1.md").is_file()
+
+
+def test_exp3_with_only_missing_learned_planners_fails_cleanly(tmp_path, tiny_set, random_ldqn, capsys):
+    assert main(["exp3", "--maps", str(tiny_set), "--out", str(tmp_path / "x"), "--planners", "lopa"]) == 2
+    assert "none of the planners" in capsys.readouterr().err
+
+
+def test_globality_table_compares_on_commonly_solved_queries():
+    runs = pd.DataFrame(
+        {
+            "map": ["m"] * 4,
+            "query": ["a", "a", "b", "b"],
+            "planner": ["x", "y", "x", "y"],
+            "repeat": [0] * 4,
+            "success": [True, True, True, False],
+            "ratio": [1.5, 1.1, 3.0, np.nan],
+        }
+    )
+    table = globality_table(runs, ["x", "y"]).set_index("Method")
+    assert table.loc["x", "Success rate"] == 1.0 and table.loc["y", "Success rate"] == 0.5
+    assert table.loc["x", "Mean ratio"] == pytest.approx(2.25)
+    assert table.loc["x", "Mean ratio (common)"] == pytest.approx(1.5)
+    assert table.loc["x", "Common queries"] == 1
