@@ -156,9 +156,12 @@ def validate_path(
     model = model or CostModel()
     where = f"map {terrain.name!r}" if terrain.name else "map"
     try:
-        cells = np.asarray(path, dtype=np.int64)
+        raw = np.asarray(path)
+        cells = raw.astype(np.int64)
     except (TypeError, ValueError) as exc:
         raise InvalidPathError(f"{where}: path is not a list of (row, col) cells: {exc}") from exc
+    if raw.dtype.kind not in "iub" and not np.array_equal(cells, raw):
+        raise InvalidPathError(f"{where}: path has non-integer cell coordinates")
     if cells.ndim != 2 or cells.shape[1] != 2 or len(cells) == 0:
         raise InvalidPathError(f"{where}: path is not a non-empty list of (row, col) cells")
     if tuple(cells[0]) != tuple(start):

@@ -135,6 +135,7 @@ def test_validate_path_accepts_a_valid_path(small_map):
         ([(5, 5), (7, 7)], "not one of the 8 moves"),
         ([(5, 5), (5, 5), (6, 6), (7, 7)], "not one of the 8 moves"),
         ([], "non-empty"),
+        ([(5.0, 5.0), (6.5, 6.0), (7.0, 7.0)], "non-integer"),
     ],
 )
 def test_validate_path_rejects(small_map, path, message):
