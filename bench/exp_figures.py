@@ -11,6 +11,7 @@ also drawn as a thin line so that single unstable runs stay visible (the paper's
 from __future__ import annotations
 
 import io
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -91,7 +92,8 @@ def draw_training_curves(
                 ax.set_xlabel("episode")
             if len(runs) > 1 and row == 0:
                 ax.legend(fontsize=7)
-    fig.suptitle(title, fontsize=10)
+    width = 60 * len(methods)
+    fig.suptitle("\n".join(textwrap.fill(line, width) for line in title.splitlines()), fontsize=9)
     fig.tight_layout()
     return fig
 

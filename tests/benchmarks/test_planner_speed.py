@@ -1,28 +1,30 @@
-"""Planner timings on the shipped test set's four case queries (pytest-benchmark).
+"""Planner timings with pytest-benchmark: the four case queries, and A* on a 1000 x 1000 map.
 
-Deselected by default (pyproject's addopts); run with::
+Deselected by default (pyproject's addopts); run with ``make benchmark``, i.e.::
 
     .venv/bin/pytest tests/benchmarks -m benchmark --benchmark-enable --benchmark-json results/benchmarks.json
 
 Each benchmark also checks that the planner's path is valid, so a fast wrong planner cannot
-post a time. A planner that is not registered (yet) is skipped, not failed.
+post a time. A learned planner whose weights are missing is skipped, not failed.
 """
 
 from __future__ import annotations
 
-import contextlib
-
 import pytest
 
-from bench.runner import import_plugins, row_seed
+import planners  # noqa: F401 (importing registers the built-in planners)
+from bench.runner import row_seed
 from planners.base import PlannerError, PlanOptions
 from planners.registry import get_planner
 from terrain.cost import validate_path
 from terrain.errors import LopaBenchError
+from terrain.generator import GeneratorParams, generate_map
 
-CLASSICAL = ("dijkstra", "astar", "wastar", "h3dm", "rrt", "rrtstar")
+PLANNERS = ("dijkstra", "astar", "wastar", "h3dm", "rrt", "rrtstar", "lopa", "ldqn", "dqn")
 CASES = ("case1", "case2", "case3", "case4")
-PLANNER_MODULES = tuple(f"planners.{name}" for name in ("dijkstra", "astar", "h3dm", "rrt", "rrtstar"))
+LARGE_SIDE = 1000
+LARGE_SEED = 9_000
+"""Seed of the generated 1000 x 1000 scale-test map (disjoint from the shipped sets' seeds)."""
 
 
 @pytest.fixture(scope="module")
@@ -36,9 +38,6 @@ def test_set():
 
 
 def _planner(name: str):
-    for module in PLANNER_MODULES:
-        with contextlib.suppress(LopaBenchError):  # a missing built-in module: its planner is skipped below
-            import_plugins((module,))
     try:
         return get_planner(name)
     except PlannerError as exc:
@@ -47,7 +46,7 @@ def _planner(name: str):
 
 @pytest.mark.benchmark
 @pytest.mark.parametrize("case", CASES)
-@pytest.mark.parametrize("name", CLASSICAL)
+@pytest.mark.parametrize("name", PLANNERS)
 def test_planner_speed(benchmark, test_set, name, case):
     planner = _planner(name)
     (query,) = test_set.queries_for(case)[:1] or pytest.skip(f"no {case} in the test set")
@@ -60,4 +59,20 @@ def test_planner_speed(benchmark, test_set, name, case):
     )
     assert result.path is not None, result.error
     validate_path(terrain, result.path, query.start, query.goal)
+    benchmark.extra_info["expanded"] = result.expanded
+
+
+@pytest.mark.benchmark
+@pytest.mark.parametrize("name", ("astar", "lopa"))
+def test_large_map_speed(benchmark, name):
+    """One corner-to-corner query on a generated 1000 x 1000 map of 100 m cells."""
+    planner = _planner(name)
+    terrain = generate_map(LARGE_SEED, GeneratorParams(rows=LARGE_SIDE, cols=LARGE_SIDE), name="large_1000")
+    start, goal = (20, 20), (LARGE_SIDE - 21, LARGE_SIDE - 21)
+    benchmark.group = "1000x1000"
+    benchmark.extra_info.update({"planner": name, "map": terrain.name, "query": f"{start}->{goal}"})
+    options = PlanOptions(seed=0, time_limit=120.0)
+    result = benchmark.pedantic(planner.run, args=(terrain, start, goal, options), rounds=1, iterations=1)
+    assert result.path is not None, result.error
+    validate_path(terrain, result.path, start, goal)
     benchmark.extra_info["expanded"] = result.expanded
