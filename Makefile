@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: bench test benchmark maps train lint clean
+.PHONY: bench results test benchmark maps train lint clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -14,8 +14,14 @@ $(STAMP): pyproject.toml constraints.txt
 	touch $(STAMP)
 
 ## The main job: the benchmark on the shipped test maps with the shipped LOPA weights.
+## It writes runs/bench/test/ (a rerun resumes there); compare with the committed results/test/.
 bench: $(STAMP)
-	$(BIN)/python -m bench.run --maps test --planners lopa,astar,h3dm,rrt
+	$(BIN)/python -m bench.run --maps test --planners lopa,astar,h3dm,rrt --out runs/bench/test
+
+## Regenerate the committed canonical run in results/test/ from scratch.
+results: $(STAMP)
+	rm -rf results/test
+	$(BIN)/python -m bench.run --maps test --planners lopa,astar,h3dm,rrt --out results/test
 
 ## The tests (fast ones; `$(BIN)/pytest -m slow` runs the slow ones) and the linter.
 test: $(STAMP)

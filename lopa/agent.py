@@ -176,6 +176,11 @@ class DQNAgent:
             self.sync_target(self.config.tau)
         return UpdateStats(float(loss.item()), (q - targets).detach().abs().cpu().numpy())
 
+    def set_learning_rate(self, learning_rate: float) -> None:
+        """Set Adam's step size (the training loop follows the config's schedule)."""
+        for group in self.optimizer.param_groups:
+            group["lr"] = learning_rate
+
     @torch.no_grad()
     def sync_target(self, tau: float = 1.0) -> None:
         """``target = tau * online + (1 - tau) * target``, parameter by parameter."""

@@ -39,6 +39,8 @@ from typing import Any
 from terrain.errors import LopaBenchError
 
 HEURISTICS = ("greedy", "expert")
+RESUMABLE_CHANGES = ("episodes", "num_threads", "checkpoint_every_s")
+"""Fields a resumed run may change: the length of the run and how it uses the machine."""
 
 
 class ConfigError(LopaBenchError, ValueError):
@@ -60,6 +62,10 @@ class TrainConfig:
     # --- optimisation
     learning_rate: float = 5e-4
     """Adam learning rate (Table II)."""
+    lr_decay_start: float = 1.0
+    """Fraction of the episodes after which the learning rate decays linearly ..."""
+    lr_final_factor: float = 1.0
+    """... to ``learning_rate * lr_final_factor`` at the last episode (1.0: constant, Table II)."""
     gamma: float = 0.99
     """Discount factor (Table II)."""
     batch_size: int = 128
@@ -125,8 +131,17 @@ class TrainConfig:
         for name in positive + ("train_every_episodes", "eval_every_episodes", "target_update_interval"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
-        if not 0 < self.anneal_fraction <= 1 or not 0 < self.tau <= 1:
-            raise ConfigError("anneal_fraction and tau must be in (0, 1]")
+        if not 0 < self.anneal_fraction <= 1 or not 0 < self.tau <= 1 or not 0 < self.lr_final_factor <= 1:
+            raise ConfigError("anneal_fraction, tau and lr_final_factor must be in (0, 1]")
+        if not 0 <= self.lr_decay_start <= 1:
+            raise ConfigError(f"lr_decay_start must be in [0, 1], got {self.lr_decay_start}")
+
+    def learning_rate_at(self, progress_fraction: float) -> float:
+        """The learning rate when ``progress_fraction`` of the episodes are done."""
+        if progress_fraction <= self.lr_decay_start or self.lr_decay_start >= 1:
+            return self.learning_rate
+        decayed = min(1.0, (progress_fraction - self.lr_decay_start) / (1.0 - self.lr_decay_start))
+        return self.learning_rate * (1.0 - (1.0 - self.lr_final_factor) * decayed)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -149,7 +164,9 @@ class TrainConfig:
 PRESETS: dict[str, TrainConfig] = {
     "paper": TrainConfig(),
     "cpu": TrainConfig(
-        episodes=2_200,
+        episodes=5_000,
+        lr_decay_start=0.6,
+        lr_final_factor=0.1,
         n_envs=16,
         batches_per_training=3,
         train_every_episodes=1,

@@ -37,7 +37,7 @@ import torch
 from tqdm import tqdm
 
 from lopa.agent import STATE_DIM, AgentSpec, DQNAgent, MapTable, compact_states, lopa_spec
-from lopa.config import ConfigError, TrainConfig, get_config
+from lopa.config import RESUMABLE_CHANGES, ConfigError, TrainConfig, get_config
 from lopa.evaluate import EvalResult, QueryEvaluator
 from lopa.exploration import (
     NETWORK,
@@ -155,8 +155,9 @@ class Trainer:
             raise LopaBenchError(
                 f"{self.checkpoint_path}: cannot resume, corrupt checkpoint ({exc})"
             ) from exc
-        saved = {k: v for k, v in state["config"].items() if k != "episodes"}
-        current = {k: v for k, v in self.config.to_dict().items() if k != "episodes"}
+        current = {k: v for k, v in self.config.to_dict().items() if k not in RESUMABLE_CHANGES}
+        # a field newer than the checkpoint takes its current value (the checkpoint ran without it)
+        saved = {k: state["config"].get(k, v) for k, v in current.items()}
         if saved != current:
             changed = sorted(k for k in current if saved.get(k) != current[k])
             raise ConfigError(f"{self.checkpoint_path}: config differs from the checkpoint's in {changed}")
@@ -251,6 +252,7 @@ class Trainer:
         """``batches_per_training`` gradient steps on prioritized samples, target experiences mixed in."""
         config = self.config
         beta = config.per_beta_start + (1.0 - config.per_beta_start) * min(1.0, progress_fraction)
+        self.agent.set_learning_rate(config.learning_rate_at(progress_fraction))
         for _ in range(config.batches_per_training):
             n_goal = min(config.target_batch_size, len(self.goal_replay))
             parts = [(self.replay, self.replay.sample(config.batch_size - n_goal, beta, self.rng))]

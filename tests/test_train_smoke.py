@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import torch
 
-from lopa.config import PRESETS, TrainConfig
+from lopa.config import PRESETS, ConfigError, TrainConfig
 from lopa.train import Trainer, main
 from planners.graph import cost_to_go
 from terrain.generator import GeneratorParams, generate_map
@@ -71,7 +71,10 @@ def test_training_writes_everything_and_resumes(sets, tmp_path):
     state = torch.load(out / "checkpoint.pt", weights_only=True)
     assert state["episode"] == TINY.episodes and state["agent"]["updates"] > 0
 
-    longer = TrainConfig(**{**TINY.to_dict(), "episodes": 12})
+    other_lr = TrainConfig(**{**TINY.to_dict(), "learning_rate": 1e-3})
+    with pytest.raises(ConfigError, match="learning_rate"):
+        Trainer(other_lr, str(train), str(val), out, seed=1).run(resume=True)
+    longer = TrainConfig(**{**TINY.to_dict(), "episodes": 12, "num_threads": 2})
     resumed = Trainer(longer, str(train), str(val), out, seed=1).run(resume=True)
     assert resumed.episode == 12
     assert [int(r["episode"]) for r in read_rows(out / "episodes.csv")] == list(range(12))
@@ -96,3 +99,14 @@ def test_presets_follow_table_ii():
         50_000, 20, 10, 150,
     )  # fmt: skip
     assert paper.heuristic == "greedy" and PRESETS["cpu"].heuristic == "expert"
+
+
+def test_learning_rate_is_constant_by_default_and_decays_linearly_when_asked():
+    assert {TINY.learning_rate_at(f) for f in (0.0, 0.5, 1.0)} == {TINY.learning_rate}
+    decaying = TrainConfig(**{**TINY.to_dict(), "lr_decay_start": 0.6, "lr_final_factor": 0.1})
+    lr = decaying.learning_rate
+    assert decaying.learning_rate_at(0.6) == lr
+    assert decaying.learning_rate_at(0.8) == pytest.approx(lr * 0.55)
+    assert decaying.learning_rate_at(1.0) == pytest.approx(lr * 0.1)
+    with pytest.raises(ConfigError, match="lr_final_factor"):
+        TrainConfig(lr_final_factor=0.0)
