@@ -16,7 +16,7 @@ lie in ``(0, 1]`` and do not depend on which other transitions happen to share t
 
 States are compact integer vectors (the trainer stores e.g. ``[map_id, agent_r, agent_c,
 target_r, target_c]`` and rebuilds the views with :func:`lopa.attention.batch_views`), so a
-full 50,000-transition buffer costs about 2.6 MB.
+full 50,000-transition buffer costs about 2.6 MB, small enough to travel in every checkpoint.
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import torch
 
 
 class SumTree:
@@ -220,6 +221,37 @@ class PrioritizedReplayBuffer:
         self._tree.update(indices, priorities)
         if priorities.size:
             self._max_priority = max(self._max_priority, float(priorities.max()))
+
+
+    def state_dict(self) -> dict[str, object]:
+        """The stored transitions and priorities as tensors (a checkpoint loads it with weights_only)."""
+        n = self._count
+        return {
+            "states": torch.from_numpy(self.states[:n].copy()),
+            "next_states": torch.from_numpy(self.next_states[:n].copy()),
+            "actions": torch.from_numpy(self.actions[:n].copy()),
+            "rewards": torch.from_numpy(self.rewards[:n].copy()),
+            "terminated": torch.from_numpy(self.terminated[:n].copy()),
+            "priorities": torch.from_numpy(self.priorities.copy()),
+            "max_priority": self._max_priority,
+            "next": self._next,
+        }
+
+    def load_state_dict(self, state: dict[str, object]) -> None:
+        """Restore what :meth:`state_dict` saved, into a buffer of the same capacity and state size."""
+        n = int(state["priorities"].shape[0])
+        if n > self.capacity or tuple(state["states"].shape[1:]) != (self.state_dim,):
+            raise ValueError(
+                f"replay state of {n} x {tuple(state['states'].shape[1:])} does not fit "
+                f"capacity {self.capacity} x ({self.state_dim},)"
+            )
+        for name in ("states", "next_states", "actions", "rewards", "terminated"):
+            getattr(self, name)[:n] = state[name].numpy()
+        self._tree = SumTree(self.capacity)
+        self._tree.update(np.arange(n), state["priorities"].numpy())
+        self._count = n
+        self._next = int(state["next"]) % self.capacity
+        self._max_priority = float(state["max_priority"])
 
 
 def linear_schedule(start: float, end: float, steps: int) -> Callable[[int], float]:

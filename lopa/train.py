@@ -8,10 +8,11 @@ episodes have finished, and every ``eval_every_episodes`` rolls the greedy polic
 validation queries. The best validation score (success rate, then mean Cost/optimum) is
 kept as ``DIR/<name>.safetensors`` + ``DIR/<name>.json``; the test set is never read.
 
-Files in ``DIR``: ``checkpoint.pt`` (networks, optimizer, counters, RNG states; written
-atomically every ``checkpoint_every_s`` and after each evaluation; the replay buffer is not
-saved and refills after a resume), ``episodes.csv`` (one row per episode), ``eval.csv``
-(one row per evaluation), ``curve.png`` (the training curve, redrawn at each checkpoint).
+Files in ``DIR``: ``checkpoint.pt`` (networks, optimizer, counters, RNG states and both
+replay buffers, so a resumed run trains on the transitions it had; written atomically every
+``checkpoint_every_s`` and after each evaluation), ``episodes.csv`` (one row per episode),
+``eval.csv`` (one row per evaluation), ``curve.png`` (the training curve, redrawn at each
+checkpoint).
 
 ``--resume`` continues from ``DIR/checkpoint.pt`` when it exists (else starts afresh): the
 networks, optimizer, counters and the exploration/replay generator continue; episodes logged
@@ -142,6 +143,8 @@ class Trainer:
             "torch_rng": torch.get_rng_state(),
             "config": self.config.to_dict(),
             "seed": self.seed,
+            "replay": self.replay.state_dict(),
+            "goal_replay": self.goal_replay.state_dict(),
         }
         tmp = self.checkpoint_path.with_name("checkpoint.pt.tmp")
         torch.save(state, tmp)
@@ -169,6 +172,9 @@ class Trainer:
             best_score=[float(x) for x in state["best_score"]],
             best_val=dict(state["best_val"]),
         )
+        if "replay" in state:  # checkpoints written before the buffers were saved refill them instead
+            self.replay.load_state_dict(state["replay"])
+            self.goal_replay.load_state_dict(state["goal_replay"])
         self.rng.bit_generator.state = state["rng"]
         torch.set_rng_state(state["torch_rng"])
         _truncate_csv(self.out / "episodes.csv", self.progress.episode)

@@ -150,3 +150,25 @@ def test_linear_schedule() -> None:
     assert beta(1000) == pytest.approx(1.0)
     with pytest.raises(ValueError):
         linear_schedule(0.0, 1.0, 0)
+
+
+def test_state_dict_round_trip_through_a_weights_only_checkpoint(tmp_path) -> None:
+    import torch
+
+    buf = filled_buffer(13, capacity=5)
+    buf.update_priorities(np.array([0, 3]), np.array([4.0, 0.5]))
+    torch.save(buf.state_dict(), tmp_path / "replay.pt")
+    restored = PrioritizedReplayBuffer(5, 5)
+    restored.load_state_dict(torch.load(tmp_path / "replay.pt", weights_only=True))
+    assert len(restored) == len(buf)
+    for name in ("states", "next_states", "actions", "rewards", "terminated", "priorities"):
+        np.testing.assert_array_equal(getattr(restored, name), getattr(buf, name))
+    a = buf.sample(64, 0.5, np.random.default_rng(3))
+    b = restored.sample(64, 0.5, np.random.default_rng(3))
+    np.testing.assert_array_equal(a.indices, b.indices)
+    np.testing.assert_array_equal(a.weights, b.weights)
+    restored.add(np.zeros(5), 0, 0.0, np.zeros(5), False)  # continues the ring where buf would
+    buf.add(np.zeros(5), 0, 0.0, np.zeros(5), False)
+    np.testing.assert_array_equal(restored.states, buf.states)
+    with pytest.raises(ValueError, match="does not fit"):
+        PrioritizedReplayBuffer(3, 5).load_state_dict(buf.state_dict())
