@@ -222,7 +222,6 @@ class PrioritizedReplayBuffer:
         if priorities.size:
             self._max_priority = max(self._max_priority, float(priorities.max()))
 
-
     def state_dict(self) -> dict[str, object]:
         """The stored transitions and priorities as tensors (a checkpoint loads it with weights_only)."""
         n = self._count
