@@ -12,13 +12,15 @@ Two presets:
     at the end) and Table II is the more specific source, so Table II is followed.
 
 ``"cpu"``
-    What trains a good agent in about 75 minutes on 2 shared CPU cores. The levers are
-    the ones that change cost, not the method: vectorized environments (one forward pass
-    serves ``n_envs`` agents), fewer but full-size updates per episode (3 instead of 20:
-    measured 1.7-4.6 updates/s of batch 128 and ~600 environment steps/s, depending on
-    what else runs on the 2 shared cores, so 2 200 episodes take about 75 minutes), and the
-    expert-guided heuristic (the exact planner's next move instead of the greedy move
-    toward the target), which shows the agent optimal transitions from the start.
+    What trains a good agent in about an hour on the 2 shared CPU cores of the reference
+    machine. The levers are the ones that change cost, not the method: vectorized
+    environments (one forward pass serves ``n_envs`` agents), fewer but full-size updates
+    per episode (3 instead of 20; ~2.6 updates per finished episode on average, ~0.65 s per
+    episode on 2 threads with nothing else running), the expert-guided heuristic (the exact
+    planner's next move instead of the greedy move toward the target), which shows the agent
+    optimal transitions from the start, and a learning rate that decays linearly to a tenth
+    over the last 40 % of the 5 000 episodes (at a constant 5e-4 the validation ratio to the
+    optimum stalled between 1.06 and 1.12 from episode 2 800 to 3 800).
 
 Reading of "batch size of target experiences = 10": transitions that reach the target are
 rare early in training, so they are also kept in a small second prioritized buffer, and
