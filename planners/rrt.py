@@ -49,26 +49,11 @@ from planners.registry import register_planner
 from planners.search import check_query, isolation_error
 from terrain.cost import CostModel, EdgeCosts
 from terrain.maps import TerrainMap
-from terrain.moves import MOVES, Cell
+from terrain.moves import MOVES, Cell, line_cells
 
 ou.setLogLevel(ou.LOG_NONE)
 
 _ACTION = {delta: a for a, delta in enumerate(MOVES)}
-
-
-def line_cells(a: Cell, b: Cell) -> list[Cell]:
-    """The 8-connected digital line from ``a`` to ``b``, both included.
-
-    Step ``i`` of ``n = max(|dr|, |dc|)`` advances the major axis by one cell and rounds the
-    minor one, so consecutive cells are always one of the 8 moves apart.
-    """
-    r0, c0 = a
-    dr, dc = b[0] - r0, b[1] - c0
-    n = max(abs(dr), abs(dc))
-    if n == 0:
-        return [(r0, c0)]
-    two_n = 2 * n
-    return [(r0 + (2 * i * dr + n) // two_n, c0 + (2 * i * dc + n) // two_n) for i in range(n + 1)]
 
 
 def allowed_cells(

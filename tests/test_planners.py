@@ -161,3 +161,14 @@ def test_weight_below_one_is_refused():
 
     with pytest.raises(PlannerError, match="weight"):
         AStarPlanner(weight=0.5)
+
+
+def test_straight_line_is_optimal_on_flat_ground_and_fails_on_a_wall():
+    flat = TerrainMap(np.zeros((20, 20)), 100.0)
+    result = get_planner("straight").run(flat, (2, 3), (17, 9), PlanOptions())
+    validate_path(flat, result.path, (2, 3), (17, 9))
+    assert path_metrics(flat, result.path).cost == pytest.approx(cost_to_go(flat, (17, 9))[2, 3], rel=1e-9)
+    walled = np.zeros((20, 20))
+    walled[:, 10] = 1000.0  # a wall across the map, no way through
+    result = get_planner("straight").run(TerrainMap(walled, 100.0), (5, 2), (5, 17), PlanOptions())
+    assert result.path is None and result.error.startswith("no path: the straight line is impassable")

@@ -9,9 +9,10 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from planners import PlanOptions, get_planner
-from planners.rrt import GridSegments, allowed_cells, join_walks, line_cells
+from planners.rrt import GridSegments, allowed_cells, join_walks
 from terrain.cost import CostModel, path_metrics, validate_path
 from terrain.maps import TerrainMap
+from terrain.moves import line_cells
 
 
 def rough_map(seed: int, size: int = 30) -> TerrainMap:
