@@ -16,7 +16,7 @@ import planners  # noqa: F401 (importing registers the built-in planners)
 from bench.runner import row_seed
 from planners.base import PlannerError, PlanOptions
 from planners.registry import get_planner
-from terrain.cost import validate_path
+from terrain.cost import path_metrics, validate_path
 from terrain.errors import LopaBenchError
 from terrain.generator import GeneratorParams, generate_map
 
@@ -76,3 +76,4 @@ def test_large_map_speed(benchmark, name):
     assert result.path is not None, result.error
     validate_path(terrain, result.path, start, goal)
     benchmark.extra_info["expanded"] = result.expanded
+    benchmark.extra_info["cost"] = path_metrics(terrain, result.path).cost  # A*'s is the optimum
