@@ -5,7 +5,9 @@ Deselected by default (pyproject's addopts); run with ``make benchmark``, i.e.::
     .venv/bin/pytest tests/benchmarks -m benchmark --benchmark-enable --benchmark-json results/benchmarks.json
 
 Each benchmark also checks that the planner's path is valid, so a fast wrong planner cannot
-post a time. A learned planner whose weights are missing is skipped, not failed.
+post a time. A classical planner must solve every query; a learned one may fail (its time to
+fail is still a time), and ``extra_info`` records ``success`` and the error. A learned planner
+whose weights are missing is skipped, not failed.
 """
 
 from __future__ import annotations
@@ -20,7 +22,8 @@ from terrain.cost import path_metrics, validate_path
 from terrain.errors import LopaBenchError
 from terrain.generator import GeneratorParams, generate_map
 
-PLANNERS = ("dijkstra", "astar", "wastar", "h3dm", "rrt", "rrtstar", "lopa", "ldqn", "dqn")
+LEARNED = ("lopa", "ldqn", "dqn")
+PLANNERS = ("dijkstra", "astar", "wastar", "h3dm", "rrt", "rrtstar", "straight", *LEARNED)
 CASES = ("case1", "case2", "case3", "case4")
 LARGE_SIDE = 1000
 LARGE_SEED = 9_000
@@ -35,6 +38,17 @@ def test_set():
         return load_map_set("test")
     except LopaBenchError as exc:
         pytest.skip(f"shipped test set unavailable: {exc}")
+
+
+def _check(benchmark, name, terrain, result, start, goal) -> None:
+    """Validate the path (a classical planner must have one) and record the outcome."""
+    benchmark.extra_info.update({"success": result.path is not None, "error": result.error})
+    benchmark.extra_info["expanded"] = result.expanded
+    if name not in LEARNED:
+        assert result.path is not None, result.error
+    if result.path is not None:
+        validate_path(terrain, result.path, start, goal)
+        benchmark.extra_info["cost"] = path_metrics(terrain, result.path).cost
 
 
 def _planner(name: str):
@@ -57,9 +71,7 @@ def test_planner_speed(benchmark, test_set, name, case):
     result = benchmark.pedantic(
         planner.run, args=(terrain, query.start, query.goal, options), rounds=3, iterations=1, warmup_rounds=0
     )
-    assert result.path is not None, result.error
-    validate_path(terrain, result.path, query.start, query.goal)
-    benchmark.extra_info["expanded"] = result.expanded
+    _check(benchmark, name, terrain, result, query.start, query.goal)
 
 
 @pytest.mark.benchmark
@@ -73,7 +85,4 @@ def test_large_map_speed(benchmark, name):
     benchmark.extra_info.update({"planner": name, "map": terrain.name, "query": f"{start}->{goal}"})
     options = PlanOptions(seed=0, time_limit=120.0)
     result = benchmark.pedantic(planner.run, args=(terrain, start, goal, options), rounds=1, iterations=1)
-    assert result.path is not None, result.error
-    validate_path(terrain, result.path, start, goal)
-    benchmark.extra_info["expanded"] = result.expanded
-    benchmark.extra_info["cost"] = path_metrics(terrain, result.path).cost  # A*'s is the optimum
+    _check(benchmark, name, terrain, result, start, goal)  # A*'s cost is the optimum
