@@ -15,7 +15,7 @@ Two presets:
     What trains a good agent in about an hour on the 2 shared CPU cores of the reference
     machine. The levers are the ones that change cost, not the method: vectorized
     environments (one forward pass serves ``n_envs`` agents), fewer but full-size updates
-    per episode (3 instead of 20; ~2.6 updates per finished episode on average, ~0.65 s per
+    per episode (3 instead of 20; ~2.6 updates per finished episode on average, ~0.7 s per
     episode on 2 threads with nothing else running), the expert-guided heuristic (the exact
     planner's next move instead of the greedy move toward the target), which shows the agent
     optimal transitions from the start, and a learning rate that decays linearly to a tenth
