@@ -22,6 +22,18 @@ from typing import Any
 from bench.records import atomic_write_text
 
 PACKAGES: tuple[str, ...] = ("numpy", "scipy", "torch", "gymnasium", "ompl", "pandas", "matplotlib")
+REPO_ROOT = Path(__file__).resolve().parent.parent
+"""The checkout this code runs from: paths inside it are recorded relative to it."""
+
+
+def portable_path(path: str | Path) -> str:
+    """``path`` relative to the checkout when it lies inside it (so a committed ``meta.json``
+    names no machine's directories), else absolute."""
+    resolved = Path(path).resolve()
+    try:
+        return resolved.relative_to(REPO_ROOT).as_posix()
+    except ValueError:
+        return str(resolved)
 
 
 def package_versions(packages: Iterable[str] = PACKAGES) -> dict[str, str | None]:
@@ -92,10 +104,10 @@ def build_meta(
         "cpu": cpu_model(),
         "cpu_count": os.cpu_count(),
         "platform": platform.platform(),
-        "python_executable": sys.executable,
+        "python_executable": portable_path(sys.executable),
         "map_files": dict(sorted(map_files.items())),
         "model_files": {
-            planner: {str(path): sha256_file(path) for path in files}
+            planner: {portable_path(path): sha256_file(path) for path in files}
             for planner, files in model_files.items()
         },
         **(extra or {}),

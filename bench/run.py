@@ -25,7 +25,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from bench.figures import save_figure_data, write_figures
-from bench.meta import build_meta, read_meta, write_meta
+from bench.meta import build_meta, portable_path, read_meta, write_meta
 from bench.paper import write_comparison
 from bench.records import RunRow, RunStore
 from bench.runner import BenchConfigError, QueryJob, execute_jobs, import_plugins
@@ -151,7 +151,7 @@ def run_benchmark(config: BenchConfig) -> Path:
             options=_options(config),
             map_files=map_files,
             model_files=model_files,
-            extra={"map_set": map_set.name, "map_set_root": str(map_set.root), **extra},
+            extra={"map_set": map_set.name, "map_set_root": portable_path(map_set.root), **extra},
         )
 
     started = time.strftime("%Y-%m-%dT%H:%M:%S%z")

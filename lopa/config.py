@@ -140,7 +140,7 @@ class TrainConfig:
 
     def learning_rate_at(self, progress_fraction: float) -> float:
         """The learning rate when ``progress_fraction`` of the episodes are done."""
-        if progress_fraction <= self.lr_decay_start or self.lr_decay_start >= 1:
+        if progress_fraction <= self.lr_decay_start:
             return self.learning_rate
         decayed = min(1.0, (progress_fraction - self.lr_decay_start) / (1.0 - self.lr_decay_start))
         return self.learning_rate * (1.0 - (1.0 - self.lr_final_factor) * decayed)

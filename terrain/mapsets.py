@@ -369,17 +369,20 @@ def sample_query(
 
 
 def summarize(map_set: MapSet) -> dict[str, object]:
-    """The facts ``summary`` prints: maps, size, elevation range, queries, distances, steep moves."""
+    """The facts ``summary`` prints: maps, size, elevation range, queries, distances, slopes."""
     from terrain.cost import CostModel  # the cost model is only needed for the summary
 
     model = CostModel()
     maps = [map_set.load(name) for name in map_set.map_names()]
     sizes = sorted({f"{t.rows}x{t.cols}x{t.cell_size:g}m" for t in maps})
     impassable = inside = 0
+    slopes = []
     for terrain in maps:
         n_inside = _inside_moves(terrain)
         inside += n_inside
         impassable += n_inside - int(model.edge_costs(terrain).passable.sum())
+        slopes.append(_move_slopes(terrain))
+    slope = np.concatenate(slopes)
     cell = {t.name: t.cell_size for t in maps}
     distances = [
         cell[q.map] * float(np.hypot(q.start[0] - q.goal[0], q.start[1] - q.goal[1])) for q in map_set.queries
@@ -393,7 +396,27 @@ def summarize(map_set: MapSet) -> dict[str, object]:
         "queries": len(map_set.queries),
         "mean_start_goal_km": f"{np.mean(distances) / 1000:.2f}" if distances else "-",
         "impassable_moves": f"{impassable / inside:.4f}",
+        "steepest_move_deg": f"{np.degrees(np.arctan(slope.max())):.1f}",
+        "moves_past_braking": f"{(slope > model.mu).mean():.3f}",
     }
+
+
+def _move_slopes(terrain: TerrainMap) -> np.ndarray:
+    """``|dh| / d_xy`` of every move inside the map, one per pair of opposite moves.
+
+    A move steeper than ``atan(mu)`` (the braking angle) is one where SPEC's energy does not
+    simply give back the climb: it is what makes a detour around a hill pay.
+    """
+    z, cell = terrain.elevation, terrain.cell_size
+    diagonal = cell * np.sqrt(2.0)
+    return np.concatenate(
+        [
+            np.abs(np.diff(z, axis=0)).ravel() / cell,
+            np.abs(np.diff(z, axis=1)).ravel() / cell,
+            np.abs(z[1:, 1:] - z[:-1, :-1]).ravel() / diagonal,
+            np.abs(z[1:, :-1] - z[:-1, 1:]).ravel() / diagonal,
+        ]
+    )
 
 
 def _inside_moves(terrain: TerrainMap) -> int:

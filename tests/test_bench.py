@@ -405,3 +405,11 @@ def test_dask_scheduler_gives_the_same_paths_as_serial(map_set, tmp_path):
         on_dask = BenchConfig(**{**on_dask.__dict__, "scheduler": cluster.scheduler_address})
         clustered = run_benchmark(on_dask)
     assert read_paths(serial) == read_paths(clustered)
+
+
+def test_meta_paths_inside_the_checkout_are_relative(tmp_path):
+    from bench.meta import REPO_ROOT, portable_path
+
+    weights = REPO_ROOT / "lopa" / "weights" / "lopa.safetensors"
+    assert portable_path(weights) == "lopa/weights/lopa.safetensors"
+    assert portable_path(tmp_path / "x.npz") == str((tmp_path / "x.npz").resolve())

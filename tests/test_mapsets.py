@@ -217,6 +217,8 @@ def test_summary_command(tiny_set, capsys):
         "queries",
         "mean_start_goal_km",
         "impassable_moves",
+        "steepest_move_deg",
+        "moves_past_braking",
     ]
     assert out[1].split()[:5] == ["tiny", "2", "10x10x100m", "0.0..200.0", "3"]
 
@@ -239,3 +241,14 @@ def test_cli_as_a_module_exits_2(tmp_path):
     )
     assert result.returncode == 2
     assert result.stderr.strip().startswith("error:") and len(result.stderr.strip().splitlines()) == 1
+
+
+def test_move_slopes_of_a_ramp():
+    from terrain.maps import TerrainMap
+    from terrain.mapsets import _move_slopes
+
+    ramp = TerrainMap(np.tile(np.arange(4) * 10.0, (3, 1)), 100.0)  # 10 m per column
+    slopes = np.sort(_move_slopes(ramp))
+    # 8 N-S moves (flat), 9 E-W moves (0.1), 12 diagonals (10 / 141.4 m)
+    expected = np.sort(np.r_[np.zeros(8), np.full(9, 0.1), np.full(12, 10 / (100 * np.sqrt(2)))])
+    np.testing.assert_allclose(slopes, expected)

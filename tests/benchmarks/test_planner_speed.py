@@ -1,4 +1,4 @@
-"""Planner timings with pytest-benchmark: the four case queries, and A* on a 1000 x 1000 map.
+"""Planner timings with pytest-benchmark: the four case queries, and A* and LOPA on a 1000 x 1000 map.
 
 Deselected by default (pyproject's addopts); run with ``make benchmark``, i.e.::
 
