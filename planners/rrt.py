@@ -49,11 +49,9 @@ from planners.registry import register_planner
 from planners.search import check_query, isolation_error
 from terrain.cost import CostModel, EdgeCosts
 from terrain.maps import TerrainMap
-from terrain.moves import MOVES, Cell, line_cells
+from terrain.moves import Cell, action_of, line_cells
 
 ou.setLogLevel(ou.LOG_NONE)
-
-_ACTION = {delta: a for a, delta in enumerate(MOVES)}
 
 
 def allowed_cells(
@@ -105,7 +103,7 @@ class GridSegments:
         self._cache: dict[tuple[Cell, Cell], tuple[list[Cell] | None, float]] = {}
 
     def _step_cost(self, p: Cell, q: Cell) -> float:
-        action = _ACTION[(q[0] - p[0], q[1] - p[1])]
+        action = action_of(p, q)
         return self._cost[action * self._size + p[0] * self._cols + p[1]]
 
     def walk(self, a: Cell, b: Cell) -> tuple[list[Cell] | None, float]:
