@@ -83,7 +83,7 @@ class RowResult:
 
 def query_optimum(terrain: TerrainMap, start: Cell, goal: Cell, model: CostModel) -> float | None:
     """The exact least Cost from ``start`` to ``goal``, or ``None`` when no valid path reaches it."""
-    from planners.graph import cost_to_go
+    from terrain.graph import cost_to_go
 
     value = float(cost_to_go(terrain, goal, model)[tuple(start)])
     return value if math.isfinite(value) else None

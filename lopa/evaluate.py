@@ -19,9 +19,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from lopa.agent import MapTable, compact_states
-from planners.graph import cost_to_go
 from terrain.cost import CostModel, path_metrics, validate_path
 from terrain.errors import InvalidPathError
+from terrain.graph import cost_to_go
 from terrain.moves import MOVE_ARRAY, Cell
 
 QFunction = Callable[[MapTable, np.ndarray], np.ndarray]

@@ -10,7 +10,7 @@ Heuristics:
 - ``greedy`` (the paper): the passable move whose next cell is nearest, in straight-line
   distance, to the target; ties go to the cheaper move.
 - ``expert`` (expert-guided variant): the exact planner's optimal next move, from
-  :func:`planners.graph.best_moves` on the episode goal's cost-to-go.
+  :func:`terrain.graph.best_moves` on the episode goal's cost-to-go.
 
 Random actions are drawn among the passable moves: an impassable move teaches nothing
 the network's own mistakes do not already teach, and wastes a step of the episode.
@@ -70,7 +70,7 @@ def greedy_action(passable: np.ndarray, cost: np.ndarray, agent: Cell, target: C
 
 
 def expert_action(best: np.ndarray, agent: Cell) -> int:
-    """The optimal next move from ``best`` (:func:`planners.graph.best_moves`); -1 if none."""
+    """The optimal next move from ``best`` (:func:`terrain.graph.best_moves`); -1 if none."""
     return int(best[agent[0], agent[1]])
 
 

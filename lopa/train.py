@@ -50,10 +50,10 @@ from lopa.exploration import (
 )
 from lopa.replay import PrioritizedReplayBuffer
 from lopa.weights import save_weights
-from planners.graph import best_moves, cost_to_go
 from terrain.cost import CostModel, EdgeCosts
 from terrain.env import TerrainEnv
 from terrain.errors import LopaBenchError
+from terrain.graph import best_moves, cost_to_go
 from terrain.mapsets import load_map_set
 
 EPISODE_FIELDS = [
@@ -230,8 +230,9 @@ class Trainer:
         env = self.envs[i]
         env.reset(seed=seed)
         terrain = self.maps[env.map_index]
-        to_go = cost_to_go(terrain, env.target, self.model)
-        best = best_moves(terrain, to_go, self.model) if self.config.heuristic == "expert" else None
+        edges = self.edges[env.map_index]
+        to_go = cost_to_go(terrain, env.target, self.model, edges)
+        best = best_moves(terrain, to_go, self.model, edges) if self.config.heuristic == "expert" else None
         return EpisodeState(optimum=float(to_go[env.agent]), best=best)
 
     def _heuristic_actions(self, episodes: list[EpisodeState]) -> tuple[np.ndarray, np.ndarray]:

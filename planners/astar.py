@@ -14,10 +14,11 @@ from __future__ import annotations
 
 from planners.base import Planner, PlannerError, PlanOptions, PlanResult
 from planners.registry import register_planner
-from planners.search import best_first_search, check_query, isolation_error
+from planners.search import best_first_search
 from terrain.cost import cost_lower_bound
 from terrain.maps import TerrainMap
 from terrain.moves import Cell
+from terrain.query import check_query, isolation_error
 
 
 @register_planner("astar")

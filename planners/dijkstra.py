@@ -1,6 +1,6 @@
 """``dijkstra``: the exact optimum of a query over the 8-connected graph (the reference).
 
-scipy's compiled Dijkstra runs from the start over :func:`planners.graph.grid_graph`
+scipy's compiled Dijkstra runs from the start over :func:`terrain.graph.grid_graph`
 (scipy has no single-target early exit, so it settles every reachable cell: a few
 milliseconds on 100x100 maps). The path is read off the predecessor array. ``expanded`` is
 the number of cells given a finite distance, i.e. the cells reachable from the start, and
@@ -13,11 +13,11 @@ import numpy as np
 import scipy.sparse.csgraph
 
 from planners.base import Planner, PlanOptions, PlanResult
-from planners.graph import grid_graph
 from planners.registry import register_planner
-from planners.search import check_query, isolation_error
+from terrain.graph import grid_graph
 from terrain.maps import TerrainMap
 from terrain.moves import Cell
+from terrain.query import check_query, isolation_error
 
 
 @register_planner("dijkstra")
@@ -27,11 +27,12 @@ class DijkstraPlanner(Planner):
     def plan(self, terrain: TerrainMap, start: Cell, goal: Cell, options: PlanOptions) -> PlanResult:
         check_query(terrain, start, goal)
         model = options.cost_model
-        isolated = isolation_error(model.edge_costs(terrain).passable, start, goal, model.max_slope_deg)
+        edges = model.edge_costs(terrain)
+        isolated = isolation_error(edges.passable, start, goal, model.max_slope_deg)
         if isolated:
             return PlanResult(path=None, expanded=0, error=isolated)
         cols = terrain.shape[1]
-        graph = grid_graph(terrain, model)
+        graph = grid_graph(terrain, model, edges)
         source, target = start[0] * cols + start[1], goal[0] * cols + goal[1]
         dist, pred = scipy.sparse.csgraph.dijkstra(
             graph, directed=True, indices=source, return_predecessors=True

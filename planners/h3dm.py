@@ -32,10 +32,11 @@ import scipy.ndimage
 
 from planners.base import Planner, PlannerError, PlanOptions, PlanResult
 from planners.registry import register_planner
-from planners.search import best_first_search, check_query, isolation_error
+from planners.search import best_first_search
 from terrain.cost import CostModel, cost_lower_bound
 from terrain.maps import TerrainMap
 from terrain.moves import Cell
+from terrain.query import check_query, isolation_error
 
 CHUNK_CELLS = 65536
 """Cells whose look-ahead profile is evaluated at once (bounds memory to ~samples * 1.5 MB)."""

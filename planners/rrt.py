@@ -46,10 +46,10 @@ from ompl import util as ou
 
 from planners.base import Planner, PlannerError, PlanOptions, PlanResult
 from planners.registry import register_planner
-from planners.search import check_query, isolation_error
 from terrain.cost import CostModel, EdgeCosts
 from terrain.maps import TerrainMap
 from terrain.moves import Cell, action_of, line_cells
+from terrain.query import check_query, isolation_error
 
 ou.setLogLevel(ou.LOG_NONE)
 

@@ -11,11 +11,11 @@ from __future__ import annotations
 
 from planners.base import Planner, PlanOptions, PlanResult
 from planners.registry import register_planner
-from planners.search import check_query
 from terrain.cost import validate_path
 from terrain.errors import InvalidPathError
 from terrain.maps import TerrainMap
 from terrain.moves import Cell, line_cells
+from terrain.query import check_query
 
 
 @register_planner("straight")

@@ -18,9 +18,9 @@ import numpy as np
 import scipy.sparse.csgraph
 from gymnasium import spaces
 
-from planners.graph import grid_graph
 from terrain.cost import CostModel, EdgeCosts, cost_lower_bound
 from terrain.errors import EnvError, MapError, QueryError
+from terrain.graph import grid_graph
 from terrain.maps import TerrainMap
 from terrain.moves import MOVES, N_ACTIONS, Cell
 
@@ -346,7 +346,7 @@ class TerrainEnv(gymnasium.Env):
             terrain = self.maps[index]
             edges = self.cost_model.edge_costs(terrain)
             n_comp, labels = scipy.sparse.csgraph.connected_components(
-                grid_graph(terrain, self.cost_model), directed=True, connection="strong"
+                grid_graph(terrain, self.cost_model, edges), directed=True, connection="strong"
             )
             sizes = np.bincount(labels, minlength=n_comp)
             self._caches[index] = _MapCache(

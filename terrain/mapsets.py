@@ -338,8 +338,8 @@ def sample_query(
     :func:`terrain.cost.cost_lower_bound` wins. ``taken`` (start, goal) pairs are skipped
     and the new one is added to it.
     """
-    from planners.graph import cost_to_go
     from terrain.cost import cost_lower_bound
+    from terrain.graph import cost_to_go
 
     taken = set() if taken is None else taken
     best: tuple[float, Cell, Cell] | None = None

@@ -19,8 +19,8 @@ from lopa.exploration import (
     greedy_action,
     hybrid_actions,
 )
-from planners.graph import best_moves, cost_to_go
 from terrain.cost import CostModel
+from terrain.graph import best_moves, cost_to_go
 from terrain.maps import TerrainMap
 
 GRID = 5

@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from planners.graph import cost_to_go
 from terrain.cost import CostModel, cost_lower_bound, path_metrics, validate_path
 from terrain.errors import InvalidPathError
 from terrain.generator import GeneratorParams, generate_map
+from terrain.graph import cost_to_go
 from terrain.maps import TerrainMap
 from terrain.moves import MOVES
 

@@ -11,10 +11,10 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import terrain  # noqa: F401  (registers lopa_bench/MarioTerrain-v0)
-from planners.graph import best_moves, cost_to_go
 from terrain.cost import CostModel, cost_lower_bound, path_metrics
 from terrain.env import RewardConfig, TerrainEnv
 from terrain.errors import EnvError, MapError, QueryError
+from terrain.graph import best_moves, cost_to_go
 from terrain.maps import TerrainMap
 from terrain.moves import MOVES, action_of
 
@@ -59,7 +59,7 @@ def rollout(env: TerrainEnv, actions) -> list[tuple]:
 
 
 def expert_actions(env: TerrainEnv) -> list[int]:
-    """The optimal actions from the current agent cell to the target (planners.graph)."""
+    """The optimal actions from the current agent cell to the target (terrain.graph)."""
     to_go = cost_to_go(env.terrain, env.target)
     moves = best_moves(env.terrain, to_go)
     cell, actions = env.agent, []

@@ -8,9 +8,9 @@ import sys
 import numpy as np
 import pytest
 
-from planners.graph import cost_to_go
 from terrain.errors import ManifestError, QueryError
 from terrain.generator import GeneratorParams, generate_map
+from terrain.graph import cost_to_go
 from terrain.mapsets import (
     SHIPPED_SETS_DIR,
     MapSet,

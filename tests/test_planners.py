@@ -11,9 +11,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planners import PlannerError, PlanOptions, available_planners, get_planner
-from planners.graph import cost_to_go
 from terrain.cost import path_metrics, validate_path
 from terrain.errors import QueryError
+from terrain.graph import cost_to_go
 from terrain.maps import TerrainMap
 
 ALL_CLASSICAL = ["dijkstra", "astar", "wastar", "h3dm", "rrt", "rrtstar"]

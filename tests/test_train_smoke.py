@@ -9,8 +9,8 @@ import torch
 
 from lopa.config import PRESETS, ConfigError, TrainConfig
 from lopa.train import Trainer, main
-from planners.graph import cost_to_go
 from terrain.generator import GeneratorParams, generate_map
+from terrain.graph import cost_to_go
 from terrain.mapsets import Query, write_map_set
 
 TINY = TrainConfig(

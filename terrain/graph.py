@@ -13,15 +13,20 @@ import numpy as np
 import scipy.sparse
 import scipy.sparse.csgraph
 
-from terrain.cost import CostModel
+from terrain.cost import CostModel, EdgeCosts
 from terrain.maps import TerrainMap
 from terrain.moves import MOVE_ARRAY, Cell
 
 
-def grid_graph(terrain: TerrainMap, model: CostModel | None = None) -> scipy.sparse.csr_matrix:
-    """The directed graph of passable moves, weighted by Cost, as a CSR matrix (nodes x nodes)."""
-    model = model or CostModel()
-    edges = model.edge_costs(terrain)
+def grid_graph(
+    terrain: TerrainMap, model: CostModel | None = None, edges: EdgeCosts | None = None
+) -> scipy.sparse.csr_matrix:
+    """The directed graph of passable moves, weighted by Cost, as a CSR matrix (nodes x nodes).
+
+    ``edges`` are the map's priced moves when the caller has them already (pricing a map is
+    the costliest part of building the graph); otherwise they are computed with ``model``.
+    """
+    edges = edges if edges is not None else (model or CostModel()).edge_costs(terrain)
     rows, cols = terrain.shape
     action, r, c = np.nonzero(edges.passable)
     src = r * cols + c
@@ -30,21 +35,25 @@ def grid_graph(terrain: TerrainMap, model: CostModel | None = None) -> scipy.spa
     return scipy.sparse.csr_matrix((edges.cost[action, r, c], (src, dst)), shape=(n, n))
 
 
-def cost_to_go(terrain: TerrainMap, goal: Cell, model: CostModel | None = None) -> np.ndarray:
+def cost_to_go(
+    terrain: TerrainMap, goal: Cell, model: CostModel | None = None, edges: EdgeCosts | None = None
+) -> np.ndarray:
     """Optimal Cost from every cell to ``goal``, shape (rows, cols); ``inf`` where unreachable."""
-    graph = grid_graph(terrain, model)
+    graph = grid_graph(terrain, model, edges)
     rows, cols = terrain.shape
     dist = scipy.sparse.csgraph.dijkstra(graph.T.tocsr(), directed=True, indices=goal[0] * cols + goal[1])
     return dist.reshape(rows, cols)
 
 
-def best_moves(terrain: TerrainMap, to_go: np.ndarray, model: CostModel | None = None) -> np.ndarray:
+def best_moves(
+    terrain: TerrainMap, to_go: np.ndarray, model: CostModel | None = None, edges: EdgeCosts | None = None
+) -> np.ndarray:
     """For every cell, the action of an optimal next move given ``to_go``; -1 at the goal or if stuck.
 
     ``to_go`` is :func:`cost_to_go`'s result; the action minimises ``cost(move) + to_go[next]``.
+    ``edges`` as in :func:`grid_graph`.
     """
-    model = model or CostModel()
-    edges = model.edge_costs(terrain)
+    edges = edges if edges is not None else (model or CostModel()).edge_costs(terrain)
     rows, cols = terrain.shape
     padded = np.pad(to_go, 1, constant_values=np.inf)
     total = np.empty_like(edges.cost)
