@@ -1,8 +1,8 @@
 """The paper's Tables III-VI beside ours: ``paper_vs_ours.csv`` and ``.md``.
 
-``bench/paper_tables.csv`` is a verbatim copy of the paper's numbers (``../shared/paper/tables.csv``).
+``bench/paper_tables.csv`` is a verbatim copy of the paper's numbers (the paper's Tables III-VI).
 The paper gives energy in "u", a unit it only calls proportional to joules; ours is kJ under
-SPEC's cost model, so energies (and hence Sums) are comparable in ranking, not in value. Our
+the contract's cost model, so energies (and hence Sums) are comparable in ranking, not in value. Our
 numbers come from the case tables (:mod:`bench.tables`), so they are what the tables show.
 """
 
@@ -32,7 +32,7 @@ COMPARISON_COLUMNS: tuple[str, ...] = (
 )
 
 UNIT_NOTE = (
-    "The paper's energy unit is \"u\" (only said to be proportional to J); ours is kJ from SPEC's "
+    "The paper's energy unit is \"u\" (only said to be proportional to J); ours is kJ from the contract's "
     "cost model, so Energy and Sum compare in ranking, not in value. The paper's times are for "
     "its own hardware and code (LOPA on a GPU)."
 )

@@ -46,7 +46,7 @@ RUN_COLUMNS: tuple[str, ...] = (
     "steps",
     "error",
 )
-"""SPEC section 5's ``runs.csv`` columns, in order."""
+"""contract section 5's ``runs.csv`` columns, in order."""
 
 NUMERIC_COLUMNS: tuple[str, ...] = RUN_COLUMNS[5:14]
 """The numeric columns, ``energy_kj`` .. ``steps``."""

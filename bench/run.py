@@ -1,4 +1,4 @@
-"""``python -m bench.run``: run planners on a map set and write SPEC section 5's results.
+"""``python -m bench.run``: run planners on a map set and write contract section 5's results.
 
 Also callable as a function: ``run_benchmark(BenchConfig(maps="test", planners=("astar",)))``
 returns the output folder. What it does, in order:
@@ -238,7 +238,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="python -m bench.run",
         description="Run global path planners on a map set; write runs.csv, paths.jsonl, tables/, "
-        "figures/ and meta.json (SPEC section 5). A rerun with the same --out resumes.",
+        "figures/ and meta.json (contract section 5). A rerun with the same --out resumes.",
     )
     parser.add_argument("--maps", required=True, help="map-set folder, or a shipped set: train, val, test")
     parser.add_argument(

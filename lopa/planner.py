@@ -68,7 +68,7 @@ class LearnedPlanner(Planner):
 
 
 class LopaPlanner(LearnedPlanner):
-    """LOPA (SPEC name ``lopa``); ``weights`` defaults to :func:`default_weights_path`."""
+    """LOPA (registry name ``lopa``); ``weights`` defaults to :func:`default_weights_path`."""
 
     def __init__(self, weights: str | Path | None = None) -> None:
         super().__init__(lopa_spec(), weights if weights is not None else default_weights_path())

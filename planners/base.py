@@ -41,7 +41,7 @@ class PlanOptions:
         seed: seed of any randomness in the planner; a seeded run repeats exactly.
         time_limit: wall-clock budget in seconds; a planner that runs out returns
             ``PlanResult(path=None, error="time limit ...")``.
-        cost_model: the shared cost model's parameters (SPEC section 2).
+        cost_model: the shared cost model's parameters (contract section 2).
     """
 
     seed: int = 0

@@ -1,4 +1,4 @@
-"""Find planners by name (SPEC section 4), and let users add their own.
+"""Find planners by name (contract section 4), and let users add their own.
 
 Built-in planners register themselves when :mod:`planners` is imported. Learned
 planners (``lopa``, ``dqn``, ``ldqn``) are listed lazily: their module is imported only

@@ -1,7 +1,7 @@
 """2.5D terrain: maps, map sets, the shared cost model and the Gymnasium environment.
 
 Everything that scores a path in lopa-bench goes through :mod:`terrain.cost`; see
-``../shared/SPEC.md`` (sections 1-3) for the contract this package implements.
+``docs/contract.md`` (sections 1-3) for the contract this package implements.
 """
 
 import gymnasium

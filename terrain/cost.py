@@ -1,4 +1,4 @@
-"""The shared 2.5D cost model (SPEC section 2): the one place where a move is priced.
+"""The shared 2.5D cost model (contract section 2): the one place where a move is priced.
 
 For a move from cell ``u`` to neighbour ``v``::
 
@@ -30,7 +30,7 @@ from terrain.moves import MOVE_LENGTH_CELLS, MOVES, Cell
 
 @dataclass(frozen=True)
 class CostModel:
-    """Parameters of the cost model, with SPEC's defaults.
+    """Parameters of the cost model, with the contract's defaults.
 
     Arguments:
         mass: vehicle mass, kg.
@@ -114,7 +114,7 @@ class EdgeCosts:
 
 @dataclass(frozen=True)
 class PathMetrics:
-    """SPEC's path metrics: ``sum = energy_kj + distance_m``; ``cost`` is the weighted objective."""
+    """The contract's path metrics: ``sum = energy_kj + distance_m``; ``cost`` is the weighted objective."""
 
     energy_kj: float
     distance_m: float
@@ -148,7 +148,7 @@ def validate_path(
     goal: Cell,
     model: CostModel | None = None,
 ) -> None:
-    """SPEC's validator: raise :class:`InvalidPathError` unless ``path`` is a valid path.
+    """The contract's validator: raise :class:`InvalidPathError` unless ``path`` is a valid path.
 
     Valid: a non-empty list of cells, first the start, last the goal, every cell inside
     the map, every step one of the 8 moves, and no move steeper than ``max_slope``.

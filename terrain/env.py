@@ -45,7 +45,7 @@ class RewardConfig:
         scale: divides every cost, so one reward unit is ``scale`` units of Cost. ``None`` (default)
             uses the Cost of one straight move on flat ground of the current map,
             ``cell_size * (w_distance + w_energy * mass * g * mu / 1000)`` (198.1 for 100 m cells at
-            SPEC's defaults): rewards then read as "flat moves' worth" on every map.
+            the contract's defaults): rewards then read as "flat moves' worth" on every map.
         invalid_move_penalty: subtracted (in reward units) for a move that leaves the map or is
             impassable; the agent stays where it is.
         goal_bonus: added on the step that reaches the target.
@@ -97,9 +97,9 @@ class TerrainEnv(gymnasium.Env):
 
     ## Description
 
-    The map is a grid of elevations in metres (SPEC section 1). Each episode takes one map of
+    The map is a grid of elevations in metres (contract section 1). Each episode takes one map of
     ``maps``, a start cell and a target cell; the agent moves to one of its 8 neighbours per step.
-    Every move is priced by the shared cost model (SPEC section 2): energy in kJ plus 3-D distance
+    Every move is priced by the shared cost model (contract section 2): energy in kJ plus 3-D distance
     in metres, the objective every planner of lopa-bench minimises, and moves steeper than
     ``max_slope`` are impassable. A good policy reaches the target along a cheap path.
 
@@ -166,7 +166,7 @@ class TerrainEnv(gymnasium.Env):
     - ``maps``: a sequence of :class:`~terrain.maps.TerrainMap` (all the same shape), or the name or
       path of a map set (loaded with :func:`terrain.mapsets.load_map_set`).
     - ``max_steps``: the step limit of an episode.
-    - ``cost_model``: the shared :class:`~terrain.cost.CostModel` (SPEC defaults if ``None``).
+    - ``cost_model``: the shared :class:`~terrain.cost.CostModel` (the contract's defaults if ``None``).
     - ``reward``: a :class:`RewardConfig` (defaults if ``None``).
     - ``min_start_goal_cells``: least Euclidean start-target distance, in cells, of a drawn query.
     - ``render_mode``: ``None`` or ``"rgb_array"`` (a shaded map with the path, 4 x 4 pixels a cell).

@@ -23,7 +23,7 @@ class QueryError(LopaBenchError, ValueError):
 
 
 class InvalidPathError(LopaBenchError, ValueError):
-    """A path fails SPEC's validator; the message says which rule it broke, and where."""
+    """A path fails the contract's validator; the message says which rule it broke, and where."""
 
 
 class EnvError(LopaBenchError, ValueError):

@@ -1,4 +1,4 @@
-"""Seeded generator of paper-style 2.5D maps (SPEC section 1).
+"""Seeded generator of paper-style 2.5D maps (contract section 1).
 
 A map is a sum of smooth hills and valleys plus optional multi-octave value-noise
 detail, normalised to a height range (default 0..200 m on 100 x 100 cells of 100 m,

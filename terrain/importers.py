@@ -1,7 +1,7 @@
 """Map importers: ESRI ASCII grids (``.asc``) and bare ``.npy`` arrays, as :class:`TerrainMap`.
 
 Real elevation models come as ESRI ASCII grids or raw arrays; these turn them into the
-same in-memory map that SPEC's ``.npz`` gives (SPEC section 3), so every planner and
+same in-memory map that the contract's ``.npz`` gives (contract section 3), so every planner and
 the evaluator work on them unchanged. :func:`import_map` picks the reader by suffix.
 
 An ``.asc`` file's first data row is its northernmost row, and it stays row 0: a map
@@ -99,7 +99,7 @@ def load_npy(path: str | Path, cell_size: float) -> TerrainMap:
 
 
 def import_map(path: str | Path, cell_size: float | None = None) -> TerrainMap:
-    """Read a map by suffix: ``.npz`` (SPEC's format), ``.asc`` or ``.npy`` (needs ``cell_size``).
+    """Read a map by suffix: ``.npz`` (the contract's format), ``.asc`` or ``.npy`` (needs ``cell_size``).
 
     ``.npz`` and ``.asc`` files carry their own cell size; a ``cell_size`` that contradicts
     it is an error rather than silently ignored.

@@ -1,4 +1,4 @@
-"""The in-memory map type and SPEC's ``.npz`` map file (SPEC sections 1 and 3).
+"""The in-memory map type and the contract's ``.npz`` map file (contract sections 1 and 3).
 
 A :class:`TerrainMap` is an elevation grid in metres, indexed ``[row, col]``, with
 square cells of ``cell_size`` metres. It checks itself on construction, so any map
@@ -95,7 +95,7 @@ class TerrainMap:
 
 
 def save_map(terrain: TerrainMap, path: str | Path) -> Path:
-    """Write ``terrain`` as SPEC's ``.npz`` (deflated; byte-identical for identical maps)."""
+    """Write ``terrain`` as the contract's ``.npz`` (deflated; byte-identical for identical maps)."""
     path = Path(path)
     arrays: dict[str, np.ndarray] = {
         "elevation": terrain.elevation,
@@ -122,7 +122,7 @@ def save_map(terrain: TerrainMap, path: str | Path) -> Path:
 
 
 def load_map(path: str | Path) -> TerrainMap:
-    """Read SPEC's ``.npz`` map file; :class:`MapError` naming the file if it is unusable."""
+    """Read the contract's ``.npz`` map file; :class:`MapError` naming the file if it is unusable."""
     path = Path(path)
     if not path.is_file():
         raise MapError(f"{path}: no such map file")

@@ -1,4 +1,4 @@
-"""Map sets (SPEC section 3): a folder of ``NAME.npz`` maps, ``manifest.csv`` and ``queries.csv``.
+"""Map sets (contract section 3): a folder of ``NAME.npz`` maps, ``manifest.csv`` and ``queries.csv``.
 
 The manifest pins every map file by sha256, so a result can name exactly which maps it
 was measured on, and a changed file is caught before it is used. The three shipped sets
@@ -404,7 +404,7 @@ def summarize(map_set: MapSet) -> dict[str, object]:
 def _move_slopes(terrain: TerrainMap) -> np.ndarray:
     """``|dh| / d_xy`` of every move inside the map, one per pair of opposite moves.
 
-    A move steeper than ``atan(mu)`` (the braking angle) is one where SPEC's energy does not
+    A move steeper than ``atan(mu)`` (the braking angle) is one where the contract's energy does not
     simply give back the climb: it is what makes a detour around a hill pay.
     """
     z, cell = terrain.elevation, terrain.cell_size

@@ -1,4 +1,4 @@
-"""The 8 moves of the grid, and the action ids 0..7 used everywhere (SPEC section 1).
+"""The 8 moves of the grid, and the action ids 0..7 used everywhere (contract section 1).
 
 Action ``a`` moves from ``(row, col)`` to ``(row + MOVES[a][0], col + MOVES[a][1])``.
 The order is clockwise from north (row -1 is "up" on a plotted map):

@@ -1,4 +1,4 @@
-"""The bench harness on a tiny 2-map set: SPEC's files, failure rows, resume, workers, CLI errors."""
+"""The bench harness on a tiny 2-map set: the contract's files, failure rows, resume, workers, CLI errors."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The shared cost model (SPEC section 2), checked against hand-computed moves."""
+"""The shared cost model (contract section 2), checked against hand-computed moves."""
 
 import math
 

@@ -1,4 +1,4 @@
-"""SPEC's .npz map file and the TerrainMap checks: round trip, determinism, bad input."""
+"""The contract's .npz map file and the TerrainMap checks: round trip, determinism, bad input."""
 
 import io
 import zipfile

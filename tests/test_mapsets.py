@@ -1,4 +1,4 @@
-"""Map-set folders and the shipped train/val/test sets (SPEC section 3)."""
+"""Map-set folders and the shipped train/val/test sets (contract section 3)."""
 
 import hashlib
 import shutil
