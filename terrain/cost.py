@@ -8,7 +8,7 @@ For a move from cell ``u`` to neighbour ``v``::
     s    = sqrt(d_xy^2 + dh^2)                 3-D length, m     ("Distance")
     e    = max(0, mass*g*(mu*d_xy + dh))/1000  energy, kJ        ("Energy")
     cost = w_energy * e + w_distance * s
-    impassable when |phi| > max_slope
+    impassable when |phi| > max_slope, or when v is a no-go cell
 
 Every planner, the environment and the evaluator use this module: the planners take
 :meth:`CostModel.edge_costs` (all moves of a grid at once), the evaluator takes
@@ -77,20 +77,22 @@ class CostModel:
 
         Returns arrays of shape ``(8, rows, cols)``: entry ``[a, r, c]`` is the move
         ``a`` (see :mod:`terrain.moves`) out of cell ``(r, c)``. A move that leaves the
-        map or is too steep is marked not passable and its cost is ``inf``.
+        map, is too steep or enters a no-go cell is marked not passable and its cost is ``inf``;
+        this is how every planner, the environment and the exact optimum honour the mask.
         """
         z = terrain.elevation
         rows, cols = z.shape
         shape = (len(MOVES), rows, cols)
         dh = np.zeros(shape)
         inside = np.zeros(shape, dtype=bool)
+        nogo = terrain.nogo
         for a, (dr, dc) in enumerate(MOVES):
             src_r = slice(max(0, -dr), rows - max(0, dr))
             src_c = slice(max(0, -dc), cols - max(0, dc))
             dst_r = slice(max(0, dr), rows - max(0, -dr))
             dst_c = slice(max(0, dc), cols - max(0, -dc))
             dh[a, src_r, src_c] = z[dst_r, dst_c] - z[src_r, src_c]
-            inside[a, src_r, src_c] = True
+            inside[a, src_r, src_c] = True if nogo is None else ~nogo[dst_r, dst_c]
         d_xy = (terrain.cell_size * MOVE_LENGTH_CELLS)[:, None, None]
         energy, distance, cost, passable = self.move_terms(d_xy, dh)
         passable &= inside
@@ -102,7 +104,7 @@ class CostModel:
 class EdgeCosts:
     """All moves of a grid, priced; each array has shape ``(8, rows, cols)``.
 
-    ``cost`` is ``inf`` where ``passable`` is False (off the map or too steep);
+    ``cost`` is ``inf`` where ``passable`` is False (off the map, too steep or into a no-go cell);
     ``energy`` and ``distance`` there are meaningless and must not be used.
     """
 
@@ -151,7 +153,8 @@ def validate_path(
     """The contract's validator: raise :class:`InvalidPathError` unless ``path`` is a valid path.
 
     Valid: a non-empty list of cells, first the start, last the goal, every cell inside
-    the map, every step one of the 8 moves, and no move steeper than ``max_slope``.
+    the map, every step one of the 8 moves, no move steeper than ``max_slope`` and no cell
+    a no-go cell (the start included: a query with a no-go start is invalid).
     """
     model = model or CostModel()
     where = f"map {terrain.name!r}" if terrain.name else "map"
@@ -180,6 +183,11 @@ def validate_path(
         raise InvalidPathError(
             f"{where}: step {i} {tuple(cells[i])} -> {tuple(cells[i + 1])} is not one of the 8 moves"
         )
+    if terrain.nogo is not None:
+        blocked = terrain.nogo[cells[:, 0], cells[:, 1]]
+        if blocked.any():
+            i = int(np.argmax(blocked))
+            raise InvalidPathError(f"{where}: cell {i} {tuple(cells[i])} of the path is a no-go cell")
     if len(steps):
         z = terrain.elevation[cells[:, 0], cells[:, 1]]
         d_xy = terrain.cell_size * np.hypot(steps[:, 0], steps[:, 1])

@@ -6,7 +6,10 @@ the paper's "10 km x 10 km area with an altitude of 200 m").
 
 Every length of the terrain (hill widths, noise wavelengths) is a fraction of the
 map's shorter side, so a 1000 x 1000 map is the same kind of landscape sampled more
-finely, not 100 times as many small bumps.
+finely, not 100 times as many small bumps. With ``length_scale_cells`` set, lengths are
+fractions of that many cells instead and the number of hills grows with the area: a
+2000 x 2000 map is then the same landscape *per kilometre* as a 100 x 100 one, only larger
+(the ``large`` family). :data:`PRESETS` names the families' parameters.
 
 Determinism: the same seed and :class:`GeneratorParams` give byte-identical elevations
 on any machine. The generator therefore draws only from ``numpy.random.default_rng(seed)``
@@ -20,7 +23,8 @@ reduction or BLAS call, whose summation order may vary, touches the elevations.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
+from typing import Any
 
 import numpy as np
 
@@ -51,6 +55,19 @@ class GeneratorParams:
         detail_octaves: number of noise octaves; each halves the wavelength.
         detail_base_cells: lattice cells across the shorter side at the coarsest octave.
         detail_persistence: amplitude ratio of one octave to the previous (higher = rougher).
+        height_exponent: the normalised heights (0..1) are raised to this integer power before
+            scaling: above 1, valleys flatten and peaks steepen (the ``rugged`` family uses 3).
+        length_scale_cells: 0 (default): lengths are fractions of the map's shorter side and
+            ``n_hills`` is per map. > 0: lengths are fractions of this many cells and ``n_hills`` is
+            per ``length_scale_cells`` squared cells, so the landscape per kilometre is fixed.
+        height_scale: 0 (default): heights are scaled to exactly ``min_height..max_height``. > 0:
+            metres per raw generator unit (``max_height`` is then not used), so that a large map's
+            slopes match a small one's instead of being squeezed into the same range.
+        height_step: 0 (default): heights as computed. > 0: heights rounded to multiples of this many
+            metres (1/16 m for the newer families: a map file then deflates to a third of its size).
+
+    Fields after ``detail_persistence`` were added later; :func:`params_dict` writes them only
+    when they differ from their defaults, so maps made before them keep their exact bytes.
     """
 
     rows: int = 100
@@ -67,6 +84,10 @@ class GeneratorParams:
     detail_octaves: int = 4
     detail_base_cells: int = 6
     detail_persistence: float = 0.75
+    height_exponent: int = 1
+    length_scale_cells: int = 0
+    height_scale: float = 0.0
+    height_step: float = 0.0
 
     def check(self) -> None:
         """Raise :class:`MapError` naming the parameter if the parameters cannot make a map."""
@@ -85,49 +106,125 @@ class GeneratorParams:
             problems.append(f"need 0 < width_min <= width_max, got {self.width_min}, {self.width_max}")
         if not 0 <= self.amplitude_min <= 1 or self.detail_amplitude < 0 or self.detail_persistence < 0:
             problems.append("amplitude_min must be in [0, 1], detail_amplitude and detail_persistence >= 0")
+        if int(self.height_exponent) != self.height_exponent or self.height_exponent < 1:
+            problems.append(f"height_exponent must be an integer >= 1, got {self.height_exponent}")
+        if self.length_scale_cells < 0 or self.height_scale < 0 or self.height_step < 0:
+            problems.append("length_scale_cells, height_scale and height_step must be >= 0")
         if problems:
             raise MapError("generator parameters: " + "; ".join(problems))
 
 
+PRESETS: dict[str, GeneratorParams] = {
+    "paper": GeneratorParams(),
+    # About 1000 m of relief with flat valleys and steep peaks. Measured on rugged-test: 53% of the
+    # moves steeper than the braking angle, 5.7% past the 30-degree limit.
+    "rugged": GeneratorParams(
+        max_height=1000.0,
+        n_hills=40,
+        width_max=0.2,
+        detail_amplitude=1.5,
+        detail_persistence=0.6,
+        height_exponent=3,
+        height_step=0.0625,
+    ),
+}
+"""The generated families' landscape parameters (``canyon`` adds features: :mod:`terrain.canyon`)."""
+
+
+def params_dict(params: GeneratorParams) -> dict[str, Any]:
+    """``asdict(params)`` without the later fields that are at their defaults (see GeneratorParams)."""
+    data = asdict(params)
+    later = [f for f in fields(GeneratorParams) if f.name in _LATER_FIELDS]
+    for f in later:
+        if data[f.name] == f.default:
+            del data[f.name]
+    return data
+
+
+_LATER_FIELDS = ("height_exponent", "length_scale_cells", "height_scale", "height_step")
+
+
 def generate_map(seed: int, params: GeneratorParams | None = None, name: str = "") -> TerrainMap:
-    """A seeded paper-style map; metadata ``{"seed": seed, "generator": asdict(params)}``."""
+    """A seeded paper-style map; metadata ``{"seed": seed, "generator": params_dict(params)}``."""
     params = params or GeneratorParams()
     params.check()
+    z = raw_relief(seed, params)
+    if params.height_scale > 0:
+        z = params.min_height + (z - z.min()) * params.height_scale
+    else:
+        z = _normalise(z, 0.0, 1.0) if params.height_exponent > 1 else z
+        z = _power(z, int(params.height_exponent))
+        z = _normalise(z, params.min_height, params.max_height)
+    z = quantise(z, params.height_step)
+    metadata = {"seed": int(seed), "generator": params_dict(params)}
+    return TerrainMap(z, params.cell_size, name=name, metadata=metadata)
+
+
+def raw_relief(seed: int, params: GeneratorParams) -> np.ndarray:
+    """The hills plus detail of a seed, in the generator's raw units (before any scaling)."""
     rng = np.random.default_rng(seed)
     z = _hills(rng, params)
     if params.detail_amplitude > 0 and params.detail_octaves > 0:
         z += _value_noise(rng, params)
-    z = _normalise(z, params.min_height, params.max_height)
-    metadata = {"seed": int(seed), "generator": asdict(params)}
-    return TerrainMap(z, params.cell_size, name=name, metadata=metadata)
+    return z
+
+
+def quantise(z: np.ndarray, step: float) -> np.ndarray:
+    """``z`` rounded to multiples of ``step`` metres (unchanged when ``step`` is 0)."""
+    return np.round(z / step) * step if step > 0 else z
+
+
+def _length_scale(params: GeneratorParams) -> float:
+    """The number of cells that relative lengths refer to."""
+    return float(params.length_scale_cells or min(params.rows, params.cols))
+
+
+def _power(z: np.ndarray, exponent: int) -> np.ndarray:
+    """``z ** exponent`` by repeated multiplication (correctly rounded on every machine)."""
+    out = z
+    for _ in range(exponent - 1):
+        out = out * z
+    return out
 
 
 def _hills(rng: np.random.Generator, params: GeneratorParams) -> np.ndarray:
-    """Sum of ``n_hills`` Gaussian-like bumps with random centre, width, height and sign."""
+    """Sum of Gaussian-like bumps with random centre, width, height and sign.
+
+    A bump is exactly 0 beyond ``4 sigma`` of its centre, so it is added on that window only
+    (the same arithmetic per cell as on the whole grid: the result is identical, only faster).
+    """
     rows, cols = params.rows, params.cols
-    side = float(min(rows, cols))
-    r = np.arange(rows, dtype=np.float64)[:, None]
-    c = np.arange(cols, dtype=np.float64)[None, :]
+    side = _length_scale(params)
+    n_hills = params.n_hills
+    if params.length_scale_cells:
+        n_hills = int(round(params.n_hills * rows * cols / (side * side)))
+    r_all = np.arange(rows, dtype=np.float64)
+    c_all = np.arange(cols, dtype=np.float64)
     z = np.zeros((rows, cols))
-    for _ in range(params.n_hills):
+    for _ in range(n_hills):
         centre_r = rng.uniform(0.0, rows - 1.0)
         centre_c = rng.uniform(0.0, cols - 1.0)
         sigma = side * rng.uniform(params.width_min, params.width_max)
         height = rng.uniform(params.amplitude_min, 1.0)
         if rng.random() < params.valley_fraction:
             height = -height
+        reach = 4.0 * sigma + 1.0
+        r0, r1 = max(0, int(centre_r - reach)), min(rows, int(centre_r + reach) + 2)
+        c0, c1 = max(0, int(centre_c - reach)), min(cols, int(centre_c + reach) + 2)
+        r = r_all[r0:r1, None]
+        c = c_all[None, c0:c1]
         squared = ((r - centre_r) * (r - centre_r) + (c - centre_c) * (c - centre_c)) / (16.0 * sigma * sigma)
         base = np.maximum(0.0, 1.0 - squared)
         base = base * base  # ^2
         base = base * base  # ^4
-        z += height * (base * base)  # ^8
+        z[r0:r1, c0:c1] += height * (base * base)  # ^8
     return z
 
 
 def _value_noise(rng: np.random.Generator, params: GeneratorParams) -> np.ndarray:
     """Multi-octave value noise: random lattice values, smoothstep-interpolated, summed."""
     rows, cols = params.rows, params.cols
-    side = float(min(rows, cols))
+    side = _length_scale(params)
     noise = np.zeros((rows, cols))
     amplitude = params.detail_amplitude
     cells = float(params.detail_base_cells)

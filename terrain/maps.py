@@ -1,8 +1,10 @@
 """The in-memory map type and the contract's ``.npz`` map file (contract sections 1 and 3).
 
 A :class:`TerrainMap` is an elevation grid in metres, indexed ``[row, col]``, with
-square cells of ``cell_size`` metres. It checks itself on construction, so any map
-that exists is usable: finite, 2-D, at least 2 x 2, ``cell_size > 0``.
+square cells of ``cell_size`` metres, and an optional no-go mask (cells no vehicle may
+enter: water, buildings, NODATA). It checks itself on construction, so any map that
+exists is usable: finite, 2-D, at least 2 x 2, ``cell_size > 0``, a boolean mask of the
+elevation's shape.
 
 :func:`save_map` writes byte-identical files for identical maps (fixed zip timestamps),
 which is what lets the shipped map sets regenerate byte for byte.
@@ -36,6 +38,9 @@ class TerrainMap:
         name: a name for messages and tables.
         metadata: free-form facts about the map (``seed``, ``generator`` parameters, source file).
         source: the file the map came from, used in error messages.
+        nogo: optional 2-D bool array of the elevation's shape, True where no vehicle may enter
+            the cell. ``None`` or an all-False mask both mean "no no-go cells" and are stored as
+            ``None``, so a map without no-go cells saves exactly as a map without a mask.
     """
 
     elevation: np.ndarray
@@ -43,6 +48,7 @@ class TerrainMap:
     name: str = ""
     metadata: dict[str, Any] = field(default_factory=dict)
     source: str = ""
+    nogo: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         where = self.source or self.name or "map"
@@ -69,6 +75,7 @@ class TerrainMap:
         z.setflags(write=False)
         object.__setattr__(self, "elevation", z)
         object.__setattr__(self, "cell_size", cell_size)
+        object.__setattr__(self, "nogo", _checked_mask(self.nogo, z.shape, where))
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -86,12 +93,45 @@ class TerrainMap:
         """Whether ``cell`` lies inside the map."""
         return 0 <= cell[0] < self.rows and 0 <= cell[1] < self.cols
 
+    @property
+    def nogo_mask(self) -> np.ndarray:
+        """The no-go mask as a (rows, cols) bool array, all False when the map has none (read-only)."""
+        if self.nogo is not None:
+            return self.nogo
+        mask = np.zeros(self.shape, dtype=bool)
+        mask.setflags(write=False)
+        return mask
+
+    def is_nogo(self, cell: Cell) -> bool:
+        """Whether ``cell`` (inside the map) is a no-go cell."""
+        return self.nogo is not None and bool(self.nogo[cell[0], cell[1]])
+
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, TerrainMap):
             return NotImplemented
-        return self.cell_size == other.cell_size and np.array_equal(self.elevation, other.elevation)
+        return (
+            self.cell_size == other.cell_size
+            and np.array_equal(self.elevation, other.elevation)
+            and np.array_equal(self.nogo_mask, other.nogo_mask)
+        )
 
     __hash__ = None  # type: ignore[assignment]
+
+
+def _checked_mask(nogo: Any, shape: tuple[int, ...], where: str) -> np.ndarray | None:
+    """The no-go mask as a read-only bool array, ``None`` if absent or all False; MapError if unusable."""
+    if nogo is None:
+        return None
+    mask = np.asarray(nogo)
+    if mask.dtype != np.bool_:
+        raise MapError(f"{where}: nogo mask must be a bool array, got dtype {mask.dtype}")
+    if mask.shape != shape:
+        raise MapError(f"{where}: nogo mask has shape {mask.shape}, elevation has {shape}")
+    if not mask.any():
+        return None
+    mask = mask.copy()
+    mask.setflags(write=False)
+    return mask
 
 
 def save_map(terrain: TerrainMap, path: str | Path) -> Path:
@@ -107,6 +147,8 @@ def save_map(terrain: TerrainMap, path: str | Path) -> Path:
         arrays["seed"] = np.int64(terrain.metadata["seed"])
     if "generator" in terrain.metadata:
         arrays["generator"] = np.str_(json.dumps(terrain.metadata["generator"], sort_keys=True))
+    if terrain.nogo is not None:
+        arrays["nogo"] = terrain.nogo
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
     with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as zf:
@@ -135,6 +177,7 @@ def load_map(path: str | Path) -> TerrainMap:
                 )
             elevation = data["elevation"]
             cell_size = data["cell_size"]
+            nogo = data["nogo"] if "nogo" in data.files else None
             name = str(data["name"]) if "name" in data.files else path.stem
             metadata: dict[str, Any] = {}
             if "seed" in data.files:
@@ -147,4 +190,4 @@ def load_map(path: str | Path) -> TerrainMap:
         raise MapError(f"{path}: corrupt or not an .npz map file ({type(exc).__name__}: {exc})") from exc
     if np.ndim(cell_size) != 0:
         raise MapError(f"{path}: cell_size must be a scalar, got shape {np.shape(cell_size)}")
-    return TerrainMap(elevation, float(cell_size), name=name, metadata=metadata, source=str(path))
+    return TerrainMap(elevation, float(cell_size), name=name, metadata=metadata, source=str(path), nogo=nogo)

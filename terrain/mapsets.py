@@ -18,7 +18,7 @@ import csv
 import hashlib
 import io
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -263,9 +263,11 @@ def _read_queries(path: Path, manifest: dict[str, _ManifestRow]) -> list[Query]:
 
 @dataclass(frozen=True)
 class ShippedSetRecipe:
-    """How a shipped set is made: map ``i`` is ``generate_map(first_seed + i)``, named ``{name}_{i:03d}``.
+    """How a generated shipped set is made: map ``i`` comes from seed ``first_seed + i`` and is named
+    ``{name}_{i:03d}``; ``family`` picks the generator (``paper``, ``rugged`` or ``canyon``).
 
-    Every map gets ``n_queries`` random queries ``q0..`` at least ``min_query_m`` apart; the
+    Every map gets ``n_queries`` random queries ``q0..`` at least ``min_query_m`` apart (on
+    ``canyon`` maps, only queries whose straight line crosses a wall, gorge, mesa or lake); the
     first ``len(cases)`` maps also get the paper-style case ``cases[i]``, ``case_min_m`` to
     ``case_max_m`` apart (the paper's test paths are 9-10 km long on 10 km maps).
     """
@@ -278,14 +280,21 @@ class ShippedSetRecipe:
     cases: tuple[str, ...] = ()
     case_min_m: float = 7000.0
     case_max_m: float = 9000.0
+    family: str = "paper"
 
 
 SHIPPED_RECIPES: tuple[ShippedSetRecipe, ...] = (
     ShippedSetRecipe("train", n_maps=50, first_seed=1000),
     ShippedSetRecipe("val", n_maps=10, first_seed=2000),
     ShippedSetRecipe("test", n_maps=20, first_seed=3000, cases=("case1", "case2", "case3", "case4")),
+    ShippedSetRecipe("rugged-train", n_maps=50, first_seed=11000, family="rugged"),
+    ShippedSetRecipe("rugged-val", n_maps=10, first_seed=12000, family="rugged"),
+    ShippedSetRecipe("rugged-test", n_maps=20, first_seed=13000, family="rugged"),
+    ShippedSetRecipe("canyon-train", n_maps=50, first_seed=21000, family="canyon"),
+    ShippedSetRecipe("canyon-val", n_maps=10, first_seed=22000, family="canyon"),
+    ShippedSetRecipe("canyon-test", n_maps=20, first_seed=23000, family="canyon"),
 )
-"""The shipped sets; their seed ranges are disjoint, so no test or val map is a train map."""
+"""The generated shipped sets; their seed ranges are disjoint, so no test or val map is a train map."""
 
 CASE_CANDIDATES = 16
 """A case is the hardest of this many random candidates: the largest optimum / lower bound ratio,
@@ -294,21 +303,43 @@ so that, like the paper's figures, its optimal path has to bend round the relief
 _MAX_DRAWS = 100_000
 
 
-def build_shipped_sets(out: str | Path = SHIPPED_SETS_DIR) -> list[Path]:
-    """Regenerate the shipped sets under ``out`` from their seeds; byte-identical on every run."""
-    return [
-        write_map_set(Path(out) / recipe.name, *shipped_set_contents(recipe)) for recipe in SHIPPED_RECIPES
-    ]
+def build_shipped_sets(out: str | Path = SHIPPED_SETS_DIR, names: Sequence[str] | None = None) -> list[Path]:
+    """Regenerate the generated shipped sets (all, or those in ``names``) under ``out``, byte for byte."""
+    recipes = [r for r in SHIPPED_RECIPES if names is None or r.name in names]
+    return [write_map_set(Path(out) / recipe.name, *shipped_set_contents(recipe)) for recipe in recipes]
+
+
+QueryFilter = Callable[[Cell, Cell], bool]
+
+
+def _family_map(recipe: ShippedSetRecipe, seed: int, name: str) -> tuple[TerrainMap, QueryFilter | None]:
+    """One map of a recipe's family, and the test a query of it must pass (None: any)."""
+    from terrain.generator import PRESETS, generate_map
+
+    if recipe.family == "canyon":
+        from terrain.canyon import CANYON_PRESET, generate_canyon
+        from terrain.moves import line_cells
+
+        canyon = generate_canyon(seed, CANYON_PRESET, name=name)
+
+        def crosses(start: Cell, goal: Cell) -> bool:
+            line = np.asarray(line_cells(start, goal))
+            return bool(canyon.features[line[:, 0], line[:, 1]].any())
+
+        return canyon.terrain, crosses
+    if recipe.family not in PRESETS:
+        raise MapError(f"recipe {recipe.name!r}: unknown family {recipe.family!r}")
+    params = PRESETS[recipe.family]
+    terrain = generate_map(seed, None if recipe.family == "paper" else params, name=name)
+    return terrain, None
 
 
 def shipped_set_contents(recipe: ShippedSetRecipe) -> tuple[list[TerrainMap], list[Query]]:
     """The maps and queries of one shipped set (queries seeded by the map's seed)."""
-    from terrain.generator import generate_map
-
     maps, queries = [], []
     for i in range(recipe.n_maps):
         seed = recipe.first_seed + i
-        terrain = generate_map(seed, name=f"{recipe.name}_{i:03d}")
+        terrain, accept = _family_map(recipe, seed, f"{recipe.name}_{i:03d}")
         taken: set[tuple[Cell, Cell]] = set()
         if i < len(recipe.cases):
             rng = np.random.default_rng([seed, 2])
@@ -318,7 +349,9 @@ def shipped_set_contents(recipe: ShippedSetRecipe) -> tuple[list[TerrainMap], li
             queries.append(case)
         rng = np.random.default_rng([seed, 1])
         for k in range(recipe.n_queries):
-            queries.append(sample_query(terrain, f"q{k}", rng, recipe.min_query_m, float("inf"), 1, taken))
+            queries.append(
+                sample_query(terrain, f"q{k}", rng, recipe.min_query_m, float("inf"), 1, taken, accept)
+            )
         maps.append(terrain)
     return maps, queries
 
@@ -331,17 +364,20 @@ def sample_query(
     max_distance_m: float = float("inf"),
     candidates: int = 1,
     taken: set[tuple[Cell, Cell]] | None = None,
+    accept: QueryFilter | None = None,
 ) -> Query:
     """A random query whose goal is reachable and whose start-goal distance is in range.
 
+    Start and goal are never no-go cells, and ``accept(start, goal)`` must hold where given.
     Of ``candidates`` such draws, the one with the largest ratio of optimum to
     :func:`terrain.cost.cost_lower_bound` wins. ``taken`` (start, goal) pairs are skipped
     and the new one is added to it.
     """
-    from terrain.cost import cost_lower_bound
+    from terrain.cost import CostModel, cost_lower_bound
     from terrain.graph import cost_to_go
 
     taken = set() if taken is None else taken
+    edges = CostModel().edge_costs(terrain)
     best: tuple[float, Cell, Cell] | None = None
     found = 0
     for _ in range(_MAX_DRAWS):
@@ -352,7 +388,13 @@ def sample_query(
         distance = terrain.cell_size * float(np.hypot(start[0] - goal[0], start[1] - goal[1]))
         if not min_distance_m <= distance <= max_distance_m or (start, goal) in taken:
             continue
-        optimum = cost_to_go(terrain, goal)[start]
+        if (
+            terrain.is_nogo(start)
+            or terrain.is_nogo(goal)
+            or (accept is not None and not accept(start, goal))
+        ):
+            continue
+        optimum = cost_to_go(terrain, goal, edges=edges)[start]
         if not np.isfinite(optimum):
             continue
         found += 1

@@ -15,12 +15,15 @@ from terrain.moves import Cell
 
 
 def check_query(terrain: TerrainMap, start: Cell, goal: Cell) -> None:
-    """Raise :class:`QueryError` if start or goal is outside the map, or they are equal."""
+    """Raise :class:`QueryError` if start or goal is outside the map or a no-go cell, or they are equal."""
     rows, cols = terrain.shape
-    where = f"map {terrain.name!r}" if terrain.name else "map"
+    label_of_map = terrain.name or terrain.source
+    where = f"map {label_of_map!r}" if label_of_map else "map"
     for label, cell in (("start", start), ("goal", goal)):
         if len(cell) != 2 or not (0 <= cell[0] < rows and 0 <= cell[1] < cols):
             raise QueryError(f"{where}: {label} {tuple(cell)} is outside the {rows}x{cols} map")
+        if terrain.is_nogo(cell):
+            raise QueryError(f"{where}: {label} {tuple(cell)} is a no-go cell")
     if tuple(start) == tuple(goal):
         raise QueryError(f"{where}: start and goal are the same cell {tuple(start)}")
 
@@ -28,14 +31,15 @@ def check_query(terrain: TerrainMap, start: Cell, goal: Cell) -> None:
 def isolation_error(passable: np.ndarray, start: Cell, goal: Cell, max_slope_deg: float) -> str:
     """A "no path" message if the start or the goal has no passable move at all, else ``""``.
 
-    Passability is symmetric (a move and its reverse have the same ``|slope|``), so a goal
-    with no passable move out has none in either. This answers the commonest unreachable
-    query (a goal on a pillar or in a pit) at once, before any search.
+    Between cells that are not no-go, passability is symmetric (a move and its reverse have the
+    same ``|slope|``), so a goal with no passable move out has none in either. This answers the
+    commonest unreachable query (a goal on a pillar, in a pit or ringed by no-go cells) at once,
+    before any search.
     """
     for label, cell in (("goal", goal), ("start", start)):
         if not passable[:, cell[0], cell[1]].any():
             return (
                 f"no path: {label} unreachable, every move at {label} {tuple(cell)} is steeper than "
-                f"{max_slope_deg:g} degrees"
+                f"{max_slope_deg:g} degrees or enters a no-go cell"
             )
     return ""

@@ -30,7 +30,11 @@ def test_default_is_paper_style():
     assert terrain.elevation.min() == 0.0
     assert terrain.elevation.max() == 200.0
     assert terrain.name == "paper"
-    assert terrain.metadata == {"seed": 3, "generator": asdict(GeneratorParams())}
+    # the fields added after the paper sets were made are left out at their defaults
+    later = {"height_exponent", "length_scale_cells", "height_scale", "height_step"}
+    paper = {k: v for k, v in asdict(GeneratorParams()).items() if k not in later}
+    assert terrain.metadata == {"seed": 3, "generator": paper}
+    assert GeneratorParams(**terrain.metadata["generator"]) == GeneratorParams()
     json.dumps(terrain.metadata)  # the metadata must be storable as JSON
 
 

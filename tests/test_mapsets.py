@@ -12,6 +12,7 @@ from terrain.errors import ManifestError, QueryError
 from terrain.generator import GeneratorParams, generate_map
 from terrain.graph import cost_to_go
 from terrain.mapsets import (
+    SHIPPED_RECIPES,
     SHIPPED_SETS_DIR,
     MapSet,
     Query,
@@ -42,9 +43,13 @@ def tiny_set(tmp_path):
     return write_map_set(tmp_path / "tiny", maps, queries)
 
 
+GENERATED = [f"{family}{part}" for family in ("", "rugged-", "canyon-") for part in ("train", "val", "test")]
+
+
 def test_shipped_sets_load():
-    assert shipped_sets() == ["test", "train", "val"]
-    for name, n_maps in (("train", 50), ("val", 10), ("test", 20)):
+    assert set(GENERATED) <= set(shipped_sets())
+    for name in GENERATED:
+        n_maps = {"train": 50, "val": 10, "test": 20}[name.split("-")[-1]]
         map_set = load_map_set(name)
         assert map_set.name == name and map_set.root == SHIPPED_SETS_DIR / name
         assert len(map_set.map_names()) == n_maps
@@ -77,8 +82,9 @@ def test_tampered_map_is_caught(tmp_path):
         map_set.load("val_003")
 
 
-def test_held_out_maps_are_new_and_seeds_disjoint():
-    sets = {name: load_map_set(name) for name in shipped_sets()}
+@pytest.mark.parametrize("family", ["", "rugged-", "canyon-"])
+def test_held_out_maps_are_new_and_seeds_disjoint(family):
+    sets = {part: load_map_set(family + part) for part in ("train", "val", "test")}
     seeds = {name: {s.load(m).metadata["seed"] for m in s.map_names()} for name, s in sets.items()}
     assert not seeds["train"] & seeds["val"] and not seeds["train"] & seeds["test"]
     assert not seeds["val"] & seeds["test"]
@@ -87,6 +93,11 @@ def test_held_out_maps_are_new_and_seeds_disjoint():
         for m in sets[name].map_names():
             z = sets[name].load(m).elevation
             assert not any(np.array_equal(z, t) for t in train_maps), m
+
+
+def test_family_seeds_are_disjoint():
+    seeds = [set(range(r.first_seed, r.first_seed + r.n_maps)) for r in SHIPPED_RECIPES]
+    assert sum(len(s) for s in seeds) == len(set().union(*seeds))
 
 
 def test_test_queries_follow_the_recipe():
@@ -105,7 +116,7 @@ def test_test_queries_follow_the_recipe():
             assert np.isfinite(cost_to_go(terrain, q.goal)[q.start]), q
 
 
-@pytest.mark.parametrize("name", ["train", "val"])
+@pytest.mark.parametrize("name", [n for n in GENERATED if not n.endswith("test")])
 def test_train_and_val_queries(name):
     map_set = load_map_set(name)
     for map_name in map_set.map_names():
@@ -114,9 +125,12 @@ def test_train_and_val_queries(name):
         assert all(distance_m(map_set.load(map_name), q) >= 5000.0 for q in mine)
 
 
-def test_rebuild_reproduces_the_shipped_files(tmp_path):
-    build_shipped_sets(tmp_path)
-    for name in shipped_sets():
+@pytest.mark.parametrize(
+    "names", [["train", "val", "test"], pytest.param(GENERATED[3:], marks=pytest.mark.slow)]
+)
+def test_rebuild_reproduces_the_shipped_files(tmp_path, names):
+    build_shipped_sets(tmp_path, names)
+    for name in names:
         shipped = sorted(p.name for p in (SHIPPED_SETS_DIR / name).iterdir())
         assert sorted(p.name for p in (tmp_path / name).iterdir()) == shipped
         for file_name in shipped:
@@ -147,7 +161,7 @@ def test_load_map_set_by_path_and_name(tiny_set):
     assert load_map_set(tiny_set).name == "tiny"
     assert load_map_set(str(tiny_set) + "/").map_names() == ["m1", "m2"]
     assert load_map_set("test/").name == "test"
-    with pytest.raises(ManifestError, match=r"nowhere: no such map-set folder .*shipped: test, train, val"):
+    with pytest.raises(ManifestError, match=r"nowhere: no such map-set folder .*shipped: .*test, train, val"):
         load_map_set("nowhere")
 
 
