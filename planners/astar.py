@@ -5,51 +5,41 @@ The heuristic is :func:`terrain.cost.cost_lower_bound`: the 3-D distance lower b
 (rolling resistance over the octile distance plus the net climb). It is consistent, so
 A* closes each cell once and its Cost equals the optimum (the ``dijkstra`` reference).
 
-``wastar`` multiplies the same heuristic by ``weight`` (1.5): fewer expansions, and a Cost
-at most ``weight`` times the optimum (weighted A* without reopening on a consistent
-heuristic keeps that bound).
+Parameter ``weight`` (default 1) multiplies the heuristic: weighted A*, fewer expansions and
+a Cost at most ``weight`` times the optimum (weighted A* without reopening on a consistent
+heuristic keeps that bound). ``wastar`` is the same planner registered with weight 1.5.
 """
 
 from __future__ import annotations
 
-from planners.base import Planner, PlannerError, PlanOptions, PlanResult
+from planners.base import Param, Planner, PlannerError, PlanningProblem, PlanResult
 from planners.registry import register_planner
 from planners.search import best_first_search
 from terrain.cost import cost_lower_bound
-from terrain.maps import TerrainMap
-from terrain.moves import Cell
-from terrain.query import check_query, isolation_error
 
 
+@register_planner("wastar", weight=1.5)
 @register_planner("astar")
 class AStarPlanner(Planner):
     """A* with the consistent cost-model lower bound, optionally inflated by ``weight >= 1``."""
 
-    def __init__(self, weight: float = 1.0) -> None:
-        if not weight >= 1.0:
-            raise PlannerError(f"A* weight must be >= 1, got {weight!r}")
-        self.weight = float(weight)
+    parameters = (
+        Param("weight", 1.0, "heuristic inflation (>= 1); Cost <= weight * optimum, 1 is exact A*", float),
+    )
 
-    def plan(self, terrain: TerrainMap, start: Cell, goal: Cell, options: PlanOptions) -> PlanResult:
-        check_query(terrain, start, goal)
-        model = options.cost_model
-        edges = model.edge_costs(terrain)
-        isolated = isolation_error(edges.passable, start, goal, model.max_slope_deg)
-        if isolated:
-            return PlanResult(path=None, expanded=0, error=isolated)
-        heuristic = self.weight * cost_lower_bound(terrain, goal, model)
-        outcome = best_first_search(edges.cost, heuristic, start, goal, options.time_limit)
+    def check_params(self) -> None:
+        if not self.params["weight"] >= 1.0:
+            raise PlannerError(f"planner {self.name!r}: weight must be >= 1, got {self.params['weight']!r}")
+
+    def solve(self, problem: PlanningProblem) -> PlanResult:
+        weight = self.params["weight"]
+        heuristic = weight * cost_lower_bound(problem.terrain, problem.goal, problem.options.cost_model)
+        outcome = best_first_search(
+            problem.edges.cost, heuristic, problem.start, problem.goal, problem.options.time_limit
+        )
         return PlanResult(
             path=outcome.path,
             expanded=outcome.expanded,
             error=outcome.error,
-            extras={"expanded_cells": outcome.expanded_cells, "weight": self.weight},
+            extras={"expanded_cells": outcome.expanded_cells, "weight": weight},
         )
-
-
-@register_planner("wastar")
-class WeightedAStarPlanner(AStarPlanner):
-    """Weighted A* with weight 1.5: Cost <= 1.5 * optimum, far fewer expansions."""
-
-    def __init__(self, weight: float = 1.5) -> None:
-        super().__init__(weight)

@@ -1,36 +1,109 @@
-"""The one interface every planner implements.
+"""The one interface every planner implements, and the parameters a planner can be given.
 
 A planner takes a map, a start, a goal and :class:`PlanOptions`, and returns a
 :class:`PlanResult`: a path of grid cells (or ``None`` with a reason), plus what the
 planner measured about itself. The harness validates and scores the path with the
 shared cost model; a planner never reports its own Cost.
 
+The harness calls :meth:`Planner.run`, a template method (as OMPL's planners have one
+``solve`` behind a common set-up): it checks the query, prices the map's moves once,
+answers a start or goal with no passable move at all, and times the call. A subclass
+implements only :meth:`Planner.solve`, the search itself, on a :class:`PlanningProblem`.
+
+A planner's settings are :class:`Param` declarations in its ``parameters``; the values
+it was built with are in ``self.params`` (defaults filled in), so the harness can set
+them from the command line (``--param astar.weight=2``) and record them.
+
 To add a planner, subclass :class:`Planner` and register it (see :mod:`planners.registry`)::
 
-    from planners import Planner, PlanResult, register_planner
+    from planners import Param, Planner, PlanResult, register_planner
 
-    @register_planner("straight")
-    class StraightLine(Planner):
-        def plan(self, terrain, start, goal, options):
-            ...
+    @register_planner("greedy_line")
+    class GreedyLine(Planner):
+        \"\"\"Walk towards the goal.\"\"\"
+
+        parameters = (Param("patience", 10, "steps tried before giving up", int),)
+
+        def solve(self, problem):
+            ...  # problem.terrain, problem.start, problem.goal, problem.edges, problem.options
             return PlanResult(path=cells)
 """
 
 from __future__ import annotations
 
 import abc
+import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
-from terrain.cost import CostModel
+from terrain.cost import CostModel, EdgeCosts
 from terrain.errors import LopaBenchError
 from terrain.maps import TerrainMap
 from terrain.moves import Cell
+from terrain.query import check_query, isolation_error
 
 
 class PlannerError(LopaBenchError):
     """A planner cannot be built or run (unknown name, missing weights, bad option)."""
+
+
+_TRUE = ("true", "1", "yes")
+_FALSE = ("false", "0", "no")
+
+
+@dataclass(frozen=True)
+class Param:
+    """One setting of a planner.
+
+    Arguments:
+        name: the key in ``Planner.params`` and on the command line (``PLANNER.NAME=VALUE``).
+        default: the value used when none is given.
+        doc: what it means, one line (``bench.run --describe`` prints it).
+        kind: ``int``, ``float``, ``str`` or ``bool``; given values are converted to it.
+    """
+
+    name: str
+    default: Any
+    doc: str
+    kind: type
+
+    def parse(self, text: str) -> Any:
+        """The value written as ``text`` (a command-line string), of this parameter's kind.
+
+        ``bool`` accepts true/false, 1/0, yes/no (any case). Bad text raises a one-line
+        :class:`PlannerError` naming the parameter and the kind it needs.
+        """
+        cleaned = text.strip()
+        if self.kind is bool:
+            if cleaned.lower() in _TRUE:
+                return True
+            if cleaned.lower() in _FALSE:
+                return False
+            raise PlannerError(f"parameter {self.name!r}: {text!r} is not a bool (true/false/1/0/yes/no)")
+        if self.kind is str:
+            return text
+        try:
+            return self.kind(cleaned)
+        except ValueError:
+            raise PlannerError(f"parameter {self.name!r}: {text!r} is not {self.kind.__name__}") from None
+
+    def coerce(self, value: Any) -> Any:
+        """``value`` as this parameter's kind: strings are parsed, numbers checked (an int may be a float)."""
+        if isinstance(value, str):
+            return self.parse(value)
+        if self.kind is float and isinstance(value, int | float) and not isinstance(value, bool):
+            return float(value)
+        if isinstance(value, self.kind) and (self.kind is bool or not isinstance(value, bool)):
+            return value
+        raise PlannerError(
+            f"parameter {self.name!r}: {value!r} is a {type(value).__name__}, not {self.kind.__name__}"
+        )
+
+    def describe(self) -> str:
+        """``name (default D)``, as error messages list parameters."""
+        return f"{self.name} (default {self.default!r})"
 
 
 @dataclass(frozen=True)
@@ -47,6 +120,24 @@ class PlanOptions:
     seed: int = 0
     time_limit: float = 60.0
     cost_model: CostModel = field(default_factory=CostModel)
+
+
+@dataclass(frozen=True)
+class PlanningProblem:
+    """One checked query, as :meth:`Planner.solve` receives it.
+
+    Arguments:
+        terrain: the map.
+        start, goal: distinct cells inside the map, each with at least one passable move.
+        edges: the map's moves priced by ``options.cost_model`` (priced once per query).
+        options: seed, time limit and cost model.
+    """
+
+    terrain: TerrainMap
+    start: Cell
+    goal: Cell
+    edges: EdgeCosts
+    options: PlanOptions
 
 
 @dataclass
@@ -72,23 +163,101 @@ class PlanResult:
 
 
 class Planner(abc.ABC):
-    """Base class of planners. Subclasses implement :meth:`plan`; callers use :meth:`run`."""
+    """Base class of planners. Subclasses declare ``parameters`` and implement :meth:`solve`.
+
+    Arguments:
+        **params: values of the planner's parameters by name (strings are parsed by the
+            parameter's kind); an unknown name or a value of the wrong kind raises a one-line
+            :class:`PlannerError` that lists the planner's parameters.
+    """
 
     name: str = ""
+    parameters: ClassVar[tuple[Param, ...]] = ()
+
+    def __init__(self, **params: Any) -> None:
+        self.params: dict[str, Any] = resolve_params(
+            self.name or type(self).__name__, self.parameters, params
+        )
+        self.check_params()
+
+    def check_params(self) -> None:  # noqa: B027 (an optional hook, empty by default)
+        """Raise :class:`PlannerError` if a value in ``self.params`` is out of range (none by default)."""
 
     def model_files(self) -> list[Path]:
         """Files the planner's behaviour depends on (weights), hashed into ``meta.json``."""
         return []
 
     @abc.abstractmethod
+    def solve(self, problem: PlanningProblem) -> PlanResult:
+        """Search ``problem``; the path, or ``None`` with the reason. May raise; the harness records why."""
+
     def plan(self, terrain: TerrainMap, start: Cell, goal: Cell, options: PlanOptions) -> PlanResult:
-        """Plan from ``start`` to ``goal`` on ``terrain``. May raise; the harness records why."""
+        """Transitional alias of :meth:`run` for callers of the former API; to be removed."""
+        return self.run(terrain, start, goal, options)
 
-    def run(self, terrain: TerrainMap, start: Cell, goal: Cell, options: PlanOptions) -> PlanResult:
-        """:meth:`plan`, timed with ``time.perf_counter``; ``time_s`` is set on the result."""
-        import time
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        """Transitional: a subclass that still implements the former ``plan(terrain, start, goal, options)``
+        instead of :meth:`solve` is solved through it. To be removed once no planner does."""
+        super().__init_subclass__(**kwargs)
+        if "plan" in cls.__dict__ and "solve" not in cls.__dict__ and cls.solve is Planner.solve:
 
+            def solve(self: Planner, problem: PlanningProblem) -> PlanResult:
+                return cls.plan(self, problem.terrain, problem.start, problem.goal, problem.options)
+
+            cls.solve = solve  # type: ignore[method-assign]
+
+    def run(
+        self,
+        terrain: TerrainMap,
+        start: Cell,
+        goal: Cell,
+        options: PlanOptions,
+        edges: EdgeCosts | None = None,
+    ) -> PlanResult:
+        """Plan one query: the harness-facing call.
+
+        Checks the query (:func:`terrain.query.check_query`, raises on a bad one), prices
+        the moves once (``options.cost_model.edge_costs(terrain)`` unless ``edges`` are
+        given), answers a start or goal with no passable move at all with a failure, and
+        otherwise returns :meth:`solve`'s result. ``time_s`` is the whole call's time
+        (``time.perf_counter``), pricing included.
+        """
         t0 = time.perf_counter()
-        result = self.plan(terrain, tuple(start), tuple(goal), options)
+        start = (int(start[0]), int(start[1]))
+        goal = (int(goal[0]), int(goal[1]))
+        check_query(terrain, start, goal)
+        model = options.cost_model
+        edges = edges if edges is not None else model.edge_costs(terrain)
+        isolated = isolation_error(edges.passable, start, goal, model.max_slope_deg)
+        if isolated:
+            result = PlanResult(path=None, expanded=0, error=isolated)
+        else:
+            result = self.solve(PlanningProblem(terrain, start, goal, edges, options))
         result.time_s = time.perf_counter() - t0
         return result
+
+
+def resolve_params(planner: str, declared: tuple[Param, ...], given: Mapping[str, Any]) -> dict[str, Any]:
+    """Every declared parameter's value: ``given`` (converted to its kind) or its default.
+
+    Raises :class:`PlannerError` naming ``planner`` for a name it does not declare.
+    """
+    by_name = {param.name: param for param in declared}
+    for name in given:
+        if name not in by_name:
+            listing = (
+                f"its parameters: {', '.join(p.describe() for p in declared)}"
+                if declared
+                else "it has no parameters"
+            )
+            raise PlannerError(f"planner {planner!r} has no parameter {name!r}; {listing}")
+    resolved = {}
+    for param in declared:
+        if param.name not in given:
+            resolved[param.name] = param.default
+            continue
+        try:
+            resolved[param.name] = param.coerce(given[param.name])
+        except PlannerError as exc:
+            raise PlannerError(f"planner {planner!r}: {exc}") from None
+    return resolved

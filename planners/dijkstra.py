@@ -4,7 +4,7 @@ scipy's compiled Dijkstra runs from the start over :func:`terrain.graph.grid_gra
 (scipy has no single-target early exit, so it settles every reachable cell: a few
 milliseconds on 100x100 maps). The path is read off the predecessor array. ``expanded`` is
 the number of cells given a finite distance, i.e. the cells reachable from the start, and
-``extras["optimum"]`` is the exact optimal Cost.
+``extras["optimum"]`` is the exact optimal Cost. It has no parameters.
 """
 
 from __future__ import annotations
@@ -12,27 +12,19 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse.csgraph
 
-from planners.base import Planner, PlanOptions, PlanResult
+from planners.base import Planner, PlanningProblem, PlanResult
 from planners.registry import register_planner
 from terrain.graph import grid_graph
-from terrain.maps import TerrainMap
-from terrain.moves import Cell
-from terrain.query import check_query, isolation_error
 
 
 @register_planner("dijkstra")
 class DijkstraPlanner(Planner):
     """Exact shortest path under the shared Cost, via ``scipy.sparse.csgraph.dijkstra``."""
 
-    def plan(self, terrain: TerrainMap, start: Cell, goal: Cell, options: PlanOptions) -> PlanResult:
-        check_query(terrain, start, goal)
-        model = options.cost_model
-        edges = model.edge_costs(terrain)
-        isolated = isolation_error(edges.passable, start, goal, model.max_slope_deg)
-        if isolated:
-            return PlanResult(path=None, expanded=0, error=isolated)
-        cols = terrain.shape[1]
-        graph = grid_graph(terrain, model, edges)
+    def solve(self, problem: PlanningProblem) -> PlanResult:
+        start, goal = problem.start, problem.goal
+        cols = problem.terrain.shape[1]
+        graph = grid_graph(problem.terrain, problem.options.cost_model, problem.edges)
         source, target = start[0] * cols + start[1], goal[0] * cols + goal[1]
         dist, pred = scipy.sparse.csgraph.dijkstra(
             graph, directed=True, indices=source, return_predecessors=True

@@ -30,13 +30,12 @@ from __future__ import annotations
 import numpy as np
 import scipy.ndimage
 
-from planners.base import Planner, PlannerError, PlanOptions, PlanResult
+from planners.base import Param, Planner, PlannerError, PlanningProblem, PlanResult
 from planners.registry import register_planner
 from planners.search import best_first_search
 from terrain.cost import CostModel, cost_lower_bound
 from terrain.maps import TerrainMap
 from terrain.moves import Cell
-from terrain.query import check_query, isolation_error
 
 CHUNK_CELLS = 65536
 """Cells whose look-ahead profile is evaluated at once (bounds memory to ~samples * 1.5 MB)."""
@@ -71,40 +70,37 @@ def profile_cost_estimate(terrain: TerrainMap, goal: Cell, model: CostModel, sam
 
 @register_planner("h3dm")
 class H3DMPlanner(Planner):
-    """Greedy best-first search on a blend of the cost lower bound and a terrain look-ahead.
+    """Greedy best-first search on a blend of the cost lower bound and a terrain look-ahead."""
 
-    Arguments:
-        blend: 0 uses only the lower bound, 1 only the straight-line profile estimate.
-        weight: inflation of the blended heuristic (>= 1).
-        samples: points of the look-ahead profile per cell.
-    """
+    parameters = (
+        Param("blend", 0.5, "0 uses only the lower bound, 1 only the straight-line profile estimate", float),
+        Param("weight", 1.1, "inflation of the blended heuristic (>= 1)", float),
+        Param("samples", 16, "points of the look-ahead profile per cell (>= 1)", int),
+    )
 
-    def __init__(self, blend: float = 0.5, weight: float = 1.1, samples: int = 16) -> None:
+    def check_params(self) -> None:
+        blend, weight, samples = self.params["blend"], self.params["weight"], self.params["samples"]
         if not 0.0 <= blend <= 1.0:
-            raise PlannerError(f"h3dm blend must be in [0, 1], got {blend!r}")
+            raise PlannerError(f"planner {self.name!r}: blend must be in [0, 1], got {blend!r}")
         if not weight >= 1.0:
-            raise PlannerError(f"h3dm weight must be >= 1, got {weight!r}")
+            raise PlannerError(f"planner {self.name!r}: weight must be >= 1, got {weight!r}")
         if samples < 1:
-            raise PlannerError(f"h3dm samples must be >= 1, got {samples!r}")
-        self.blend, self.weight, self.samples = float(blend), float(weight), int(samples)
+            raise PlannerError(f"planner {self.name!r}: samples must be >= 1, got {samples!r}")
 
     def heuristic(self, terrain: TerrainMap, goal: Cell, model: CostModel) -> np.ndarray:
         """``weight * (LB + blend * (P - LB))`` for every cell, shape (rows, cols)."""
+        blend, weight = self.params["blend"], self.params["weight"]
         lower = cost_lower_bound(terrain, goal, model)
-        if self.blend == 0.0:
-            return self.weight * lower
-        lookahead = profile_cost_estimate(terrain, goal, model, self.samples)
-        return self.weight * (lower + self.blend * (np.maximum(lookahead, lower) - lower))
+        if blend == 0.0:
+            return weight * lower
+        lookahead = profile_cost_estimate(terrain, goal, model, self.params["samples"])
+        return weight * (lower + blend * (np.maximum(lookahead, lower) - lower))
 
-    def plan(self, terrain: TerrainMap, start: Cell, goal: Cell, options: PlanOptions) -> PlanResult:
-        check_query(terrain, start, goal)
-        model = options.cost_model
-        edges = model.edge_costs(terrain)
-        isolated = isolation_error(edges.passable, start, goal, model.max_slope_deg)
-        if isolated:
-            return PlanResult(path=None, expanded=0, error=isolated)
-        heuristic = self.heuristic(terrain, goal, model)
-        outcome = best_first_search(edges.cost, heuristic, start, goal, options.time_limit)
+    def solve(self, problem: PlanningProblem) -> PlanResult:
+        heuristic = self.heuristic(problem.terrain, problem.goal, problem.options.cost_model)
+        outcome = best_first_search(
+            problem.edges.cost, heuristic, problem.start, problem.goal, problem.options.time_limit
+        )
         return PlanResult(
             path=outcome.path,
             expanded=outcome.expanded,

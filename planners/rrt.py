@@ -8,15 +8,16 @@ How the terrain enters OMPL:
   low valleys): a cell is allowed when its elevation is within ``peak_valley_k`` standard
   deviations of the local mean (the map smoothed with a Gaussian of ``smooth_fraction``
   of the map's size), and inside the height band spanned by start and goal widened by
-  ``band_margin`` of the map's relief. Start and goal are always allowed. If the filter
-  cuts the start off from the goal (8-connected components of allowed cells) it is
-  dropped for that query (``extras["sampler"] = "relaxed"``), so the filter never makes
-  a solvable query unsolvable.
+  ``band_margin`` of the map's relief; and some passable move of the shared model's edge
+  costs enters it (so a no-go or walled-in cell is never allowed). Start and goal are
+  always allowed. If the filter cuts the start off from the goal (8-connected components
+  of allowed cells) the elevation filter is dropped for that query
+  (``extras["sampler"] = "relaxed"``), so it never makes a solvable query unsolvable.
 * **Motion validity**: a segment is walked on the grid (:class:`GridSegments`: a digital
   line between the rounded end points, an impassable diagonal step replaced by the cheaper
   passable L-shaped pair of straight steps); it is valid when every step is passable
-  under the 30-degree limit and every cell is allowed. The walk is cached per pair of
-  end cells.
+  in the shared model's edge costs (slope limit, no-go cells) and every cell is allowed.
+  The walk is cached per pair of end cells.
 * **The path** is the concatenation of the solution's segment walks with loops cut out;
   each walk is valid by construction, so the result passes the validator, and the harness
   scores it with the shared model.
@@ -29,6 +30,10 @@ make the tree depend on the machine's speed. ``options.time_limit`` is only a sa
 checked in the same function; a run stopped by it is reported as failed and is not
 repeatable.
 
+The OMPL set-up of a query is :func:`ompl_problem`; :class:`RRTPlanner` adds the planner.
+Parameters (``RRT_PARAMETERS``): ``iterations``, ``range``, ``goal_bias`` and the filter's
+``smooth_fraction``, ``peak_valley_k``, ``band_margin``.
+
 ``expanded`` is the number of states in the tree; ``extras["tree"]`` is its edges as an
 (M, 2, 2) float array of ``[[row, col], [row, col]]`` for figures.
 """
@@ -37,6 +42,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.ndimage
@@ -44,12 +50,11 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
-from planners.base import Planner, PlannerError, PlanOptions, PlanResult
+from planners.base import Param, Planner, PlannerError, PlanningProblem, PlanResult
 from planners.registry import register_planner
-from terrain.cost import CostModel, EdgeCosts
+from terrain.cost import EdgeCosts
 from terrain.maps import TerrainMap
-from terrain.moves import Cell, action_of, line_cells
-from terrain.query import check_query, isolation_error
+from terrain.moves import MOVES, Cell, action_of, line_cells
 
 ou.setLogLevel(ou.LOG_NONE)
 
@@ -79,6 +84,16 @@ def connects(allowed: np.ndarray, start: Cell, goal: Cell) -> bool:
     """Whether start and goal lie in one 8-connected component of ``allowed``."""
     labels, _ = scipy.ndimage.label(allowed, structure=np.ones((3, 3)))
     return bool(labels[start] == labels[goal])
+
+
+def enterable_cells(edges: EdgeCosts) -> np.ndarray:
+    """Boolean (rows, cols): cells that some passable move enters (not walled in, not no-go)."""
+    _, rows, cols = edges.passable.shape
+    entered = np.zeros((rows, cols), dtype=bool)
+    for a, (dr, dc) in enumerate(MOVES):
+        moved = edges.passable[a, max(0, -dr) : rows - max(0, dr), max(0, -dc) : cols - max(0, dc)]
+        entered[max(0, dr) : rows - max(0, -dr), max(0, dc) : cols - max(0, -dc)] |= moved
+    return entered
 
 
 class GridSegments:
@@ -204,34 +219,67 @@ def tree_edges(si: ob.SpaceInformation, planner: ob.Planner) -> tuple[int, np.nd
     return len(points), np.array(edges, dtype=np.float64).reshape(-1, 2, 2)
 
 
+@dataclass
+class OmplProblem:
+    """OMPL's objects for one query: the space information and the problem definition."""
+
+    si: ob.SpaceInformation
+    problem: ob.ProblemDefinition
+    validator: ob.MotionValidator
+
+
+def ompl_problem(
+    terrain: TerrainMap, start: Cell, goal: Cell, allowed: np.ndarray, segments: GridSegments
+) -> OmplProblem:
+    """The continuous (row, col) plane of ``terrain`` as an OMPL problem from ``start`` to ``goal``.
+
+    A state is valid when the cell it rounds to is ``allowed``; a motion is valid when its
+    grid walk (``segments``) exists. Call ``ompl.util.RNG.setSeed`` before this.
+    """
+    rows, cols = terrain.shape
+    space = ob.RealVectorStateSpace(2)
+    bounds = ob.RealVectorBounds(2)
+    bounds.setLow(0, 0.0)
+    bounds.setHigh(0, rows - 1.0)
+    bounds.setLow(1, 0.0)
+    bounds.setHigh(1, cols - 1.0)
+    space.setBounds(bounds)
+    si = ob.SpaceInformation(space)
+    allowed_list = allowed.tolist()
+    si.setStateValidityChecker(lambda state: allowed_list[int(state[0] + 0.5)][int(state[1] + 0.5)])
+    validator = _GridMotionValidator(si, segments)
+    si.setMotionValidator(validator)
+    si.setup()
+    start_state, goal_state = si.allocState(), si.allocState()
+    start_state[0], start_state[1] = float(start[0]), float(start[1])
+    goal_state[0], goal_state[1] = float(goal[0]), float(goal[1])
+    problem = ob.ProblemDefinition(si)
+    problem.setStartAndGoalStates(start_state, goal_state, 1e-9)
+    return OmplProblem(si, problem, validator)
+
+
+RRT_PARAMETERS = (
+    Param("iterations", 20000, "iterations before giving up (RRT stops at its first exact solution)", int),
+    Param("range", 0.08, "maximum segment length, as a fraction of the map's larger side", float),
+    Param("goal_bias", 0.05, "probability of sampling the goal", float),
+    Param(
+        "smooth_fraction", 0.05, "peak/valley filter: Gaussian sigma as a fraction of the map's side", float
+    ),
+    Param("peak_valley_k", 1.5, "peak/valley filter: allowed deviation from the local mean, in std", float),
+    Param("band_margin", 0.25, "height band around start and goal, as a fraction of the map's relief", float),
+)
+
+
 @register_planner("rrt")
 class RRTPlanner(Planner):
-    """OMPL RRT with a peak/valley-avoiding validity filter, stopped by an iteration budget.
+    """OMPL RRT with a peak/valley-avoiding validity filter, stopped by an iteration budget."""
 
-    Arguments:
-        max_iterations: iterations before giving up (RRT stops at its first exact solution).
-        range_fraction: RRT's maximum segment length as a fraction of the map's larger side.
-        goal_bias: probability of sampling the goal.
-        smooth_fraction, peak_valley_k, band_margin: the filter, see :func:`allowed_cells`.
-    """
+    parameters = RRT_PARAMETERS
 
-    def __init__(
-        self,
-        max_iterations: int = 20000,
-        range_fraction: float = 0.08,
-        goal_bias: float = 0.05,
-        smooth_fraction: float = 0.05,
-        peak_valley_k: float = 1.5,
-        band_margin: float = 0.25,
-    ) -> None:
-        if max_iterations < 1 or not range_fraction > 0 or not 0 <= goal_bias <= 1:
-            raise PlannerError(
-                f"{type(self).__name__}: need max_iterations >= 1, range_fraction > 0, goal_bias in [0, 1]"
-            )
-        self.max_iterations = int(max_iterations)
-        self.range_fraction = float(range_fraction)
-        self.goal_bias = float(goal_bias)
-        self.filter_args = (float(smooth_fraction), float(peak_valley_k), float(band_margin))
+    def check_params(self) -> None:
+        p = self.params
+        if p["iterations"] < 1 or not p["range"] > 0 or not 0 <= p["goal_bias"] <= 1:
+            raise PlannerError(f"planner {self.name!r}: need iterations >= 1, range > 0, goal_bias in [0, 1]")
 
     def make_planner(self, si: ob.SpaceInformation) -> ob.Planner:
         """The OMPL planner to run; subclasses swap it (``rrtstar``)."""
@@ -243,62 +291,47 @@ class RRTPlanner(Planner):
         """The optimization objective, or ``None`` for a feasibility planner."""
         return None
 
-    def plan(self, terrain: TerrainMap, start: Cell, goal: Cell, options: PlanOptions) -> PlanResult:
-        check_query(terrain, start, goal)
-        model: CostModel = options.cost_model
-        edges = model.edge_costs(terrain)
-        isolated = isolation_error(edges.passable, start, goal, model.max_slope_deg)
-        if isolated:
-            return PlanResult(path=None, expanded=0, error=isolated)
-        allowed = allowed_cells(terrain, start, goal, *self.filter_args)
-        sampler = "filtered"
-        if not connects(allowed, start, goal):
-            allowed = np.ones_like(allowed)
-            sampler = "relaxed"
-        segments = GridSegments(edges, allowed)
+    def filter(self, problem: PlanningProblem) -> tuple[np.ndarray, str]:
+        """The cells states may lie in, and ``"filtered"`` or ``"relaxed"`` (filter dropped to connect)."""
+        p = self.params
+        terrain, start, goal = problem.terrain, problem.start, problem.goal
+        enterable = enterable_cells(problem.edges)
+        enterable[start] = enterable[goal] = True
+        allowed = enterable & allowed_cells(
+            terrain, start, goal, p["smooth_fraction"], p["peak_valley_k"], p["band_margin"]
+        )
+        if connects(allowed, start, goal):
+            return allowed, "filtered"
+        return enterable, "relaxed"
+
+    def solve(self, problem: PlanningProblem) -> PlanResult:
+        iterations = self.params["iterations"]
+        terrain, options = problem.terrain, problem.options
+        allowed, sampler = self.filter(problem)
+        segments = GridSegments(problem.edges, allowed)
 
         ou.RNG.setSeed(int(options.seed) % 2_147_483_646 + 1)
-        rows, cols = terrain.shape
-        space = ob.RealVectorStateSpace(2)
-        bounds = ob.RealVectorBounds(2)
-        bounds.setLow(0, 0.0)
-        bounds.setHigh(0, rows - 1.0)
-        bounds.setLow(1, 0.0)
-        bounds.setHigh(1, cols - 1.0)
-        space.setBounds(bounds)
-        si = ob.SpaceInformation(space)
-        allowed_list = allowed.tolist()
-        si.setStateValidityChecker(lambda state: allowed_list[int(state[0] + 0.5)][int(state[1] + 0.5)])
-        validator = _GridMotionValidator(si, segments)
-        si.setMotionValidator(validator)
-        si.setup()
-        start_state, goal_state = si.allocState(), si.allocState()
-        start_state[0], start_state[1] = float(start[0]), float(start[1])
-        goal_state[0], goal_state[1] = float(goal[0]), float(goal[1])
-        problem = ob.ProblemDefinition(si)
-        problem.setStartAndGoalStates(start_state, goal_state, 1e-9)
-        objective = self.objective(si, segments, terrain.cell_size)
+        setup = ompl_problem(terrain, problem.start, problem.goal, allowed, segments)
+        objective = self.objective(setup.si, segments, terrain.cell_size)
         if objective is not None:
-            problem.setOptimizationObjective(objective)
-        planner = self.make_planner(si)
-        planner.setRange(max(1.5, self.range_fraction * max(rows, cols)))
-        planner.setGoalBias(self.goal_bias)
-        planner.setProblemDefinition(problem)
+            setup.problem.setOptimizationObjective(objective)
+        planner = self.make_planner(setup.si)
+        planner.setRange(max(1.5, self.params["range"] * max(terrain.shape)))
+        planner.setGoalBias(self.params["goal_bias"])
+        planner.setProblemDefinition(setup.problem)
         planner.setup()
-        budget = _IterationBudget(self.max_iterations, options.time_limit)
+        budget = _IterationBudget(iterations, options.time_limit)
         planner.solve(ob.PlannerTerminationCondition(budget))
 
-        n_states, tree = tree_edges(si, planner)
-        extras = {"tree": tree, "iterations": min(budget.calls, self.max_iterations), "sampler": sampler}
+        n_states, tree = tree_edges(setup.si, planner)
+        extras = {"tree": tree, "iterations": min(budget.calls, iterations), "sampler": sampler}
         if budget.timed_out:
             error = f"time limit {options.time_limit:g} s exceeded after {budget.calls} iterations"
             return PlanResult(path=None, expanded=n_states, error=error, extras=extras)
-        if not problem.hasExactSolution():
-            error = (
-                f"no path: {self.name or 'rrt'} found no exact solution in {self.max_iterations} iterations"
-            )
+        if not setup.problem.hasExactSolution():
+            error = f"no path: {self.name or 'rrt'} found no exact solution in {iterations} iterations"
             return PlanResult(path=None, expanded=n_states, error=error, extras=extras)
-        cells = [state_cell(state) for state in problem.getSolutionPath().getStates()]
+        cells = [state_cell(state) for state in setup.problem.getSolutionPath().getStates()]
         walks = []
         for a, b in zip(cells, cells[1:], strict=False):
             walk, _ = segments.walk(a, b)

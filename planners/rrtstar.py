@@ -9,8 +9,8 @@ the loops that the conversion cuts out (which only lower it). ``stateCost`` is z
 admissible because every move costs at least its 3-D length.
 
 RRT* keeps improving after its first solution, so it always runs its full iteration
-budget (``max_iterations``, default 1000): that budget, not the clock, decides the tree,
-so a seeded run repeats exactly.
+budget (parameter ``iterations``, default 1000 here): that budget, not the clock, decides
+the tree, so a seeded run repeats exactly. Its other parameters are ``rrt``'s.
 """
 
 from __future__ import annotations
@@ -20,8 +20,9 @@ import math
 from ompl import base as ob
 from ompl import geometric as og
 
+from planners.base import Param
 from planners.registry import register_planner
-from planners.rrt import GridSegments, RRTPlanner, state_cell
+from planners.rrt import RRT_PARAMETERS, GridSegments, RRTPlanner, state_cell
 
 
 class GridCostObjective(ob.OptimizationObjective):
@@ -46,8 +47,12 @@ class GridCostObjective(ob.OptimizationObjective):
 class RRTStarPlanner(RRTPlanner):
     """OMPL RRT* minimising the shared Cost, run for a fixed iteration budget."""
 
-    def __init__(self, max_iterations: int = 1000, **kwargs: float) -> None:
-        super().__init__(max_iterations=max_iterations, **kwargs)
+    parameters = tuple(
+        Param("iterations", 1000, "iterations RRT* runs (it keeps improving until the budget ends)", int)
+        if param.name == "iterations"
+        else param
+        for param in RRT_PARAMETERS
+    )
 
     def make_planner(self, si: ob.SpaceInformation) -> ob.Planner:
         return og.RRTstar(si)

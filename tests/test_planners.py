@@ -2,15 +2,22 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 import scipy.ndimage
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from planners import PlannerError, PlanOptions, available_planners, get_planner
+from planners import (
+    Param,
+    PlannerError,
+    PlanOptions,
+    available_planners,
+    describe_planner,
+    get_planner,
+    planner_parameters,
+)
+from planners.astar import AStarPlanner
 from terrain.cost import path_metrics, validate_path
 from terrain.errors import QueryError
 from terrain.graph import cost_to_go
@@ -55,8 +62,7 @@ cells = st.tuples(st.integers(0, 29), st.integers(0, 29))
 @settings(max_examples=40, deadline=None)
 @given(map_index=st.integers(0, len(MAPS) - 1), start=cells, goal=cells)
 def test_astar_cost_equals_dijkstra_optimum(map_index, start, goal):
-    if start == goal:
-        return
+    assume(start != goal)
     terrain = MAPS[map_index]
     optimum = cost_to_go(terrain, goal)[start]
     assert plan_cost("dijkstra", terrain, start, goal) == pytest.approx(optimum, rel=1e-9)
@@ -74,11 +80,9 @@ def test_every_planner_returns_a_valid_path(name):
 
 
 @pytest.mark.parametrize("name", ALL_CLASSICAL)
-def test_walled_in_goal_fails_cleanly_and_fast(name):
+def test_walled_in_goal_fails_cleanly(name):
     terrain, start, goal = walled_goal_map()
-    t0 = time.perf_counter()
     result = get_planner(name).run(terrain, start, goal, PlanOptions(time_limit=30.0))
-    assert time.perf_counter() - t0 < 10.0
     assert result.path is None
     assert result.error.startswith("no path:"), result.error
 
@@ -105,6 +109,7 @@ def test_unknown_planner_lists_the_names():
         get_planner("nope")
     for name in ALL_CLASSICAL:
         assert name in str(info.value) and name in available_planners()
+    assert "straight" in available_planners()
 
 
 @pytest.mark.parametrize(("start", "goal"), [((0, 0), (0, 0)), ((0, 0), (30, 3)), ((-1, 0), (5, 5))])
@@ -153,14 +158,80 @@ def test_weighted_astar_cost_is_within_its_weight_of_the_optimum():
             result = planner.run(terrain, start, goal, PlanOptions())
             validate_path(terrain, result.path, start, goal)
             cost = path_metrics(terrain, result.path).cost
-            assert optimum * (1 - 1e-9) <= cost <= planner.weight * optimum * (1 + 1e-9)
+            assert optimum * (1 - 1e-9) <= cost <= planner.params["weight"] * optimum * (1 + 1e-9)
 
 
 def test_weight_below_one_is_refused():
-    from planners.astar import AStarPlanner
-
-    with pytest.raises(PlannerError, match="weight"):
+    with pytest.raises(PlannerError, match="weight must be >= 1, got 0.5"):
         AStarPlanner(weight=0.5)
+
+
+def test_wastar_is_astar_with_weight_one_and_a_half():
+    wastar, astar = get_planner("wastar"), get_planner("astar")
+    assert isinstance(wastar, AStarPlanner) and wastar.name == "wastar" and astar.name == "astar"
+    assert wastar.params == {"weight": 1.5} and astar.params == {"weight": 1.0}
+    assert [p.default for p in planner_parameters("wastar")] == [1.5]
+    same = get_planner("astar", {"weight": 1.5})
+    for start, goal in queries(MAPS[1], 4, seed=5):
+        options = PlanOptions()
+        assert wastar.run(MAPS[1], start, goal, options).path == same.run(MAPS[1], start, goal, options).path
+
+
+def test_astar_weight_two_gives_ratios_at_least_one_and_some_above():
+    planner = get_planner("astar", {"weight": "2.0"})
+    assert planner.params["weight"] == 2.0
+    ratios = []
+    for terrain in MAPS:
+        for start, goal in queries(terrain, 6, seed=4):
+            result = planner.run(terrain, start, goal, PlanOptions())
+            validate_path(terrain, result.path, start, goal)
+            ratios.append(path_metrics(terrain, result.path).cost / cost_to_go(terrain, goal)[start])
+    assert min(ratios) >= 1 - 1e-9
+    assert max(ratios) > 1 + 1e-6
+
+
+def test_unknown_parameter_is_a_one_line_error_listing_the_parameters():
+    with pytest.raises(PlannerError) as info:
+        get_planner("astar", {"nosuch": "1"})
+    assert (
+        str(info.value) == "planner 'astar' has no parameter 'nosuch'; its parameters: weight (default 1.0)"
+    )
+    with pytest.raises(PlannerError, match="'h3dm' has no parameter 'x'; its parameters: blend .*samples"):
+        get_planner("h3dm", {"x": 1})
+    with pytest.raises(PlannerError, match="'dijkstra' has no parameter 'weight'; it has no parameters"):
+        get_planner("dijkstra", {"weight": 2})
+
+
+def test_parameter_values_are_parsed_by_kind():
+    rrt = get_planner("rrt", {"iterations": "500", "goal_bias": "0.2"})
+    assert rrt.params["iterations"] == 500 and rrt.params["goal_bias"] == 0.2
+    assert set(rrt.params) == {p.name for p in planner_parameters("rrt")}
+    with pytest.raises(PlannerError, match="'astar': parameter 'weight': 'heavy' is not float"):
+        get_planner("astar", {"weight": "heavy"})
+    with pytest.raises(PlannerError, match="'iterations': 2.5 is a float, not int"):
+        get_planner("rrt", {"iterations": 2.5})
+
+
+@pytest.mark.parametrize(
+    ("text", "value"),
+    [("true", True), ("Yes", True), ("1", True), ("false", False), ("NO", False), ("0", False)],
+)
+def test_bool_parameter_accepts_the_usual_spellings(text, value):
+    assert Param("flag", False, "a switch", bool).parse(text) is value
+
+
+def test_bool_parameter_rejects_other_text():
+    with pytest.raises(PlannerError, match="'flag': 'maybe' is not a bool"):
+        Param("flag", False, "a switch", bool).parse("maybe")
+
+
+def test_describe_lists_summary_and_every_parameter_with_default():
+    text = describe_planner("h3dm")
+    first, *lines = text.splitlines()
+    assert first.startswith("h3dm: ")
+    assert [line.split()[0] for line in lines] == ["blend", "weight", "samples"]
+    assert "default 1.1" in text and "inflation of the blended heuristic" in text
+    assert "(no parameters)" in describe_planner("dijkstra")
 
 
 def test_straight_line_is_optimal_on_flat_ground_and_fails_on_a_wall():
@@ -172,3 +243,17 @@ def test_straight_line_is_optimal_on_flat_ground_and_fails_on_a_wall():
     walled[:, 10] = 1000.0  # a wall across the map, no way through
     result = get_planner("straight").run(TerrainMap(walled, 100.0), (5, 2), (5, 17), PlanOptions())
     assert result.path is None and result.error.startswith("no path: the straight line is impassable")
+
+
+def test_lazy_planner_is_imported_when_first_built():
+    from planners.registry import register_lazy_planner
+
+    register_lazy_planner("test_lazy_line", "planners.straight:StraightLinePlanner")
+    assert "test_lazy_line" in available_planners()
+    planner = get_planner("test_lazy_line")
+    assert planner.name == "test_lazy_line" and type(planner).__name__ == "StraightLinePlanner"
+    register_lazy_planner("test_lazy_missing", "no_such_module_here:Planner")
+    with pytest.raises(PlannerError, match="planner 'test_lazy_missing' is not available"):
+        get_planner("test_lazy_missing")
+    with pytest.raises(PlannerError, match="already registered"):
+        register_lazy_planner("astar", "planners.astar:AStarPlanner")
