@@ -6,3 +6,9 @@ Modules: :mod:`lopa.attention` (global/local views), :mod:`lopa.network` (dual-c
 (``python -m lopa.train``), :mod:`lopa.evaluate` (greedy rollouts on queries),
 :mod:`lopa.weights` (safetensors + JSON sidecar) and :mod:`lopa.planner` (the ``lopa`` planner).
 """
+
+from planners.registry import register_lazy_planner
+
+register_lazy_planner("lopa", "lopa.planner:LopaPlanner")
+register_lazy_planner("dqn", "lopa.baselines:DuelingDQNPlanner")
+register_lazy_planner("ldqn", "lopa.baselines:LDQNPlanner")
