@@ -212,13 +212,13 @@ def test_no_temporary_files_are_left(full_run):
 def test_resume_does_not_recompute(map_set, tmp_path):
     CALLS["counting"] = 0
     run_benchmark(config(map_set, tmp_path, ("test_counting",)))
-    assert CALLS["counting"] == 4
+    assert CALLS["counting"] == 3  # Planner.run answers the 'blocked' query (isolated goal) itself
     first = read_runs(tmp_path)
     run_benchmark(config(map_set, tmp_path, ("test_counting",)))
-    assert CALLS["counting"] == 4
+    assert CALLS["counting"] == 3
     assert read_runs(tmp_path) == first
     run_benchmark(config(map_set, tmp_path, ("test_counting",), repeat=2))  # only repeat 1 is new
-    assert CALLS["counting"] == 8
+    assert CALLS["counting"] == 6
     assert sorted({r["repeat"] for r in read_runs(tmp_path)}) == ["0", "1"]
 
 
@@ -226,11 +226,11 @@ def test_interrupted_run_keeps_its_rows_and_resumes(map_set, tmp_path):
     CALLS["interrupting"] = 0
     with pytest.raises(KeyboardInterrupt):
         run_benchmark(config(map_set, tmp_path, ("test_interrupting",)))
-    assert len(read_runs(tmp_path)) == 2  # the two rows done before "Ctrl-C" are on disk
+    assert len(read_runs(tmp_path)) == 3  # rows done before "Ctrl-C" ('blocked' needs no call) are on disk
     with open(tmp_path / "runs.csv", "a") as handle:
         handle.write("a,q2,test_interr")  # and a torn last line, as a crash mid-write would leave
     run_benchmark(config(map_set, tmp_path, ("test_interrupting",)))
-    assert CALLS["interrupting"] == 3 + 2
+    assert CALLS["interrupting"] == 3 + 1  # case2 again; Planner.run answers 'blocked' itself
     rows = read_runs(tmp_path)
     assert len(rows) == 4 and all(r["planner"] == "test_interrupting" for r in rows)
 
