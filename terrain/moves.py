@@ -23,7 +23,6 @@ Cell = tuple[int, int]
 """A grid cell, ``(row, col)``."""
 
 MOVES: tuple[Cell, ...] = ((-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1))
-MOVE_NAMES: tuple[str, ...] = ("N", "NE", "E", "SE", "S", "SW", "W", "NW")
 N_ACTIONS = len(MOVES)
 
 MOVE_ARRAY = np.array(MOVES, dtype=np.int64)
