@@ -167,27 +167,27 @@ def validate_path(
         raise InvalidPathError(f"{where}: path has non-integer cell coordinates")
     if cells.ndim != 2 or cells.shape[1] != 2 or len(cells) == 0:
         raise InvalidPathError(f"{where}: path is not a non-empty list of (row, col) cells")
-    if tuple(cells[0]) != tuple(start):
-        raise InvalidPathError(f"{where}: path starts at {tuple(cells[0])}, not the start {start}")
-    if tuple(cells[-1]) != tuple(goal):
-        raise InvalidPathError(f"{where}: path ends at {tuple(cells[-1])}, not the goal {goal}")
+    if _cell(cells[0]) != tuple(start):
+        raise InvalidPathError(f"{where}: path starts at {_cell(cells[0])}, not the start {start}")
+    if _cell(cells[-1]) != tuple(goal):
+        raise InvalidPathError(f"{where}: path ends at {_cell(cells[-1])}, not the goal {goal}")
     rows, cols = terrain.shape
     outside = (cells[:, 0] < 0) | (cells[:, 0] >= rows) | (cells[:, 1] < 0) | (cells[:, 1] >= cols)
     if outside.any():
         i = int(np.argmax(outside))
-        raise InvalidPathError(f"{where}: cell {i} {tuple(cells[i])} is outside the {rows}x{cols} map")
+        raise InvalidPathError(f"{where}: cell {i} {_cell(cells[i])} is outside the {rows}x{cols} map")
     steps = np.diff(cells, axis=0)
     bad_step = (np.abs(steps).max(axis=1, initial=0) != 1) if len(steps) else np.zeros(0, bool)
     if bad_step.any():
         i = int(np.argmax(bad_step))
         raise InvalidPathError(
-            f"{where}: step {i} {tuple(cells[i])} -> {tuple(cells[i + 1])} is not one of the 8 moves"
+            f"{where}: step {i} {_cell(cells[i])} -> {_cell(cells[i + 1])} is not one of the 8 moves"
         )
     if terrain.nogo is not None:
         blocked = terrain.nogo[cells[:, 0], cells[:, 1]]
         if blocked.any():
             i = int(np.argmax(blocked))
-            raise InvalidPathError(f"{where}: cell {i} {tuple(cells[i])} of the path is a no-go cell")
+            raise InvalidPathError(f"{where}: cell {i} {_cell(cells[i])} of the path is a no-go cell")
     if len(steps):
         z = terrain.elevation[cells[:, 0], cells[:, 1]]
         d_xy = terrain.cell_size * np.hypot(steps[:, 0], steps[:, 1])
@@ -195,9 +195,14 @@ def validate_path(
         if not passable.all():
             i = int(np.argmin(passable))
             raise InvalidPathError(
-                f"{where}: step {i} {tuple(cells[i])} -> {tuple(cells[i + 1])} is steeper than "
+                f"{where}: step {i} {_cell(cells[i])} -> {_cell(cells[i + 1])} is steeper than "
                 f"{model.max_slope_deg:g} degrees"
             )
+
+
+def _cell(row: np.ndarray) -> Cell:
+    """A path row as a plain ``(row, col)`` tuple, for messages."""
+    return (int(row[0]), int(row[1]))
 
 
 def cost_lower_bound(terrain: TerrainMap, goal: Cell, model: CostModel | None = None) -> np.ndarray:

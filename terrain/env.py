@@ -35,6 +35,7 @@ _PATH_COLOUR = (220, 30, 30)
 _START_COLOUR = (30, 80, 230)
 _TARGET_COLOUR = (255, 210, 0)
 _AGENT_COLOUR = (0, 0, 0)
+_NOGO_COLOUR = (70, 120, 200)
 
 
 @dataclass(frozen=True)
@@ -101,7 +102,8 @@ class TerrainEnv(gymnasium.Env):
     ``maps``, a start cell and a target cell; the agent moves to one of its 8 neighbours per step.
     Every move is priced by the shared cost model (contract section 2): energy in kJ plus 3-D distance
     in metres, the objective every planner of lopa-bench minimises, and moves steeper than
-    ``max_slope`` are impassable. A good policy reaches the target along a cheap path.
+    ``max_slope`` and moves into a no-go cell are impassable. A good policy reaches the target along
+    a cheap path.
 
     ## Action Space
 
@@ -112,7 +114,10 @@ class TerrainEnv(gymnasium.Env):
 
     A ``Dict``:
 
-    - ``"elevation"``: ``Box(-inf, inf, (rows, cols), float32)``, the map's elevations in metres;
+    - ``"elevation"``: ``Box(low, high, (rows, cols), float32)``, the map's elevations in metres;
+      ``low`` and ``high`` are the lowest and highest elevation over all of the environment's maps;
+    - ``"nogo"``: ``Box(0, 1, (rows, cols), bool)``, True on the map's no-go cells (all False on a
+      map without them);
     - ``"agent"``: ``Box(0, [rows - 1, cols - 1], (2,), int64)``, the agent's cell ``(row, col)``;
     - ``"target"``: the same kind of box, the target cell.
 
@@ -152,9 +157,10 @@ class TerrainEnv(gymnasium.Env):
     ``self.np_random``: a uniformly random map; a start uniformly among cells that have a
     passable move; a target uniformly among the cells reachable from the start whose Euclidean
     distance from it is at least ``min_start_goal_cells`` cells. A given start or goal outside
-    the map, a goal equal to the start, or a goal no valid path reaches raises
+    the map or on a no-go cell, a goal equal to the start, or a goal no valid path reaches raises
     :class:`~terrain.errors.QueryError`. Reachability uses the strongly connected components of
-    the passable-move graph (computed once per map).
+    the passable-move graph (computed once per map). No move enters a no-go cell, so each is a
+    component of its own and is never drawn as a start or a target.
 
     ## Episode End
 
@@ -164,7 +170,8 @@ class TerrainEnv(gymnasium.Env):
     ## Arguments
 
     - ``maps``: a sequence of :class:`~terrain.maps.TerrainMap` (all the same shape), or the name or
-      path of a map set (loaded with :func:`terrain.mapsets.load_map_set`).
+      path of a map set (loaded with :func:`terrain.mapsets.load_map_set`); the shipped ``train``
+      set by default, so ``gymnasium.make("lopa_bench/MarioTerrain-v0")`` works as it is.
     - ``max_steps``: the step limit of an episode.
     - ``cost_model``: the shared :class:`~terrain.cost.CostModel` (the contract's defaults if ``None``).
     - ``reward``: a :class:`RewardConfig` (defaults if ``None``).
@@ -180,7 +187,7 @@ class TerrainEnv(gymnasium.Env):
 
     def __init__(
         self,
-        maps: Sequence[TerrainMap] | str,
+        maps: Sequence[TerrainMap] | str = "train",
         *,
         max_steps: int = 150,
         cost_model: CostModel | None = None,
@@ -206,9 +213,12 @@ class TerrainEnv(gymnasium.Env):
 
         rows, cols = self.maps[0].shape
         cell_high = np.array([rows - 1, cols - 1], dtype=np.int64)
+        low = min(float(t.elevation.astype(np.float32).min()) for t in self.maps)
+        high = max(float(t.elevation.astype(np.float32).max()) for t in self.maps)
         self.observation_space = spaces.Dict(
             {
-                "elevation": spaces.Box(-np.inf, np.inf, (rows, cols), np.float32),
+                "elevation": spaces.Box(low, high, (rows, cols), np.float32),
+                "nogo": spaces.Box(0, 1, (rows, cols), np.bool_),
                 "agent": spaces.Box(np.zeros(2, np.int64), cell_high, (2,), np.int64),
                 "target": spaces.Box(np.zeros(2, np.int64), cell_high, (2,), np.int64),
             }
@@ -325,6 +335,7 @@ class TerrainEnv(gymnasium.Env):
         return {
             # A fresh writable copy: consumers such as torch.from_numpy reject read-only arrays.
             "elevation": self._caches[self.map_index].elevation32.copy(),
+            "nogo": self.maps[self.map_index].nogo_mask.copy(),
             "agent": np.array(self.agent, dtype=np.int64),
             "target": np.array(self.target, dtype=np.int64),
         }
@@ -391,6 +402,8 @@ class TerrainEnv(gymnasium.Env):
                 f"map {self.terrain.name!r}: {what} {result} is outside the "
                 f"{self.terrain.rows}x{self.terrain.cols} map"
             )
+        if self.terrain.is_nogo(result):
+            raise QueryError(f"map {self.terrain.name!r}: {what} {result} is a no-go cell")
         return result
 
     def _check_has_moves(self, cache: _MapCache, cell: Cell, what: str) -> None:
@@ -398,7 +411,7 @@ class TerrainEnv(gymnasium.Env):
             assert self.terrain is not None
             raise QueryError(
                 f"map {self.terrain.name!r}: {what} {cell} is impassable (every move out of or into it "
-                f"is steeper than {self.cost_model.max_slope_deg:g} degrees)"
+                f"is steeper than {self.cost_model.max_slope_deg:g} degrees or enters a no-go cell)"
             )
 
     def _check_query(self, cache: _MapCache, start: Cell, goal: Cell) -> None:
@@ -475,7 +488,8 @@ def _resolve_maps(maps: Sequence[TerrainMap] | str) -> list[TerrainMap]:
 
 
 def _shaded_relief(terrain: TerrainMap) -> np.ndarray:
-    """An RGB image (rows, cols, 3) of the map: terrain colours by height, lit from the north-west.
+    """An RGB image (rows, cols, 3) of the map: terrain colours by height, lit from the north-west,
+    no-go cells blue.
 
     Built with numpy alone, once per map, so that render() stays cheap.
     """
@@ -491,4 +505,5 @@ def _shaded_relief(terrain: TerrainMap) -> np.ndarray:
     light = np.array([-0.5, 0.5, math.sqrt(0.5)])
     shade = np.clip(normal @ light, 0.0, 1.0)
     image = colour * (0.55 + 0.45 * shade[..., None])
+    image[terrain.nogo_mask] = _NOGO_COLOUR
     return np.clip(image, 0, 255).astype(np.uint8)

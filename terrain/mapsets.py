@@ -27,6 +27,7 @@ import numpy as np
 from terrain.errors import LopaBenchError, ManifestError, MapError, QueryError
 from terrain.maps import TerrainMap, load_map, save_map
 from terrain.moves import Cell
+from terrain.query import check_query
 
 SHIPPED_SETS_DIR = Path(__file__).parent / "maps"
 """Where the shipped ``train``, ``val`` and ``test`` sets live."""
@@ -150,7 +151,10 @@ def load_map_set(name_or_path: str | Path) -> MapSet:
 
 
 def write_map_set(root: str | Path, maps: list[TerrainMap], queries: list[Query]) -> Path:
-    """Write maps, manifest and queries into ``root``, deterministically (sorted, fixed format)."""
+    """Write maps, manifest and queries into ``root``, deterministically (sorted, fixed format).
+
+    Every query is checked on its map first (inside it, start != goal, neither a no-go cell).
+    """
     root = Path(root)
     root.mkdir(parents=True, exist_ok=True)
     by_name: dict[str, TerrainMap] = {}
@@ -172,6 +176,7 @@ def write_map_set(root: str | Path, maps: list[TerrainMap], queries: list[Query]
     for q in sorted(queries, key=lambda q: (q.map, q.query)):
         if q.map not in by_name:
             raise QueryError(f"{root}: query {q.query!r} names map {q.map!r}, which is not in the set")
+        check_query(by_name[q.map], q.start, q.goal)
         writer.writerow([q.map, q.query, q.start[0], q.start[1], q.goal[0], q.goal[1]])
     _write_text(root / MANIFEST_FILE, manifest.getvalue())
     _write_text(root / QUERIES_FILE, query_rows.getvalue())

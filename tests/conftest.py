@@ -1,14 +1,48 @@
-"""Shared fixtures: small generated maps, so tests are fast and need no shipped files."""
+"""Shared fixtures and map makers: small maps, so tests are fast and need no shipped files.
 
+The plain functions (``rough_map``, ``lake_map``) can be imported by test modules that need a map
+at import time (``from conftest import rough_map``); the fixtures wrap them.
+"""
+
+import numpy as np
 import pytest
+import scipy.ndimage
 
 from terrain.generator import GeneratorParams, generate_map
 from terrain.maps import TerrainMap
 
 SMALL = GeneratorParams(rows=30, cols=30)
 
+LAKE_START, LAKE_GOAL = (15, 1), (15, 28)
+"""A query of :func:`lake_map` whose straight line (row 15) runs through the lake."""
+
+
+def rough_map(seed: int, size: int = 30) -> TerrainMap:
+    """Smooth hills (0..200 m) plus rough detail on 100 m cells: paths must bend round relief."""
+    rng = np.random.default_rng(seed)
+    hills = scipy.ndimage.gaussian_filter(rng.normal(size=(size, size)), 3.0)
+    detail = scipy.ndimage.gaussian_filter(rng.normal(size=(size, size)), 1.0)
+    z = 200.0 * (hills - hills.min()) / np.ptp(hills) + 40.0 * detail / np.abs(detail).max()
+    return TerrainMap(z, 100.0, name=f"rough{seed}")
+
+
+def lake_map() -> TerrainMap:
+    """A 30 x 30 map of gentle hills (every move passable) with a lake of no-go cells, rows 6..24 and
+    columns 12..17, across the straight line from :data:`LAKE_START` to :data:`LAKE_GOAL`."""
+    r, c = np.mgrid[0:30, 0:30].astype(float)
+    z = 20.0 * (1.0 + np.cos(r / 5.0)) + 15.0 * (1.0 + np.cos(c / 4.0))  # at most 4 m per 100 m cell
+    nogo = np.zeros((30, 30), dtype=bool)
+    nogo[6:25, 12:18] = True
+    return TerrainMap(z, 100.0, name="lake", nogo=nogo)
+
 
 @pytest.fixture
 def small_map() -> TerrainMap:
     """A 30 x 30 paper-style map (100 m cells, 0..200 m), seed 7."""
     return generate_map(7, SMALL, name="small")
+
+
+@pytest.fixture(name="lake_map")
+def lake_map_fixture() -> TerrainMap:
+    """:func:`lake_map`."""
+    return lake_map()

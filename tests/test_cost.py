@@ -171,3 +171,54 @@ def test_lower_bound_is_admissible_and_consistent(seed):
         _, rows, cols = np.nonzero(edges.passable[a : a + 1])
         h_next = bound[rows + dr, cols + dc]
         assert np.all(bound[rows, cols] <= edges.cost[a, rows, cols] + h_next + 1e-9)
+
+
+def test_moves_into_no_go_cells_are_impassable(lake_map):
+    edges = CostModel().edge_costs(lake_map)
+    # into the lake from its west shore: no move; along the shore and out of the lake: passable
+    assert not edges.passable[MOVES.index((0, 1)), 15, 11]
+    assert not edges.passable[MOVES.index((-1, 1)), 15, 11]
+    assert edges.passable[MOVES.index((1, 0)), 15, 11]
+    assert edges.passable[MOVES.index((0, -1)), 15, 12]
+    assert not np.isfinite(edges.cost[:, 15, 11][[1, 2, 3]]).any()
+
+
+def test_validate_path_rejects_entering_a_no_go_cell(lake_map):
+    from conftest import LAKE_GOAL, LAKE_START
+
+    line = [(15, c) for c in range(1, 29)]
+    with pytest.raises(InvalidPathError, match=r"map 'lake': cell 11 \(15, 12\) of the path is a no-go cell"):
+        validate_path(lake_map, line, LAKE_START, LAKE_GOAL)
+    with pytest.raises(InvalidPathError, match=r"cell 0 \(15, 14\) of the path is a no-go cell"):
+        validate_path(lake_map, [(15, 14), (15, 13)], (15, 14), (15, 13))
+
+
+def test_optimal_path_goes_round_the_lake(lake_map):
+    from conftest import LAKE_GOAL, LAKE_START
+
+    from terrain.graph import best_moves
+
+    to_go = cost_to_go(lake_map, LAKE_GOAL)
+    moves = best_moves(lake_map, to_go)
+    path = [LAKE_START]
+    while path[-1] != LAKE_GOAL:
+        dr, dc = MOVES[moves[path[-1]]]
+        path.append((path[-1][0] + dr, path[-1][1] + dc))
+    validate_path(lake_map, path, LAKE_START, LAKE_GOAL)
+    assert not any(lake_map.is_nogo(cell) for cell in path)
+    assert min(r for r, _ in path) <= 5 or max(r for r, _ in path) >= 25  # round an end of the lake
+    assert path_metrics(lake_map, path).cost == pytest.approx(to_go[LAKE_START])
+    dry = TerrainMap(lake_map.elevation, 100.0)
+    assert to_go[LAKE_START] > 1.1 * cost_to_go(dry, LAKE_GOAL)[LAKE_START]  # the detour costs
+    assert not np.isfinite(to_go[15, 14])  # no path reaches a no-go cell
+
+
+def test_check_query_rejects_no_go_start_and_goal(lake_map):
+    from terrain.errors import QueryError
+    from terrain.query import check_query
+
+    check_query(lake_map, (15, 1), (15, 28))
+    with pytest.raises(QueryError, match=r"map 'lake': start \(15, 14\) is a no-go cell"):
+        check_query(lake_map, (15, 14), (15, 28))
+    with pytest.raises(QueryError, match=r"map 'lake': goal \(6, 12\) is a no-go cell"):
+        check_query(lake_map, (15, 1), (6, 12))

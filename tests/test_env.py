@@ -318,3 +318,41 @@ def test_map_set_name_loads_every_map_of_the_set(monkeypatch: pytest.MonkeyPatch
     assert [m.name for m in env.maps] == ["hills1", "hills2"]
     _, info = env.reset(seed=0, options={"map": "hills2"})
     assert info["map_index"] == 1
+
+
+def test_make_without_arguments_uses_the_shipped_train_set() -> None:
+    made = gymnasium.make("lopa_bench/MarioTerrain-v0")
+    env = made.unwrapped
+    assert len(env.maps) == 50 and env.maps[0].name == "train_000"
+    check_env(env)
+    elevation = env.observation_space["elevation"]
+    assert np.isfinite(elevation.low).all() and np.isfinite(elevation.high).all()
+    assert float(elevation.low.min()) == 0.0 and float(elevation.high.max()) == 200.0
+    made.close()
+
+
+def test_no_go_cells_are_observed_and_never_drawn(lake_map) -> None:
+    env = TerrainEnv([lake_map], min_start_goal_cells=5)
+    assert env.observation_space["nogo"].dtype == np.bool_
+    for seed in range(40):
+        obs, _ = env.reset(seed=seed)
+        assert obs["nogo"].dtype == np.bool_ and obs["nogo"].tolist() == lake_map.nogo_mask.tolist()
+        assert env.observation_space.contains(obs)
+        assert not lake_map.is_nogo(env.agent) and not lake_map.is_nogo(env.target)
+    env.reset(seed=0, options={"start": (15, 11)})
+    assert not env.step(E)[4]["moved"]  # into the lake: the agent stays on the shore
+    assert env.agent == (15, 11)
+
+
+@pytest.mark.parametrize("what", ["start", "goal"])
+def test_a_given_no_go_start_or_goal_is_an_error(lake_map, what: str) -> None:
+    env = TerrainEnv([lake_map])
+    with pytest.raises(QueryError, match=rf"map 'lake': {what} \(15, 14\) is a no-go cell"):
+        env.reset(options={what: (15, 14)})
+
+
+def test_render_shows_no_go_cells(lake_map) -> None:
+    env = TerrainEnv([lake_map], render_mode="rgb_array")
+    env.reset(seed=0, options={"start": (2, 2), "goal": (28, 28)})
+    image = env.render()
+    assert tuple(image[15 * 4 + 1, 14 * 4 + 1]) == (70, 120, 200)

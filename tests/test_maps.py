@@ -110,3 +110,45 @@ def test_zip_with_a_broken_member(tmp_path):
 def test_missing_file(tmp_path):
     with pytest.raises(MapError, match="nothing.npz"):
         load_map(tmp_path / "nothing.npz")
+
+
+def test_nogo_mask_round_trip(tmp_path):
+    nogo = np.zeros((3, 4), dtype=bool)
+    nogo[1, 2] = True
+    terrain = TerrainMap(np.arange(12.0).reshape(3, 4), 10.0, name="pond", nogo=nogo)
+    path = save_map(terrain, tmp_path / "pond.npz")
+    with np.load(path) as data:
+        assert data["nogo"].dtype == np.bool_ and data["nogo"].tolist() == nogo.tolist()
+    loaded = load_map(path)
+    assert loaded == terrain and loaded.is_nogo((1, 2)) and not loaded.is_nogo((0, 0))
+    assert loaded.nogo_mask.tolist() == nogo.tolist()
+    with pytest.raises(ValueError):
+        loaded.nogo[0, 0] = True  # read-only, like the elevation
+    assert loaded != TerrainMap(terrain.elevation, 10.0)  # the mask is part of the map
+
+
+def test_all_false_mask_is_no_mask(small_map, tmp_path):
+    unmasked = save_map(small_map, tmp_path / "a.npz").read_bytes()
+    masked = TerrainMap(
+        small_map.elevation,
+        small_map.cell_size,
+        small_map.name,
+        small_map.metadata,
+        nogo=np.zeros((30, 30), bool),
+    )
+    assert masked.nogo is None and not masked.nogo_mask.any()
+    assert save_map(masked, tmp_path / "b.npz").read_bytes() == unmasked
+
+
+@pytest.mark.parametrize(
+    ("nogo", "message"),
+    [
+        (np.zeros((3, 3), dtype=np.int64), "nogo mask must be a bool array, got dtype int64"),
+        (np.zeros((2, 3), dtype=bool), r"nogo mask has shape \(2, 3\), elevation has \(3, 3\)"),
+    ],
+)
+def test_bad_mask_in_a_file_names_the_file(tmp_path, nogo, message):
+    path = tmp_path / "badmask.npz"
+    np.savez(path, elevation=np.zeros((3, 3)), cell_size=np.float64(10.0), nogo=nogo)
+    with pytest.raises(MapError, match=f"badmask.npz: {message}"):
+        load_map(path)

@@ -266,3 +266,10 @@ def test_move_slopes_of_a_ramp():
     # 8 N-S moves (flat), 9 E-W moves (0.1), 12 diagonals (10 / 141.4 m)
     expected = np.sort(np.r_[np.zeros(8), np.full(9, 0.1), np.full(12, 10 / (100 * np.sqrt(2)))])
     np.testing.assert_allclose(slopes, expected)
+
+
+def test_write_map_set_rejects_a_no_go_query(lake_map, tmp_path):
+    with pytest.raises(QueryError, match=r"map 'lake': goal \(15, 14\) is a no-go cell"):
+        write_map_set(tmp_path / "wet", [lake_map], [Query("lake", "q0", (15, 1), (15, 14))])
+    root = write_map_set(tmp_path / "dry", [lake_map], [Query("lake", "q0", (15, 1), (15, 28))])
+    assert load_map_set(root).load("lake").nogo_mask.sum() == 19 * 6
