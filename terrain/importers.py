@@ -6,6 +6,10 @@ the evaluator work on them unchanged. :func:`import_map` picks the reader by suf
 
 An ``.asc`` file's first data row is its northernmost row, and it stays row 0: a map
 is always indexed ``[row, col]`` with row 0 at the top, as it is plotted.
+
+Holes become no-go cells (contract section 3): an ``.asc`` file's NODATA cells, and the cells of
+a ``.npy`` importer's mask. Their elevation is filled with the nearest valid cell's (finite, so
+the map is well-formed; no move ever enters a no-go cell, so no path's cost uses it).
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import scipy.ndimage
 
 from terrain.errors import MapError
 from terrain.maps import TerrainMap, load_map
@@ -23,7 +28,8 @@ SUPPORTED_SUFFIXES = (".npz", ".asc", ".npy")
 
 
 def load_asc(path: str | Path) -> TerrainMap:
-    """Read an ESRI ASCII grid; NODATA cells, a bad header or a wrong value count raise MapError."""
+    """Read an ESRI ASCII grid; NODATA cells become no-go cells; a bad header, a wrong value count or
+    a grid of NODATA only raise MapError naming the file."""
     path = Path(path)
     try:
         text = path.read_text(encoding="ascii")
@@ -66,13 +72,9 @@ def load_asc(path: str | Path) -> TerrainMap:
         values = np.array([float(t) for t in tokens], dtype=np.float64).reshape(nrows, ncols)
     except ValueError as exc:
         raise MapError(f"{path}: non-numeric elevation value ({exc})") from exc
-    if nodata is not None:
-        holes = int((values == nodata).sum())
-        if holes:
-            raise MapError(
-                f"{path}: {holes} NODATA cells (value {header['nodata_value']}); "
-                "maps must be complete: fill or crop them first"
-            )
+    holes = values == nodata if nodata is not None else np.zeros(values.shape, dtype=bool)
+    if holes.all():
+        raise MapError(f"{path}: every cell is NODATA (value {header['nodata_value']})")
     metadata = {
         "format": "esri-ascii",
         "xll": x_ll,
@@ -80,26 +82,65 @@ def load_asc(path: str | Path) -> TerrainMap:
         "xll_is_center": "xllcenter" in header,
         "source": str(path),
     }
-    return TerrainMap(values, cell_size, name=path.stem, metadata=metadata, source=str(path))
+    if holes.any():
+        metadata["nodata_cells"] = int(holes.sum())
+    elevation = fill_holes(values, holes)
+    return TerrainMap(elevation, cell_size, name=path.stem, metadata=metadata, source=str(path), nogo=holes)
 
 
-def load_npy(path: str | Path, cell_size: float) -> TerrainMap:
-    """Read a bare 2-D ``.npy`` elevation array (metres) with the given cell size (metres)."""
+def load_npy(path: str | Path, cell_size: float, nogo: np.ndarray | str | Path | None = None) -> TerrainMap:
+    """Read a bare 2-D ``.npy`` elevation array (metres) with the given cell size (metres).
+
+    ``nogo`` is an optional no-go mask: a bool array of the elevation's shape, or the path of a
+    ``.npy`` file holding one. Cells under the mask may hold NaN (they are filled); NaN elsewhere
+    is an error.
+    """
     path = Path(path)
+    elevation = _read_npy(path, "elevation")
+    if elevation.dtype.kind not in "biuf":
+        raise MapError(f"{path}: .npy must hold a numeric array, got {elevation.dtype}")
+    metadata: dict[str, object] = {"format": "npy", "source": str(path)}
+    mask = None
+    if nogo is not None:
+        where = path
+        if isinstance(nogo, (str, Path)):
+            where = Path(nogo)
+            nogo = _read_npy(where, "mask")
+            metadata["nogo_source"] = str(where)
+        mask = np.asarray(nogo)
+        if mask.dtype != np.bool_:
+            raise MapError(f"{where}: no-go mask must be a bool array, got dtype {mask.dtype}")
+        if mask.shape != elevation.shape:
+            raise MapError(f"{where}: no-go mask has shape {mask.shape}, {path} has shape {elevation.shape}")
+        if mask.all():
+            raise MapError(f"{where}: the no-go mask covers every cell of {path}")
+        elevation = fill_holes(elevation.astype(np.float64), mask)
+    return TerrainMap(elevation, cell_size, name=path.stem, metadata=metadata, source=str(path), nogo=mask)
+
+
+def _read_npy(path: Path, what: str) -> np.ndarray:
     try:
-        elevation = np.load(path, allow_pickle=False)
+        array = np.load(path, allow_pickle=False)
     except Exception as exc:  # numpy raises OSError, ValueError or EOFError for bad files
-        raise MapError(f"{path}: not a readable .npy array ({type(exc).__name__}: {exc})") from exc
-    if not isinstance(elevation, np.ndarray) or elevation.dtype.kind not in "biuf":
-        raise MapError(
-            f"{path}: .npy must hold a numeric array, got {getattr(elevation, 'dtype', type(elevation))}"
-        )
-    metadata = {"format": "npy", "source": str(path)}
-    return TerrainMap(elevation, cell_size, name=path.stem, metadata=metadata, source=str(path))
+        raise MapError(f"{path}: not a readable .npy {what} array ({type(exc).__name__}: {exc})") from exc
+    if not isinstance(array, np.ndarray):
+        raise MapError(f"{path}: .npy must hold one array, got {type(array).__name__}")
+    return array
 
 
-def import_map(path: str | Path, cell_size: float | None = None) -> TerrainMap:
-    """Read a map by suffix: ``.npz`` (the contract's format), ``.asc`` or ``.npy`` (needs ``cell_size``).
+def fill_holes(elevation: np.ndarray, holes: np.ndarray) -> np.ndarray:
+    """``elevation`` with every ``holes`` cell set to the nearest other cell's value (a copy)."""
+    if not holes.any():
+        return elevation
+    nearest = scipy.ndimage.distance_transform_edt(holes, return_distances=False, return_indices=True)
+    return elevation[nearest[0], nearest[1]]
+
+
+def import_map(
+    path: str | Path, cell_size: float | None = None, nogo: np.ndarray | str | Path | None = None
+) -> TerrainMap:
+    """Read a map by suffix: ``.npz`` (the contract's format), ``.asc`` or ``.npy`` (needs ``cell_size``;
+    takes an optional no-go mask ``nogo``, see :func:`load_npy`).
 
     ``.npz`` and ``.asc`` files carry their own cell size; a ``cell_size`` that contradicts
     it is an error rather than silently ignored.
@@ -109,7 +150,9 @@ def import_map(path: str | Path, cell_size: float | None = None) -> TerrainMap:
     if suffix == ".npy":
         if cell_size is None:
             raise MapError(f"{path}: a .npy map needs a cell size (metres)")
-        return load_npy(path, cell_size)
+        return load_npy(path, cell_size, nogo)
+    if nogo is not None:
+        raise MapError(f"{path}: a no-go mask can only be given for a .npy map (this file carries its own)")
     if suffix == ".npz":
         terrain = load_map(path)
     elif suffix == ".asc":

@@ -3,9 +3,11 @@
 import numpy as np
 import pytest
 
+from terrain.cost import CostModel
 from terrain.errors import MapError
 from terrain.importers import import_map, load_asc, load_npy
 from terrain.maps import save_map
+from terrain.moves import MOVES
 
 HEADER = "ncols 3\nnrows 2\nxllcorner 1000.0\nyllcorner 2000.0\ncellsize 30\nNODATA_value -9999\n"
 
@@ -40,10 +42,19 @@ def test_asc_values_may_wrap_lines(tmp_path):
     assert terrain.elevation.tolist() == [[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]]
 
 
-def test_asc_nodata_names_file_and_count(tmp_path):
+def test_asc_nodata_becomes_no_go_cells_with_finite_heights(tmp_path):
     path = write(tmp_path, "holes.asc", HEADER + "1 -9999 3\n-9999 5 6\n")
-    with pytest.raises(MapError, match=r"holes.asc: 2 NODATA cells"):
-        load_asc(path)
+    terrain = load_asc(path)
+    assert terrain.nogo_mask.tolist() == [[False, True, False], [True, False, False]]
+    assert np.isfinite(terrain.elevation).all()
+    assert terrain.elevation[0, 1] in (1.0, 3.0, 5.0) and terrain.elevation[1, 0] in (1.0, 5.0)
+    assert terrain.metadata["nodata_cells"] == 2
+    assert not CostModel().edge_costs(terrain).passable[MOVES.index((0, 1)), 0, 0]  # into a hole
+
+
+def test_asc_of_nodata_only_names_the_file(tmp_path):
+    with pytest.raises(MapError, match=r"void.asc: every cell is NODATA"):
+        load_asc(write(tmp_path, "void.asc", HEADER + "-9999 -9999 -9999\n-9999 -9999 -9999\n"))
 
 
 @pytest.mark.parametrize(
@@ -95,6 +106,48 @@ def test_npy_bad_arrays_name_the_file(tmp_path, array, message):
     with pytest.raises(MapError, match=message) as info:
         load_npy(path, 10.0)
     assert "odd.npy" in str(info.value)
+
+
+def test_npy_with_a_mask_fills_its_holes(tmp_path):
+    path = tmp_path / "pond.npy"
+    np.save(path, np.array([[1.0, np.nan, 3.0], [4.0, 5.0, 6.0]]))
+    mask = np.array([[False, True, False], [False, False, False]])
+    np.save(tmp_path / "pond_mask.npy", mask)
+    for given in (mask, tmp_path / "pond_mask.npy", str(tmp_path / "pond_mask.npy")):
+        terrain = load_npy(path, 10.0, nogo=given)
+        assert terrain.is_nogo((0, 1)) and terrain.nogo_mask.sum() == 1
+        assert np.isfinite(terrain.elevation).all() and terrain.elevation[0, 1] in (1.0, 3.0, 5.0)
+    assert import_map(path, cell_size=10.0, nogo=mask) == terrain
+
+
+@pytest.mark.parametrize(
+    ("mask", "message"),
+    [
+        (np.zeros((2, 3), dtype=np.int8), r"mask.npy: no-go mask must be a bool array, got dtype int8"),
+        (
+            np.zeros((3, 2), dtype=bool),
+            r"mask.npy: no-go mask has shape \(3, 2\), .*dem.npy has shape \(2, 3\)",
+        ),
+        (np.ones((2, 3), dtype=bool), r"mask.npy: the no-go mask covers every cell"),
+    ],
+)
+def test_npy_bad_masks_name_the_file(tmp_path, mask, message):
+    np.save(tmp_path / "dem.npy", np.zeros((2, 3)))
+    np.save(tmp_path / "mask.npy", mask)
+    with pytest.raises(MapError, match=message):
+        load_npy(tmp_path / "dem.npy", 10.0, nogo=tmp_path / "mask.npy")
+
+
+def test_npy_nan_outside_the_mask_is_an_error(tmp_path):
+    np.save(tmp_path / "dem.npy", np.array([[np.nan, 1.0], [1.0, 1.0]]))
+    with pytest.raises(MapError, match="dem.npy.*NaN"):
+        load_npy(tmp_path / "dem.npy", 10.0, nogo=np.array([[False, True], [False, False]]))
+
+
+def test_import_map_takes_a_mask_only_for_npy(tmp_path, small_map):
+    npz = save_map(small_map, tmp_path / "m.npz")
+    with pytest.raises(MapError, match="m.npz: a no-go mask can only be given for a .npy map"):
+        import_map(npz, nogo=np.zeros((30, 30), bool))
 
 
 def test_npy_not_an_array(tmp_path):
