@@ -231,11 +231,12 @@ def draw_ratios(runs: pd.DataFrame, planners: list[str], colours: dict[str, tupl
     return fig
 
 
-def _save(fig: plt.Figure, path: Path) -> Path:
+def save_png(fig: plt.Figure, path: str | Path, dpi: int = DPI) -> Path:
+    """Write ``fig`` as a PNG atomically and close it: the one figure saver of the harness."""
     buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=DPI)
+    fig.savefig(buffer, format="png", dpi=dpi)
     plt.close(fig)
-    return atomic_write_bytes(path, buffer.getvalue())
+    return atomic_write_bytes(Path(path), buffer.getvalue())
 
 
 def write_figures(
@@ -263,13 +264,15 @@ def write_figures(
         stem = table_stem(map_name, query, pairs)
         title = f"{query} on map {map_name}"
         written.append(
-            _save(draw_paths(terrain, paths, colours, title), out / "figures" / f"paths_{stem}.png")
+            save_png(draw_paths(terrain, paths, colours, title), out / "figures" / f"paths_{stem}.png")
         )
         search = draw_search(terrain, extras, paths, colours, title)
         if search is not None:
-            written.append(_save(search, out / "figures" / f"search_{stem}.png"))
+            written.append(save_png(search, out / "figures" / f"search_{stem}.png"))
         profile = draw_profiles(terrain, paths, colours, model, title)
-        written.append(_save(profile, out / "figures" / f"profile_{stem}.png"))
+        written.append(save_png(profile, out / "figures" / f"profile_{stem}.png"))
     if not runs.empty:
-        written.append(_save(draw_ratios(runs, planners, colours), out / "figures" / "ratio_to_optimum.png"))
+        written.append(
+            save_png(draw_ratios(runs, planners, colours), out / "figures" / "ratio_to_optimum.png")
+        )
     return written

@@ -91,10 +91,15 @@ def build_meta(
     command: list[str],
     options: dict[str, Any],
     map_files: dict[str, str],
-    model_files: dict[str, list[str | Path]],
+    planners: dict[str, dict[str, Any]],
     extra: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """The ``meta.json`` object. ``model_files`` maps a planner to its files, hashed here."""
+    """The ``meta.json`` object.
+
+    ``map_files`` maps a map file to its sha256; ``planners`` maps a planner to the
+    ``params`` and ``model_files`` (file -> sha256) its rows were computed with. Both come
+    from the rows' own input records, so they describe every row in the folder, resumed or not.
+    """
     return {
         "command": command,
         "options": options,
@@ -106,10 +111,8 @@ def build_meta(
         "platform": platform.platform(),
         "python_executable": portable_path(sys.executable),
         "map_files": dict(sorted(map_files.items())),
-        "model_files": {
-            planner: {portable_path(path): sha256_file(path) for path in files}
-            for planner, files in model_files.items()
-        },
+        "planners": {name: planners[name] for name in sorted(planners)},
+        "model_files": {name: planners[name].get("model_files", {}) for name in sorted(planners)},
         **(extra or {}),
     }
 

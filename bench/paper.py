@@ -1,4 +1,6 @@
-"""The paper's Tables III-VI beside ours: ``paper_vs_ours.csv`` and ``.md``.
+"""The paper's Tables III-VI beside ours: ``paper_vs_ours.csv``, ``.tex`` and ``.md``.
+
+Written only for the shipped ``test`` set, whose case queries are the paper's cases.
 
 ``bench/paper_tables.csv`` is a verbatim copy of the paper's numbers (the paper's Tables III-VI).
 The paper gives energy in "u", a unit it only calls proportional to joules; ours is kJ under
@@ -12,8 +14,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from bench.records import atomic_write_text, csv_text
-from bench.tables import case_queries, case_rows, display_name
+from bench.tables import Table, case_queries, case_rows, display_name, write_table
 
 PAPER_TABLES = Path(__file__).with_name("paper_tables.csv")
 
@@ -90,24 +91,23 @@ def _cell(value: object, digits: int = 2) -> str:
     return str(value)
 
 
-def write_comparison(runs: pd.DataFrame, planners: list[str], folder: str | Path) -> list[Path]:
-    """Write ``paper_vs_ours.csv`` (raw numbers) and ``paper_vs_ours.md`` (rounded, with the unit note)."""
-    folder = Path(folder)
-    records = comparison(runs, planners)
-    csv_rows = [
-        [_cell(r[c], 6) if c.startswith(("paper", "ours")) else r[c] for c in COMPARISON_COLUMNS]
+DISPLAY_COLUMNS: tuple[str, ...] = (
+    "Case", "Map", "Method", "Energy paper (u)", "Energy ours (kJ)", "Distance paper (m)",
+    "Distance ours (m)", "Sum paper", "Sum ours", "Time paper (s)", "Time ours (s)",
+)  # fmt: skip
+
+
+def comparison_table(records: list[dict]) -> Table:
+    """The comparison as a :class:`Table`: raw numbers in ``.csv``, rounded ones with the unit note."""
+    cells = [
+        [r["case"], r["map"], r["method"]]
+        + [_cell(r[c], 3 if c.endswith("time_s") else 2) for c in COMPARISON_COLUMNS[3:]]
         for r in records
     ]
-    header = [
-        "Case", "Map", "Method", "Energy paper (u)", "Energy ours (kJ)", "Distance paper (m)",
-        "Distance ours (m)", "Sum paper", "Sum ours", "Time paper (s)", "Time ours (s)",
-    ]  # fmt: skip
-    md = [UNIT_NOTE, "", "| " + " | ".join(header) + " |", "|---|---|---|" + "---:|" * 8]
-    for r in records:
-        cells = [r["case"], r["map"], r["method"]]
-        cells += [_cell(r[c], 3 if c.endswith("time_s") else 2) for c in COMPARISON_COLUMNS[3:]]
-        md.append("| " + " | ".join(cells) + " |")
-    return [
-        atomic_write_text(folder / "paper_vs_ours.csv", csv_text(COMPARISON_COLUMNS, csv_rows)),
-        atomic_write_text(folder / "paper_vs_ours.md", "\n".join(md) + "\n"),
-    ]
+    raw = [[r[c] for c in COMPARISON_COLUMNS] for r in records]
+    return Table(DISPLAY_COLUMNS, cells, COMPARISON_COLUMNS, raw, "lll" + "r" * 8, note=UNIT_NOTE)
+
+
+def write_comparison(runs: pd.DataFrame, planners: list[str], folder: str | Path) -> list[Path]:
+    """Write ``paper_vs_ours.csv`` (raw numbers), ``.tex`` and ``.md`` (rounded, with the unit note)."""
+    return write_table(folder, "paper_vs_ours", comparison_table(comparison(runs, planners)))

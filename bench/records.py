@@ -1,8 +1,12 @@
-"""``runs.csv`` and ``paths.jsonl``: the benchmark's results on disk, written so a run can resume.
+"""``runs.csv``, ``paths.jsonl``, ``inputs.jsonl``: the benchmark's rows on disk, written so a run can resume.
+
+``inputs.jsonl`` holds, for every row, the fingerprint of everything the row was computed from
+(:mod:`bench.fingerprint`): a resume compares it with the present inputs before it keeps a row.
 
 Why appending plus a final rewrite: a long run must keep every row it has computed when it
 is interrupted, so each row is appended (one ``write`` of a whole line, flushed) the moment it
-exists. A crash can at worst leave a last line without its newline; :class:`RunStore` drops
+exists: its inputs record first, then its path, then its ``runs.csv`` line, so a row on disk
+always has the other two. A crash can at worst leave a last line without its newline; :class:`RunStore` drops
 such a line when it reopens the files. At the end (and on reopening) both files are rewritten
 atomically, in a canonical order, so that two runs of the same work give the same files
 whatever order the workers finished in.
@@ -79,6 +83,8 @@ class RunRow:
     steps: int | None = None
     error: str = ""
     path: list[list[int]] | None = field(default=None, repr=False)
+    inputs: dict[str, Any] | None = field(default=None, repr=False)
+    """The row's input fingerprint (:func:`bench.fingerprint.row_inputs`), kept in ``inputs.jsonl``."""
 
     @property
     def key(self) -> RowKey:
@@ -96,6 +102,16 @@ class RunRow:
             "planner": self.planner,
             "repeat": self.repeat,
             "path": self.path,
+        }
+
+    def inputs_record(self) -> dict[str, Any]:
+        """The row's ``inputs.jsonl`` object."""
+        return {
+            "map": self.map,
+            "query": self.query,
+            "planner": self.planner,
+            "repeat": self.repeat,
+            "inputs": self.inputs,
         }
 
 
@@ -190,8 +206,15 @@ def _complete_lines(path: Path) -> list[str]:
     return lines[:-1]  # the piece after the last newline is empty or torn
 
 
+INPUTS_FILE = "inputs.jsonl"
+
+
 class RunStore:
     """The rows of one output folder: read what exists, append new rows, rewrite canonically.
+
+    A folder whose files disagree (a successful row without its path, any row without its
+    inputs record: an older harness's folder, or a file deleted by hand) is refused with a
+    :class:`RecordsError`, since nothing could vouch for those rows.
 
     Arguments:
         out: the output folder (created if missing).
@@ -202,6 +225,7 @@ class RunStore:
         self.out.mkdir(parents=True, exist_ok=True)
         self.runs_path = self.out / "runs.csv"
         self.paths_path = self.out / "paths.jsonl"
+        self.inputs_path = self.out / INPUTS_FILE
         self.rows: dict[RowKey, RunRow] = {}
         self._read()
 
@@ -217,18 +241,27 @@ class RunStore:
             for record in csv.DictReader(lines):
                 row = _parse_row(record, str(self.runs_path))
                 self.rows[row.key] = row
-        for number, line in enumerate(_complete_lines(self.paths_path), start=1):
-            if not line.strip():
-                continue
-            try:
-                record = json.loads(line)
-                key = (record["map"], record["query"], record["planner"], int(record["repeat"]))
-            except (ValueError, KeyError, TypeError) as exc:
-                raise RecordsError(f"{self.paths_path}: line {number} is not a path record: {exc}") from exc
+        for key, record in _keyed_records(self.paths_path):
             if key in self.rows:
-                self.rows[key].path = record["path"]
-        if self.runs_path.exists() or self.paths_path.exists():
+                self.rows[key].path = record.get("path")
+        for key, record in _keyed_records(self.inputs_path):
+            if key in self.rows:
+                self.rows[key].inputs = record.get("inputs")
+        self._check_complete()
+        if self.runs_path.exists() or self.paths_path.exists() or self.inputs_path.exists():
             self.rewrite()  # drops a torn last line before anything is appended after it
+
+    def _check_complete(self) -> None:
+        for what, path, missing in (
+            ("inputs record", self.inputs_path, [r for r in self.rows.values() if not r.inputs]),
+            ("path", self.paths_path, [r for r in self.rows.values() if r.success and r.path is None]),
+        ):
+            if missing:
+                raise RecordsError(
+                    f"{self.out}: {len(missing)} of {len(self.rows)} rows have no {what} in {path.name} "
+                    f"(first: {_key_text(missing[0].key)}), so they cannot be resumed; "
+                    f"delete {self.out} (or use another --out) to start afresh"
+                )
 
     def frame(self) -> pd.DataFrame:
         """The rows as a DataFrame with ``runs.csv``'s columns (empty cells as NaN / None)."""
@@ -241,23 +274,44 @@ class RunStore:
         return len(self.rows)
 
     def append(self, row: RunRow) -> None:
-        """Record ``row`` and append it to both files at once (path first, so a row always has one)."""
+        """Record ``row`` and append it to the three files (inputs, path, then ``runs.csv``)."""
+        if not row.inputs:
+            raise RecordsError(f"{self.out}: row {_key_text(row.key)} has no inputs fingerprint")
         self.rows[row.key] = row
-        path_line = json.dumps(row.path_record(), separators=(",", ":")) + "\n"
         csv_line = csv_text(RUN_COLUMNS, [row.csv_values()]).split("\n", 1)[1]
-        _append_line(self.paths_path, path_line)
+        _append_line(self.inputs_path, _json_line(row.inputs_record()))
+        _append_line(self.paths_path, _json_line(row.path_record()))
         if not self.runs_path.exists() or self.runs_path.stat().st_size == 0:
             _append_line(self.runs_path, csv_text(RUN_COLUMNS, []))
         _append_line(self.runs_path, csv_line)
 
     def rewrite(self, order: Callable[[RunRow], Any] | None = None) -> None:
-        """Rewrite both files atomically, rows sorted by ``order`` (default: the row key)."""
+        """Rewrite the three files atomically, rows sorted by ``order`` (default: the row key)."""
         rows = sorted(self.rows.values(), key=order or (lambda row: row.key))
+        atomic_write_text(self.inputs_path, "".join(_json_line(row.inputs_record()) for row in rows))
+        atomic_write_text(self.paths_path, "".join(_json_line(row.path_record()) for row in rows))
         atomic_write_text(self.runs_path, csv_text(RUN_COLUMNS, [row.csv_values() for row in rows]))
-        atomic_write_text(
-            self.paths_path,
-            "".join(json.dumps(row.path_record(), separators=(",", ":")) + "\n" for row in rows),
-        )
+
+
+def _json_line(record: dict[str, Any]) -> str:
+    return json.dumps(record, separators=(",", ":"), sort_keys=False) + "\n"
+
+
+def _key_text(key: RowKey) -> str:
+    return "map {}, query {}, planner {}, repeat {}".format(*key)
+
+
+def _keyed_records(path: Path) -> Iterable[tuple[RowKey, dict[str, Any]]]:
+    """The JSON records of a ``.jsonl`` side file with their row keys; RecordsError on a bad line."""
+    for number, line in enumerate(_complete_lines(path), start=1):
+        if not line.strip():
+            continue
+        try:
+            record = json.loads(line)
+            key = (record["map"], record["query"], record["planner"], int(record["repeat"]))
+        except (ValueError, KeyError, TypeError) as exc:
+            raise RecordsError(f"{path}: line {number} is not a row record: {exc}") from exc
+        yield key, record
 
 
 def rows_frame(rows: Iterable[RunRow]) -> pd.DataFrame:
@@ -277,3 +331,40 @@ def _append_line(path: Path, text: str) -> None:
         handle.write(text)
         handle.flush()
         os.fsync(handle.fileno())
+
+
+LOCK_FILE = ".bench.lock"
+
+
+class FolderLock:
+    """An exclusive lock on an output folder for as long as a run writes there.
+
+    ``fcntl.flock`` on ``<folder>/.bench.lock``: the kernel releases it when the process ends,
+    however it ends, so a killed run never leaves a stale lock. The file holds the owner's pid,
+    for the message a second run gets.
+    """
+
+    def __init__(self, folder: str | Path) -> None:
+        import fcntl
+
+        self.path = Path(folder) / LOCK_FILE
+        self._handle = open(self.path, "a+", encoding="utf-8")  # noqa: SIM115 (held until release)
+        try:
+            fcntl.flock(self._handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            self._handle.seek(0)
+            owner = self._handle.read().strip() or "unknown"
+            self._handle.close()
+            raise RecordsError(
+                f"{Path(folder)}: another bench.run (pid {owner}) is writing there; "
+                "wait for it to finish, or use another --out"
+            ) from None
+        self._handle.seek(0)
+        self._handle.truncate()
+        self._handle.write(str(os.getpid()))
+        self._handle.flush()
+
+    def release(self) -> None:
+        """Give the lock up (the file stays: removing it could let two runs lock different files)."""
+        if not self._handle.closed:
+            self._handle.close()

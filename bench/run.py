@@ -1,40 +1,48 @@
-"""``python -m bench.run``: run planners on a map set and write contract section 5's results.
+"""``python -m bench.run``: run planners on map sets and write the results of docs/contract.md section 5.
 
 Also callable as a function: ``run_benchmark(BenchConfig(maps="test", planners=("astar",)))``
-returns the output folder. What it does, in order:
+returns the output folder. A run has three stages:
 
-1. check everything that can be checked before any work (options, ``--plugin`` modules, every
-   planner name and its weights, the map set and the query ids) and stop at once if one is bad;
-2. open the output folder and read what an earlier run computed there (a rerun resumes: rows
-   already in ``runs.csv`` are not recomputed);
-3. compute the pending rows query by query (see :mod:`bench.runner`), appending each to
-   ``runs.csv`` / ``paths.jsonl`` as it arrives, with a progress bar;
-4. rewrite both files in a canonical order and redraw every table and figure from them.
+1. :func:`plan`: check everything that can be checked before any work (option values,
+   ``--out``, ``--plugin`` modules, every planner with its ``--param`` values and weights, the
+   map sets, their maps and the query ids), lock the output folders, read what an earlier run
+   stored there and keep it only where every input of a stored row is unchanged
+   (:mod:`bench.fingerprint`); otherwise stop with one line that names the change;
+2. :func:`compute`: compute the pending rows of every set in worker processes that enforce
+   ``--time-limit`` (:mod:`bench.isolation`), appending each row the moment it exists;
+3. :func:`finalize`: rewrite the row files in a canonical order, redraw every table and
+   figure from them, write ``meta.json`` (from the rows' own input records), and with
+   several sets the cross-family tables and figures (:mod:`bench.families`).
 
-Results computed with another seed or cost model are never mixed in: a resume with different
-ones stops with an error that names the folder.
+With one set the results go to ``--out`` (default ``runs/<set>/``); with several, to one
+subfolder per set under ``--out`` (default ``runs/<set1>+<set2>+.../``). Committed results
+under ``results/`` are written only by the Makefile's explicit targets.
 """
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
+from bench.cli import build_parser, check_out, check_values, make_folder, parse_params
 from bench.figures import save_figure_data, write_figures
-from bench.meta import build_meta, portable_path, read_meta, write_meta
+from bench.fingerprint import PLANNER_FIELDS, SHARED_FIELDS, first_change, plain, row_inputs
+from bench.meta import build_meta, portable_path, sha256_file, write_meta
 from bench.paper import write_comparison
-from bench.records import RunRow, RunStore
-from bench.runner import BenchConfigError, QueryJob, execute_jobs, import_plugins
+from bench.records import FolderLock, RunRow, RunStore
+from bench.runner import BenchConfigError, PlannerSpec, QueryJob, build_planner, import_plugins
 from bench.summary import write_summary
-from bench.tables import CASE_QUERIES, write_case_tables
+from bench.tables import CASE_QUERIES
 from terrain.cost import CostModel
 from terrain.errors import LopaBenchError
 
-DEFAULT_RESULTS = Path("results")
+DEFAULT_RUNS = Path("runs")
+SET_SEPARATOR = "+"
+"""Joins the set names of a several-set run's default folder: ``runs/test+rugged-test``."""
 
 
 @dataclass(frozen=True)
@@ -42,16 +50,17 @@ class BenchConfig:
     """Everything a benchmark run depends on (the command line's options).
 
     Arguments:
-        maps: a map-set folder, or the name of a shipped set (``train``, ``val``, ``test``).
+        maps: a map-set folder or the name of a shipped set; several, comma-separated.
         planners: registry names, in the order tables list them.
-        queries: ``"all"``, ids such as ``"case1,case2"``, or a list of ids.
-        out: output folder; default ``results/<map set name>/``.
+        queries: ``"all"``, ids such as ``"case1,case2"``, or a list of ids (in every set).
+        out: output folder; default ``runs/<set>/`` (``runs/<set1>+<set2>+.../`` for several).
         repeat: timing repeats per (query, planner); rows get repeat 0..repeat-1.
         seed: base seed; each row's planner seed is derived from it and the row's key.
-        time_limit: seconds each planner gets per query.
-        workers: parallel jobs (one job = one query); 1 runs in this process.
+        time_limit: seconds each planner gets per query, enforced by the harness.
+        workers: worker processes (each computes one query at a time).
         scheduler: address of a dask scheduler; the jobs then run on that cluster.
         plugins: modules to import first (they register planners).
+        params: ``(planner, name, value)`` triples, the ``--param PLANNER.NAME=VALUE`` options.
         figures: draw ``figures/`` (False: tables only).
         progress: show a tqdm progress bar on stderr.
         cost_model: the shared cost model's parameters.
@@ -68,44 +77,332 @@ class BenchConfig:
     workers: int = 1
     scheduler: str | None = None
     plugins: tuple[str, ...] = ()
+    params: tuple[tuple[str, str, str], ...] = ()
     figures: bool = True
     progress: bool = True
     cost_model: CostModel = field(default_factory=CostModel)
     command: tuple[str, ...] = ()
 
-
-def _check_options(config: BenchConfig) -> None:
-    if not config.planners:
-        raise BenchConfigError("--planners is empty")
-    if len(set(config.planners)) != len(config.planners):
-        raise BenchConfigError(f"--planners names a planner twice: {','.join(config.planners)}")
-    if config.repeat < 1:
-        raise BenchConfigError(f"--repeat must be >= 1, got {config.repeat}")
-    if config.workers < 1:
-        raise BenchConfigError(f"--workers must be >= 1, got {config.workers}")
-    if not config.time_limit > 0:
-        raise BenchConfigError(f"--time-limit must be > 0 seconds, got {config.time_limit}")
+    def set_names(self) -> list[str]:
+        return [part.strip() for part in self.maps.split(",") if part.strip()]
 
 
-def _model_files(planners: Sequence[str]) -> dict[str, list[Path]]:
-    """Build each planner once (unknown names and missing weights fail here) and list its model files."""
-    from planners.registry import get_planner
+class BenchInterrupted(KeyboardInterrupt):
+    """Ctrl-C during a run: ``done`` of ``total`` pending rows were computed and stored."""
 
-    return {name: list(get_planner(name).model_files()) for name in planners}
+    def __init__(self, done: int, total: int) -> None:
+        super().__init__(f"interrupted after {done} of {total} runs; rerun the same command to resume")
+        self.done, self.total = done, total
 
 
-def _check_resume(out: Path, config: BenchConfig) -> None:
-    """Refuse to mix rows computed with another seed or cost model into this folder's results."""
-    previous = read_meta(out / "meta.json")
-    if previous is None:
-        return
-    options = previous.get("options", {})
-    for key, now in (("seed", config.seed), ("cost_model", asdict(config.cost_model))):
-        if key in options and options[key] != now:
+@dataclass(frozen=True)
+class PlannedPlanner:
+    """A planner of the run: how to build it, and the inputs its rows record."""
+
+    spec: PlannerSpec
+    params: dict[str, Any]
+    model_files: dict[str, str]
+    """model file name -> sha256."""
+
+
+@dataclass
+class SetRun:
+    """One map set's share of a run: where it writes, what is stored there, what is left to do."""
+
+    map_set: Any
+    out: Path
+    store: RunStore
+    jobs: list[QueryJob] = field(default_factory=list)
+    resumed: int = 0
+
+    def __post_init__(self) -> None:
+        self.queries = {(q.map, q.query): q for q in self.map_set.queries}
+        self._hashes = self.map_set.file_hashes()
+
+    def map_file(self, map_name: str) -> str:
+        """The file name of a map (loading it checks its bytes against the manifest's sha256)."""
+        return Path(self.map_set.load(map_name).source).name
+
+    def inputs_of(
+        self, row: RunRow, config: BenchConfig, params: dict[str, Any], model_files: dict[str, str]
+    ) -> dict[str, Any]:
+        """The present inputs of ``row`` (its fingerprint, :func:`bench.fingerprint.row_inputs`)."""
+        query = self.queries[row.map, row.query]
+        return row_inputs(
+            map_sha256=self._hashes[self.map_file(row.map)],
+            start=query.start,
+            goal=query.goal,
+            seed=config.seed,
+            time_limit=config.time_limit,
+            cost_model=config.cost_model,
+            params=params,
+            model_files=model_files,
+        )
+
+    def planner_inputs(self, row: RunRow, planners: dict[str, PlannedPlanner], config: BenchConfig) -> dict:
+        """:meth:`inputs_of` for a row of one of this run's planners."""
+        planner = planners[row.planner]
+        return self.inputs_of(row, config, planner.params, planner.model_files)
+
+
+@dataclass
+class RunPlan:
+    """What :func:`plan` prepared: the planners, one :class:`SetRun` per set, the held locks."""
+
+    config: BenchConfig
+    out: Path
+    planners: dict[str, PlannedPlanner]
+    sets: list[SetRun]
+    locks: list[FolderLock]
+    started: str = ""
+
+    @property
+    def pending(self) -> int:
+        return sum(len(job.tasks) for s in self.sets for job in s.jobs)
+
+    def release(self) -> None:
+        for lock in self.locks:
+            lock.release()
+
+
+@dataclass(frozen=True)
+class RunReport:
+    """What a finished run wrote: the root folder and, per set, its folder and row counts."""
+
+    out: Path
+    sets: tuple[tuple[str, Path, int, int], ...]
+    """``(set name, folder, rows resumed, rows computed)``."""
+
+
+# ----------------------------------------------------------------------------------- 1. plan
+
+
+def _planners(config: BenchConfig) -> dict[str, PlannedPlanner]:
+    """Build every planner once (unknown names, bad parameters and missing weights fail here)."""
+    planned = {}
+    for name in config.planners:
+        spec = PlannerSpec(name, tuple((n, v) for p, n, v in config.params if p == name))
+        planner = build_planner(spec)
+        files = {Path(path).name: sha256_file(path) for path in planner.model_files()}
+        planned[name] = PlannedPlanner(spec, plain(getattr(planner, "params", {})), files)
+    return planned
+
+
+def default_out(set_names: Sequence[str]) -> Path:
+    """``runs/<set>`` for one set, ``runs/<set1>+<set2>+...`` for several."""
+    return DEFAULT_RUNS / SET_SEPARATOR.join(set_names)
+
+
+def _load_sets(config: BenchConfig) -> list:
+    from terrain.mapsets import load_map_set
+
+    names = config.set_names()
+    if not names:
+        raise BenchConfigError("--maps is empty")
+    sets = [load_map_set(name) for name in names]
+    seen: dict[str, str] = {}
+    for name, map_set in zip(names, sets, strict=True):
+        if map_set.name in seen:
             raise BenchConfigError(
-                f"{out}: results there were computed with {key} {options[key]}, not {now}; "
-                "use another --out or delete the folder"
+                f"--maps names two sets called {map_set.name!r}: {seen[map_set.name]} and {name}"
             )
+        seen[map_set.name] = name
+    return sets
+
+
+def _check_stored(run: SetRun, planners: dict[str, PlannedPlanner], config: BenchConfig) -> None:
+    """Refuse a resume unless every stored row was computed from the present inputs.
+
+    Rows of planners not in this run stay (their planner inputs must agree among themselves);
+    their shared inputs (map, query, seed, time limit, cost model) must still be the present ones.
+    """
+    first_of: dict[str, dict[str, Any]] = {}
+    changes = []
+    for row in run.store.rows.values():
+        if (row.map, row.query) not in run.queries:
+            raise BenchConfigError(
+                f"{run.out}: holds rows of map {row.map!r} query {row.query!r}, which map set "
+                f"{run.map_set.name!r} does not have (results of another set?); use another --out, "
+                f"or delete {run.out} to start afresh"
+            )
+        stored = row.inputs or {}
+        where = (row.map, row.query, row.planner)
+        if row.planner in planners:
+            now = run.planner_inputs(row, planners, config)
+            change = first_change(stored, now, SHARED_FIELDS + PLANNER_FIELDS, where)
+        else:
+            shared = run.inputs_of(row, config, {}, {})
+            first = first_of.setdefault(row.planner, stored)
+            change = first_change(stored, shared, SHARED_FIELDS, where) or first_change(
+                stored, first, PLANNER_FIELDS, where
+            )
+        if change:
+            changes.append((row, change))
+    if changes:
+        row, change = changes[0]
+        raise BenchConfigError(
+            f"{run.out}: {len(changes)} of {len(run.store)} stored rows were computed from other inputs: "
+            f"{change} (first: map {row.map}, query {row.query}, planner {row.planner}); "
+            f"use another --out, or delete {run.out} to start afresh"
+        )
+
+
+def _jobs(
+    run: SetRun, queries: list, planners: dict[str, PlannedPlanner], config: BenchConfig
+) -> list[QueryJob]:
+    jobs = []
+    specs = tuple(p.spec for p in planners.values())
+    for q in queries:
+        tasks = tuple(
+            (name, repeat)
+            for name in config.planners
+            for repeat in range(config.repeat)
+            if (q.map, q.query, name, repeat) not in run.store
+        )
+        if tasks:
+            jobs.append(
+                QueryJob(
+                    set_name=run.map_set.name,
+                    terrain=run.map_set.load(q.map),
+                    map_name=q.map,
+                    query=q.query,
+                    start=tuple(q.start),
+                    goal=tuple(q.goal),
+                    tasks=tasks,
+                    planners=specs,
+                    seed=config.seed,
+                    time_limit=config.time_limit,
+                    cost_model=config.cost_model,
+                    plugins=tuple(config.plugins),
+                    keep_figure_data=q.query in CASE_QUERIES,
+                )
+            )
+    return jobs
+
+
+def plan(config: BenchConfig) -> RunPlan:
+    """Stage 1: check every input, lock the output folders and read what is stored there.
+
+    Raises a :class:`terrain.errors.LopaBenchError` (one line) before any work when something is bad.
+    """
+    check_values(
+        planners=config.planners,
+        repeat=config.repeat,
+        seed=config.seed,
+        workers=config.workers,
+        time_limit=config.time_limit,
+    )
+    parse_params([f"{p}.{n}={v}" for p, n, v in config.params], config.planners)
+    if config.out is not None:
+        check_out(Path(config.out))
+    import_plugins(config.plugins)
+    planners = _planners(config)
+    sets = _load_sets(config)
+    selected = [
+        m.queries_for(config.queries if isinstance(config.queries, str) else list(config.queries))
+        for m in sets
+    ]
+    for map_set, queries in zip(sets, selected, strict=True):
+        for name in dict.fromkeys(q.map for q in queries):
+            map_set.load(name)  # checks each map file against the manifest before any work
+    root = Path(config.out) if config.out is not None else default_out([m.name for m in sets])
+    check_out(root)
+    folders = [root] if len(sets) == 1 else [root / m.name for m in sets]
+    locks: list[FolderLock] = []
+    runs: list[SetRun] = []
+    try:
+        for folder in dict.fromkeys([root, *folders]):
+            make_folder(folder)
+            locks.append(FolderLock(folder))
+        for map_set, queries, folder in zip(sets, selected, folders, strict=True):
+            run = SetRun(map_set, folder, RunStore(folder))
+            _check_stored(run, planners, config)
+            run.resumed = len(run.store)
+            run.jobs = _jobs(run, queries, planners, config)
+            runs.append(run)
+    except BaseException:
+        for lock in locks:
+            lock.release()
+        raise
+    return RunPlan(config, root, planners, runs, locks, time.strftime("%Y-%m-%dT%H:%M:%S%z"))
+
+
+# ----------------------------------------------------------------------------------- 2. compute
+
+
+def _execute(jobs: list[QueryJob], config: BenchConfig):
+    """Every row of ``jobs``, each as soon as it is done, computed under the time limit."""
+    from bench.isolation import WorkerPool, run_isolated
+
+    if config.scheduler is None:
+        with WorkerPool(config.workers) as pool:
+            yield from pool.run(jobs)
+        return
+    import joblib
+
+    try:
+        from distributed import Client
+    except ImportError as exc:
+        raise BenchConfigError(
+            "--scheduler needs dask.distributed (pip install 'lopa-bench[cluster]')"
+        ) from exc
+    try:
+        client = Client(config.scheduler, timeout="30s")
+    except (OSError, TimeoutError) as exc:
+        raise BenchConfigError(f"cannot reach the dask scheduler at {config.scheduler!r}: {exc}") from exc
+    with client, joblib.parallel_config(backend="dask", n_jobs=config.workers):
+        parallel = joblib.Parallel(return_as="generator_unordered", batch_size=1)
+        for results in parallel(joblib.delayed(run_isolated)(job) for job in jobs):
+            yield from results
+
+
+def compute(run_plan: RunPlan) -> None:
+    """Stage 2: compute every pending row, storing each (with its inputs) the moment it arrives.
+
+    Ctrl-C stops the workers and raises :class:`BenchInterrupted`; the stored rows stay.
+    """
+    from tqdm import tqdm
+
+    config = run_plan.config
+    by_set = {s.map_set.name: s for s in run_plan.sets}
+    total = run_plan.pending
+    done = 0
+    tqdm.monitor_interval = 0  # no monitor thread: workers are forked from this process
+    try:
+        with tqdm(total=total, desc="bench", unit="run", disable=not config.progress or total == 0) as bar:
+            for result in _execute([job for s in run_plan.sets for job in s.jobs], config):
+                target = by_set[result.set_name]
+                row = result.row
+                row.inputs = target.planner_inputs(row, run_plan.planners, config)
+                if result.figure_data:
+                    save_figure_data(target.out, row, result.figure_data)
+                target.store.append(row)
+                done += 1
+                bar.update(1)
+    except KeyboardInterrupt:
+        raise BenchInterrupted(done, total) from None
+
+
+# ----------------------------------------------------------------------------------- 3. finalize
+
+
+def _canonical_order(map_set, planners: Sequence[str]):
+    map_order = {name: i for i, name in enumerate(map_set.map_names())}
+    query_order = {(q.map, q.query): i for i, q in enumerate(map_set.queries)}
+    planner_order = {name: i for i, name in enumerate(planners)}
+
+    def key(row: RunRow) -> tuple:
+        return (
+            map_order.get(row.map, len(map_order)),
+            row.map,
+            query_order.get((row.map, row.query), len(query_order)),
+            row.query,
+            planner_order.get(row.planner, len(planner_order)),
+            row.planner,
+            row.repeat,
+        )
+
+    return key
 
 
 def _options(config: BenchConfig) -> dict:
@@ -119,166 +416,114 @@ def _options(config: BenchConfig) -> dict:
         "workers": config.workers,
         "scheduler": config.scheduler,
         "plugins": list(config.plugins),
+        "params": [f"{p}.{n}={v}" for p, n, v in config.params],
         "cost_model": asdict(config.cost_model),
     }
+
+
+def _meta(run_plan: RunPlan, run: SetRun, extra: dict) -> dict:
+    """``meta.json`` of one set's folder, its map and planner inputs taken from the stored rows."""
+    rows = run.store.rows.values()
+    files = {run.map_file(row.map): row.inputs["map_sha256"] for row in rows}
+    planners: dict[str, dict[str, Any]] = {}
+    for row in rows:
+        entry = planners.setdefault(row.planner, {**{k: row.inputs[k] for k in PLANNER_FIELDS}, "rows": 0})
+        entry["rows"] += 1
+    return build_meta(
+        command=list(run_plan.config.command),
+        options=_options(run_plan.config),
+        map_files=files,
+        planners=planners,
+        extra={
+            "map_set": run.map_set.name,
+            "map_set_root": portable_path(run.map_set.root),
+            "started": run_plan.started,
+            **extra,
+        },
+    )
+
+
+def write_reports(out: Path, store: RunStore, planners: list[str], map_set, config: BenchConfig) -> None:
+    """Tables, summary, paper-vs-ours (the paper's own test set only) and figures, from the stored rows."""
+    from bench.tables import write_case_tables
+
+    runs = store.frame()
+    write_case_tables(runs, planners, out / "tables")
+    write_summary(runs, planners, out / "tables", seed=config.seed)
+    if _is_paper_set(map_set):
+        write_comparison(runs, planners, out / "tables")
+    if config.figures:
+        write_figures(out, runs, store.rows, planners, map_set.load, config.cost_model)
+
+
+def _is_paper_set(map_set) -> bool:
+    """Whether ``map_set`` is the shipped test set, whose case queries are the paper's Tables III-VI."""
+    from terrain.mapsets import SHIPPED_SETS_DIR
+
+    return Path(map_set.root).resolve() == (SHIPPED_SETS_DIR / "test").resolve()
+
+
+def finalize(run_plan: RunPlan) -> RunReport:
+    """Stage 3: canonical row files, every report, ``meta.json``; the families table for several sets."""
+    config = run_plan.config
+    report = []
+    for run in run_plan.sets:
+        run.store.rewrite(_canonical_order(run.map_set, config.planners))
+        planners = list(config.planners) + sorted(
+            {r.planner for r in run.store.rows.values()} - set(config.planners)
+        )
+        write_reports(run.out, run.store, planners, run.map_set, config)
+        computed = len(run.store) - run.resumed
+        finished = {
+            "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "complete": True,
+            "rows_resumed": run.resumed,
+            "rows_computed": computed,
+            "rows_total": len(run.store),
+        }
+        write_meta(run.out / "meta.json", _meta(run_plan, run, finished))
+        report.append((run.map_set.name, run.out, run.resumed, computed))
+    if len(run_plan.sets) > 1:
+        from bench.families import write_families
+
+        write_families(
+            run_plan.out, [(r.map_set.name, r.store.frame()) for r in run_plan.sets], list(config.planners),
+            seed=config.seed, figures=config.figures,
+        )  # fmt: skip
+    return RunReport(run_plan.out, tuple(report))
+
+
+def execute(config: BenchConfig) -> RunReport:
+    """Plan, compute and finalize the run described by ``config``."""
+    run_plan = plan(config)
+    try:
+        for run in run_plan.sets:
+            write_meta(run.out / "meta.json", _meta(run_plan, run, {"complete": False}))
+        compute(run_plan)
+        return finalize(run_plan)
+    finally:
+        run_plan.release()
 
 
 def run_benchmark(config: BenchConfig) -> Path:
     """Run (or resume) the benchmark described by ``config``; returns the output folder.
 
     Raises a :class:`terrain.errors.LopaBenchError` before doing any work when an option, a
-    planner name, a plugin, the map set or a query id is bad.
+    planner, a parameter, a plugin, a map set or a query id is bad, or when stored rows in the
+    output folder were computed from other inputs.
     """
-    from terrain.mapsets import load_map_set
-
-    _check_options(config)
-    import_plugins(config.plugins)
-    model_files = _model_files(config.planners)
-    map_set = load_map_set(config.maps)
-    queries = map_set.queries_for(config.queries if isinstance(config.queries, str) else list(config.queries))
-    out = Path(config.out) if config.out is not None else DEFAULT_RESULTS / map_set.name
-    out.mkdir(parents=True, exist_ok=True)
-    _check_resume(out, config)
-    store = RunStore(out)
-    resumed = len(store)
-
-    used_files = {Path(map_set.load(name).source).name for name in {q.map for q in queries}}
-    map_files = {file: digest for file, digest in map_set.file_hashes().items() if file in used_files}
-
-    def meta(extra: dict) -> dict:
-        return build_meta(
-            command=list(config.command),
-            options=_options(config),
-            map_files=map_files,
-            model_files=model_files,
-            extra={"map_set": map_set.name, "map_set_root": portable_path(map_set.root), **extra},
-        )
-
-    started = time.strftime("%Y-%m-%dT%H:%M:%S%z")
-    write_meta(out / "meta.json", meta({"started": started, "complete": False}))
-
-    jobs = []
-    for q in queries:
-        tasks = tuple(
-            (planner, repeat)
-            for planner in config.planners
-            for repeat in range(config.repeat)
-            if (q.map, q.query, planner, repeat) not in store
-        )
-        if tasks:
-            jobs.append(
-                QueryJob(
-                    terrain=map_set.load(q.map),
-                    map_name=q.map,
-                    query=q.query,
-                    start=tuple(q.start),
-                    goal=tuple(q.goal),
-                    tasks=tasks,
-                    seed=config.seed,
-                    time_limit=config.time_limit,
-                    cost_model=config.cost_model,
-                    plugins=tuple(config.plugins),
-                    keep_figure_data=q.query in CASE_QUERIES,
-                )
-            )
-    _compute(jobs, store, out, config)
-
-    map_order = {name: i for i, name in enumerate(map_set.map_names())}
-    query_order = {(q.map, q.query): i for i, q in enumerate(map_set.queries)}
-    planner_order = {name: i for i, name in enumerate(config.planners)}
-
-    def canonical(row: RunRow) -> tuple:
-        return (
-            map_order.get(row.map, len(map_order)),
-            row.map,
-            query_order.get((row.map, row.query), len(query_order)),
-            row.query,
-            planner_order.get(row.planner, len(planner_order)),
-            row.planner,
-            row.repeat,
-        )
-
-    store.rewrite(canonical)
-    planners = list(config.planners) + sorted({r.planner for r in store.rows.values()} - set(config.planners))
-    write_reports(out, store, planners, map_set, config)
-    computed = len(store) - resumed
-    write_meta(
-        out / "meta.json",
-        meta({"started": started, "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "complete": True,
-              "rows_resumed": resumed, "rows_computed": computed, "rows_total": len(store)}),
-    )  # fmt: skip
-    return out
+    return execute(config).out
 
 
-def _compute(jobs: list[QueryJob], store: RunStore, out: Path, config: BenchConfig) -> None:
-    """Run the jobs, storing every row (and its figure sidecar) the moment its query is done."""
-    from tqdm import tqdm
-
-    total = sum(len(job.tasks) for job in jobs)
-    with tqdm(total=total, desc="bench", unit="run", disable=not config.progress or total == 0) as bar:
-        for results in execute_jobs(jobs, config.workers, config.scheduler):
-            for result in results:
-                if result.figure_data:
-                    save_figure_data(out, result.row, result.figure_data)
-                store.append(result.row)
-                bar.update(1)
+# ----------------------------------------------------------------------------------- the CLI
 
 
-def write_reports(out: Path, store: RunStore, planners: list[str], map_set, config: BenchConfig) -> None:
-    """Tables, summary, paper-vs-ours and (unless ``--no-figures``) figures, all from the stored rows."""
-    runs = store.frame()
-    write_case_tables(runs, planners, out / "tables")
-    write_summary(runs, planners, out / "tables", seed=config.seed)
-    write_comparison(runs, planners, out / "tables")
-    if config.figures:
-        write_figures(out, runs, store.rows, planners, map_set.load, config.cost_model)
-
-
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="python -m bench.run",
-        description="Run global path planners on a map set; write runs.csv, paths.jsonl, tables/, "
-        "figures/ and meta.json (contract section 5). A rerun with the same --out resumes.",
-    )
-    parser.add_argument("--maps", required=True, help="map-set folder, or a shipped set: train, val, test")
-    parser.add_argument(
-        "--planners", required=True, help="comma-separated planner names, e.g. lopa,astar,h3dm,rrt"
-    )
-    parser.add_argument("--queries", default="all", help="'all' or comma-separated query ids (default: all)")
-    parser.add_argument("--out", type=Path, default=None, help="output folder (default: results/<map set>/)")
-    parser.add_argument(
-        "--repeat", type=int, default=1, help="timing repeats per query and planner (default 1)"
-    )
-    parser.add_argument("--seed", type=int, default=0, help="base seed of the planners' seeds (default 0)")
-    parser.add_argument(
-        "--time-limit", type=float, default=60.0, help="seconds per planner and query (default 60)"
-    )
-    parser.add_argument(
-        "--workers", type=int, default=1, help="parallel jobs, one query each (default 1: in this process)"
-    )
-    parser.add_argument(
-        "--scheduler",
-        default=None,
-        metavar="ADDRESS",
-        help="dask scheduler address: run the jobs on that cluster",
-    )
-    parser.add_argument(
-        "--plugin",
-        action="append",
-        default=[],
-        metavar="MODULE",
-        help="import MODULE first (it registers planners); repeatable",
-    )
-    parser.add_argument("--no-figures", action="store_true", help="write tables but no figures")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    return parser
-
-
-def config_from_args(args: argparse.Namespace, command: Sequence[str]) -> BenchConfig:
-    """The :class:`BenchConfig` of parsed command-line arguments."""
+def config_from_args(args, command: Sequence[str]) -> BenchConfig:
+    """The :class:`BenchConfig` of parsed command-line arguments (``--param`` values checked)."""
+    planners = tuple(p.strip() for p in (args.planners or "").split(",") if p.strip())
     return BenchConfig(
         maps=args.maps,
-        planners=tuple(p.strip() for p in args.planners.split(",") if p.strip()),
+        planners=planners,
         queries=args.queries,
         out=args.out,
         repeat=args.repeat,
@@ -287,22 +532,61 @@ def config_from_args(args: argparse.Namespace, command: Sequence[str]) -> BenchC
         workers=args.workers,
         scheduler=args.scheduler,
         plugins=tuple(args.plugin),
+        params=parse_params(args.param, planners),
         figures=not args.no_figures,
         progress=not args.no_progress,
         command=tuple(command),
     )
 
 
+def print_report(report: RunReport) -> None:
+    """The summary table of every set (and the families table), then where everything went."""
+    from bench.families import FAMILIES_STEM
+
+    for name, folder, _, _ in report.sets:
+        print(f"\n{name}: {folder / 'tables' / 'summary.md'}\n")
+        print((folder / "tables" / "summary.md").read_text(encoding="utf-8").rstrip())
+    families = report.out / f"{FAMILIES_STEM}.md"
+    if len(report.sets) > 1 and families.exists():
+        print(f"\nfamilies: {families}\n")
+        print(families.read_text(encoding="utf-8").rstrip())
+    print()
+    for name, folder, resumed, computed in report.sets:
+        print(f"{name}: {resumed + computed} rows ({resumed} resumed, {computed} computed) in {folder}/")
+    print(f"results in {report.out}/")
+
+
+def _describe(name: str, plugins: Sequence[str]) -> int:
+    from planners.registry import describe_planner
+
+    import_plugins(plugins)
+    print(describe_planner(name))
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """The command line; bad input prints one ``error: ...`` line to stderr and returns 2."""
+    """The command line; bad input prints one ``error: ...`` line to stderr and returns 2, Ctrl-C 130."""
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
     try:
-        out = run_benchmark(config_from_args(args, ["python", "-m", "bench.run", *argv]))
+        if args.describe:
+            return _describe(args.describe, args.plugin)
+        missing = [
+            flag for flag, value in (("--maps", args.maps), ("--planners", args.planners)) if not value
+        ]
+        if missing:
+            raise BenchConfigError(f"{' and '.join(missing)} required (or --describe PLANNER)")
+        report = execute(config_from_args(args, ["python", "-m", "bench.run", *argv]))
     except LopaBenchError as exc:
         print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
-    print(f"results in {out}")
+    except BenchInterrupted as exc:
+        print(str(exc), file=sys.stderr)
+        return 130
+    except KeyboardInterrupt:
+        print("interrupted; rerun the same command to resume", file=sys.stderr)
+        return 130
+    print_report(report)
     return 0
 
 

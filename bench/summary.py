@@ -1,51 +1,55 @@
-"""Per-planner summary over all queries: success rate, ratio to the optimum with a bootstrap CI, times.
+"""Per-planner summary over queries: success, ratio to the optimum (mean with a bootstrap CI, p90,
+share optimal), times.
 
 Why over queries: repeats of a planner on one query are timing repeats (same seed, same path),
-so the unit of evidence is the query. A query's ratio is the mean over its successful repeats;
-the mean ratio's 95% interval is a percentile bootstrap that resamples queries with a seeded
-generator, so the same ``runs.csv`` always gives the same interval. Queries with no optimum
-(unreachable goal) or where the planner failed carry no ratio and are left out of the mean;
-the success rate (over all rows) tells how many.
+so the unit of evidence is the query. Success is counted over the queries whose goal can be
+reached at all (a finite optimum): a query no planner could solve says nothing about one; a
+query is solved when every repeat solved it.
+Ratios are over the successful queries only (a failure has no Cost); a query's ratio is the mean
+over its successful repeats. The mean ratio's 95% interval is a percentile bootstrap that
+resamples queries with a seeded generator, so the same ``runs.csv`` always gives the same
+interval. A path is optimal when its ratio is at most 1 + 1e-9 (float rounding of equal Costs).
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from bench.records import atomic_write_text, csv_text
-from bench.tables import display_name, tex_escape
+from bench.tables import Table, best_mask, display_name, write_table
 
 BOOTSTRAP_RESAMPLES = 2000
-SUMMARY_COLUMNS: tuple[str, ...] = (
-    "planner",
-    "method",
-    "n",
-    "success_rate",
-    "mean_ratio",
-    "ratio_ci_low",
-    "ratio_ci_high",
-    "median_time_s",
-    "median_expanded",
+OPTIMAL_TOLERANCE = 1e-9
+"""A ratio <= 1 + this counts as optimal."""
+
+READING = (
+    "Success is over the queries with a reachable goal; ratios (mean with its 95% bootstrap "
+    "interval, p90, share optimal: ratio <= 1 + 1e-9) are over the successful queries."
 )
 
 
 @dataclass(frozen=True)
 class PlannerSummary:
-    """One planner's line. ``n`` counts queries; ratio fields are NaN when no query succeeded."""
+    """One planner's line. Ratio fields are NaN when no query succeeded."""
 
     planner: str
     method: str
-    n: int
+    n_reachable: int
+    n_success: int
     success_rate: float
     mean_ratio: float
     ratio_ci_low: float
     ratio_ci_high: float
+    p90_ratio: float
+    share_optimal: float
     median_time_s: float
     median_expanded: float
+
+
+SUMMARY_COLUMNS: tuple[str, ...] = tuple(f.name for f in fields(PlannerSummary))
 
 
 def bootstrap_mean_ci(
@@ -62,80 +66,99 @@ def bootstrap_mean_ci(
     return (float(low), float(high))
 
 
+def summarize_planner(runs: pd.DataFrame, planner: str, seed: int = 0) -> PlannerSummary | None:
+    """The summary of ``planner``'s rows in ``runs``; None when it has none."""
+    mine = runs[runs["planner"] == planner]
+    if mine.empty:
+        return None
+    reachable = mine[mine["optimum"].notna()]
+    per_query = reachable.groupby(["map", "query"])["success"].all()
+    ratios = mine[mine["success"]].groupby(["map", "query"])["ratio"].mean().dropna().to_numpy()
+    low, high = bootstrap_mean_ci(ratios, seed)
+    some = len(ratios) > 0
+    return PlannerSummary(
+        planner=planner,
+        method=display_name(planner),
+        n_reachable=len(per_query),
+        n_success=int(per_query.sum()),
+        success_rate=float(per_query.mean()) if len(per_query) else float("nan"),
+        mean_ratio=float(ratios.mean()) if some else float("nan"),
+        ratio_ci_low=low,
+        ratio_ci_high=high,
+        p90_ratio=float(np.quantile(ratios, 0.9)) if some else float("nan"),
+        share_optimal=float(np.mean(ratios <= 1.0 + OPTIMAL_TOLERANCE)) if some else float("nan"),
+        median_time_s=float(mine["time_s"].median()),
+        median_expanded=float(mine["expanded"].median()),
+    )
+
+
 def summarize(runs: pd.DataFrame, planners: list[str], seed: int = 0) -> list[PlannerSummary]:
     """One :class:`PlannerSummary` per planner that has rows, in ``planners`` order."""
-    lines = []
-    for planner in planners:
-        mine = runs[runs["planner"] == planner]
-        if mine.empty:
-            continue
-        per_query = mine[mine["success"]].groupby(["map", "query"])["ratio"].mean().dropna()
-        ratios = per_query.to_numpy()
-        low, high = bootstrap_mean_ci(ratios, seed)
-        lines.append(
-            PlannerSummary(
-                planner=planner,
-                method=display_name(planner),
-                n=int(mine[["map", "query"]].drop_duplicates().shape[0]),
-                success_rate=float(mine["success"].mean()),
-                mean_ratio=float(ratios.mean()) if len(ratios) else float("nan"),
-                ratio_ci_low=low,
-                ratio_ci_high=high,
-                median_time_s=float(mine["time_s"].median()),
-                median_expanded=float(mine["expanded"].median()),
-            )
-        )
-    return lines
+    return [line for line in (summarize_planner(runs, p, seed) for p in planners) if line is not None]
 
 
-def _fmt(value: float, digits: int) -> str:
+def fmt(value: float, digits: int) -> str:
+    """``value`` with ``digits`` decimals; empty for NaN."""
     return "" if not np.isfinite(value) else f"{value:.{digits}f}"
 
 
-def _display_cells(line: PlannerSummary) -> list[str]:
-    ci = (
-        f"[{_fmt(line.ratio_ci_low, 4)}, {_fmt(line.ratio_ci_high, 4)}]"
-        if np.isfinite(line.ratio_ci_low)
-        else ""
-    )
+def percent(value: float) -> str:
+    return "" if not np.isfinite(value) else f"{100 * value:.1f}%"
+
+
+def interval(line: PlannerSummary) -> str:
+    if not np.isfinite(line.ratio_ci_low):
+        return ""
+    return f"[{fmt(line.ratio_ci_low, 4)}, {fmt(line.ratio_ci_high, 4)}]"
+
+
+DISPLAY_COLUMNS: tuple[str, ...] = (
+    "Method", "Success", "Mean ratio", "95% CI", "p90 ratio", "Optimal", "Median time (s)", "Median expanded",
+)  # fmt: skip
+
+
+def display_cells(line: PlannerSummary) -> list[str]:
+    """A summary line as displayed (success as ``k/n (p%)``)."""
     return [
         line.method,
-        str(line.n),
-        f"{100 * line.success_rate:.1f}%",
-        _fmt(line.mean_ratio, 4),
-        ci,
-        _fmt(line.median_time_s, 4),
-        _fmt(line.median_expanded, 0),
+        f"{line.n_success}/{line.n_reachable} ({percent(line.success_rate)})",
+        fmt(line.mean_ratio, 4),
+        interval(line),
+        fmt(line.p90_ratio, 4),
+        percent(line.share_optimal),
+        fmt(line.median_time_s, 4),
+        fmt(line.median_expanded, 0),
     ]
 
 
-_DISPLAY_HEADER = ("Method", "n", "Success", "Mean ratio", "95% CI", "Median time (s)", "Median expanded")
+def bold_best(lines: list[PlannerSummary], columns: dict[str, int]) -> set[tuple[int, int]]:
+    """Cells to bold: the highest success and share optimal, the lowest mean/p90 ratio and median time."""
+    bold = set()
+    for attr, column in columns.items():
+        highest = attr in ("success_rate", "share_optimal")
+        for i, best in enumerate(best_mask([getattr(line, attr) for line in lines], highest=highest)):
+            if best:
+                bold.add((i, column))
+    return bold
+
+
+def summary_table(lines: list[PlannerSummary]) -> Table:
+    """The summary as a :class:`Table` (best of each measure in bold)."""
+    bold = bold_best(
+        lines, {"success_rate": 1, "mean_ratio": 2, "p90_ratio": 4, "share_optimal": 5, "median_time_s": 6}
+    )
+    return Table(
+        columns=DISPLAY_COLUMNS,
+        cells=[display_cells(line) for line in lines],
+        csv_columns=SUMMARY_COLUMNS,
+        csv_rows=[list(asdict(line).values()) for line in lines],
+        align="lrrlrrrr",
+        bold=frozenset(bold),
+        title="Summary over all queries",
+        note=READING,
+    )
 
 
 def write_summary(runs: pd.DataFrame, planners: list[str], folder: str | Path, seed: int = 0) -> list[Path]:
     """Write ``summary.csv``, ``summary.tex`` (booktabs) and ``summary.md`` into ``folder``."""
-    folder = Path(folder)
-    lines = summarize(runs, planners, seed)
-    csv_rows = [[_csv_cell(v) for v in asdict(line).values()] for line in lines]
-    md = ["| " + " | ".join(_DISPLAY_HEADER) + " |", "|---|---:|---:|---:|---|---:|---:|"]
-    md += ["| " + " | ".join(_display_cells(line)) + " |" for line in lines]
-    tex = [
-        r"% requires \usepackage{booktabs}",
-        r"\begin{tabular}{lrrrlrr}",
-        r"\toprule",
-        " & ".join(tex_escape(h) for h in _DISPLAY_HEADER) + r" \\",
-        r"\midrule",
-    ]
-    tex += [" & ".join(tex_escape(c) for c in _display_cells(line)) + r" \\" for line in lines]
-    tex += [r"\bottomrule", r"\end{tabular}"]
-    return [
-        atomic_write_text(folder / "summary.csv", csv_text(SUMMARY_COLUMNS, csv_rows)),
-        atomic_write_text(folder / "summary.tex", "\n".join(tex) + "\n"),
-        atomic_write_text(folder / "summary.md", "\n".join(md) + "\n"),
-    ]
-
-
-def _csv_cell(value: object) -> str:
-    if isinstance(value, float):
-        return repr(value) if np.isfinite(value) else ""
-    return str(value)
+    return write_table(folder, "summary", summary_table(summarize(runs, planners, seed)))

@@ -1,6 +1,7 @@
-"""The paper's per-case tables (Tables III-VI) from ``runs.csv`` rows, as CSV, LaTeX and Markdown.
+"""Every table the harness writes, rendered once (:class:`Table`, :func:`write_table`), and the
+paper's per-case tables (Tables III-VI) from ``runs.csv`` rows.
 
-A table has one row per planner: Method, Energy (kJ), Distance (m), Sum, Time (s). With timing
+A case table has one row per planner: Method, Energy (kJ), Distance (m), Sum, Time (s). With timing
 repeats the time is the median over the repeats, and the path metrics are those of the first
 successful repeat (repeats of a planner use one seed, so their paths agree). The best Sum and
 the best Time are bold in ``.tex`` and ``.md`` (ties are all bold); ``.csv`` keeps plain numbers
@@ -12,6 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -77,22 +79,14 @@ def case_rows(runs: pd.DataFrame, map_name: str, query: str, planners: list[str]
     return lines
 
 
-def _best(values: list[float | None]) -> list[bool]:
-    """Which entries equal the smallest finite value (relative tolerance 1e-9, so ties are all best)."""
+def best_mask(values: list[float | None], highest: bool = False) -> list[bool]:
+    """Which entries equal the smallest (``highest``: largest) finite value; ties within a relative
+    1e-9 are all best."""
     finite = [v for v in values if v is not None and math.isfinite(v)]
     if not finite:
         return [False] * len(values)
-    low = min(finite)
-    return [v is not None and bool(np.isclose(v, low, rtol=1e-9, atol=0.0)) for v in values]
-
-
-def _formatted(line: CaseRow) -> list[str]:
-    if line.sum is None:
-        metrics = ["failed", "failed", "failed"]
-    else:
-        metrics = [f"{line.energy_kj:.2f}", f"{line.distance_m:.2f}", f"{line.sum:.2f}"]
-    time = "" if line.time_s is None else f"{line.time_s:.3f}"
-    return [line.method, *metrics, time]
+    target = max(finite) if highest else min(finite)
+    return [v is not None and bool(np.isclose(v, target, rtol=1e-9, atol=0.0)) for v in values]
 
 
 def tex_escape(text: str) -> str:
@@ -102,56 +96,98 @@ def tex_escape(text: str) -> str:
     return "".join(_TEX_SPECIALS.get(ch, ch) for ch in text)
 
 
-def render_csv(lines: list[CaseRow]) -> str:
-    cells = [
-        [
-            line.method,
-            *("" if v is None else repr(float(v)) for v in (line.energy_kj, line.distance_m, line.sum)),
-            "" if line.time_s is None else repr(float(line.time_s)),
-        ]
-        for line in lines
-    ]
-    return csv_text(TABLE_COLUMNS, cells)
+@dataclass(frozen=True)
+class Table:
+    """A table once, for all three formats: every table the harness writes goes through here.
+
+    Arguments:
+        columns: the displayed header (``.md`` and ``.tex``).
+        cells: the displayed rows, already formatted.
+        csv_columns, csv_rows: the ``.csv`` version: plain, full-precision numbers for machines.
+        align: one ``l``/``r``/``c`` per column (markdown and booktabs alignment).
+        bold: ``(row, column)`` cells shown in bold in ``.md`` and ``.tex``.
+        title: the Markdown title line and the LaTeX caption (none: a bare tabular).
+        note: a sentence under the title saying how to read the numbers.
+    """
+
+    columns: tuple[str, ...]
+    cells: list[list[str]]
+    csv_columns: tuple[str, ...]
+    csv_rows: list[list[Any]]
+    align: str
+    bold: frozenset[tuple[int, int]] = frozenset()
+    title: str = ""
+    note: str = ""
 
 
-def render_markdown(lines: list[CaseRow], title: str) -> str:
-    best_sum = _best([line.sum for line in lines])
-    best_time = _best([line.time_s if line.sum is not None else None for line in lines])
-    out = [f"**{title}**", "", "| " + " | ".join(TABLE_COLUMNS) + " |", "|---|---:|---:|---:|---:|"]
-    for line, bold_sum, bold_time in zip(lines, best_sum, best_time, strict=True):
-        cells = _formatted(line)
-        if bold_sum:
-            cells[3] = f"**{cells[3]}**"
-        if bold_time:
-            cells[4] = f"**{cells[4]}**"
+def render_markdown(table: Table) -> str:
+    """The table as GitHub Markdown: title, note, header, rows (bold as ``**x**``)."""
+    out = [f"**{table.title}**", ""] if table.title else []
+    out += [table.note, ""] if table.note else []
+    rule = {"l": "---", "r": "---:", "c": ":---:"}
+    out.append("| " + " | ".join(table.columns) + " |")
+    out.append("|" + "|".join(rule[a] for a in table.align) + "|")
+    for i, row in enumerate(table.cells):
+        cells = [f"**{c}**" if (i, j) in table.bold and c else c for j, c in enumerate(row)]
         out.append("| " + " | ".join(cells) + " |")
     return "\n".join(out) + "\n"
 
 
-def render_tex(lines: list[CaseRow], caption: str) -> str:
-    best_sum = _best([line.sum for line in lines])
-    best_time = _best([line.time_s if line.sum is not None else None for line in lines])
-    header = " & ".join(rf"\textbf{{{tex_escape(c)}}}" for c in TABLE_COLUMNS)
-    out = [
-        r"% requires \usepackage{booktabs}",
-        r"\begin{table}[htp]",
-        r"\centering",
-        rf"\caption{{{tex_escape(caption)}}}",
-        r"\begin{tabular}{lcccc}",
-        r"\toprule",
-        header + r" \\",
-        r"\midrule",
-    ]
-    for line, bold_sum, bold_time in zip(lines, best_sum, best_time, strict=True):
-        cells = _formatted(line)
-        cells[0] = tex_escape(cells[0])
-        if bold_sum:
-            cells[3] = rf"\textbf{{{cells[3]}}}"
-        if bold_time:
-            cells[4] = rf"\textbf{{{cells[4]}}}"
+def render_tex(table: Table) -> str:
+    """The table as booktabs LaTeX; with a title, inside a ``table`` float with that caption."""
+    caption = table.title + (f" {table.note}" if table.note else "")
+    out = [r"% requires \usepackage{booktabs}"]
+    if table.title:
+        out += [r"\begin{table}[htp]", r"\centering", rf"\caption{{{tex_escape(caption)}}}"]
+    out += [rf"\begin{{tabular}}{{{table.align}}}", r"\toprule"]
+    out.append(" & ".join(rf"\textbf{{{tex_escape(c)}}}" for c in table.columns) + r" \\")
+    out.append(r"\midrule")
+    for i, row in enumerate(table.cells):
+        cells = [tex_escape(c) for c in row]
+        cells = [rf"\textbf{{{c}}}" if (i, j) in table.bold and c else c for j, c in enumerate(cells)]
         out.append(" & ".join(cells) + r" \\")
-    out += [r"\bottomrule", r"\end{tabular}", r"\end{table}"]
+    out += [r"\bottomrule", r"\end{tabular}"]
+    if table.title:
+        out.append(r"\end{table}")
     return "\n".join(out) + "\n"
+
+
+def csv_cell(value: Any) -> str:
+    """A raw ``.csv`` cell: floats in full (``repr``), NaN/None empty."""
+    if value is None:
+        return ""
+    if isinstance(value, float | np.floating):
+        return repr(float(value)) if math.isfinite(value) else ""
+    return str(value)
+
+
+def write_table(folder: str | Path, stem: str, table: Table) -> list[Path]:
+    """Write ``<stem>.csv``, ``<stem>.tex`` and ``<stem>.md`` into ``folder``; returns the files."""
+    folder = Path(folder)
+    rows = [[csv_cell(v) for v in row] for row in table.csv_rows]
+    return [
+        atomic_write_text(folder / f"{stem}.csv", csv_text(table.csv_columns, rows)),
+        atomic_write_text(folder / f"{stem}.tex", render_tex(table)),
+        atomic_write_text(folder / f"{stem}.md", render_markdown(table)),
+    ]
+
+
+def case_table(lines: list[CaseRow], title: str) -> Table:
+    """A case's table: best Sum and best Time (of planners that succeeded) in bold."""
+    best_sum = best_mask([line.sum for line in lines])
+    best_time = best_mask([line.time_s if line.sum is not None else None for line in lines])
+    cells, bold = [], set()
+    for i, line in enumerate(lines):
+        if line.sum is None:
+            metrics = ["failed", "failed", "failed"]
+        else:
+            metrics = [f"{line.energy_kj:.2f}", f"{line.distance_m:.2f}", f"{line.sum:.2f}"]
+        cells.append([line.method, *metrics, "" if line.time_s is None else f"{line.time_s:.3f}"])
+        bold |= {(i, 3)} if best_sum[i] else set()
+        bold |= {(i, 4)} if best_time[i] else set()
+    raw = [[line.method, line.energy_kj, line.distance_m, line.sum, line.time_s] for line in lines]
+    raw = [[row[0], *(None if v is None else float(v) for v in row[1:])] for row in raw]
+    return Table(TABLE_COLUMNS, cells, TABLE_COLUMNS, raw, "lrrrr", frozenset(bold), title)
 
 
 def case_queries(runs: pd.DataFrame) -> list[tuple[str, str]]:
@@ -171,10 +207,7 @@ def write_case_tables(runs: pd.DataFrame, planners: list[str], folder: str | Pat
     pairs = case_queries(runs)
     written = []
     for map_name, query in pairs:
-        lines = case_rows(runs, map_name, query, planners)
-        stem = table_stem(map_name, query, pairs)
         title = f"Quantitative result of {query.replace('case', 'Case ')} (map {map_name})"
-        written.append(atomic_write_text(folder / f"{stem}.csv", render_csv(lines)))
-        written.append(atomic_write_text(folder / f"{stem}.tex", render_tex(lines, title)))
-        written.append(atomic_write_text(folder / f"{stem}.md", render_markdown(lines, title)))
+        table = case_table(case_rows(runs, map_name, query, planners), title)
+        written += write_table(folder, table_stem(map_name, query, pairs), table)
     return written

@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import csv
 import json
+import multiprocessing
+import os
+import signal
+import time
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +17,7 @@ from bench.records import RUN_COLUMNS, RunRow, RunStore, atomic_write_text
 from bench.run import BenchConfig, main, run_benchmark
 from bench.runner import row_seed
 from bench.summary import bootstrap_mean_ci
-from bench.tables import CaseRow, render_markdown, render_tex
+from bench.tables import CaseRow, case_table, render_markdown, render_tex
 from planners.base import Planner, PlanResult
 from planners.registry import get_planner, register_planner
 from terrain.cost import validate_path
@@ -24,7 +28,8 @@ CLASSICAL = ("planners.dijkstra", "planners.astar")  # registered explicitly, fo
 SPEC_HEADER = (
     "map,query,planner,repeat,success,energy_kj,distance_m,sum,cost,optimum,ratio,time_s,expanded,steps,error"
 )
-CALLS = {"counting": 0, "interrupting": 0}
+COUNTS: dict[str, Path] = {}
+"""Call-count files per test planner: planners run in forked workers, so counts go through files."""
 
 
 @register_planner("test_raises")
@@ -47,24 +52,41 @@ class NonePlanner(Planner):
         return None
 
 
+def count_call(name: str) -> int:
+    """Record one call of planner ``name`` (in whatever process it runs); the calls so far."""
+    with open(COUNTS[name], "a") as handle:
+        handle.write("x")
+    return COUNTS[name].stat().st_size
+
+
+def calls(name: str) -> int:
+    return COUNTS[name].stat().st_size if COUNTS[name].exists() else 0
+
+
 @register_planner("test_counting")
 class CountingPlanner(Planner):
     """Dijkstra's path, counting how often it is asked."""
 
     def plan(self, terrain, start, goal, options):
-        CALLS["counting"] += 1
+        count_call("counting")
         return get_planner("dijkstra").plan(terrain, start, goal, options)
 
 
 @register_planner("test_interrupting")
 class InterruptingPlanner(Planner):
-    """Like Ctrl-C on its third call."""
+    """Presses Ctrl-C (SIGINT to the harness) on its third call, then waits to be stopped."""
 
     def plan(self, terrain, start, goal, options):
-        CALLS["interrupting"] += 1
-        if CALLS["interrupting"] == 3:
-            raise KeyboardInterrupt
+        if count_call("interrupting") == 3:
+            os.kill(os.getppid(), signal.SIGINT)
+            time.sleep(60)
         return get_planner("dijkstra").plan(terrain, start, goal, options)
+
+
+@pytest.fixture(autouse=True)
+def call_counts(tmp_path_factory):
+    for name in ("counting", "interrupting"):
+        COUNTS[name] = tmp_path_factory.mktemp("calls") / name
 
 
 @pytest.fixture(scope="module")
@@ -185,12 +207,18 @@ def test_tables_summary_comparison_figures_and_meta_are_written(full_run, map_se
     assert "\\toprule" in (tables / "case1.tex").read_text()
     md = (tables / "case1.md").read_text()
     assert "| A* |" in md and "| Dijkstra |" in md and "failed" in md
-    assert "| case1 | a | A* |" in (tables / "paper_vs_ours.md").read_text()
+    assert not (tables / "paper_vs_ours.md").exists()  # only the shipped test set holds the paper's cases
     summary = list(csv.DictReader((tables / "summary.csv").read_text().splitlines()))
     by_planner = {s["planner"]: s for s in summary}
     assert float(by_planner["astar"]["mean_ratio"]) == pytest.approx(1.0, abs=1e-9)
-    assert float(by_planner["astar"]["success_rate"]) == pytest.approx(3 / 4)
+    assert float(by_planner["astar"]["p90_ratio"]) == pytest.approx(1.0, abs=1e-9)
+    assert float(by_planner["astar"]["share_optimal"]) == 1.0
+    # success counts the 3 queries with a reachable goal, not 'blocked'
+    assert (by_planner["astar"]["n_reachable"], by_planner["astar"]["n_success"]) == ("3", "3")
+    assert float(by_planner["astar"]["success_rate"]) == 1.0
     assert float(by_planner["test_raises"]["success_rate"]) == 0.0
+    assert by_planner["test_raises"]["p90_ratio"] == "" and by_planner["test_raises"]["share_optimal"] == ""
+    assert "reachable goal" in (tables / "summary.md").read_text()
     figures = sorted(p.name for p in (full_run / "figures").glob("*.png"))
     assert {"paths_case1.png", "profile_case2.png", "search_case1.png", "ratio_to_optimum.png"} <= set(
         figures
@@ -210,27 +238,28 @@ def test_no_temporary_files_are_left(full_run):
 
 
 def test_resume_does_not_recompute(map_set, tmp_path):
-    CALLS["counting"] = 0
     run_benchmark(config(map_set, tmp_path, ("test_counting",)))
-    assert CALLS["counting"] == 3  # Planner.run answers the 'blocked' query (isolated goal) itself
+    assert calls("counting") == 3  # Planner.run answers the 'blocked' query (isolated goal) itself
     first = read_runs(tmp_path)
     run_benchmark(config(map_set, tmp_path, ("test_counting",)))
-    assert CALLS["counting"] == 3
+    assert calls("counting") == 3
     assert read_runs(tmp_path) == first
     run_benchmark(config(map_set, tmp_path, ("test_counting",), repeat=2))  # only repeat 1 is new
-    assert CALLS["counting"] == 6
+    assert calls("counting") == 6
     assert sorted({r["repeat"] for r in read_runs(tmp_path)}) == ["0", "1"]
 
 
-def test_interrupted_run_keeps_its_rows_and_resumes(map_set, tmp_path):
-    CALLS["interrupting"] = 0
-    with pytest.raises(KeyboardInterrupt):
-        run_benchmark(config(map_set, tmp_path, ("test_interrupting",)))
+def test_interrupted_run_keeps_its_rows_stops_its_workers_and_resumes(map_set, tmp_path, capsys):
+    argv = ["--maps", str(map_set), "--planners", "test_interrupting", "--out", str(tmp_path), "--no-figures"]
+    assert main([*argv, "--no-progress"]) == 130
+    err = capsys.readouterr().err
+    assert err == "interrupted after 3 of 4 runs; rerun the same command to resume\n"
+    assert multiprocessing.active_children() == []  # the worker sleeping in the planner is gone
     assert len(read_runs(tmp_path)) == 3  # rows done before "Ctrl-C" ('blocked' needs no call) are on disk
     with open(tmp_path / "runs.csv", "a") as handle:
         handle.write("a,q2,test_interr")  # and a torn last line, as a crash mid-write would leave
-    run_benchmark(config(map_set, tmp_path, ("test_interrupting",)))
-    assert CALLS["interrupting"] == 3 + 1  # case2 again; Planner.run answers 'blocked' itself
+    assert main([*argv, "--no-progress"]) == 0
+    assert calls("interrupting") == 3 + 1  # only the interrupted row again
     rows = read_runs(tmp_path)
     assert len(rows) == 4 and all(r["planner"] == "test_interrupting" for r in rows)
 
@@ -249,7 +278,8 @@ def test_resume_with_another_seed_is_refused(map_set, tmp_path, capsys):
         "--no-figures",
     ]
     assert main([*argv, "--plugin", "planners.astar", "--no-progress"]) == 2
-    assert "seed 0, not 5" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "--seed is 5 now, 0 then" in err and "start afresh" in err and err.count("\n") == 1
 
 
 def test_workers_give_the_same_paths_as_serial(map_set, tmp_path):
@@ -353,12 +383,12 @@ def _lines() -> list[CaseRow]:
 
 
 def test_tables_bold_the_best_sum_and_time():
-    md = render_markdown(_lines(), "t")
+    md = render_markdown(case_table(_lines(), "t"))
     assert "| A* | 9.00 | 20.00 | **29.00** | 2.000 |" in md
     assert "| Dijkstra | 9.00 | 20.00 | **29.00** | 1.000 |" in md
     assert "| LOPA | 10.00 | 20.00 | 30.00 | **0.500** |" in md
     assert "| RRT | failed | failed | failed | 0.100 |" in md
-    tex = render_tex(_lines(), "t")
+    tex = render_tex(case_table(_lines(), "t"))
     assert r"$A^*$ & 9.00 & 20.00 & \textbf{29.00} & 2.000 \\" in tex
     assert r"LOPA & 10.00 & 20.00 & 30.00 & \textbf{0.500} \\" in tex
     assert r"\toprule" in tex and r"\bottomrule" in tex
@@ -388,12 +418,16 @@ def test_atomic_write_keeps_the_old_file_when_interrupted(tmp_path, monkeypatch)
 
 def test_store_round_trips_rows(tmp_path):
     store = RunStore(tmp_path)
-    row = RunRow("m", "q", "p", 0, True, 1.5, 2.25, 3.75, 3.75, 3.0, 1.25, 0.01, 7, 3, "", [[0, 0], [1, 1]])
+    inputs = {"seed": 0, "params": {"weight": 2.0}}
+    row = RunRow(
+        "m", "q", "p", 0, True, 1.5, 2.25, 3.75, 3.75, 3.0, 1.25, 0.01, 7, 3, "", [[0, 0], [1, 1]], inputs
+    )
     store.append(row)
-    store.append(RunRow("m", "q", "bad", 0, False, optimum=3.0, error="why,\nwith a comma"))
+    store.append(RunRow("m", "q", "bad", 0, False, optimum=3.0, error="why,\nwith a comma", inputs=inputs))
     again = RunStore(tmp_path)
     assert again.rows[row.key] == row
     assert again.rows["m", "q", "bad", 0].error == "why, with a comma"
+    assert again.rows["m", "q", "bad", 0].inputs == inputs
 
 
 @pytest.mark.slow
