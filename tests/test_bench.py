@@ -34,7 +34,7 @@ COUNTS: dict[str, Path] = {}
 
 @register_planner("test_raises")
 class RaisingPlanner(Planner):
-    def plan(self, terrain, start, goal, options):
+    def solve(self, problem):
         raise RuntimeError("deliberately broken\nsecond line")
 
 
@@ -42,13 +42,13 @@ class RaisingPlanner(Planner):
 class JumpingPlanner(Planner):
     """Returns start -> goal in one 'move': invalid unless they are neighbours."""
 
-    def plan(self, terrain, start, goal, options):
-        return PlanResult(path=[start, goal], expanded=2)
+    def solve(self, problem):
+        return PlanResult(path=[problem.start, problem.goal], expanded=2)
 
 
 @register_planner("test_none")
 class NonePlanner(Planner):
-    def plan(self, terrain, start, goal, options):
+    def solve(self, problem):
         return None
 
 
@@ -67,20 +67,20 @@ def calls(name: str) -> int:
 class CountingPlanner(Planner):
     """Dijkstra's path, counting how often it is asked."""
 
-    def plan(self, terrain, start, goal, options):
+    def solve(self, problem):
         count_call("counting")
-        return get_planner("dijkstra").plan(terrain, start, goal, options)
+        return get_planner("dijkstra").solve(problem)
 
 
 @register_planner("test_interrupting")
 class InterruptingPlanner(Planner):
     """Presses Ctrl-C (SIGINT to the harness) on its third call, then waits to be stopped."""
 
-    def plan(self, terrain, start, goal, options):
+    def solve(self, problem):
         if count_call("interrupting") == 3:
             os.kill(os.getppid(), signal.SIGINT)
             time.sleep(60)
-        return get_planner("dijkstra").plan(terrain, start, goal, options)
+        return get_planner("dijkstra").solve(problem)
 
 
 @pytest.fixture(autouse=True)
@@ -351,8 +351,8 @@ def test_plugin_module_registers_a_planner(map_set, tmp_path, monkeypatch):
         "from planners.registry import get_planner, register_planner\n"
         "@register_planner('plugin_dijkstra')\n"
         "class P(Planner):\n"
-        "    def plan(self, terrain, start, goal, options):\n"
-        "        return get_planner('dijkstra').plan(terrain, start, goal, options)\n"
+        "    def solve(self, problem):\n"
+        "        return get_planner('dijkstra').solve(problem)\n"
     )
     monkeypatch.syspath_prepend(str(tmp_path))
     out = tmp_path / "out"
@@ -364,8 +364,8 @@ def test_plugin_module_registers_a_planner(map_set, tmp_path, monkeypatch):
 def test_non_integer_path_is_invalid(map_set, tmp_path):
     @register_planner("test_floats")
     class FloatPlanner(Planner):
-        def plan(self, terrain, start, goal, options):
-            path = get_planner("dijkstra").plan(terrain, start, goal, options).path
+        def solve(self, problem):
+            path = get_planner("dijkstra").solve(problem).path
             return PlanResult(path=[(r + 0.4, c) for r, c in path])
 
     run_benchmark(config(map_set, tmp_path, ("test_floats",), queries="case1"))
