@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: bench results test benchmark maps train lint clean
+.PHONY: bench results families scaling test benchmark maps train lint clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -14,14 +14,26 @@ $(STAMP): pyproject.toml constraints.txt
 	touch $(STAMP)
 
 ## The main job: the benchmark on the shipped test maps with the shipped LOPA weights.
-## It writes runs/bench/test/ (a rerun resumes there); compare with the committed results/test/.
+## It writes runs/test/ (git-ignored; a rerun resumes there); compare with the committed results/test/.
 bench: $(STAMP)
-	$(BIN)/python -m bench.run --maps test --planners lopa,astar,h3dm,rrt --out runs/bench/test
+	$(BIN)/python -m bench.run --maps test --planners lopa,astar,h3dm,rrt
 
 ## Regenerate the committed canonical run in results/test/ from scratch.
 results: $(STAMP)
 	rm -rf results/test
 	$(BIN)/python -m bench.run --maps test --planners lopa,astar,h3dm,rrt --out results/test
+
+## Regenerate the committed cross-family run in results/families/ from scratch (paper, rugged,
+## canyon and real test sets; one subfolder per set, families.{csv,tex,md} and figures/ at the top).
+families: $(STAMP)
+	rm -rf results/families
+	$(BIN)/python -m bench.run --maps test,rugged-test,canyon-test,real-test \
+		--planners lopa,astar,h3dm,rrt,ldqn,straight --workers 2 --out results/families
+
+## Regenerate the committed scaling study in results/scaling/ (large-test; its maps are generated
+## on first use; the rows are kept under runs/scaling/, so a rerun resumes).
+scaling: $(STAMP)
+	$(BIN)/python -m bench.scaling --out results/scaling
 
 ## The tests (fast ones; `$(BIN)/pytest -m slow` runs the slow ones) and the linter.
 test: $(STAMP)

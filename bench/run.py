@@ -450,13 +450,13 @@ def write_reports(out: Path, store: RunStore, planners: list[str], map_set, conf
     runs = store.frame()
     write_case_tables(runs, planners, out / "tables")
     write_summary(runs, planners, out / "tables", seed=config.seed)
-    if _is_paper_set(map_set):
+    if is_paper_set(map_set):
         write_comparison(runs, planners, out / "tables")
     if config.figures:
         write_figures(out, runs, store.rows, planners, map_set.load, config.cost_model)
 
 
-def _is_paper_set(map_set) -> bool:
+def is_paper_set(map_set) -> bool:
     """Whether ``map_set`` is the shipped test set, whose case queries are the paper's Tables III-VI."""
     from terrain.mapsets import SHIPPED_SETS_DIR
 

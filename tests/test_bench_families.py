@@ -1,0 +1,126 @@
+"""Several map sets in one run, the families table, the summaries' tails, and the table renderer."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from bench.families import families_table
+from bench.run import default_out, is_paper_set, main
+from bench.summary import summarize
+from bench.tables import Table, render_markdown, render_tex
+from terrain.maps import TerrainMap
+from terrain.mapsets import Query, load_map_set, write_map_set
+
+
+def make_set(root: Path, name: str, seed: int, relief: float) -> Path:
+    rng = np.random.default_rng(seed)
+    maps = [TerrainMap(rng.uniform(0.0, relief, size=(14, 14)), 100.0, name=f"{name}_{i}") for i in range(2)]
+    queries = [Query(m.name, f"q{k}", (0, k), (13, 13 - k)) for m in maps for k in range(2)]
+    return write_map_set(root / name, maps, queries)
+
+
+@pytest.fixture(scope="module")
+def two_sets(tmp_path_factory) -> tuple[Path, Path]:
+    root = tmp_path_factory.mktemp("sets")
+    return make_set(root, "flat", 1, 5.0), make_set(root, "hilly", 2, 40.0)
+
+
+def read(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+def test_several_sets_write_one_folder_each_and_the_families_table(two_sets, tmp_path, capsys):
+    flat, hilly = two_sets
+    out = tmp_path / "out"
+    argv = ["--maps", f"{flat},{hilly}", "--planners", "astar,straight", "--out", str(out), "--workers", "2"]
+    assert main([*argv, "--no-progress"]) == 0
+    for name in ("flat", "hilly"):
+        assert len(read(out / name / "runs.csv")) == 4 * 2
+        assert (out / name / "tables" / "summary.md").exists() and (out / name / "meta.json").exists()
+    families = read(out / "families.csv")
+    assert [(r["family"], r["planner"]) for r in families] == [
+        ("flat", "astar"), ("flat", "straight"), ("hilly", "astar"), ("hilly", "straight")
+    ]  # fmt: skip
+    assert all(float(r["mean_ratio"]) == pytest.approx(1.0) for r in families if r["planner"] == "astar")
+    for ext in ("md", "tex"):
+        assert (out / f"families.{ext}").stat().st_size > 0
+    assert {p.name for p in (out / "figures").iterdir()} == {"families_ratio.png", "families_success.png"}
+    printed = capsys.readouterr().out
+    assert "families:" in printed and "flat: 8 rows (0 resumed, 8 computed)" in printed
+    # a rerun resumes every row of both sets and says so
+    assert main([*argv, "--no-progress"]) == 0
+    printed = capsys.readouterr().out
+    assert (
+        "flat: 8 rows (8 resumed, 0 computed)" in printed
+        and "hilly: 8 rows (8 resumed, 0 computed)" in printed
+    )
+
+
+def test_two_sets_with_one_name_are_refused(two_sets, tmp_path, capsys):
+    flat, _ = two_sets
+    assert main(["--maps", f"{flat},{flat}", "--planners", "astar", "--out", str(tmp_path / "o")]) == 2
+    assert "two sets called 'flat'" in capsys.readouterr().err
+
+
+def test_the_default_out_is_under_runs():
+    assert default_out(["test"]) == Path("runs/test")
+    assert default_out(["test", "rugged-test"]) == Path("runs/test+rugged-test")
+
+
+def frame(rows: list[tuple]) -> pd.DataFrame:
+    columns = ["map", "query", "planner", "repeat", "success", "optimum", "ratio", "time_s", "expanded"]
+    data = pd.DataFrame(rows, columns=columns)
+    data["success"] = data["success"].astype(bool)
+    return data
+
+
+def test_summary_counts_success_over_reachable_queries_and_ratios_over_successes():
+    runs = frame(
+        [
+            ("m", "q1", "p", 0, True, 10.0, 1.0, 0.1, 5),
+            ("m", "q2", "p", 0, True, 10.0, 1.2, 0.3, 5),
+            ("m", "q3", "p", 0, False, 10.0, None, 0.2, 5),
+            ("m", "q4", "p", 0, True, 10.0, 1.0 + 1e-12, 0.2, 5),
+            ("m", "blocked", "p", 0, False, None, None, 0.1, 0),  # unreachable: not counted
+        ]
+    )
+    (line,) = summarize(runs, ["p"])
+    assert (line.n_reachable, line.n_success) == (4, 3)
+    assert line.success_rate == pytest.approx(0.75)
+    assert line.mean_ratio == pytest.approx((1.0 + 1.2 + 1.0) / 3)
+    assert line.p90_ratio == pytest.approx(np.quantile([1.0, 1.2, 1.0], 0.9))
+    assert line.share_optimal == pytest.approx(2 / 3)  # 1 + 1e-12 is optimal, 1.2 is not
+
+
+def test_families_table_bolds_the_best_of_each_family():
+    good = frame([("m", "q", "a", 0, True, 1.0, 1.0, 0.5, 1), ("m", "q", "b", 0, True, 1.0, 1.1, 0.1, 1)])
+    table = families_table([("fam", summarize(good, ["a", "b"]))])
+    # columns: family, method, success, mean ratio, CI, p90, optimal, time
+    assert (0, 3) in table.bold and (1, 3) not in table.bold  # a has the lower ratio
+    assert (1, 7) in table.bold and (0, 7) not in table.bold  # b is faster
+    assert (0, 2) in table.bold and (1, 2) in table.bold  # both solved everything
+
+
+def test_one_renderer_writes_markdown_and_booktabs_with_bold_cells():
+    table = Table(
+        ("Name", "Value"), [["x_1", "1.5"], ["y", "2.0"]], ("name", "value"), [], "lr", frozenset({(1, 1)})
+    )
+    assert render_markdown(table).splitlines() == [
+        "| Name | Value |",
+        "|---|---:|",
+        "| x_1 | 1.5 |",
+        "| y | **2.0** |",
+    ]
+    tex = render_tex(table)
+    assert r"x\_1 & 1.5 \\" in tex and r"y & \textbf{2.0} \\" in tex and r"\begin{tabular}{lr}" in tex
+
+
+def test_paper_comparison_is_only_for_the_shipped_test_set(two_sets):
+    assert is_paper_set(load_map_set("test"))
+    assert not is_paper_set(load_map_set(two_sets[0]))
