@@ -81,9 +81,11 @@ def draw_ratio_heatmap(lines, planners: list[str]):
     ax.set_xticks(range(len(lines)), [family for family, _ in lines])
     ax.set_yticks(range(len(planners)), [display_name(p) for p in planners])
     for (i, j), value in np.ndenumerate(values):
-        ax.text(
-            j, i, "" if np.isnan(value) else f"{value:.3f}", ha="center", va="center", fontsize=8, color="w"
-        )
+        if np.isnan(value):
+            ax.text(j, i, "no success", ha="center", va="center", fontsize=8, color="0.4")
+            continue
+        light = image.norm(value) < 0.5  # viridis_r is light for low values
+        ax.text(j, i, f"{value:.3f}", ha="center", va="center", fontsize=8, color="k" if light else "w")
     fig.colorbar(image, ax=ax, label="mean Cost / optimum (successes)")
     ax.set_title("Mean ratio to the optimum per family")
     fig.tight_layout()
@@ -95,7 +97,7 @@ def draw_success_bars(lines, planners: list[str]):
     import matplotlib.pyplot as plt
 
     values = _matrix(lines, planners, "success_rate")
-    fig, ax = plt.subplots(figsize=(1.8 * len(lines) + 2.5, 4.0))
+    fig, ax = plt.subplots(figsize=(1.8 * len(lines) + 3.5, 4.0))
     width = 0.8 / max(1, len(planners))
     x = np.arange(len(lines))
     for i, planner in enumerate(planners):
@@ -108,7 +110,7 @@ def draw_success_bars(lines, planners: list[str]):
     ax.set_xticks(x, [family for family, _ in lines])
     ax.set_ylabel("success (% of reachable queries)")
     ax.set_ylim(0, 105)
-    ax.legend(fontsize=8, ncols=min(len(planners), 4), loc="lower center")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.grid(axis="y", alpha=0.3)
     ax.set_title("Success per family")
     fig.tight_layout()
