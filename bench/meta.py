@@ -120,11 +120,3 @@ def build_meta(
 def write_meta(path: str | Path, meta: dict[str, Any]) -> Path:
     """Write ``meta`` as indented, key-sorted JSON, atomically."""
     return atomic_write_text(path, json.dumps(meta, indent=2, sort_keys=True, default=str) + "\n")
-
-
-def read_meta(path: str | Path) -> dict[str, Any] | None:
-    """A previous run's ``meta.json``, or None if there is none or it is unreadable."""
-    try:
-        return json.loads(Path(path).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None

@@ -96,22 +96,19 @@ class RunRow:
 
     def path_record(self) -> dict[str, Any]:
         """The row's ``paths.jsonl`` object."""
-        return {
-            "map": self.map,
-            "query": self.query,
-            "planner": self.planner,
-            "repeat": self.repeat,
-            "path": self.path,
-        }
+        return self._keyed("path", self.path)
 
     def inputs_record(self) -> dict[str, Any]:
         """The row's ``inputs.jsonl`` object."""
+        return self._keyed("inputs", self.inputs)
+
+    def _keyed(self, name: str, value: Any) -> dict[str, Any]:
         return {
             "map": self.map,
             "query": self.query,
             "planner": self.planner,
             "repeat": self.repeat,
-            "inputs": self.inputs,
+            name: value,
         }
 
 

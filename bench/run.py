@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -556,37 +556,45 @@ def print_report(report: RunReport) -> None:
     print(f"results in {report.out}/")
 
 
-def _describe(name: str, plugins: Sequence[str]) -> int:
+def _describe(name: str, plugins: Sequence[str]) -> None:
     from planners.registry import describe_planner
 
     import_plugins(plugins)
     print(describe_planner(name))
-    return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """The command line; bad input prints one ``error: ...`` line to stderr and returns 2, Ctrl-C 130."""
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
-    try:
+
+    def body() -> None:
         if args.describe:
-            return _describe(args.describe, args.plugin)
+            _describe(args.describe, args.plugin)
+            return
         missing = [
             flag for flag, value in (("--maps", args.maps), ("--planners", args.planners)) if not value
         ]
         if missing:
             raise BenchConfigError(f"{' and '.join(missing)} required (or --describe PLANNER)")
-        report = execute(config_from_args(args, ["python", "-m", "bench.run", *argv]))
+        print_report(execute(config_from_args(args, ["python", "-m", "bench.run", *argv])))
+
+    return run_command(body)
+
+
+def run_command(body: Callable[[], None]) -> int:
+    """Run a command's ``body``: 0; a bad input is one ``error: ...`` line and 2; Ctrl-C one line and 130."""
+    try:
+        body()
     except LopaBenchError as exc:
         print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
     except BenchInterrupted as exc:
-        print(str(exc), file=sys.stderr)
+        print(exc, file=sys.stderr)
         return 130
     except KeyboardInterrupt:
         print("interrupted; rerun the same command to resume", file=sys.stderr)
         return 130
-    print_report(report)
     return 0
 
 

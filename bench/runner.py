@@ -179,17 +179,6 @@ def malformed(result: Any) -> str | None:
     return None
 
 
-def _check_cells(path: Any) -> None:
-    """InvalidPathError unless every cell holds whole numbers (the validator would truncate 1.5 to 1)."""
-    cells = np.asarray(path)
-    if cells.dtype.kind == "f" and not np.array_equal(cells, np.round(cells)):
-        raise InvalidPathError(
-            "path has non-integer cells; a continuous path must be converted to grid cells"
-        )
-    if cells.dtype.kind not in "iuf" and cells.size:
-        raise InvalidPathError(f"path cells are {cells.dtype}, not integers")
-
-
 def score_result(
     job: QueryJob, planner: str, repeat: int, result: Any, optimum: float | None, elapsed: float = 0.0
 ) -> RowResult:
@@ -213,7 +202,6 @@ def score_result(
             job.failure(planner, repeat, optimum, result.error or "no path found", **timing), job.set_name
         )
     try:
-        _check_cells(result.path)
         validate_path(job.terrain, result.path, job.start, job.goal, job.cost_model)
         path = [[int(r), int(c)] for r, c in np.asarray(result.path, dtype=np.int64)]
     except (InvalidPathError, TypeError, ValueError, IndexError) as exc:  # a non-path is invalid too

@@ -178,8 +178,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the study (resuming its rows) and write its outputs; one-line errors exit 2."""
-    from bench.run import BenchConfig, BenchInterrupted, execute
-    from terrain.errors import LopaBenchError
+    from bench.run import BenchConfig, execute, run_command
     from terrain.mapsets import load_map_set
 
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -190,18 +189,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         workers=args.workers, figures=False, progress=not args.no_progress,
         command=("python", "-m", "bench.scaling", *argv),
     )  # fmt: skip
-    try:
+
+    def body() -> None:
         report = execute(config)
         written = write_scaling(report.out, args.out, load_map_set(args.maps), planners)
-    except LopaBenchError as exc:
-        print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
-        return 2
-    except BenchInterrupted as exc:
-        print(str(exc), file=sys.stderr)
-        return 130
-    print((args.out / "scaling_fit.md").read_text(encoding="utf-8").rstrip())
-    print(f"\nwrote {', '.join(p.name for p in written)} to {args.out}/ (rows in {report.out}/)")
-    return 0
+        print((args.out / "scaling_fit.md").read_text(encoding="utf-8").rstrip())
+        print(f"\nwrote {', '.join(p.name for p in written)} to {args.out}/ (rows in {report.out}/)")
+
+    return run_command(body)
 
 
 if __name__ == "__main__":
