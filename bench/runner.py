@@ -1,12 +1,12 @@
 """Compute the benchmark's rows of one query: every pending planner on it, validated and scored.
 
-The unit of work is one query (a :class:`QueryJob`): the map's moves are priced once, the
-optimum is an exact Dijkstra over the whole grid, and then every pending (planner, repeat)
-runs on it. :func:`query_events` does this step by step, saying when each row starts, so
-that :mod:`bench.isolation` (which runs it in a worker process) can stop a planner that
-overruns ``--time-limit``. A planner's seed comes from ``--seed`` and the row's
-(map, query, planner), never from worker order, so every way of running gives the same
-paths; repeats of one planner on one query share that seed: they are timing repeats.
+The unit of work is one query (a :class:`QueryJob`): its optimum is an exact Dijkstra over
+the whole grid, and then every pending (planner, repeat) runs on it. :func:`query_events`
+does this step by step, saying when each row starts, so that :mod:`bench.isolation` (which
+runs it in a worker process) can stop a planner that overruns ``--time-limit``. A planner's
+seed comes from ``--seed`` and the row's (map, query, planner), never from worker order, so
+every way of running gives the same paths; repeats of one planner on one query share that
+seed: they are timing repeats.
 
 Every returned path goes through :func:`terrain.cost.validate_path` and is scored with
 :func:`terrain.cost.path_metrics`; anything else a planner does (raise, return something that
@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from bench.records import RunRow
-from terrain.cost import CostModel, EdgeCosts, path_metrics, validate_path
+from terrain.cost import CostModel, path_metrics, validate_path
 from terrain.errors import InvalidPathError, LopaBenchError
 from terrain.maps import TerrainMap
 from terrain.moves import Cell
@@ -139,13 +139,11 @@ class RowResult:
     figure_data: dict[str, np.ndarray] = field(default_factory=dict)
 
 
-def query_optimum(
-    terrain: TerrainMap, start: Cell, goal: Cell, model: CostModel, edges: EdgeCosts | None = None
-) -> float | None:
+def query_optimum(terrain: TerrainMap, start: Cell, goal: Cell, model: CostModel) -> float | None:
     """The exact least Cost from ``start`` to ``goal``, or ``None`` when no valid path reaches it."""
     from terrain.graph import cost_to_go
 
-    value = float(cost_to_go(terrain, goal, model, edges)[tuple(start)])
+    value = float(cost_to_go(terrain, goal, model)[tuple(start)])
     return value if math.isfinite(value) else None
 
 
@@ -246,8 +244,12 @@ def _figure_data(job: QueryJob, repeat: int, extras: Mapping[str, Any]) -> dict[
     return data
 
 
-def run_task(job: QueryJob, planner: str, repeat: int, optimum: float | None, edges: EdgeCosts) -> RowResult:
-    """One row: build (once per process) and run the planner, then score what it returned."""
+def run_task(job: QueryJob, planner: str, repeat: int, optimum: float | None) -> RowResult:
+    """One row: build (once per process) and run the planner, then score what it returned.
+
+    The planner prices the map's moves itself, inside its timed call: a planner's time is all the
+    work it needs for a query, as it would be outside the harness.
+    """
     from planners.base import PlanOptions
 
     options = PlanOptions(
@@ -257,7 +259,7 @@ def run_task(job: QueryJob, planner: str, repeat: int, optimum: float | None, ed
     )
     t0 = time.perf_counter()
     try:
-        result = build_planner(job.spec(planner)).run(job.terrain, job.start, job.goal, options, edges=edges)
+        result = build_planner(job.spec(planner)).run(job.terrain, job.start, job.goal, options)
         elapsed = time.perf_counter() - t0
         return score_result(job, planner, repeat, result, optimum, elapsed)
     except Exception as exc:  # a planner's bug (or a result too odd to score) is a failure row
@@ -271,13 +273,10 @@ def query_events(job: QueryJob) -> Iterator[tuple]:
     """Compute a job step by step: ``("optimum", value)``, then per task ``("start", i)`` and
     ``("row", i, RowResult)``. The steps let a supervisor time each row."""
     import_plugins(job.plugins)
-    edges = job.cost_model.edge_costs(job.terrain)
     optimum = (
-        job.optimum
-        if job.optimum_known
-        else query_optimum(job.terrain, job.start, job.goal, job.cost_model, edges)
+        job.optimum if job.optimum_known else query_optimum(job.terrain, job.start, job.goal, job.cost_model)
     )
     yield ("optimum", optimum)
     for index, (planner, repeat) in enumerate(job.tasks):
         yield ("start", index)
-        yield ("row", index, run_task(job, planner, repeat, optimum, edges))
+        yield ("row", index, run_task(job, planner, repeat, optimum))
