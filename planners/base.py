@@ -233,7 +233,8 @@ class Planner(abc.ABC):
             result = PlanResult(path=None, expanded=0, error=isolated)
         else:
             result = self.solve(PlanningProblem(terrain, start, goal, edges, options))
-        result.time_s = time.perf_counter() - t0
+        if isinstance(result, PlanResult):  # anything else is passed on for the caller to refuse
+            result.time_s = time.perf_counter() - t0
         return result
 
 
