@@ -1,6 +1,7 @@
 """Map-set folders and the shipped train/val/test sets (contract section 3)."""
 
 import hashlib
+import json
 import shutil
 import subprocess
 import sys
@@ -9,14 +10,13 @@ import numpy as np
 import pytest
 
 from terrain.errors import ManifestError, QueryError
+from terrain.families import SHIPPED_RECIPES, build_shipped_sets
 from terrain.generator import GeneratorParams, generate_map
 from terrain.graph import cost_to_go
 from terrain.mapsets import (
-    SHIPPED_RECIPES,
     SHIPPED_SETS_DIR,
     MapSet,
     Query,
-    build_shipped_sets,
     load_map_set,
     main,
     shipped_sets,
@@ -24,6 +24,11 @@ from terrain.mapsets import (
 )
 
 CASES = ["case1", "case2", "case3", "case4"]
+
+
+def generated_files(root) -> set[str]:
+    path = root / "generated.json"
+    return set(json.loads(path.read_text())) if path.exists() else set()
 
 
 def distance_m(terrain, q: Query) -> float:
@@ -64,7 +69,11 @@ def test_manifest_hashes_match_the_files():
         map_set = load_map_set(name)
         hashes = map_set.file_hashes()
         assert len(hashes) == len(map_set.map_names())
+        generated = generated_files(map_set.root)
         for file_name, digest in hashes.items():
+            if file_name in generated:  # made on first use, not committed
+                assert not (map_set.root / file_name).exists()
+                continue
             assert hashlib.sha256((map_set.root / file_name).read_bytes()).hexdigest() == digest
         manifest_bytes = (map_set.root / "manifest.csv").read_bytes()
         assert map_set.manifest_sha256() == hashlib.sha256(manifest_bytes).hexdigest()
@@ -223,18 +232,23 @@ def test_missing_files(tiny_set):
 def test_summary_command(tiny_set, capsys):
     assert main(["summary", str(tiny_set)]) == 0
     out = capsys.readouterr().out.splitlines()
-    assert out[0].split() == [
+    assert [c.strip() for c in out[0].strip("|").split("|")] == [
         "set",
         "maps",
         "size",
-        "elevation_m",
         "queries",
-        "mean_start_goal_km",
-        "impassable_moves",
-        "steepest_move_deg",
-        "moves_past_braking",
+        "relief_m",
+        "past_braking",
+        "past_limit",
+        "nogo",
+        "straight_blocked",
+        "straight_ratio",
+        "straight_hard",
+        "unreachable",
     ]
-    assert out[1].split()[:5] == ["tiny", "2", "10x10x100m", "0.0..200.0", "3"]
+    assert [c.strip() for c in out[2].strip("|").split("|")][:5] == ["tiny", "2", "10x10x100m", "3", "200"]
+    assert main(["summary", "--sets", f"{tiny_set},{tiny_set}"]) == 0
+    assert len(capsys.readouterr().out.splitlines()) == 4
 
 
 def test_cli_error_is_one_line_and_exit_2(capsys):
@@ -259,10 +273,10 @@ def test_cli_as_a_module_exits_2(tmp_path):
 
 def test_move_slopes_of_a_ramp():
     from terrain.maps import TerrainMap
-    from terrain.mapsets import _move_slopes
+    from terrain.summary import move_slopes
 
     ramp = TerrainMap(np.tile(np.arange(4) * 10.0, (3, 1)), 100.0)  # 10 m per column
-    slopes = np.sort(_move_slopes(ramp))
+    slopes = np.sort(move_slopes(ramp))
     # 8 N-S moves (flat), 9 E-W moves (0.1), 12 diagonals (10 / 141.4 m)
     expected = np.sort(np.r_[np.zeros(8), np.full(9, 0.1), np.full(12, 10 / (100 * np.sqrt(2)))])
     np.testing.assert_allclose(slopes, expected)
