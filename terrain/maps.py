@@ -53,7 +53,10 @@ class TerrainMap:
     def __post_init__(self) -> None:
         where = self.source or self.name or "map"
         try:
-            z = np.array(self.elevation, dtype=np.float64)
+            raw = np.asarray(self.elevation)
+            if raw.dtype.kind in "bc":  # bool and complex would convert to float without a word
+                raise TypeError(f"dtype {raw.dtype}, not real numbers")
+            z = np.array(raw, dtype=np.float64)
         except (TypeError, ValueError) as exc:
             raise MapError(f"{where}: elevation is not numeric: {exc}") from exc
         if z.ndim != 2:
