@@ -21,11 +21,16 @@ def check_query(terrain: TerrainMap, start: Cell, goal: Cell) -> None:
     where = f"map {label_of_map!r}" if label_of_map else "map"
     for label, cell in (("start", start), ("goal", goal)):
         if len(cell) != 2 or not (0 <= cell[0] < rows and 0 <= cell[1] < cols):
-            raise QueryError(f"{where}: {label} {tuple(cell)} is outside the {rows}x{cols} map")
+            raise QueryError(f"{where}: {label} {_shown(cell)} is outside the {rows}x{cols} map")
         if terrain.is_nogo(cell):
-            raise QueryError(f"{where}: {label} {tuple(cell)} is a no-go cell")
+            raise QueryError(f"{where}: {label} {_shown(cell)} is a no-go cell")
     if tuple(start) == tuple(goal):
-        raise QueryError(f"{where}: start and goal are the same cell {tuple(start)}")
+        raise QueryError(f"{where}: start and goal are the same cell {_shown(start)}")
+
+
+def _shown(cell: Cell) -> str:
+    """``(9, 1)`` however the cell's numbers are typed (numpy 2 would show ``np.int64(9)``)."""
+    return f"({', '.join(str(v) for v in cell)})"
 
 
 def isolation_error(passable: np.ndarray, start: Cell, goal: Cell, max_slope_deg: float) -> str:
