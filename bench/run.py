@@ -303,6 +303,10 @@ def plan(config: BenchConfig) -> RunPlan:
         for m in sets
     ]
     for map_set, queries in zip(sets, selected, strict=True):
+        if not queries:
+            raise BenchConfigError(
+                f"{map_set.root / 'queries.csv'}: lists no queries, so there is nothing to run"
+            )
         for name in dict.fromkeys(q.map for q in queries):
             map_set.load(name)  # checks each map file against the manifest before any work
     root = Path(config.out) if config.out is not None else default_out([m.name for m in sets])

@@ -383,3 +383,31 @@ def _alive(pid: int) -> bool:
 def test_run_benchmark_is_importable_with_a_config(tiny, tmp_path):
     out = run_benchmark(BenchConfig(maps=str(tiny), planners=("astar",), out=tmp_path / "o", progress=False))
     assert out == tmp_path / "o" and len(rows(out)) == 4
+
+
+# ----------------------------------------------------------------------------------- smaller findings
+
+
+def test_a_set_without_queries_is_refused(tiny, capsys, tmp_path):
+    queries = tiny / "queries.csv"
+    queries.write_text(queries.read_text().splitlines()[0] + "\n")
+    assert main(cli("--maps", str(tiny), "--planners", "astar", "--out", str(tmp_path / "o"))) == 2
+    assert "queries.csv: lists no queries" in one_error_line(capsys)
+
+
+@pytest.mark.parametrize("elevation", [np.ones((4, 4), dtype=complex), np.ones((4, 4), dtype=bool)])
+def test_bool_and_complex_elevations_are_refused(elevation):
+    from terrain.errors import MapError
+
+    with pytest.raises(MapError, match="not real numbers"):
+        TerrainMap(elevation, 100.0, name="odd")
+
+
+def test_messages_show_plain_numbers():
+    from terrain.errors import QueryError
+    from terrain.query import check_query
+
+    terrain = TerrainMap(np.zeros((5, 5)), 100.0, name="t")
+    with pytest.raises(QueryError) as info:
+        check_query(terrain, (np.int64(42), np.int64(1)), (1, 1))
+    assert "start (42, 1) is outside" in str(info.value) and "np." not in str(info.value)
