@@ -14,6 +14,7 @@ Command line::
 
     python -m terrain.mapsets build [--out DIR] [--sets A,B]     rebuild the shipped sets
     python -m terrain.mapsets summary [--sets A,B] [SET ...]     how hard each set is
+    python -m terrain.mapsets picture SET MAP OUT.png            a hillshaded picture of a map
 """
 
 from __future__ import annotations
@@ -421,6 +422,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     summary = commands.add_parser("summary", help="how hard each map set is (a Markdown table)")
     summary.add_argument("sets", nargs="*", help="set names or folders (default: the shipped sets)")
     summary.add_argument("--sets", dest="set_list", help="comma-separated set names or folders")
+    picture = commands.add_parser("picture", help="a hillshaded PNG of one map with a query's paths")
+    picture.add_argument("set", help="set name or folder")
+    picture.add_argument("map", help="map name")
+    picture.add_argument("out", type=Path, help="PNG file to write")
+    picture.add_argument("--query", help="query id (default: the map's first)")
     args = parser.parse_args(argv)
     try:
         if args.command == "build":
@@ -428,6 +434,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 
             for root in build_shipped_sets(args.out, _split(args.sets)):
                 print(f"wrote {root}")
+        elif args.command == "picture":
+            from terrain.pictures import draw_map
+
+            print(f"wrote {draw_map(load_map_set(args.set), args.map, args.out, args.query)}")
         else:
             from terrain.summary import markdown_table, summarize
 
