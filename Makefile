@@ -45,7 +45,8 @@ benchmark: $(STAMP)
 	$(BIN)/python -m pytest tests/benchmarks -m benchmark --benchmark-enable \
 		--benchmark-json results/benchmarks.json
 
-## Regenerate the shipped map sets from their seeds (byte for byte).
+## Rebuild the shipped map sets of every family byte for byte (paper, rugged, canyon from seeds; real-test
+## from matplotlib's sample DEMs; large-test's files over 2 MB go to the user cache, see docs/families.md).
 maps: $(STAMP)
 	$(BIN)/python -m terrain.mapsets build
 

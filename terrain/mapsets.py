@@ -442,12 +442,20 @@ def main(argv: Sequence[str] | None = None) -> int:
             from terrain.summary import markdown_table, summarize
 
             names = list(args.sets) + (_split(args.set_list) or [])
-            rows = [summarize(load_map_set(name)).row() for name in (names or shipped_sets())]
+            rows = [summarize(load_map_set(name)).row() for name in (names or _family_order())]
             print(markdown_table(rows), end="")
     except LopaBenchError as exc:
         print(f"error: {exc}".replace("\n", " "), file=sys.stderr)
         return 2
     return 0
+
+
+def _family_order() -> list[str]:
+    """The shipped sets, family by family (paper, rugged, canyon, real, large), then any others."""
+    from terrain.families import set_names
+
+    shipped = shipped_sets()
+    return [n for n in set_names() if n in shipped] + [n for n in shipped if n not in set_names()]
 
 
 def _split(names: str | None) -> list[str] | None:

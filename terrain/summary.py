@@ -78,7 +78,7 @@ def summarize(map_set: MapSet, model: CostModel | None = None) -> SetSummary:
         cells += terrain.elevation.size
         nogo += int(terrain.nogo_mask.sum())
         reliefs.append(float(np.ptp(terrain.elevation)))
-        sizes.add(f"{terrain.rows}x{terrain.cols}x{terrain.cell_size:g}m")
+        sizes.add((terrain.rows, terrain.cols, f"{terrain.cell_size:g}m"))
     blocked = hard = unreachable = 0
     ratios = []
     for q in map_set.queries:
@@ -101,7 +101,7 @@ def summarize(map_set: MapSet, model: CostModel | None = None) -> SetSummary:
     return SetSummary(
         name=map_set.name,
         maps=len(names),
-        sizes=tuple(sorted(sizes)),
+        sizes=tuple(f"{r}x{c}x{m}" for r, c, m in sorted(sizes)),
         queries=len(map_set.queries),
         relief_m=float(np.mean(reliefs)),
         past_braking=braking / max(1, moves),

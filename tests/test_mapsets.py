@@ -287,3 +287,11 @@ def test_write_map_set_rejects_a_no_go_query(lake_map, tmp_path):
         write_map_set(tmp_path / "wet", [lake_map], [Query("lake", "q0", (15, 1), (15, 14))])
     root = write_map_set(tmp_path / "dry", [lake_map], [Query("lake", "q0", (15, 1), (15, 28))])
     assert load_map_set(root).load("lake").nogo_mask.sum() == 19 * 6
+
+
+def test_picture_command_writes_a_small_png(tiny_set, tmp_path, capsys):
+    out = tmp_path / "pics" / "m1.png"
+    assert main(["picture", str(tiny_set), "m1", str(out), "--query", "b"]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size < 300_000
+    assert main(["picture", str(tiny_set), "m1", str(out), "--query", "zz"]) == 2
+    assert "map 'm1' has no query 'zz'" in capsys.readouterr().err
