@@ -154,7 +154,7 @@ def one_line(text: str) -> str:
 
 def time_limit_error(elapsed: float, limit: float, what: str) -> str:
     """The ``error`` of a row past ``--time-limit``."""
-    return f"time limit: {what} after {elapsed:.2f} s (limit {limit:g} s)"
+    return f"time limit: {what} after {elapsed:.3g} s (limit {limit:g} s)"
 
 
 def malformed(result: Any) -> str | None:
