@@ -280,6 +280,18 @@ def _jobs(
     return jobs
 
 
+def _check_layout(root: Path, several: bool) -> None:
+    """Refuse to write a several-set run over a one-set folder, or the other way round."""
+    from bench.families import FAMILIES_STEM
+
+    if several and (root / "runs.csv").exists():
+        raise BenchConfigError(f"{root}: holds a one-set run (runs.csv); give several sets another --out")
+    if not several and (root / f"{FAMILIES_STEM}.csv").exists():
+        raise BenchConfigError(
+            f"{root}: holds a several-set run (families.csv); use its subfolder {root}/<set> or another --out"
+        )
+
+
 def plan(config: BenchConfig) -> RunPlan:
     """Stage 1: check every input, lock the output folders and read what is stored there.
 
@@ -312,6 +324,7 @@ def plan(config: BenchConfig) -> RunPlan:
     root = Path(config.out) if config.out is not None else default_out([m.name for m in sets])
     check_out(root)
     folders = [root] if len(sets) == 1 else [root / m.name for m in sets]
+    _check_layout(root, several=len(sets) > 1)
     locks: list[FolderLock] = []
     runs: list[SetRun] = []
     try:

@@ -124,3 +124,21 @@ def test_one_renderer_writes_markdown_and_booktabs_with_bold_cells():
 def test_paper_comparison_is_only_for_the_shipped_test_set(two_sets):
     assert is_paper_set(load_map_set("test"))
     assert not is_paper_set(load_map_set(two_sets[0]))
+
+
+def test_one_set_and_several_sets_do_not_share_a_folder(two_sets, tmp_path, capsys):
+    flat, hilly = two_sets
+    one, several = tmp_path / "one", tmp_path / "several"
+    assert (
+        main(["--maps", str(flat), "--planners", "astar", "--out", str(one), "--no-figures", "--no-progress"])
+        == 0
+    )
+    assert main(["--maps", f"{flat},{hilly}", "--planners", "astar", "--out", str(one), "--no-progress"]) == 2
+    assert "holds a one-set run" in capsys.readouterr().err
+    argv = ["--planners", "astar", "--no-figures", "--no-progress"]
+    assert main(["--maps", f"{flat},{hilly}", "--out", str(several), *argv]) == 0
+    assert main(["--maps", str(flat), "--out", str(several), *argv]) == 2
+    assert "holds a several-set run" in capsys.readouterr().err
+    assert (
+        main(["--maps", str(flat), "--out", str(several / "flat"), *argv]) == 0
+    )  # its own subfolder resumes
