@@ -39,6 +39,7 @@ from bench.summary import write_summary
 from bench.tables import CASE_QUERIES
 from terrain.cost import CostModel
 from terrain.errors import LopaBenchError
+from terrain.mapsets import SHIPPED_SETS_DIR, MapSet, load_map_set
 
 DEFAULT_RUNS = Path("runs")
 SET_SEPARATOR = "+"
@@ -109,7 +110,7 @@ class PlannedPlanner:
 class SetRun:
     """One map set's share of a run: where it writes, what is stored there, what is left to do."""
 
-    map_set: Any
+    map_set: MapSet
     out: Path
     store: RunStore
     jobs: list[QueryJob] = field(default_factory=list)
@@ -184,7 +185,7 @@ def _planners(config: BenchConfig) -> dict[str, PlannedPlanner]:
         spec = PlannerSpec(name, tuple((n, v) for p, n, v in config.params if p == name))
         planner = build_planner(spec)
         files = {Path(path).name: sha256_file(path) for path in planner.model_files()}
-        planned[name] = PlannedPlanner(spec, plain(getattr(planner, "params", {})), files)
+        planned[name] = PlannedPlanner(spec, plain(planner.params), files)
     return planned
 
 
@@ -193,9 +194,7 @@ def default_out(set_names: Sequence[str]) -> Path:
     return DEFAULT_RUNS / SET_SEPARATOR.join(set_names)
 
 
-def _load_sets(config: BenchConfig) -> list:
-    from terrain.mapsets import load_map_set
-
+def _load_sets(config: BenchConfig) -> list[MapSet]:
     names = config.set_names()
     if not names:
         raise BenchConfigError("--maps is empty")
@@ -403,7 +402,7 @@ def compute(run_plan: RunPlan) -> None:
 # ----------------------------------------------------------------------------------- 3. finalize
 
 
-def _canonical_order(map_set, planners: Sequence[str]):
+def _canonical_order(map_set: MapSet, planners: Sequence[str]) -> Callable[[RunRow], tuple]:
     map_order = {name: i for i, name in enumerate(map_set.map_names())}
     query_order = {(q.map, q.query): i for i, q in enumerate(map_set.queries)}
     planner_order = {name: i for i, name in enumerate(planners)}
@@ -460,7 +459,9 @@ def _meta(run_plan: RunPlan, run: SetRun, extra: dict) -> dict:
     )
 
 
-def write_reports(out: Path, store: RunStore, planners: list[str], map_set, config: BenchConfig) -> None:
+def write_reports(
+    out: Path, store: RunStore, planners: list[str], map_set: MapSet, config: BenchConfig
+) -> None:
     """Tables, summary, paper-vs-ours (the paper's own test set only) and figures, from the stored rows."""
     from bench.tables import write_case_tables
 
@@ -473,10 +474,8 @@ def write_reports(out: Path, store: RunStore, planners: list[str], map_set, conf
         write_figures(out, runs, store.rows, planners, map_set.load, config.cost_model)
 
 
-def is_paper_set(map_set) -> bool:
+def is_paper_set(map_set: MapSet) -> bool:
     """Whether ``map_set`` is the shipped test set, whose case queries are the paper's Tables III-VI."""
-    from terrain.mapsets import SHIPPED_SETS_DIR
-
     return Path(map_set.root).resolve() == (SHIPPED_SETS_DIR / "test").resolve()
 
 
