@@ -183,8 +183,13 @@ def _planners(config: BenchConfig) -> dict[str, PlannedPlanner]:
     planned = {}
     for name in config.planners:
         spec = PlannerSpec(name, tuple((n, v) for p, n, v in config.params if p == name))
-        planner = build_planner(spec)
-        files = {Path(path).name: sha256_file(path) for path in planner.model_files()}
+        try:
+            planner = build_planner(spec)
+            files = {Path(path).name: sha256_file(path) for path in planner.model_files()}
+        except LopaBenchError:
+            raise
+        except Exception as exc:  # a plug-in's constructor or model file: said in one line
+            raise BenchConfigError(f"planner {name!r} cannot be built: {type(exc).__name__}: {exc}") from exc
         planned[name] = PlannedPlanner(spec, plain(planner.params), files)
     return planned
 

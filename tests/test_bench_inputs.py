@@ -411,3 +411,10 @@ def test_messages_show_plain_numbers():
     with pytest.raises(QueryError) as info:
         check_query(terrain, (np.int64(42), np.int64(1)), (1, 1))
     assert "start (42, 1) is outside" in str(info.value) and "np." not in str(info.value)
+
+
+def test_a_planner_that_cannot_be_built_is_one_line(tiny, tmp_path, capsys):
+    argv = ("--maps", str(tiny), "--planners", "test_weighted", "--out", str(tmp_path / "o"))
+    assert main(cli(*argv, "--param", f"test_weighted.weights={tmp_path / 'missing.bin'}")) == 2
+    err = one_error_line(capsys)
+    assert "planner 'test_weighted' cannot be built: FileNotFoundError" in err and "missing.bin" in err
