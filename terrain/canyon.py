@@ -2,7 +2,7 @@
 passes, and lakes as no-go cells (the ``canyon`` family, contract section 1).
 
 A canyon map is a gentle paper-style base (:func:`terrain.generator.generate_map`) with
-features added on top, each a straight segment 30 to 80 cells long (longer than the 20 x 20
+features added on top, each a straight segment 30 to 90 cells long in the preset (longer than the 20 x 20
 local view of the learned planners):
 
 - a *wall*: a band 2 to 4 cells wide raised by 120-250 m (45 degrees or more per cell);
