@@ -190,3 +190,15 @@ def test_summary_numbers_on_a_tiny_set(tmp_path):
     assert ratios[1] == pytest.approx(1.0)  # straight up a plane is the optimum
     assert summary.straight_ratio == pytest.approx(np.mean(ratios))
     assert summary.straight_hard == pytest.approx((1 + sum(r >= 1.1 for r in ratios)) / 3)
+
+
+def test_committed_large_maps_rebuild_byte_for_byte(tmp_path):
+    from terrain.families import large_test_contents
+    from terrain.maps import save_map
+
+    maps, queries = large_test_contents((250, 500))  # the first two seeds: large_250 and large_500
+    shipped = load_map_set("large-test")
+    for terrain in maps:
+        path = save_map(terrain, tmp_path / f"{terrain.name}.npz")
+        assert path.read_bytes() == (shipped.root / path.name).read_bytes()
+    assert queries == [q for q in shipped.queries if q.map in ("large_250", "large_500")]

@@ -98,3 +98,41 @@ def test_large_map_is_fast_and_smooth():
         np.abs(np.diff(terrain.elevation, axis=0)).mean()
         < 0.3 * np.abs(np.diff(generate_map(9).elevation, axis=0)).mean()
     )
+
+
+def test_later_fields_shape_the_map():
+    from terrain.generator import PRESETS, params_dict
+
+    cubed = generate_map(4, GeneratorParams(height_exponent=3))
+    plain = generate_map(4)
+    assert cubed.elevation.min() == 0.0 and cubed.elevation.max() == 200.0
+    assert np.median(cubed.elevation) < np.median(plain.elevation)  # valleys flatten
+    stepped = generate_map(4, GeneratorParams(height_step=0.25))
+    assert np.all(stepped.elevation * 4.0 == np.round(stepped.elevation * 4.0))
+    assert np.abs(stepped.elevation - plain.elevation).max() <= 0.125
+    assert params_dict(PRESETS["rugged"])["height_exponent"] == 3
+    assert "height_exponent" not in params_dict(GeneratorParams())
+
+
+def test_length_scale_keeps_the_landscape_per_cell():
+    """With length_scale_cells, a 200 x 200 map has 4 times the hills of a 100 x 100 one and the
+    same roughness per cell (with height_scale, not squeezed into one height range)."""
+    small = GeneratorParams(length_scale_cells=100, height_scale=31.8)
+    large = GeneratorParams(rows=200, cols=200, length_scale_cells=100, height_scale=31.8)
+    step = [
+        np.abs(np.diff(generate_map(s, p).elevation, axis=0)).mean() for p in (small, large) for s in (1, 2)
+    ]
+    assert abs(np.mean(step[2:]) - np.mean(step[:2])) < 0.2 * np.mean(step[:2])
+
+
+@pytest.mark.parametrize(
+    ("bad", "message"),
+    [
+        ({"height_exponent": 0}, "height_exponent must be an integer >= 1"),
+        ({"height_exponent": 1.5}, "height_exponent must be an integer >= 1"),
+        ({"height_step": -1.0}, "height_step must be >= 0"),
+    ],
+)
+def test_bad_later_parameters(bad, message):
+    with pytest.raises(MapError, match=message):
+        generate_map(0, GeneratorParams(**bad))
