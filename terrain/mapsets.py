@@ -276,11 +276,11 @@ def _write_text(path: Path, text: str) -> None:
 
 
 def _read_csv(path: Path, columns: tuple[str, ...]) -> list[dict[str, str]]:
-    """Rows of a CSV file whose header must be exactly ``columns``; ManifestError naming the file."""
+    """Rows of a CSV file (a UTF-8 BOM allowed) whose header must be ``columns``; ManifestError naming it."""
     if not path.is_file():
         raise ManifestError(f"{path}: missing (a map set needs {MANIFEST_FILE} and {QUERIES_FILE})")
     try:
-        with open(path, encoding="utf-8", newline="") as handle:
+        with open(path, encoding="utf-8-sig", newline="") as handle:
             rows = list(csv.reader(handle))
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise ManifestError(f"{path}: unreadable ({exc})") from exc
