@@ -1,4 +1,4 @@
-"""``rrt``: OMPL's RRT in the map's continuous (row, col) plane, with peak/valley-avoiding sampling.
+"""``rrt``: OMPL's RRT in the map's continuous (row, col) plane, peak/valley-avoiding, simplified.
 
 How the terrain enters OMPL:
 
@@ -10,17 +10,31 @@ How the terrain enters OMPL:
   of the map's size), and inside the height band spanned by start and goal widened by
   ``band_margin`` of the map's relief; and some passable move of the shared model's edge
   costs enters it (so a no-go or walled-in cell is never allowed). Start and goal are
-  always allowed. If the filter cuts the start off from the goal (8-connected components
-  of allowed cells) the elevation filter is dropped for that query
+  always allowed. If the filter cuts the start off from the goal (no chain of passable
+  moves between allowed cells, :func:`connects`) the elevation filter is dropped for that query
   (``extras["sampler"] = "relaxed"``), so it never makes a solvable query unsolvable.
 * **Motion validity**: a segment is walked on the grid (:class:`GridSegments`: a digital
   line between the rounded end points, an impassable diagonal step replaced by the cheaper
   passable L-shaped pair of straight steps); it is valid when every step is passable
   in the shared model's edge costs (slope limit, no-go cells) and every cell is allowed.
   The walk is cached per pair of end cells.
-* **The path** is the concatenation of the solution's segment walks with loops cut out;
-  each walk is valid by construction, so the result passes the validator, and the harness
-  scores it with the shared model.
+* **Simplification** (``simplify``, on by default): OMPL's ``PathSimplifier`` shortens a copy
+  of the solution under the same state and motion checks (every new segment is walked and
+  checked on the grid like the tree's) and with :class:`GridCostObjective`, the shared Cost
+  of a segment's walk, as its objective: vertex reduction, collapsing close vertices and up
+  to :data:`SHORTCUT_ROUNDS` rounds of cost-aware partial shortcutting, or ``simplifyMax``
+  (``simplify_max``). Both paths are priced with the shared model and the cheaper is kept,
+  so simplification never makes a path costlier (``extras["raw_cost"]``,
+  ``extras["simplified"]``).
+* **The path** is the concatenation of the segment walks with loops cut out; each walk is
+  valid by construction, so the result passes the validator, and the harness scores it with
+  the shared model.
+
+Tuning (on the ``val``, ``rugged-val`` and ``canyon-val`` sets only): range 0.05 of the map
+side, goal bias 0.2, and a filter loosened to 2.5 standard deviations and a band margin of
+0.5 (the former 1.5 and 0.25 cut too many of the cells optimal paths use: val mean ratio
+1.33 against 1.03). ``bidirectional`` swaps in OMPL's RRTConnect (no goal bias), which
+needs fewer iterations in canyons but is off by default: the paper's planner is an RRT.
 
 Determinism: ``ompl.util.RNG.setSeed`` (from ``options.seed``) is called before anything
 of OMPL is built, and the planner stops on an *iteration count* (a
@@ -31,8 +45,9 @@ checked in the same function; a run stopped by it is reported as failed and is n
 repeatable.
 
 The OMPL set-up of a query is :func:`ompl_problem`; :class:`RRTPlanner` adds the planner.
-Parameters (``RRT_PARAMETERS``): ``iterations``, ``range``, ``goal_bias`` and the filter's
-``smooth_fraction``, ``peak_valley_k``, ``band_margin``.
+Parameters (``RRT_PARAMETERS``, ``bench.run --describe rrt``): ``iterations``, ``range``,
+``goal_bias``, the filter's ``smooth_fraction``, ``peak_valley_k``, ``band_margin``, and
+``bidirectional``, ``simplify``, ``simplify_max``.
 
 ``expanded`` is the number of states in the tree; ``extras["tree"]`` is its edges as an
 (M, 2, 2) float array of ``[[row, col], [row, col]]`` for figures.
@@ -46,6 +61,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.ndimage
+import scipy.sparse
+import scipy.sparse.csgraph
 from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
@@ -54,7 +71,7 @@ from planners.base import Param, Planner, PlannerError, PlanningProblem, PlanRes
 from planners.registry import register_planner
 from terrain.cost import EdgeCosts
 from terrain.maps import TerrainMap
-from terrain.moves import MOVES, Cell, action_of, line_cells
+from terrain.moves import MOVE_ARRAY, MOVES, Cell, action_of, line_cells
 
 ou.setLogLevel(ou.LOG_NONE)
 
@@ -80,10 +97,25 @@ def allowed_cells(
     return allowed
 
 
-def connects(allowed: np.ndarray, start: Cell, goal: Cell) -> bool:
-    """Whether start and goal lie in one 8-connected component of ``allowed``."""
-    labels, _ = scipy.ndimage.label(allowed, structure=np.ones((3, 3)))
-    return bool(labels[start] == labels[goal])
+def connects(edges: EdgeCosts, allowed: np.ndarray, start: Cell, goal: Cell) -> bool:
+    """Whether passable moves between ``allowed`` cells lead from ``start`` to ``goal``.
+
+    A breadth-first search over the shared model's passable moves (slope limit, no-go
+    cells), not mere adjacency: two allowed cells side by side on a cliff do not connect.
+    """
+    _, rows, cols = edges.passable.shape
+    action, r, c = np.nonzero(edges.passable & allowed[None])
+    r2, c2 = r + MOVE_ARRAY[action, 0], c + MOVE_ARRAY[action, 1]
+    keep = allowed[r2, c2]
+    n = rows * cols
+    graph = scipy.sparse.csr_matrix(
+        (np.ones(int(keep.sum()), dtype=np.int8), ((r * cols + c)[keep], (r2 * cols + c2)[keep])),
+        shape=(n, n),
+    )
+    reached = scipy.sparse.csgraph.breadth_first_order(
+        graph, start[0] * cols + start[1], directed=True, return_predecessors=False
+    )
+    return bool(np.any(reached == goal[0] * cols + goal[1]))
 
 
 def enterable_cells(edges: EdgeCosts) -> np.ndarray:
@@ -120,6 +152,10 @@ class GridSegments:
     def _step_cost(self, p: Cell, q: Cell) -> float:
         action = action_of(p, q)
         return self._cost[action * self._size + p[0] * self._cols + p[1]]
+
+    def path_cost(self, cells: list[Cell]) -> float:
+        """The shared Cost of a path of neighbouring cells (``inf`` if a step is impassable)."""
+        return math.fsum(self._step_cost(p, q) for p, q in zip(cells, cells[1:], strict=False))
 
     def walk(self, a: Cell, b: Cell) -> tuple[list[Cell] | None, float]:
         """The cells from ``a`` to ``b`` and their Cost, or ``(None, inf)`` if no valid walk."""
@@ -186,6 +222,66 @@ class _GridMotionValidator(ob.MotionValidator):
 
     def checkMotion(self, s1: ob.State, s2: ob.State) -> bool:  # noqa: N802 (OMPL's name)
         return self._segments.walk(state_cell(s1), state_cell(s2))[0] is not None
+
+
+class GridCostObjective(ob.OptimizationObjective):
+    """The shared Cost of a segment's grid walk (``inf`` if it has no valid walk).
+
+    ``motionCostHeuristic`` is the 3-D distance lower bound (horizontal distance in metres),
+    admissible because every move costs at least its 3-D length; ``stateCost`` is zero.
+    """
+
+    def __init__(self, si: ob.SpaceInformation, segments: GridSegments, cell_size: float) -> None:
+        super().__init__(si)
+        self._segments = segments
+        self._cell_size = cell_size
+
+    def stateCost(self, state: ob.State) -> ob.Cost:  # noqa: N802 (OMPL's name)
+        return ob.Cost(0.0)
+
+    def motionCost(self, s1: ob.State, s2: ob.State) -> ob.Cost:  # noqa: N802 (OMPL's name)
+        return ob.Cost(self._segments.walk(state_cell(s1), state_cell(s2))[1])
+
+    def motionCostHeuristic(self, s1: ob.State, s2: ob.State) -> ob.Cost:  # noqa: N802 (OMPL's name)
+        return ob.Cost(self._cell_size * math.hypot(s1[0] - s2[0], s1[1] - s2[1]))
+
+
+def grid_path(states: list[ob.State], segments: GridSegments) -> tuple[list[Cell] | None, float]:
+    """The cells of a path of OMPL states (segment walks joined, loops cut) and its Cost.
+
+    ``(None, inf)`` if a segment has no valid walk under ``segments``' check.
+    """
+    cells = [state_cell(state) for state in states]
+    walks = []
+    for a, b in zip(cells, cells[1:], strict=False):
+        walk, _ = segments.walk(a, b)
+        if walk is None:
+            return None, math.inf
+        walks.append(walk)
+    path = join_walks(walks)
+    return path, segments.path_cost(path)
+
+
+def simplify_path(simplifier: og.PathSimplifier, path: og.PathGeometric, use_max: bool) -> None:
+    """Shorten ``path`` in place with OMPL's simplifier (deterministic under OMPL's seeded RNG).
+
+    ``use_max``: ``simplifyMax`` (every simplification OMPL has, B-spline smoothing included);
+    otherwise vertex reduction, collapsing close vertices, and up to five rounds of
+    cost-aware partial shortcutting (a shortcut is taken only where the objective says it is
+    cheaper than the stretch of path it replaces).
+    """
+    if use_max:
+        simplifier.simplifyMax(path)
+        return
+    simplifier.reduceVertices(path)
+    simplifier.collapseCloseVertices(path)
+    for _ in range(SHORTCUT_ROUNDS):
+        if not simplifier.partialShortcutPath(path):
+            break
+
+
+SHORTCUT_ROUNDS = 5
+"""Rounds of partial shortcutting at most (OMPL's ``simplify`` does five too)."""
 
 
 class _IterationBudget:
@@ -260,13 +356,18 @@ def ompl_problem(
 
 RRT_PARAMETERS = (
     Param("iterations", 20000, "iterations before giving up (RRT stops at its first exact solution)", int),
-    Param("range", 0.08, "maximum segment length, as a fraction of the map's larger side", float),
-    Param("goal_bias", 0.05, "probability of sampling the goal", float),
+    Param("range", 0.05, "maximum segment length, as a fraction of the map's larger side", float),
+    Param("goal_bias", 0.2, "probability of sampling the goal", float),
     Param(
         "smooth_fraction", 0.05, "peak/valley filter: Gaussian sigma as a fraction of the map's side", float
     ),
-    Param("peak_valley_k", 1.5, "peak/valley filter: allowed deviation from the local mean, in std", float),
-    Param("band_margin", 0.25, "height band around start and goal, as a fraction of the map's relief", float),
+    Param("peak_valley_k", 2.5, "peak/valley filter: allowed deviation from the local mean, in std", float),
+    Param("band_margin", 0.5, "height band around start and goal, as a fraction of the map's relief", float),
+    Param(
+        "simplify", True, "simplify the solution with OMPL's PathSimplifier; the cheaper path is kept", bool
+    ),
+    Param("bidirectional", False, "grow trees from start and goal (OMPL's RRTConnect; no goal bias)", bool),
+    Param("simplify_max", False, "simplify with simplifyMax instead of reduce + shortcut rounds", bool),
 )
 
 
@@ -282,8 +383,12 @@ class RRTPlanner(Planner):
             raise PlannerError(f"planner {self.name!r}: need iterations >= 1, range > 0, goal_bias in [0, 1]")
 
     def make_planner(self, si: ob.SpaceInformation) -> ob.Planner:
-        """The OMPL planner to run; subclasses swap it (``rrtstar``)."""
-        return og.RRT(si)
+        """The OMPL planner to run, range and goal bias set; subclasses swap it (``rrtstar``)."""
+        if self.params["bidirectional"]:
+            return og.RRTConnect(si)
+        planner = og.RRT(si)
+        planner.setGoalBias(self.params["goal_bias"])
+        return planner
 
     def objective(
         self, si: ob.SpaceInformation, segments: GridSegments, cell_size: float
@@ -300,7 +405,7 @@ class RRTPlanner(Planner):
         allowed = enterable & allowed_cells(
             terrain, start, goal, p["smooth_fraction"], p["peak_valley_k"], p["band_margin"]
         )
-        if connects(allowed, start, goal):
+        if connects(problem.edges, allowed, start, goal):
             return allowed, "filtered"
         return enterable, "relaxed"
 
@@ -317,7 +422,6 @@ class RRTPlanner(Planner):
             setup.problem.setOptimizationObjective(objective)
         planner = self.make_planner(setup.si)
         planner.setRange(max(1.5, self.params["range"] * max(terrain.shape)))
-        planner.setGoalBias(self.params["goal_bias"])
         planner.setProblemDefinition(setup.problem)
         planner.setup()
         budget = _IterationBudget(iterations, options.time_limit)
@@ -331,11 +435,19 @@ class RRTPlanner(Planner):
         if not setup.problem.hasExactSolution():
             error = f"no path: {self.name or 'rrt'} found no exact solution in {iterations} iterations"
             return PlanResult(path=None, expanded=n_states, error=error, extras=extras)
-        cells = [state_cell(state) for state in setup.problem.getSolutionPath().getStates()]
-        walks = []
-        for a, b in zip(cells, cells[1:], strict=False):
-            walk, _ = segments.walk(a, b)
-            if walk is None:
-                raise PlannerError(f"{self.name}: OMPL returned a segment {a} -> {b} that failed its check")
-            walks.append(walk)
-        return PlanResult(path=join_walks(walks), expanded=n_states, extras=extras)
+        raw = setup.problem.getSolutionPath()
+        path, cost = grid_path(raw.getStates(), segments)
+        if path is None:
+            raise PlannerError(f"{self.name}: OMPL returned a solution with a segment that fails its check")
+        extras["raw_cost"] = cost
+        extras["simplified"] = False
+        if self.params["simplify"]:
+            simplified = og.PathGeometric(raw)
+            objective = GridCostObjective(setup.si, segments, terrain.cell_size)
+            simplifier = og.PathSimplifier(setup.si, setup.problem.getGoal(), objective)
+            simplify_path(simplifier, simplified, self.params["simplify_max"])
+            simple_path, simple_cost = grid_path(simplified.getStates(), segments)
+            if simple_path is not None and simple_cost < cost:
+                path, cost = simple_path, simple_cost
+                extras["simplified"] = True
+        return PlanResult(path=path, expanded=n_states, extras=extras)

@@ -15,32 +15,12 @@ the tree, so a seeded run repeats exactly. Its other parameters are ``rrt``'s.
 
 from __future__ import annotations
 
-import math
-
 from ompl import base as ob
 from ompl import geometric as og
 
 from planners.base import Param
 from planners.registry import register_planner
-from planners.rrt import RRT_PARAMETERS, GridSegments, RRTPlanner, state_cell
-
-
-class GridCostObjective(ob.OptimizationObjective):
-    """The shared Cost of a segment's grid walk (``inf`` if it has no valid walk)."""
-
-    def __init__(self, si: ob.SpaceInformation, segments: GridSegments, cell_size: float) -> None:
-        super().__init__(si)
-        self._segments = segments
-        self._cell_size = cell_size
-
-    def stateCost(self, state: ob.State) -> ob.Cost:  # noqa: N802 (OMPL's name)
-        return ob.Cost(0.0)
-
-    def motionCost(self, s1: ob.State, s2: ob.State) -> ob.Cost:  # noqa: N802 (OMPL's name)
-        return ob.Cost(self._segments.walk(state_cell(s1), state_cell(s2))[1])
-
-    def motionCostHeuristic(self, s1: ob.State, s2: ob.State) -> ob.Cost:  # noqa: N802 (OMPL's name)
-        return ob.Cost(self._cell_size * math.hypot(s1[0] - s2[0], s1[1] - s2[1]))
+from planners.rrt import RRT_PARAMETERS, GridCostObjective, GridSegments, RRTPlanner
 
 
 @register_planner("rrtstar")
@@ -55,7 +35,9 @@ class RRTStarPlanner(RRTPlanner):
     )
 
     def make_planner(self, si: ob.SpaceInformation) -> ob.Planner:
-        return og.RRTstar(si)
+        planner = og.RRTstar(si)
+        planner.setGoalBias(self.params["goal_bias"])
+        return planner
 
     def objective(
         self, si: ob.SpaceInformation, segments: GridSegments, cell_size: float

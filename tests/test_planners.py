@@ -196,7 +196,9 @@ def test_unknown_parameter_is_a_one_line_error_listing_the_parameters():
     assert (
         str(info.value) == "planner 'astar' has no parameter 'nosuch'; its parameters: weight (default 1.0)"
     )
-    with pytest.raises(PlannerError, match="'h3dm' has no parameter 'x'; its parameters: blend .*samples"):
+    with pytest.raises(
+        PlannerError, match="'h3dm' has no parameter 'x'; its parameters: blend .*rays .*near"
+    ):
         get_planner("h3dm", {"x": 1})
     with pytest.raises(PlannerError, match="'dijkstra' has no parameter 'weight'; it has no parameters"):
         get_planner("dijkstra", {"weight": 2})
@@ -229,7 +231,7 @@ def test_describe_lists_summary_and_every_parameter_with_default():
     text = describe_planner("h3dm")
     first, *lines = text.splitlines()
     assert first.startswith("h3dm: ")
-    assert [line.split()[0] for line in lines] == ["blend", "weight", "samples"]
+    assert [line.split()[0] for line in lines] == ["blend", "weight", "rays", "near"]
     assert "default 1.1" in text and "inflation of the blended heuristic" in text
     assert "(no parameters)" in describe_planner("dijkstra")
 
@@ -257,3 +259,27 @@ def test_lazy_planner_is_imported_when_first_built():
         get_planner("test_lazy_missing")
     with pytest.raises(PlannerError, match="already registered"):
         register_lazy_planner("astar", "planners.astar:AStarPlanner")
+
+
+def lake_map() -> tuple[TerrainMap, tuple[int, int], tuple[int, int]]:
+    """Gentle hills with a no-go lake across the straight line from start to goal (a gap at one end)."""
+    terrain = rough_map(3, 30)
+    nogo = np.zeros(terrain.shape, dtype=bool)
+    nogo[4:26, 13:17] = True  # a lake from row 4 to 25: the way round is by row 0-3 or 26-29
+    return TerrainMap(terrain.elevation, 100.0, name="lake", nogo=nogo), (15, 2), (15, 27)
+
+
+@pytest.mark.parametrize("name", ["dijkstra", "astar", "h3dm", "rrt"])
+def test_no_go_lake_is_avoided(name):
+    terrain, start, goal = lake_map()
+    result = get_planner(name).run(terrain, start, goal, PlanOptions(seed=2))
+    assert result.path is not None, result.error
+    validate_path(terrain, result.path, start, goal)
+    assert not any(terrain.nogo[cell] for cell in result.path)
+    rows = [row for row, col in result.path if 13 <= col <= 16]
+    assert rows and all(row < 4 or row >= 26 for row in rows)  # it went round the lake
+    if name in ("dijkstra", "astar"):
+        optimum = cost_to_go(terrain, goal)[start]
+        assert path_metrics(terrain, result.path).cost == pytest.approx(optimum, rel=1e-6)
+    straight = get_planner("straight").run(terrain, start, goal, PlanOptions())
+    assert straight.path is None

@@ -93,13 +93,43 @@ def test_tree_extras_are_the_tree_edges():
     assert any(tuple(edge[0]) == START for edge in tree)
 
 
-def test_rrtstar_improves_on_rrt_on_average():
+def test_rrtstar_improves_on_unsimplified_rrt_on_average():
+    raw_rrt = get_planner("rrt", {"simplify": False})
     rrt = rrtstar = 0.0
     for seed in range(3):
         options = PlanOptions(seed=seed)
-        rrt += path_metrics(TERRAIN, get_planner("rrt").run(TERRAIN, START, GOAL, options).path).cost
+        rrt += path_metrics(TERRAIN, raw_rrt.run(TERRAIN, START, GOAL, options).path).cost
         rrtstar += path_metrics(TERRAIN, get_planner("rrtstar").run(TERRAIN, START, GOAL, options).path).cost
     assert rrtstar < rrt
+
+
+@pytest.mark.parametrize("simplify_max", [False, True])
+def test_simplified_path_is_valid_and_no_costlier_than_the_raw_one(simplify_max):
+    simplified = get_planner("rrt", {"simplify_max": simplify_max})
+    raw = get_planner("rrt", {"simplify": False})
+    terrain = rough_map(8, 40)
+    start, goal = (3, 2), (36, 37)
+    gains = []
+    for seed in range(6):
+        options = PlanOptions(seed=seed)
+        result = simplified.run(terrain, start, goal, options)
+        unsimplified = raw.run(terrain, start, goal, options)  # the same seed grows the same tree
+        for path in (result.path, unsimplified.path):
+            assert path is not None
+            validate_path(terrain, path, start, goal)
+        cost, raw_cost = (path_metrics(terrain, p).cost for p in (result.path, unsimplified.path))
+        assert result.extras["raw_cost"] == pytest.approx(raw_cost, rel=1e-9)
+        assert cost <= raw_cost * (1 + 1e-12)
+        assert result.extras["simplified"] == (cost < raw_cost)
+        gains.append(raw_cost - cost)
+    assert max(gains) > 0  # simplification does shorten some paths
+
+
+def test_bidirectional_rrt_finds_valid_paths():
+    planner = get_planner("rrt", {"bidirectional": True})
+    result = planner.run(TERRAIN, START, GOAL, PlanOptions(seed=4))
+    validate_path(TERRAIN, result.path, START, GOAL)
+    assert result.extras["tree"].shape[0] > 0
 
 
 def test_time_limit_is_a_safety_net():
