@@ -418,3 +418,10 @@ def test_a_planner_that_cannot_be_built_is_one_line(tiny, tmp_path, capsys):
     assert main(cli(*argv, "--param", f"test_weighted.weights={tmp_path / 'missing.bin'}")) == 2
     err = one_error_line(capsys)
     assert "planner 'test_weighted' cannot be built: FileNotFoundError" in err and "missing.bin" in err
+
+
+def test_a_csv_header_with_a_utf8_bom_is_read(tiny, tmp_path):
+    queries = tiny / "queries.csv"
+    queries.write_text("\ufeff" + queries.read_text(), encoding="utf-8")
+    assert main(cli("--maps", str(tiny), "--planners", "astar", "--out", str(tmp_path / "o"))) == 0
+    assert len(rows(tmp_path / "o")) == 4
