@@ -47,7 +47,9 @@ repeatable.
 The OMPL set-up of a query is :func:`ompl_problem`; :class:`RRTPlanner` adds the planner.
 Parameters (``RRT_PARAMETERS``, ``bench.run --describe rrt``): ``iterations``, ``range``,
 ``goal_bias``, the filter's ``smooth_fraction``, ``peak_valley_k``, ``band_margin``, and
-``bidirectional``, ``simplify``, ``simplify_max``.
+``budget_s``, ``bidirectional``, ``simplify``, ``simplify_max``. ``budget_s`` (off by
+default) stops the planner on the clock as well, which RRT* under a fixed time budget needs;
+a run stopped by it is not repeatable.
 
 ``expanded`` is the number of states in the tree; ``extras["tree"]`` is its edges as an
 (M, 2, 2) float array of ``[[row, col], [row, col]]`` for figures.
@@ -285,11 +287,17 @@ SHORTCUT_ROUNDS = 5
 
 
 class _IterationBudget:
-    """A termination function: true after ``max_iterations`` calls or past the deadline."""
+    """A termination function: true after ``max_iterations`` calls, past ``budget_s``, or past the deadline.
 
-    def __init__(self, max_iterations: int, time_limit: float) -> None:
+    ``budget_s`` (0: none) is the planner's own time budget, a normal way to stop (RRT* then
+    returns its best path so far); ``time_limit`` is the harness's safety net, a failure.
+    """
+
+    def __init__(self, max_iterations: int, budget_s: float, time_limit: float) -> None:
+        now = time.perf_counter()
         self.max_iterations = max_iterations
-        self.deadline = time.perf_counter() + time_limit
+        self.budget_end = now + budget_s if budget_s > 0 else math.inf
+        self.deadline = now + time_limit
         self.calls = 0
         self.timed_out = False
 
@@ -297,10 +305,11 @@ class _IterationBudget:
         self.calls += 1
         if self.calls > self.max_iterations:
             return True
-        if time.perf_counter() > self.deadline:
+        now = time.perf_counter()
+        if now > self.deadline:
             self.timed_out = True
             return True
-        return False
+        return now > self.budget_end
 
 
 def tree_edges(si: ob.SpaceInformation, planner: ob.Planner) -> tuple[int, np.ndarray]:
@@ -366,6 +375,9 @@ RRT_PARAMETERS = (
     Param(
         "simplify", True, "simplify the solution with OMPL's PathSimplifier; the cheaper path is kept", bool
     ),
+    Param(
+        "budget_s", 0.0, "time budget in seconds (0: none); past it the planner stops, not repeatable", float
+    ),
     Param("bidirectional", False, "grow trees from start and goal (OMPL's RRTConnect; no goal bias)", bool),
     Param("simplify_max", False, "simplify with simplifyMax instead of reduce + shortcut rounds", bool),
 )
@@ -379,8 +391,10 @@ class RRTPlanner(Planner):
 
     def check_params(self) -> None:
         p = self.params
-        if p["iterations"] < 1 or not p["range"] > 0 or not 0 <= p["goal_bias"] <= 1:
-            raise PlannerError(f"planner {self.name!r}: need iterations >= 1, range > 0, goal_bias in [0, 1]")
+        if p["iterations"] < 1 or not p["range"] > 0 or not 0 <= p["goal_bias"] <= 1 or p["budget_s"] < 0:
+            raise PlannerError(
+                f"planner {self.name!r}: need iterations >= 1, range > 0, goal_bias in [0, 1], budget_s >= 0"
+            )
 
     def make_planner(self, si: ob.SpaceInformation) -> ob.Planner:
         """The OMPL planner to run, range and goal bias set; subclasses swap it (``rrtstar``)."""
@@ -424,7 +438,7 @@ class RRTPlanner(Planner):
         planner.setRange(max(1.5, self.params["range"] * max(terrain.shape)))
         planner.setProblemDefinition(setup.problem)
         planner.setup()
-        budget = _IterationBudget(iterations, options.time_limit)
+        budget = _IterationBudget(iterations, self.params["budget_s"], options.time_limit)
         planner.solve(ob.PlannerTerminationCondition(budget))
 
         n_states, tree = tree_edges(setup.si, planner)

@@ -10,7 +10,9 @@ admissible because every move costs at least its 3-D length.
 
 RRT* keeps improving after its first solution, so it always runs its full iteration
 budget (parameter ``iterations``, default 1000 here): that budget, not the clock, decides
-the tree, so a seeded run repeats exactly. Its other parameters are ``rrt``'s.
+the tree, so a seeded run repeats exactly. Its other parameters are ``rrt``'s; with
+``budget_s`` it stops at that time budget instead (or at ``iterations``, whichever comes
+first) and returns its best path so far; such a run is not repeatable.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ class RRTStarPlanner(RRTPlanner):
         if param.name == "iterations"
         else param
         for param in RRT_PARAMETERS
+        if param.name != "bidirectional"
     )
 
     def make_planner(self, si: ob.SpaceInformation) -> ob.Planner:
