@@ -190,7 +190,8 @@ def _planners(config: BenchConfig) -> dict[str, PlannedPlanner]:
             raise
         except Exception as exc:  # a plug-in's constructor or model file: said in one line
             raise BenchConfigError(f"planner {name!r} cannot be built: {type(exc).__name__}: {exc}") from exc
-        planned[name] = PlannedPlanner(spec, plain(planner.params), files)
+        params = getattr(planner, "params", {})  # a plug-in whose __init__ skips Planner's has none
+        planned[name] = PlannedPlanner(spec, plain(params), files)
     return planned
 
 
