@@ -425,3 +425,21 @@ def test_a_csv_header_with_a_utf8_bom_is_read(tiny, tmp_path):
     queries.write_text("\ufeff" + queries.read_text(), encoding="utf-8")
     assert main(cli("--maps", str(tiny), "--planners", "astar", "--out", str(tmp_path / "o"))) == 0
     assert len(rows(tmp_path / "o")) == 4
+
+
+@register_planner("test_old_style")
+class OldStylePlanner(Planner):
+    """A plug-in whose ``__init__`` does not call Planner's (so it has no ``params``)."""
+
+    def __init__(self):
+        self.inner = get_planner("dijkstra")
+
+    def solve(self, problem):
+        return self.inner.solve(problem)
+
+
+def test_a_planner_without_params_records_none(tiny, tmp_path):
+    out = tmp_path / "o"
+    assert main(cli("--maps", str(tiny), "--planners", "test_old_style", "--out", str(out))) == 0
+    assert json.loads((out / "meta.json").read_text())["planners"]["test_old_style"]["params"] == {}
+    assert {r["success"] for r in rows(out)} == {"True"}
