@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import scipy.ndimage
+from conftest import rough_map
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
@@ -24,15 +24,6 @@ from terrain.graph import cost_to_go
 from terrain.maps import TerrainMap
 
 ALL_CLASSICAL = ["dijkstra", "astar", "wastar", "h3dm", "rrt", "rrtstar"]
-
-
-def rough_map(seed: int, size: int = 30) -> TerrainMap:
-    """Smooth hills (0..200 m) plus rough detail on 100 m cells: paths must bend round relief."""
-    rng = np.random.default_rng(seed)
-    hills = scipy.ndimage.gaussian_filter(rng.normal(size=(size, size)), 3.0)
-    detail = scipy.ndimage.gaussian_filter(rng.normal(size=(size, size)), 1.0)
-    z = 200.0 * (hills - hills.min()) / np.ptp(hills) + 40.0 * detail / np.abs(detail).max()
-    return TerrainMap(z, 100.0, name=f"rough{seed}")
 
 
 MAPS = [rough_map(seed) for seed in range(3)]
