@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import scipy.ndimage
+from conftest import rough_map
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -13,16 +13,6 @@ from planners.rrt import GridSegments, allowed_cells, join_walks
 from terrain.cost import CostModel, path_metrics, validate_path
 from terrain.maps import TerrainMap
 from terrain.moves import line_cells
-
-
-def rough_map(seed: int, size: int = 30) -> TerrainMap:
-    """Smooth hills (0..200 m) plus rough detail on 100 m cells."""
-    rng = np.random.default_rng(seed)
-    hills = scipy.ndimage.gaussian_filter(rng.normal(size=(size, size)), 3.0)
-    detail = scipy.ndimage.gaussian_filter(rng.normal(size=(size, size)), 1.0)
-    z = 200.0 * (hills - hills.min()) / np.ptp(hills) + 40.0 * detail / np.abs(detail).max()
-    return TerrainMap(z, 100.0, name=f"rough{seed}")
-
 
 TERRAIN = rough_map(5)
 START, GOAL = (2, 3), (27, 26)
