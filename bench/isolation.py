@@ -131,6 +131,8 @@ class WorkerPool:
         self.close()
 
     def _start(self) -> _Worker:
+        for stream in (sys.stdout, sys.stderr):  # a forked child must not print our buffered text again
+            stream.flush()
         parent_end, child_end = self._context.Pipe()
         process = self._context.Process(target=_worker_main, args=(child_end, os.getpid()), daemon=True)
         process.start()
@@ -166,6 +168,8 @@ class WorkerPool:
                 yield from self._collect(worker, queue)
 
     def _assign(self, queue: collections.deque[QueryJob]) -> None:
+        for worker in [w for w in self._workers if w.job is None and not w.process.is_alive()]:
+            self._kill(worker)  # an idle worker that died (the OOM killer, a stray signal)
         idle = [w for w in self._workers if w.job is None]
         while queue and (idle or len(self._workers) < self.size):
             worker = idle.pop() if idle else self._start()
