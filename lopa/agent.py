@@ -38,14 +38,18 @@ STATE_DIM = 5
 
 @dataclass(frozen=True)
 class MapTable:
-    """The maps that compact states' ``map_id`` refers to (index into these lists)."""
+    """The maps that compact states' ``map_id`` refers to (index into these lists).
+
+    ``nogo[m]`` is map ``m``'s no-go mask, or ``None`` where it has none.
+    """
 
     elevations: list[np.ndarray]
     cell_sizes: list[float]
+    nogo: list[np.ndarray | None] | None = None
 
     @classmethod
     def from_maps(cls, maps: Sequence[TerrainMap]) -> MapTable:
-        return cls([m.elevation for m in maps], [m.cell_size for m in maps])
+        return cls([m.elevation for m in maps], [m.cell_size for m in maps], [m.nogo for m in maps])
 
 
 def compact_states(map_ids: np.ndarray, agents: np.ndarray, targets: np.ndarray) -> np.ndarray:
@@ -65,7 +69,7 @@ class LopaEncoder:
     def __call__(self, table: MapTable, states: np.ndarray) -> tuple[torch.Tensor, ...]:
         states = np.asarray(states, dtype=np.int64).reshape(-1, STATE_DIM)
         global_views, local_views = batch_views(
-            table.elevations, table.cell_sizes, states[:, 0], states[:, 1:3], states[:, 3:5]
+            table.elevations, table.cell_sizes, states[:, 0], states[:, 1:3], states[:, 3:5], nogo=table.nogo
         )
         return torch.as_tensor(global_views), torch.as_tensor(local_views)
 

@@ -41,6 +41,12 @@ Local window
     ``OUTSIDE_WALL = 4.0``: a "wall" far above any passable step, so the network sees the map's
     edge as impassable, which it is (a move off the map is invalid). Edge replication was
     rejected because it paints a flat, inviting continuation beyond the edge.
+
+No-go cells (a map's optional ``nogo`` mask: water, buildings, NODATA)
+    are shown as outside-the-map is: 0 in the global view's terrain layer (like the canvas
+    around the window), ``OUTSIDE_WALL`` in the local view. No vehicle may enter them, as no
+    vehicle may leave the map. When the global view is downsampled, a block is shown as
+    no-go when at least half of its cells are.
 """
 
 from __future__ import annotations
@@ -66,11 +72,13 @@ AGENT_LAYER = 1
 TARGET_LAYER = 2
 
 
-def _check_map(elevation: np.ndarray, cell_size: float) -> None:
+def _check_map(elevation: np.ndarray, cell_size: float, nogo: np.ndarray | None = None) -> None:
     if elevation.ndim != 2 or elevation.size == 0:
         raise MapError(f"attention: elevation must be a non-empty 2-D array, got shape {elevation.shape}")
     if not cell_size > 0:
         raise MapError(f"attention: cell_size must be > 0, got {cell_size}")
+    if nogo is not None and (nogo.shape != elevation.shape or nogo.dtype != np.bool_):
+        raise MapError(f"attention: nogo must be a bool array of shape {elevation.shape}, got {nogo.shape}")
 
 
 def _check_cell(elevation: np.ndarray, cell: Cell, what: str) -> tuple[int, int]:
@@ -98,6 +106,7 @@ def _fill_global(
     agent: tuple[int, int],
     target: tuple[int, int],
     margin: int,
+    nogo: np.ndarray | None = None,
 ) -> None:
     """Write the global view into the zeroed ``out`` of shape (3, size, size)."""
     size = out.shape[1]
@@ -111,12 +120,24 @@ def _fill_global(
         window = _block_mean(window, scale)
     h, w = window.shape
     top, left = (size - h) // 2, (size - w) // 2
-    out[0, top : top + h, left : left + w] = (window - elevation[ar, ac]) / (cell_size * scale)
+    terrain = out[0, top : top + h, left : left + w]
+    terrain[:] = (window - elevation[ar, ac]) / (cell_size * scale)
+    if nogo is not None:
+        blocked = nogo[r0 : r1 + 1, c0 : c1 + 1]
+        if scale > 1:
+            blocked = _block_mean(blocked.astype(np.float64), scale) >= 0.5
+        terrain[blocked] = 0.0
     out[AGENT_LAYER, top + (ar - r0) // scale, left + (ac - c0) // scale] = 1.0
     out[TARGET_LAYER, top + (tr - r0) // scale, left + (tc - c0) // scale] = 1.0
 
 
-def _fill_local(out: np.ndarray, elevation: np.ndarray, cell_size: float, agent: tuple[int, int]) -> None:
+def _fill_local(
+    out: np.ndarray,
+    elevation: np.ndarray,
+    cell_size: float,
+    agent: tuple[int, int],
+    nogo: np.ndarray | None = None,
+) -> None:
     """Write the local view into ``out`` of shape (1, size, size); any prior content is overwritten."""
     size = out.shape[1]
     rows, cols = elevation.shape
@@ -126,7 +147,10 @@ def _fill_local(out: np.ndarray, elevation: np.ndarray, cell_size: float, agent:
     rs, re = max(r0, 0), min(r0 + size, rows)
     cs, ce = max(c0, 0), min(c0 + size, cols)
     out[0].fill(OUTSIDE_WALL)
-    out[0, rs - r0 : re - r0, cs - c0 : ce - c0] = (elevation[rs:re, cs:ce] - elevation[ar, ac]) / cell_size
+    inside = out[0, rs - r0 : re - r0, cs - c0 : ce - c0]
+    inside[:] = (elevation[rs:re, cs:ce] - elevation[ar, ac]) / cell_size
+    if nogo is not None:
+        inside[nogo[rs:re, cs:ce]] = OUTSIDE_WALL
 
 
 def global_view(
@@ -137,31 +161,40 @@ def global_view(
     *,
     size: int = GLOBAL_SIZE,
     margin: int = MARGIN,
+    nogo: np.ndarray | None = None,
 ) -> np.ndarray:
     """The global dynamic view, float32 ``(3, size, size)`` (terrain, agent, target layers).
 
-    See the module docstring for the window, centring, downsampling and normalisation rules.
-    Raises MapError for an unusable map and QueryError for a cell outside it.
+    See the module docstring for the window, centring, downsampling, normalisation and no-go
+    rules. Raises MapError for an unusable map or mask and QueryError for a cell outside it.
     """
     elevation = np.asarray(elevation)
-    _check_map(elevation, cell_size)
+    _check_map(elevation, cell_size, nogo)
     a = _check_cell(elevation, agent, "agent")
     t = _check_cell(elevation, target, "target")
     out = np.zeros((3, size, size), dtype=np.float32)
-    _fill_global(out, elevation, float(cell_size), a, t, margin)
+    _fill_global(out, elevation, float(cell_size), a, t, margin, nogo)
     return out
 
 
-def local_view(elevation: np.ndarray, cell_size: float, agent: Cell, *, size: int = LOCAL_SIZE) -> np.ndarray:
+def local_view(
+    elevation: np.ndarray,
+    cell_size: float,
+    agent: Cell,
+    *,
+    size: int = LOCAL_SIZE,
+    nogo: np.ndarray | None = None,
+) -> np.ndarray:
     """The local view, float32 ``(1, size, size)``, agent at index ``(size // 2, size // 2)``.
 
-    Cells outside the map read ``OUTSIDE_WALL``. Raises MapError / QueryError on bad input.
+    Cells outside the map, and no-go cells, read ``OUTSIDE_WALL``. Raises MapError /
+    QueryError on bad input.
     """
     elevation = np.asarray(elevation)
-    _check_map(elevation, cell_size)
+    _check_map(elevation, cell_size, nogo)
     a = _check_cell(elevation, agent, "agent")
     out = np.empty((1, size, size), dtype=np.float32)
-    _fill_local(out, elevation, float(cell_size), a)
+    _fill_local(out, elevation, float(cell_size), a, nogo)
     return out
 
 
@@ -175,11 +208,13 @@ def batch_views(
     global_size: int = GLOBAL_SIZE,
     local_size: int = LOCAL_SIZE,
     margin: int = MARGIN,
+    nogo: Sequence[np.ndarray | None] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Global and local views for a batch: ``(B, 3, G, G)`` and ``(B, 1, L, L)``, float32.
 
-    Sample ``i`` shows map ``elevations[map_ids[i]]`` with the agent at ``agents[i]`` and the
-    target at ``targets[i]`` (both ``(row, col)``). Used by the trainer to rebuild views from
+    Sample ``i`` shows map ``elevations[map_ids[i]]`` (with its no-go mask ``nogo[map_ids[i]]``
+    when given) with the agent at ``agents[i]`` and the target at ``targets[i]`` (both
+    ``(row, col)``). Used by the trainer to rebuild views from
     the compact integer states of the replay buffer; outputs are preallocated and filled by
     slicing, so a batch of 128 costs a few milliseconds. Maps are checked once per call.
     """
@@ -194,8 +229,11 @@ def batch_views(
     if n and (map_ids.min() < 0 or map_ids.max() >= len(elevations)):
         raise MapError(f"batch_views: map ids must lie in 0..{len(elevations) - 1}")
     maps = [np.asarray(e) for e in elevations]
+    masks = list(nogo) if nogo is not None else [None] * len(maps)
+    if len(masks) != len(maps):
+        raise MapError(f"batch_views: {len(maps)} elevation arrays but {len(masks)} no-go masks")
     for m in np.unique(map_ids):
-        _check_map(maps[m], cell_sizes[m])
+        _check_map(maps[m], cell_sizes[m], masks[m])
         rows, cols = maps[m].shape
         cells = np.concatenate([agents[map_ids == m], targets[map_ids == m]])
         if (cells < 0).any() or (cells[:, 0] >= rows).any() or (cells[:, 1] >= cols).any():
@@ -206,15 +244,16 @@ def batch_views(
         m = map_ids[i]
         a = (int(agents[i, 0]), int(agents[i, 1]))
         t = (int(targets[i, 0]), int(targets[i, 1]))
-        _fill_global(glob[i], maps[m], float(cell_sizes[m]), a, t, margin)
-        _fill_local(loc[i], maps[m], float(cell_sizes[m]), a)
+        _fill_global(glob[i], maps[m], float(cell_sizes[m]), a, t, margin, masks[m])
+        _fill_local(loc[i], maps[m], float(cell_sizes[m]), a, masks[m])
     return glob, loc
 
 
 class AttentionModel:
     """Turns the environment's observation dict into the two views the network reads.
 
-    The observation is ``{"elevation": (rows, cols) metres, "agent": (r, c), "target": (r, c)}``.
+    The observation is ``{"elevation": (rows, cols) metres, "agent": (r, c), "target": (r, c)}``,
+    with an optional ``"nogo"`` (rows, cols) bool mask.
     Sizes default to the paper's and can be changed for small test networks.
     """
 
@@ -231,6 +270,9 @@ class AttentionModel:
         elevation = obs["elevation"]
         agent = tuple(np.asarray(obs["agent"]).tolist())
         target = tuple(np.asarray(obs["target"]).tolist())
-        g = global_view(elevation, cell_size, agent, target, size=self.global_size, margin=self.margin)
-        loc = local_view(elevation, cell_size, agent, size=self.local_size)
+        nogo = obs.get("nogo")
+        g = global_view(
+            elevation, cell_size, agent, target, size=self.global_size, margin=self.margin, nogo=nogo
+        )
+        loc = local_view(elevation, cell_size, agent, size=self.local_size, nogo=nogo)
         return g, loc

@@ -102,19 +102,36 @@ def greedy_rollouts(
 
 @dataclass(frozen=True)
 class EvalResult:
-    """Greedy evaluation on queries: success rate, mean Cost/optimum over successes, per-query rows."""
+    """Greedy evaluation on queries: success rate, mean and worst Cost/optimum over successes,
+    and per-query rows."""
 
     n_queries: int
     success_rate: float
     mean_ratio: float
     rows: list[dict]
 
+    @property
+    def worst_ratio(self) -> float:
+        """The largest Cost/optimum of a successful rollout (``inf`` if none succeeded)."""
+        ratios = [row["ratio"] for row in self.rows if row["success"]]
+        return float(max(ratios)) if ratios else float("inf")
+
+    def penalised_ratio(self, fail_ratio: float) -> tuple[float, float]:
+        """Mean and worst ratio over ALL queries, a failed one counted as ``fail_ratio``."""
+        ratios = [min(row["ratio"], fail_ratio) if row["success"] else fail_ratio for row in self.rows]
+        return (float(np.mean(ratios)), float(max(ratios))) if ratios else (fail_ratio, fail_ratio)
+
     def score(self) -> tuple[float, float]:
         """Higher is better: success first, then a low ratio (``-inf`` ratio if nothing succeeded)."""
         return (self.success_rate, -self.mean_ratio if np.isfinite(self.mean_ratio) else -np.inf)
 
     def summary(self) -> dict[str, float]:
-        return {"n_queries": self.n_queries, "success_rate": self.success_rate, "mean_ratio": self.mean_ratio}
+        return {
+            "n_queries": self.n_queries,
+            "success_rate": self.success_rate,
+            "mean_ratio": self.mean_ratio,
+            "worst_ratio": self.worst_ratio,
+        }
 
 
 class QueryEvaluator:

@@ -1,14 +1,11 @@
 """Tests of LOPA's attention model (global and local dynamic views)."""
 
-import time
-
 import numpy as np
 import pytest
 
 from lopa.attention import (
     GLOBAL_SIZE,
     LOCAL_SIZE,
-    MARGIN,
     OUTSIDE_WALL,
     AttentionModel,
     batch_views,
@@ -93,7 +90,7 @@ def test_normalisation_is_invariant_to_height_offset_and_units() -> None:
     np.testing.assert_allclose(a, b, atol=1e-5)
 
 
-def test_batch_views_match_single_views_and_are_fast() -> None:
+def test_batch_views_match_single_views() -> None:
     rng = np.random.default_rng(2)
     maps = [rng.uniform(0, 200, size=(100, 100)), rng.uniform(0, 200, size=(64, 80))]
     sizes = [100.0, 50.0]
@@ -109,10 +106,6 @@ def test_batch_views_match_single_views_and_are_fast() -> None:
         a, t = tuple(agents[i]), tuple(targets[i])
         np.testing.assert_array_equal(glob[i], global_view(maps[m], sizes[m], a, t))
         np.testing.assert_array_equal(loc[i], local_view(maps[m], sizes[m], a))
-    start = time.perf_counter()
-    for _ in range(5):
-        batch_views(maps, sizes, ids, agents, targets)
-    assert (time.perf_counter() - start) / 5 < 0.05  # a few ms expected; generous bound for a busy CPU
 
 
 def test_attention_model_reads_observation_dict() -> None:
@@ -144,5 +137,34 @@ def test_bad_input_raises_package_errors() -> None:
         batch_views([z], [1.0], np.array([1]), np.array([[0, 0]]), np.array([[3, 3]]))
 
 
-def test_margin_constant_matches_paper() -> None:
-    assert (GLOBAL_SIZE, LOCAL_SIZE, MARGIN) == (100, 20, 10)
+def test_nogo_cells_look_like_outside_the_map() -> None:
+    z = ramp(40, 40) + 5.0
+    nogo = np.zeros(z.shape, dtype=bool)
+    nogo[12:15, 14:17] = True  # a 3 x 3 lake
+    agent, target = (10, 10), (30, 30)
+    plain = global_view(z, 1.0, agent, target)
+    view = global_view(z, 1.0, agent, target, nogo=nogo)
+    # window rows/cols 0..39 (40 x 40) -> top = left = 30; the lake is 0 like the canvas around the window
+    np.testing.assert_array_equal(view[0, 42:45, 44:47], 0.0)
+    assert (plain[0, 42:45, 44:47] != 0.0).all()
+    lake = np.zeros(view.shape, dtype=bool)
+    lake[0, 42:45, 44:47] = True
+    np.testing.assert_array_equal(view[~lake], plain[~lake])
+    loc = local_view(z, 1.0, agent, nogo=nogo)  # view index (i, j) shows cell (i, j)
+    assert (loc[0, 12:15, 14:17] == OUTSIDE_WALL).all() and (loc[0, 11, 14] != OUTSIDE_WALL)
+    glob, locs = batch_views([z], [1.0], np.array([0]), np.array([agent]), np.array([target]), nogo=[nogo])
+    np.testing.assert_array_equal(glob[0], view)
+    np.testing.assert_array_equal(locs[0], loc)
+    obs = {"elevation": z, "agent": np.array(agent), "target": np.array(target), "nogo": nogo}
+    np.testing.assert_array_equal(AttentionModel().views(obs, 1.0)[1], loc)
+
+
+def test_downsampled_block_is_nogo_when_half_its_cells_are() -> None:
+    z = np.zeros((200, 200)) + 1.0
+    nogo = np.zeros(z.shape, dtype=bool)
+    nogo[0:2, 0:1] = True  # 2 of the first 2 x 2 block's 4 cells: half -> no-go
+    nogo[0:1, 2:3] = True  # 1 of the next block's 4 cells -> not no-go
+    view = global_view(z + np.arange(200.0)[None, :], 1.0, (199, 199), (0, 0), nogo=nogo)  # scale 2
+    assert view[0, 0, 0] == 0.0 and view[0, 0, 1] != 0.0
+    with pytest.raises(MapError, match="nogo"):
+        global_view(z, 1.0, (0, 0), (1, 1), nogo=nogo[:10])

@@ -1,0 +1,145 @@
+"""What a training run leaves on disk besides its weights: CSV logs, checkpoints and curve plots.
+
+Kept apart from the training loops so that they read as loops: a loop appends rows to a
+:class:`CsvLog`, saves its state with :func:`save_checkpoint` and, on resume, gets it back
+with :func:`load_checkpoint` and drops the rows logged after it (:meth:`CsvLog.keep_until`).
+Plots are drawn from the CSV files alone, by whoever wants them (the CLI at the end of a run
+or a person looking at a run in progress), never by a checkpoint.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from terrain.errors import LopaBenchError
+
+
+class CsvLog:
+    """Rows appended to one CSV file with fixed ``fields`` (header written with the first row)."""
+
+    def __init__(self, path: str | Path, fields: Sequence[str]) -> None:
+        self.path = Path(path)
+        self.fields = list(fields)
+
+    def append(self, row: dict[str, Any]) -> None:
+        new = not self.path.exists()
+        with self.path.open("a", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=self.fields)
+            if new:
+                writer.writeheader()
+            writer.writerow({k: _fmt(row.get(k, "")) for k in self.fields})
+
+    def keep_until(self, column: str, limit: float) -> None:
+        """Drop the rows whose ``column`` is above ``limit`` (they were logged after a checkpoint)."""
+        if not self.path.exists():
+            return
+        with self.path.open(newline="") as fh:
+            rows = list(csv.DictReader(fh))
+        with self.path.open("w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=self.fields)
+            writer.writeheader()
+            writer.writerows(r for r in rows if float(r[column]) <= limit)
+
+    def remove(self) -> None:
+        self.path.unlink(missing_ok=True)
+
+
+def _fmt(value: Any) -> Any:
+    return f"{value:.6g}" if isinstance(value, float) else value
+
+
+def save_checkpoint(path: str | Path, state: dict[str, Any]) -> None:
+    """Atomic ``torch.save`` (temp file, then rename) of tensors and plain values only."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save(state, tmp)
+    tmp.replace(path)
+
+
+def load_checkpoint(path: str | Path) -> dict[str, Any]:
+    """``torch.load(weights_only=True)``; a one-line :class:`LopaBenchError` naming the file if corrupt."""
+    try:
+        return torch.load(Path(path), weights_only=True)
+    except Exception as exc:  # torch raises several types for a corrupt file
+        raise LopaBenchError(f"{path}: cannot resume, corrupt checkpoint ({exc})") from exc
+
+
+def plot_episode_curve(folder: str | Path, title: str) -> Path | None:
+    """``curve.png`` of a DQN run: rolling train success, Cost/optimum and return, and val points."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import pandas as pd
+
+    folder = Path(folder)
+    episodes_csv, eval_csv = folder / "episodes.csv", folder / "eval.csv"
+    if not episodes_csv.exists():
+        return None
+    df = pd.read_csv(episodes_csv)
+    window = max(1, min(200, len(df) // 10))
+    fig, axes = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
+    axes[0].plot(df["episode"], df["success"].astype(float).rolling(window).mean(), label="train")
+    axes[1].plot(df["episode"], df["ratio"].rolling(window, min_periods=1).median(), label="train")
+    axes[2].plot(df["episode"], df["return"].rolling(window).mean())
+    if eval_csv.exists():
+        ev = pd.read_csv(eval_csv)
+        axes[0].plot(ev["episode"], ev["success_rate"], "o-", label="val (greedy)")
+        axes[1].plot(ev["episode"], ev["mean_ratio"], "o-", label="val (greedy)")
+    axes[0].set_ylabel("success rate")
+    axes[1].set_ylabel("Cost / optimum")
+    axes[2].set_ylabel(f"return (mean of {window})")
+    axes[2].set_xlabel("episode")
+    for ax in axes[:2]:
+        ax.legend()
+    fig.suptitle(title)
+    fig.tight_layout()
+    return _save(fig, folder / "curve.png")
+
+
+def plot_val_curve(val_csv: str | Path, out: str | Path, title: str) -> Path | None:
+    """Val success and mean/worst Cost/optimum per val set against training time, from ``val.csv``
+    (columns ``step``, ``train_s`` and ``<set>.success_rate`` / ``.mean_ratio`` / ``.worst_ratio``)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import pandas as pd
+
+    val_csv = Path(val_csv)
+    if not val_csv.exists():
+        return None
+    df = pd.read_csv(val_csv)
+    sets = [c.removesuffix(".success_rate") for c in df.columns if c.endswith(".success_rate")]
+    minutes = df["train_s"] / 60.0
+    fig, axes = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
+    for name in sets:
+        axes[0].plot(minutes, df[f"{name}.success_rate"], "o-", ms=3, label=name)
+        axes[1].plot(minutes, df[f"{name}.mean_ratio"], "o-", ms=3, label=name)
+        axes[2].plot(minutes, df[f"{name}.worst_ratio"], "o-", ms=3, label=name)
+    axes[0].set_ylabel("val success rate")
+    axes[1].set_ylabel("val mean Cost / optimum")
+    axes[2].set_ylabel("val worst Cost / optimum")
+    axes[2].set_yscale("log")
+    axes[2].set_xlabel("training time, min (2 CPU threads)")
+    for ax in axes:
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return _save(fig, Path(out))
+
+
+def _save(fig, path: Path) -> Path:
+    import matplotlib.pyplot as plt
+
+    tmp = path.with_name(path.stem + ".tmp" + path.suffix)
+    fig.savefig(tmp, dpi=100)
+    plt.close(fig)
+    tmp.replace(path)
+    return path

@@ -1,0 +1,118 @@
+"""Behaviour cloning from the expert: the loss, a tiny run's files, val selection and resume."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from lopa.clone import CloneConfig, CloneError, CloneTrainer, clone_loss, main
+from lopa.demonstrations import SamplerConfig
+from lopa.planner import LopaPlanner
+from planners.base import PlanOptions
+from terrain.generator import GeneratorParams, generate_map
+from terrain.graph import cost_to_go
+from terrain.mapsets import Query, write_map_set
+
+TINY = CloneConfig(
+    batch_size=16,
+    warmup_steps=2,
+    max_steps=8,
+    buffer_capacity=512,
+    goals_per_step=1,
+    dagger_start=2,
+    dagger_every=4,
+    dagger_rollouts=1,
+    dagger_cells=8,
+    eval_every_steps=4,
+    log_every=2,
+    checkpoint_every_s=0.0,
+    num_threads=1,
+    sampler=SamplerConfig(starts=1, min_start_cells=10, on_path=4, near_path=4, near_goal=2, uniform=2),
+)
+
+
+def small_set(root, prefix, seeds):
+    maps = [generate_map(seed, GeneratorParams(rows=30, cols=30), name=f"{prefix}{seed}") for seed in seeds]
+    queries = []
+    for terrain in maps:
+        to_go = cost_to_go(terrain, (25, 25))
+        start = tuple(int(x) for x in np.argwhere(np.isfinite(to_go) & (to_go > 0))[0])
+        queries.append(Query(terrain.name, "q0", start, (25, 25)))
+    return str(write_map_set(root, maps, queries))
+
+
+@pytest.fixture(scope="module")
+def sets(tmp_path_factory):
+    root = tmp_path_factory.mktemp("sets")
+    return [small_set(root / "a", "a", [1]), small_set(root / "b", "b", [2])], [
+        small_set(root / "v", "v", [3])
+    ]
+
+
+def rows(path):
+    with path.open(newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_the_loss_ignores_impassable_moves():
+    logits = torch.zeros(1, 8, requires_grad=True)
+    passable = torch.tensor([[True, True, False, False, False, False, False, False]])
+    targets = torch.tensor([[1.0, 0.0, 0, 0, 0, 0, 0, 0]])
+    loss = clone_loss(logits, targets, passable)
+    loss.backward()
+    assert loss.item() == pytest.approx(np.log(2.0))  # a choice between the two passable moves
+    assert (logits.grad[0, 2:] == 0).all() and logits.grad[0, 0] < 0 < logits.grad[0, 1]
+
+
+def test_a_tiny_run_writes_its_files_keeps_the_best_weights_and_resumes(sets, tmp_path):
+    train, val = sets
+    out = tmp_path / "run"
+    progress = CloneTrainer(TINY, train, val, out, seed=1, command="test").run()
+    assert progress.step == TINY.max_steps
+    for name in ("checkpoint.pt", "train.csv", "val.csv", "val_curve.png", "lopa.safetensors", "lopa.json"):
+        assert (out / name).is_file(), name
+    assert [int(r["step"]) for r in rows(out / "train.csv")] == [2, 4, 6, 8]
+    assert any(r["dagger_success"] != "nan" for r in rows(out / "train.csv"))
+    evals = rows(out / "val.csv")
+    assert [int(r["step"]) for r in evals] == [4, 8]
+    best = min(evals, key=lambda r: float(r["score"]))
+    sidecar = json.loads((out / "lopa.json").read_text())
+    assert sidecar["val_score"] == pytest.approx(float(best["score"]), rel=1e-5)
+    assert sidecar["train_sets"] == train and sidecar["command"] == "test" and sidecar["levers"]
+    assert set(sidecar["val"]) == set(val) and 0 <= sidecar["val"][val[0]]["success_rate"] <= 1
+    planner = LopaPlanner(out / "lopa.safetensors")  # the weights load as LOPA's
+    result = planner.run(planner_map(val[0]), (2, 2), (25, 25), PlanOptions())
+    assert result.path is not None or result.error
+
+    with pytest.raises(CloneError, match="learning_rate"):
+        CloneTrainer(CloneConfig(**{**TINY.__dict__, "learning_rate": 0.1}), train, val, out).run(resume=True)
+    longer = CloneConfig(**{**TINY.__dict__, "max_steps": 12})
+    assert CloneTrainer(longer, train, val, out, seed=1).run(resume=True).step == 12
+    assert [int(r["step"]) for r in rows(out / "val.csv")] == [4, 8, 12]
+    assert torch.load(out / "checkpoint.pt", weights_only=True)["step"] == 12
+
+
+def planner_map(folder):
+    from terrain.mapsets import load_map_set
+
+    map_set = load_map_set(folder)
+    return map_set.load(map_set.map_names()[0])
+
+
+def test_overrides_reach_the_sampler_and_bad_ones_are_one_line_errors(sets, tmp_path, capsys):
+    config = TINY.with_overrides({"sampler.temperature": "0.1", "max_steps": "5"})
+    assert config.sampler.temperature == 0.1 and config.max_steps == 5
+    with pytest.raises(CloneError, match="sampler.nosuch"):
+        TINY.with_overrides({"sampler.nosuch": "1"})
+    assert main(["--maps", str(tmp_path / "nowhere"), "--out", str(tmp_path / "o")]) == 2
+    assert "nowhere" in capsys.readouterr().err
+
+
+def test_the_learning_rate_warms_up_then_decays_to_its_floor():
+    config = CloneConfig(learning_rate=1e-3, lr_final=1e-5, warmup_steps=10)
+    assert config.learning_rate_at(0, 0.0) == pytest.approx(1e-4)
+    assert config.learning_rate_at(10, 0.0) == pytest.approx(1e-3)
+    assert config.learning_rate_at(500, 0.5) == pytest.approx((1e-3 + 1e-5) / 2)
+    assert config.learning_rate_at(900, 1.0) == pytest.approx(1e-5)
