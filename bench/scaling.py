@@ -60,7 +60,7 @@ class Growth:
 
 def scaling_rows(runs: pd.DataFrame, sides: dict[str, float]) -> pd.DataFrame:
     """``runs.csv`` rows with each map's side, in :data:`SCALING_COLUMNS` order, by planner and side."""
-    table = runs.assign(side=runs["map"].map(sides))
+    table = runs.assign(side=runs["map"].map(sides), expanded=runs["expanded"].astype("Int64"))
     table = table[list(SCALING_COLUMNS)]
     return table.sort_values(["planner", "side", "map", "query"], kind="stable").reset_index(drop=True)
 
@@ -110,6 +110,7 @@ def fit_table(fits: list[Growth], measured: tuple[float, float]) -> Table:
 def draw_scaling(table: pd.DataFrame, fits: dict[str, Growth], planners: list[str]):
     """Log-log time against side per planner; failures as crosses; fitted lines dashed."""
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullLocator
 
     from bench.figures import planner_colours
 
@@ -128,6 +129,9 @@ def draw_scaling(table: pd.DataFrame, fits: dict[str, Growth], planners: list[st
             )
     ax.set_xscale("log")
     ax.set_yscale("log")
+    measured = sorted(table["side"].unique())
+    ax.xaxis.set_minor_locator(NullLocator())
+    ax.set_xticks(measured, [f"{side:g}" for side in measured])
     ax.set_xlabel("map side (cells)")
     ax.set_ylabel("time per query (s)")
     ax.set_title("Planning time against map size (x: failed query)")

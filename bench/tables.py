@@ -153,8 +153,8 @@ def render_tex(table: Table) -> str:
 
 
 def csv_cell(value: Any) -> str:
-    """A raw ``.csv`` cell: floats in full (``repr``), NaN/None empty."""
-    if value is None:
+    """A raw ``.csv`` cell: floats in full (``repr``), NaN/NA/None empty."""
+    if value is None or value is pd.NA:
         return ""
     if isinstance(value, float | np.floating):
         return repr(float(value)) if math.isfinite(value) else ""
