@@ -25,7 +25,7 @@ from terrain.maps import TerrainMap
 from terrain.mapsets import Query, write_map_set
 
 CLASSICAL = ("planners.dijkstra", "planners.astar")  # registered explicitly, for loky workers too
-SPEC_HEADER = (
+CONTRACT_HEADER = (
     "map,query,planner,repeat,success,energy_kj,distance_m,sum,cost,optimum,ratio,time_s,expanded,steps,error"
 )
 COUNTS: dict[str, Path] = {}
@@ -133,9 +133,9 @@ def full_run(map_set, tmp_path_factory) -> Path:
     return run_benchmark(config(map_set, tmp_path_factory.mktemp("out"), planners, figures=True))
 
 
-def test_runs_csv_has_specs_columns_and_one_row_per_key(full_run):
+def test_runs_csv_has_the_contracts_columns_and_one_row_per_key(full_run):
     header = (full_run / "runs.csv").read_text().splitlines()[0]
-    assert header == SPEC_HEADER == ",".join(RUN_COLUMNS)
+    assert header == CONTRACT_HEADER == ",".join(RUN_COLUMNS)
     rows = read_runs(full_run)
     assert len(rows) == 4 * 5
     assert len({(r["map"], r["query"], r["planner"], r["repeat"]) for r in rows}) == len(rows)
