@@ -21,22 +21,25 @@ bound towards the terrain-aware one, and ``weight`` inflates it; both make the s
 (far fewer expansions than ``astar``) at the price of a few per cent of Cost at most. Neither
 is admissible, so no optimality bound holds; the benchmark measures the ratio to the optimum.
 
-How the look-ahead stays cheap (:class:`LookaheadHeuristic`): ``P`` is read off *rays* from
-the goal. Ray ``k`` leaves the goal at angle ``2 pi k / rays``; its elevation is sampled once
-per cell of radius (bilinear), and the running sum ``S[k, j]`` is the profile Cost from radius
-``j`` back to the goal. A cell at angle ``theta`` and radius ``rho`` gets ``P`` by bilinear
-interpolation of ``S`` between its two neighbouring rays. Rays are computed lazily, in
-chunks of :data:`RAY_CHUNK`, the first time the search reaches a cell between them: a query's
-search stays in a narrow wedge as seen from the goal, so a few chunks are computed, not the
-grid. Within ``near`` cells of the goal, where every angle is close by, ``h_mix`` is ``LB``
-alone. ``LB`` and ``h_mix`` are computed per reached cell too, so the heuristic's cost grows
-with the cells the search touches (about three per expansion), not with the map.
+How the look-ahead stays cheap: ``P`` is evaluated only on a lattice of cells ``stride``
+apart (every 8th row and column: 1/64 of the cells), in one numpy pass of ``samples``
+bilinear elevation samples per lattice point, and its excess over the bound,
+``max(P - LB, 0)``, is interpolated bilinearly to the cells in between (the excess varies slowly: it is a sum
+of the climbs along a line, and neighbouring lines share most of them). The previous design
+evaluated ``P`` at every cell, 10-15 ms a query on 100 x 100 maps, four times A*'s search.
+Evaluating it lazily, per cell the search reaches, was tried and measured slower still: a
+Python call per reached cell costs more than the expansions it saves (on ``rugged-val``,
+612 expansions at ~6 us against A*'s 1299 at ~2 us). On the lattice the look-ahead costs
+about as much as ``LB`` itself, and the search's per-expansion cost is A*'s.
+
+Tuned on the val sets of every family (``val``, ``rugged-val``, ``canyon-val``): blend 0.15,
+weight 1.1, 16 samples, stride 8. A larger blend saves expansions on rough terrain but
+costs more than 2% of Cost there (rugged-val 1.021 at blend 0.3).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 
 import numpy as np
 import scipy.ndimage
@@ -48,123 +51,49 @@ from terrain.cost import CostModel, cost_lower_bound
 from terrain.maps import TerrainMap
 from terrain.moves import Cell
 
-RAY_CHUNK = 32
-"""Rays computed together (one numpy pass), the first time the search reaches a cell between two of them."""
-
-TWO_PI = 2.0 * math.pi
 SQRT2_MINUS_1 = math.sqrt(2.0) - 1.0
 
 
-class LookaheadHeuristic:
-    """``weight * h_mix`` of one query, computed per cell on demand: ``heuristic(row, col)``.
+def profile_excess(
+    terrain: TerrainMap, goal: Cell, model: CostModel, lower: np.ndarray, samples: int, stride: int
+) -> np.ndarray:
+    """``max(P - LB, 0)`` on the lattice of cells ``stride`` apart, interpolated to every cell.
 
-    Arguments:
-        terrain: the map.
-        goal: the query's goal cell.
-        model: the shared cost model.
-        blend, weight: as in :class:`H3DMPlanner`.
-        rays: rays around the goal (angular resolution of the look-ahead).
-        near: radius in cells within which only ``LB`` is used.
+    ``P`` at a lattice cell ``u``: the straight line to ``goal`` sampled at ``samples + 1``
+    equally spaced points (bilinear elevation), each piece priced as a move of horizontal
+    length ``octile(u, goal) / samples``. ``lower`` is ``LB``, shape (rows, cols).
     """
-
-    def __init__(
-        self,
-        terrain: TerrainMap,
-        goal: Cell,
-        model: CostModel,
-        blend: float,
-        weight: float,
-        rays: int,
-        near: float,
-    ) -> None:
-        rows, cols = terrain.shape
-        self._z = terrain.elevation
-        self._goal = goal
-        self._z_goal = float(terrain.elevation[goal])
-        self._cell = terrain.cell_size
-        self._model = model
-        corner = max(math.hypot(r - goal[0], c - goal[1]) for r in (0, rows - 1) for c in (0, cols - 1))
-        self._radius = math.ceil(corner) + 1
-        self._rays = -(-rays // RAY_CHUNK) * RAY_CHUNK
-        self._profiles: list[list[float] | None] = [None] * self._rays
-        self.chunks_computed = 0
-        self._call = self._make_call(cost_lower_bound(terrain, goal, model).tolist(), blend, weight, near)
-
-    def __call__(self, row: int, col: int) -> float:
-        return self._call(row, col)
-
-    def _compute_chunk(self, chunk: int) -> None:
-        """Profile Costs ``S[k, j]`` of the rays of one chunk, radius ``j = 0 .. radius`` (once)."""
-        if self._profiles[chunk * RAY_CHUNK] is not None:
-            return
-        model, cell = self._model, self._cell
-        k = np.arange(chunk * RAY_CHUNK, (chunk + 1) * RAY_CHUNK)
-        angle = k * (TWO_PI / self._rays) - math.pi
-        sin, cos = np.sin(angle), np.cos(angle)
-        radius = np.arange(self._radius + 1, dtype=np.float64)
-        rows = self._goal[0] + sin[:, None] * radius
-        cols = self._goal[1] + cos[:, None] * radius
-        heights = scipy.ndimage.map_coordinates(
-            self._z, [rows.ravel(), cols.ravel()], order=1, mode="nearest"
-        )
-        heights = heights.reshape(len(k), len(radius))
-        heights[:, 0] = self._z_goal
-        climb = heights[:, :-1] - heights[:, 1:]  # driving inwards, from radius j + 1 to j
-        octile = cell * (
-            np.maximum(np.abs(sin), np.abs(cos)) + SQRT2_MINUS_1 * np.minimum(np.abs(sin), np.abs(cos))
-        )
-        energy = np.maximum(0.0, model.weight_kn * (model.mu * octile[:, None] + climb))
-        piece = model.w_energy * energy + model.w_distance * np.hypot(octile[:, None], climb)
-        profile = np.zeros((len(k), len(radius)))
-        np.cumsum(piece, axis=1, out=profile[:, 1:])
-        for ray, values in zip(k.tolist(), profile.tolist(), strict=True):
-            self._profiles[ray] = values
-        self.chunks_computed += 1
-
-    def _make_call(
-        self, lower_rows: list[list[float]], blend: float, weight: float, near: float
-    ) -> Callable[[int, int], float]:
-        """The per-cell function, with everything it reads bound to locals (it runs per reached cell)."""
-        goal_r, goal_c = self._goal
-        profiles, n_rays = self._profiles, self._rays
-        per_radian = n_rays / TWO_PI
-        compute_chunk, hypot, atan2, pi = self._compute_chunk, math.hypot, math.atan2, math.pi
-
-        def heuristic(row: int, col: int) -> float:
-            lower = lower_rows[row][col]
-            dr, dc = row - goal_r, col - goal_c
-            rho = hypot(dr, dc)
-            if rho < near or blend == 0.0:
-                return weight * lower
-            t = (atan2(dr, dc) + pi) * per_radian
-            k0 = int(t)
-            f = t - k0
-            k0 %= n_rays
-            k1 = (k0 + 1) % n_rays
-            ray0, ray1 = profiles[k0], profiles[k1]
-            if ray0 is None or ray1 is None:
-                compute_chunk(k0 // RAY_CHUNK)
-                compute_chunk(k1 // RAY_CHUNK)
-                ray0, ray1 = profiles[k0], profiles[k1]
-            j = int(rho)
-            s = rho - j
-            near0 = ray0[j] + s * (ray0[j + 1] - ray0[j])
-            near1 = ray1[j] + s * (ray1[j + 1] - ray1[j])
-            extra = near0 + f * (near1 - near0) - lower
-            return weight * (lower + blend * extra if extra > 0.0 else lower)
-
-        return heuristic
+    rows, cols = terrain.shape
+    lattice_r = np.minimum(np.arange(0, rows + stride - 1, stride), rows - 1)
+    lattice_c = np.minimum(np.arange(0, cols + stride - 1, stride), cols - 1)
+    rr, cc = (a.ravel().astype(np.float64) for a in np.meshgrid(lattice_r, lattice_c, indexing="ij"))
+    dr, dc = np.abs(rr - goal[0]), np.abs(cc - goal[1])
+    octile = terrain.cell_size * (np.maximum(dr, dc) + SQRT2_MINUS_1 * np.minimum(dr, dc))
+    step = (octile / samples)[:, None]
+    t = np.linspace(0.0, 1.0, samples + 1)
+    points = [
+        (rr[:, None] + (goal[0] - rr[:, None]) * t).ravel(),
+        (cc[:, None] + (goal[1] - cc[:, None]) * t).ravel(),
+    ]
+    heights = scipy.ndimage.map_coordinates(terrain.elevation, points, order=1, mode="nearest")
+    climbs = np.diff(heights.reshape(len(rr), samples + 1), axis=1)
+    energy = np.maximum(0.0, model.weight_kn * (model.mu * step + climbs))
+    lookahead = (model.w_energy * energy + model.w_distance * np.hypot(step, climbs)).sum(axis=1)
+    bound = lower[rr.astype(np.int64), cc.astype(np.int64)]
+    excess = np.maximum(lookahead - bound, 0.0).reshape(len(lattice_r), len(lattice_c))
+    at = np.meshgrid(np.arange(rows) / stride, np.arange(cols) / stride, indexing="ij")
+    return scipy.ndimage.map_coordinates(excess, at, order=1, mode="nearest")
 
 
 @register_planner("h3dm")
 class H3DMPlanner(Planner):
-    """Greedy best-first search on a blend of the cost lower bound and a lazy terrain look-ahead."""
+    """Greedy best-first search on a blend of the cost lower bound and a terrain look-ahead."""
 
     parameters = (
         Param("blend", 0.15, "0 uses only the lower bound, 1 only the straight-line profile estimate", float),
         Param("weight", 1.1, "inflation of the blended heuristic (>= 1)", float),
-        Param("rays", 256, f"rays around the goal carrying the look-ahead (a multiple of {RAY_CHUNK})", int),
-        Param("near", 6.0, "radius (cells) around the goal within which only the lower bound is used", float),
+        Param("samples", 16, "points of the look-ahead profile per lattice cell (>= 1)", int),
+        Param("stride", 8, "cells between lattice points where the look-ahead is evaluated (>= 1)", int),
     )
 
     def check_params(self) -> None:
@@ -173,15 +102,18 @@ class H3DMPlanner(Planner):
             raise PlannerError(f"planner {self.name!r}: blend must be in [0, 1], got {p['blend']!r}")
         if not p["weight"] >= 1.0:
             raise PlannerError(f"planner {self.name!r}: weight must be >= 1, got {p['weight']!r}")
-        if p["rays"] < RAY_CHUNK:
-            raise PlannerError(f"planner {self.name!r}: rays must be >= {RAY_CHUNK}, got {p['rays']!r}")
-        if not p["near"] >= 0.0:
-            raise PlannerError(f"planner {self.name!r}: near must be >= 0, got {p['near']!r}")
+        for name in ("samples", "stride"):
+            if p[name] < 1:
+                raise PlannerError(f"planner {self.name!r}: {name} must be >= 1, got {p[name]!r}")
 
-    def heuristic(self, terrain: TerrainMap, goal: Cell, model: CostModel) -> LookaheadHeuristic:
-        """The query's lazy heuristic ``weight * h_mix``."""
+    def heuristic(self, terrain: TerrainMap, goal: Cell, model: CostModel) -> np.ndarray:
+        """``weight * (LB + blend * max(P - LB, 0))`` for every cell, shape (rows, cols)."""
         p = self.params
-        return LookaheadHeuristic(terrain, goal, model, p["blend"], p["weight"], p["rays"], p["near"])
+        lower = cost_lower_bound(terrain, goal, model)
+        if p["blend"] == 0.0:
+            return p["weight"] * lower
+        excess = profile_excess(terrain, goal, model, lower, p["samples"], p["stride"])
+        return p["weight"] * (lower + p["blend"] * excess)
 
     def solve(self, problem: PlanningProblem) -> PlanResult:
         heuristic = self.heuristic(problem.terrain, problem.goal, problem.options.cost_model)
@@ -192,5 +124,5 @@ class H3DMPlanner(Planner):
             path=outcome.path,
             expanded=outcome.expanded,
             error=outcome.error,
-            extras={"expanded_cells": outcome.expanded_cells, "ray_chunks": heuristic.chunks_computed},
+            extras={"expanded_cells": outcome.expanded_cells},
         )

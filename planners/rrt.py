@@ -34,7 +34,10 @@ Tuning (on the ``val``, ``rugged-val`` and ``canyon-val`` sets only): range 0.05
 side, goal bias 0.2, and a filter loosened to 2.5 standard deviations and a band margin of
 0.5 (the former 1.5 and 0.25 cut too many of the cells optimal paths use: val mean ratio
 1.33 against 1.03). ``bidirectional`` swaps in OMPL's RRTConnect (no goal bias), which
-needs fewer iterations in canyons but is off by default: the paper's planner is an RRT.
+gets through narrow passages that one tree rarely finds (a goal in a pocket behind a wall:
+the goal-biased extension always starts from the tree's nearest, wrong-side node); it is off
+by default, the paper's planner is an RRT, but ``fallback`` (on) retries a query RRT failed
+with RRTConnect once (``extras["fallback"]``), so the first attempt is always plain RRT.
 
 Determinism: ``ompl.util.RNG.setSeed`` (from ``options.seed``) is called before anything
 of OMPL is built, and the planner stops on an *iteration count* (a
@@ -47,7 +50,7 @@ repeatable.
 The OMPL set-up of a query is :func:`ompl_problem`; :class:`RRTPlanner` adds the planner.
 Parameters (``RRT_PARAMETERS``, ``bench.run --describe rrt``): ``iterations``, ``range``,
 ``goal_bias``, the filter's ``smooth_fraction``, ``peak_valley_k``, ``band_margin``, and
-``budget_s``, ``bidirectional``, ``simplify``, ``simplify_max``. ``budget_s`` (off by
+``budget_s``, ``fallback``, ``bidirectional``, ``simplify``, ``simplify_max``. ``budget_s`` (off by
 default) stops the planner on the clock as well, which RRT* under a fixed time budget needs;
 a run stopped by it is not repeatable.
 
@@ -69,7 +72,7 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
-from planners.base import Param, Planner, PlannerError, PlanningProblem, PlanResult
+from planners.base import Param, Planner, PlannerError, PlanningProblem, PlanOptions, PlanResult
 from planners.registry import register_planner
 from terrain.cost import EdgeCosts
 from terrain.maps import TerrainMap
@@ -378,6 +381,7 @@ RRT_PARAMETERS = (
     Param(
         "budget_s", 0.0, "time budget in seconds (0: none); past it the planner stops, not repeatable", float
     ),
+    Param("fallback", True, "if RRT finds no path, try once with RRTConnect (same checks and budget)", bool),
     Param("bidirectional", False, "grow trees from start and goal (OMPL's RRTConnect; no goal bias)", bool),
     Param("simplify_max", False, "simplify with simplifyMax instead of reduce + shortcut rounds", bool),
 )
@@ -423,6 +427,17 @@ class RRTPlanner(Planner):
             return allowed, "filtered"
         return enterable, "relaxed"
 
+    def _grow(
+        self, setup: OmplProblem, planner: ob.Planner, terrain: TerrainMap, options: PlanOptions
+    ) -> tuple[ob.Planner, _IterationBudget]:
+        """Run ``planner`` on the query until the iteration budget, the time budget, or a solution."""
+        planner.setRange(max(1.5, self.params["range"] * max(terrain.shape)))
+        planner.setProblemDefinition(setup.problem)
+        planner.setup()
+        budget = _IterationBudget(self.params["iterations"], self.params["budget_s"], options.time_limit)
+        planner.solve(ob.PlannerTerminationCondition(budget))
+        return planner, budget
+
     def solve(self, problem: PlanningProblem) -> PlanResult:
         iterations = self.params["iterations"]
         terrain, options = problem.terrain, problem.options
@@ -434,15 +449,20 @@ class RRTPlanner(Planner):
         objective = self.objective(setup.si, segments, terrain.cell_size)
         if objective is not None:
             setup.problem.setOptimizationObjective(objective)
-        planner = self.make_planner(setup.si)
-        planner.setRange(max(1.5, self.params["range"] * max(terrain.shape)))
-        planner.setProblemDefinition(setup.problem)
-        planner.setup()
-        budget = _IterationBudget(iterations, self.params["budget_s"], options.time_limit)
-        planner.solve(ob.PlannerTerminationCondition(budget))
+        planner, budget = self._grow(setup, self.make_planner(setup.si), terrain, options)
+        fallback = (
+            self.params.get("fallback", False)  # rrtstar has neither switch
+            and not self.params.get("bidirectional", False)
+            and not budget.timed_out
+            and not setup.problem.hasExactSolution()
+        )
+        if fallback:  # a narrow passage RRT's single tree did not get through: grow from both ends
+            setup.problem.clearSolutionPaths()
+            planner, budget = self._grow(setup, og.RRTConnect(setup.si), terrain, options)
 
         n_states, tree = tree_edges(setup.si, planner)
         extras = {"tree": tree, "iterations": min(budget.calls, iterations), "sampler": sampler}
+        extras["fallback"] = fallback
         if budget.timed_out:
             error = f"time limit {options.time_limit:g} s exceeded after {budget.calls} iterations"
             return PlanResult(path=None, expanded=n_states, error=error, extras=extras)

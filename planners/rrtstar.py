@@ -34,7 +34,7 @@ class RRTStarPlanner(RRTPlanner):
         if param.name == "iterations"
         else param
         for param in RRT_PARAMETERS
-        if param.name != "bidirectional"
+        if param.name not in ("bidirectional", "fallback")
     )
 
     def make_planner(self, si: ob.SpaceInformation) -> ob.Planner:

@@ -1,11 +1,9 @@
 """The best-first search core shared by the grid planners (``astar``, ``wastar``, ``h3dm``).
 
 One function, :func:`best_first_search`, runs A*-style search (priority ``g + h``) over the
-precomputed edge costs of the shared model. The caller decides the heuristic ``h``
+precomputed edge costs of the shared model. The caller decides the heuristic array ``h``
 (already weighted): a consistent lower bound gives the exact optimum (A*), an inflated one
-gives fewer expansions and a bounded-suboptimal path (weighted A*, H3DM). ``h`` is an array
-over the grid, or a function asked once per cell the search reaches (H3DM's look-ahead,
-whose cost then grows with the cells the search touches, not with the map).
+gives fewer expansions and a bounded-suboptimal path (weighted A*, H3DM).
 
 Why it is written the way it is: Python object overhead dominates graph search, so the
 search runs on flat Python lists over a grid padded by one border cell. Border cells hold
@@ -19,16 +17,12 @@ without reopening, whose Cost is still at most ``weight * optimum``.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 from heapq import heappop, heappush
 
 import numpy as np
 
 from terrain.moves import MOVES, Cell
-
-UNKNOWN = -1.0
-"""Marks a cell whose heuristic value a lazy heuristic has not been asked for yet."""
 
 CLOCK_CHECK_EVERY = 1024
 """Expansions between two looks at the clock (a power of two: checked with a bit mask)."""
@@ -53,7 +47,7 @@ class SearchOutcome:
 
 def best_first_search(
     cost: np.ndarray,
-    heuristic: np.ndarray | Callable[[int, int], float],
+    heuristic: np.ndarray,
     start: Cell,
     goal: Cell,
     time_limit: float,
@@ -62,9 +56,7 @@ def best_first_search(
 
     Arguments:
         cost: (8, rows, cols) move costs (``inf`` where impassable), :meth:`CostModel.edge_costs`.
-        heuristic: the estimate of the cost to go, already weighted, finite and >= 0: a
-            (rows, cols) array, or a function ``(row, col) -> float`` called once per cell
-            the search reaches (for heuristics too costly to compute for every cell).
+        heuristic: (rows, cols) estimate of the cost to go, already weighted; finite.
         start, goal: cells inside the map.
         time_limit: seconds; the search gives up (``path=None``) when the clock passes it.
     """
@@ -76,14 +68,9 @@ def best_first_search(
     cost_padded = np.full((rows + 2, width, n_moves), np.inf)
     cost_padded[1:-1, 1:-1, :] = np.moveaxis(cost, 0, -1)
     cost_rows = cost_padded.reshape(n_padded, n_moves)
-    if callable(heuristic):
-        h = [UNKNOWN] * n_padded
-        h_of = heuristic
-    else:
-        h_padded = np.zeros((rows + 2, width))
-        h_padded[1:-1, 1:-1] = heuristic
-        h = h_padded.ravel().tolist()
-        h_of = None
+    h_padded = np.zeros((rows + 2, width))
+    h_padded[1:-1, 1:-1] = heuristic
+    h = h_padded.ravel().tolist()
     g_padded = np.full((rows + 2, width), -np.inf)
     g_padded[1:-1, 1:-1] = np.inf
     g = g_padded.ravel().tolist()
@@ -97,8 +84,6 @@ def best_first_search(
     neg_inf = -np.inf
     clock = time.perf_counter
     g[source] = 0.0
-    if h_of is not None:
-        h[source] = h_of(start[0], start[1])
     heap = [(h[source], source)]
     found = False
     timed_out = False
@@ -121,10 +106,7 @@ def best_first_search(
             if ng < g[v]:
                 g[v] = ng
                 parent[v] = u
-                hv = h[v]
-                if hv < 0.0:
-                    hv = h[v] = h_of(v // width - 1, v % width - 1)
-                heappush(heap, (ng + hv, v))
+                heappush(heap, (ng + h[v], v))
 
     closed_arr = np.array(closed, dtype=np.int64)
     expanded_cells = np.stack([closed_arr // width - 1, closed_arr % width - 1], axis=1)

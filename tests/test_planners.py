@@ -187,9 +187,7 @@ def test_unknown_parameter_is_a_one_line_error_listing_the_parameters():
     assert (
         str(info.value) == "planner 'astar' has no parameter 'nosuch'; its parameters: weight (default 1.0)"
     )
-    with pytest.raises(
-        PlannerError, match="'h3dm' has no parameter 'x'; its parameters: blend .*rays .*near"
-    ):
+    with pytest.raises(PlannerError, match="'h3dm' has no parameter 'x'; its parameters: blend .*stride"):
         get_planner("h3dm", {"x": 1})
     with pytest.raises(PlannerError, match="'dijkstra' has no parameter 'weight'; it has no parameters"):
         get_planner("dijkstra", {"weight": 2})
@@ -222,7 +220,7 @@ def test_describe_lists_summary_and_every_parameter_with_default():
     text = describe_planner("h3dm")
     first, *lines = text.splitlines()
     assert first.startswith("h3dm: ")
-    assert [line.split()[0] for line in lines] == ["blend", "weight", "rays", "near"]
+    assert [line.split()[0] for line in lines] == ["blend", "weight", "samples", "stride"]
     assert "default 1.1" in text and "inflation of the blended heuristic" in text
     assert "(no parameters)" in describe_planner("dijkstra")
 

@@ -1,0 +1,168 @@
+"""Exact search side by side: ``astar``, networkx's ``astar_path`` and scipy's Dijkstra, on the same graphs.
+
+A benchmark, deselected by default (pyproject's addopts); run it with::
+
+    .venv/bin/pytest tests/benchmarks/test_exact_search.py -m benchmark --benchmark-enable \\
+        --benchmark-json results/exact_search.json
+
+The graphs: one query of the paper ``test`` set (100 x 100) and the first query of the
+``large-test`` maps of 1000 and 2000 cells a side. Every solver gets the same priced moves:
+``astar`` runs on the map's :class:`~terrain.cost.EdgeCosts` (``Planner.run(..., edges=...)``),
+scipy and networkx on :func:`terrain.graph.grid_graph` built from the same edges, networkx's A*
+with the same heuristic (:func:`terrain.cost.cost_lower_bound`). Building the graphs and pricing
+the moves is outside the timed call, except in ``test_astar_full_run``, which times the harness's
+call (pricing included) for the 10-second target on 2000 x 2000. Each solver's Cost must equal
+scipy's optimum, so a fast wrong answer cannot post a time; ``extra_info`` records the Cost
+and the expansions. The ratio of the times is read off the group's table (or the JSON).
+
+networkx keeps a graph as dicts of dicts (a few hundred bytes per edge): it runs on 100 x 100
+and 1000 x 1000 (8 million edges) and is skipped on 2000 x 2000 (32 million edges).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+import scipy.sparse
+import scipy.sparse.csgraph
+
+import planners  # noqa: F401 (importing registers the built-in planners)
+from planners.base import PlanOptions
+from planners.registry import get_planner
+from terrain.cost import CostModel, EdgeCosts, cost_lower_bound, path_metrics, validate_path
+from terrain.errors import LopaBenchError
+from terrain.graph import grid_graph
+from terrain.maps import TerrainMap
+from terrain.moves import Cell
+
+CASES = {"100x100": ("test", "test_000", "case1"), "1000x1000": ("large-test", "large_1000", "q0")}
+CASES["2000x2000"] = ("large-test", "large_2000", "q0")
+NETWORKX_MAX_CELLS = 1_000_000
+"""Largest map networkx is run on (its graph of a 2000 x 2000 map would need about 10 GB)."""
+
+
+@dataclass
+class Graph:
+    """One query and its map priced once, shared by every solver of a case."""
+
+    terrain: TerrainMap
+    start: Cell
+    goal: Cell
+    edges: EdgeCosts
+    csr: scipy.sparse.csr_matrix
+    optimum: float
+
+
+_GRAPHS: dict[str, Graph] = {}
+
+
+def graph_of(case: str) -> Graph:
+    """The case's map, query, priced moves, CSR graph and exact optimum (computed once)."""
+    if case not in _GRAPHS:
+        from terrain.mapsets import load_map_set
+
+        set_name, map_name, query_name = CASES[case]
+        try:
+            map_set = load_map_set(set_name)
+        except LopaBenchError as exc:
+            pytest.skip(f"map set {set_name!r} unavailable: {exc}")
+        (query,) = [q for q in map_set.queries if q.map == map_name and q.query == query_name]
+        terrain = map_set.load(map_name)
+        edges = CostModel().edge_costs(terrain)
+        csr = grid_graph(terrain, edges=edges)
+        cols = terrain.shape[1]
+        dist = scipy.sparse.csgraph.dijkstra(csr, indices=query.start[0] * cols + query.start[1])
+        optimum = float(dist[query.goal[0] * cols + query.goal[1]])
+        _GRAPHS[case] = Graph(terrain, query.start, query.goal, edges, csr, optimum)
+    return _GRAPHS[case]
+
+
+def rounds(case: str) -> int:
+    return 5 if case == "100x100" else 1
+
+
+def record(benchmark, graph: Graph, solver: str, cost: float, expanded: int | None) -> None:
+    """Check the solver's Cost against the optimum and note what it did."""
+    benchmark.extra_info.update({"solver": solver, "cost": cost, "optimum": graph.optimum})
+    benchmark.extra_info["expanded"] = expanded
+    assert cost == pytest.approx(graph.optimum, rel=1e-9)
+
+
+@pytest.mark.benchmark
+@pytest.mark.parametrize("case", list(CASES))
+def test_astar(benchmark, case):
+    graph = graph_of(case)
+    planner, options = get_planner("astar"), PlanOptions(time_limit=600.0)
+    benchmark.group = case
+    result = benchmark.pedantic(
+        planner.run,
+        args=(graph.terrain, graph.start, graph.goal, options),
+        kwargs={"edges": graph.edges},
+        rounds=rounds(case),
+        iterations=1,
+    )
+    validate_path(graph.terrain, result.path, graph.start, graph.goal)
+    record(benchmark, graph, "astar", path_metrics(graph.terrain, result.path).cost, result.expanded)
+
+
+@pytest.mark.benchmark
+@pytest.mark.parametrize("case", list(CASES))
+def test_astar_full_run(benchmark, case):
+    """The harness's call: pricing the map's moves included (the 2000 x 2000 target is 10 s)."""
+    graph = graph_of(case)
+    planner, options = get_planner("astar"), PlanOptions(time_limit=600.0)
+    benchmark.group = case
+    result = benchmark.pedantic(
+        planner.run, args=(graph.terrain, graph.start, graph.goal, options), rounds=rounds(case), iterations=1
+    )
+    cost = path_metrics(graph.terrain, result.path).cost
+    record(benchmark, graph, "astar (with pricing)", cost, result.expanded)
+
+
+def scipy_path(graph: Graph) -> tuple[list[Cell], int]:
+    """scipy's Dijkstra from the start (no early exit: it settles every reachable cell)."""
+    cols = graph.terrain.shape[1]
+    source, target = graph.start[0] * cols + graph.start[1], graph.goal[0] * cols + graph.goal[1]
+    dist, pred = scipy.sparse.csgraph.dijkstra(graph.csr, indices=source, return_predecessors=True)
+    nodes = [target]
+    while nodes[-1] != source:
+        nodes.append(int(pred[nodes[-1]]))
+    return [(n // cols, n % cols) for n in reversed(nodes)], int(np.isfinite(dist).sum())
+
+
+@pytest.mark.benchmark
+@pytest.mark.parametrize("case", list(CASES))
+def test_scipy_dijkstra(benchmark, case):
+    graph = graph_of(case)
+    benchmark.group = case
+    path, settled = benchmark.pedantic(scipy_path, args=(graph,), rounds=rounds(case), iterations=1)
+    validate_path(graph.terrain, path, graph.start, graph.goal)
+    record(benchmark, graph, "scipy dijkstra", path_metrics(graph.terrain, path).cost, settled)
+
+
+@pytest.mark.benchmark
+@pytest.mark.parametrize("case", list(CASES))
+def test_networkx_astar(benchmark, case):
+    nx = pytest.importorskip("networkx")
+    graph = graph_of(case)
+    if graph.terrain.rows * graph.terrain.cols > NETWORKX_MAX_CELLS:
+        pytest.skip(f"networkx is not run on {case}: its graph would need about 10 GB")
+    coo = graph.csr.tocoo()
+    digraph = nx.DiGraph()
+    digraph.add_weighted_edges_from(zip(coo.row.tolist(), coo.col.tolist(), coo.data.tolist(), strict=True))
+    cols = graph.terrain.shape[1]
+    lower = cost_lower_bound(graph.terrain, graph.goal).ravel().tolist()
+    source, target = graph.start[0] * cols + graph.start[1], graph.goal[0] * cols + graph.goal[1]
+    benchmark.group = case
+    nodes = benchmark.pedantic(
+        nx.astar_path,
+        args=(digraph, source, target),
+        kwargs={"heuristic": lambda u, _v: lower[u], "weight": "weight"},
+        rounds=rounds(case),
+        iterations=1,
+    )
+    path = [(n // cols, n % cols) for n in nodes]
+    validate_path(graph.terrain, path, graph.start, graph.goal)
+    record(benchmark, graph, "networkx astar_path", path_metrics(graph.terrain, path).cost, None)
