@@ -81,8 +81,24 @@ def profile_excess(
     lookahead = (model.w_energy * energy + model.w_distance * np.hypot(step, climbs)).sum(axis=1)
     bound = lower[rr.astype(np.int64), cc.astype(np.int64)]
     excess = np.maximum(lookahead - bound, 0.0).reshape(len(lattice_r), len(lattice_c))
-    at = np.meshgrid(np.arange(rows) / stride, np.arange(cols) / stride, indexing="ij")
-    return scipy.ndimage.map_coordinates(excess, at, order=1, mode="nearest")
+    return interpolation_matrix(lattice_r, rows) @ excess @ interpolation_matrix(lattice_c, cols).T
+
+
+def interpolation_matrix(points: np.ndarray, n: int) -> np.ndarray:
+    """(n, len(points)) weights of linear interpolation from the sorted ``points`` to ``0 .. n - 1``.
+
+    Bilinear interpolation of a lattice is then ``W_rows @ values @ W_cols.T`` (two small
+    matrix products, far cheaper than interpolating every cell on its own).
+    """
+    cells = np.arange(n, dtype=np.float64)
+    if len(points) == 1:
+        return np.ones((n, 1))
+    left = np.clip(np.searchsorted(points, cells, side="right") - 1, 0, len(points) - 2)
+    frac = (cells - points[left]) / (points[left + 1] - points[left])
+    weights = np.zeros((n, len(points)))
+    weights[np.arange(n), left] = 1.0 - frac
+    weights[np.arange(n), left + 1] = frac
+    return weights
 
 
 @register_planner("h3dm")
