@@ -42,6 +42,7 @@ from bench.exp_figures import draw_training_curves, save_png
 from bench.records import atomic_write_text, csv_text
 from bench.run import BenchConfig, run_benchmark
 from bench.tables import display_name
+from lopa.agents import LEARNED_NAMES, agent_spec
 from terrain.errors import LopaBenchError
 from terrain.generator import GeneratorParams, generate_map
 from terrain.maps import TerrainMap
@@ -53,7 +54,6 @@ EXP1_QUERIES = 20
 EXP1_METHODS = ("lopa", "dqn")
 EXP2_PLANNERS = ("lopa", "ldqn", "dijkstra")
 EXP3_PLANNERS = ("lopa", "astar", "h3dm", "rrt")
-LEARNED = ("lopa", "dqn", "ldqn")
 
 
 class ExperimentError(LopaBenchError):
@@ -79,8 +79,6 @@ def write_experiment1_map(folder: Path, size: int, seed: int, n_queries: int = E
 
 
 def _spec(method: str, map_size: int):
-    from lopa.baselines import agent_spec
-
     return agent_spec(method, map_size=map_size) if method == "dqn" else agent_spec(method)
 
 
@@ -102,9 +100,11 @@ def run_experiment1(
     from lopa.config import get_config
     from lopa.train import Trainer
 
-    unknown = [m for m in methods if m not in LEARNED]
+    unknown = [m for m in methods if m not in LEARNED_NAMES]
     if unknown or not methods:
-        raise ExperimentError(f"exp1: --methods must name learned agents of {LEARNED}, got {list(methods)}")
+        raise ExperimentError(
+            f"exp1: --methods must name learned agents of {LEARNED_NAMES}, got {list(methods)}"
+        )
     out.mkdir(parents=True, exist_ok=True)
     map_dir = write_experiment1_map(out / "map", map_size, map_seed)
     settings = {"episodes": str(episodes), "max_steps": str(max_steps), "eval_max_queries": str(EXP1_QUERIES)}
@@ -164,7 +164,7 @@ def usable_planners(planners: Sequence[str]) -> tuple[list[str], dict[str, str]]
         try:
             get_planner(name)
         except PlannerError as exc:
-            if name not in LEARNED:
+            if name not in LEARNED_NAMES:
                 raise
             missing[name] = " ".join(str(exc).split())
             continue

@@ -29,6 +29,7 @@ from torch import nn
 from lopa.attention import GLOBAL_SIZE, LOCAL_SIZE, batch_views
 from lopa.config import TrainConfig
 from lopa.network import DualChannelQNetwork
+from lopa.replay import ReplaySample
 from terrain.maps import TerrainMap
 from terrain.moves import N_ACTIONS
 
@@ -64,12 +65,23 @@ class ObservationEncoder(Protocol):
 
 
 class LopaEncoder:
-    """LOPA's attention model: the (3, 100, 100) global and (1, 20, 20) local dynamic views."""
+    """LOPA's attention model: the (3, G, G) global and (1, L, L) local dynamic views (paper: 100, 20)."""
+
+    def __init__(self, global_size: int = GLOBAL_SIZE, local_size: int = LOCAL_SIZE) -> None:
+        self.global_size = global_size
+        self.local_size = local_size
 
     def __call__(self, table: MapTable, states: np.ndarray) -> tuple[torch.Tensor, ...]:
         states = np.asarray(states, dtype=np.int64).reshape(-1, STATE_DIM)
         global_views, local_views = batch_views(
-            table.elevations, table.cell_sizes, states[:, 0], states[:, 1:3], states[:, 3:5], nogo=table.nogo
+            table.elevations,
+            table.cell_sizes,
+            states[:, 0],
+            states[:, 1:3],
+            states[:, 3:5],
+            global_size=self.global_size,
+            local_size=self.local_size,
+            nogo=table.nogo,
         )
         return torch.as_tensor(global_views), torch.as_tensor(local_views)
 
@@ -91,13 +103,15 @@ class AgentSpec:
         return self.network_class(**self.network_kwargs)
 
 
-def lopa_spec() -> AgentSpec:
-    """LOPA: attention-model views into the dual-channel dueling network."""
+def lopa_spec(
+    global_size: int = GLOBAL_SIZE, local_size: int = LOCAL_SIZE, n_actions: int = N_ACTIONS
+) -> AgentSpec:
+    """LOPA: attention-model views into the dual-channel dueling network (paper sizes by default)."""
     return AgentSpec(
         name="lopa",
-        encoder=LopaEncoder(),
+        encoder=LopaEncoder(global_size, local_size),
         network_class=DualChannelQNetwork,
-        network_kwargs={"global_size": GLOBAL_SIZE, "local_size": LOCAL_SIZE, "n_actions": N_ACTIONS},
+        network_kwargs={"global_size": global_size, "local_size": local_size, "n_actions": n_actions},
     )
 
 
@@ -147,28 +161,20 @@ class DQNAgent:
         """``argmax_a Q(s, a)`` per state, (B,) int64."""
         return self.q_values(table, states).argmax(axis=1).astype(np.int64)
 
-    def update(
-        self,
-        table: MapTable,
-        states: np.ndarray,
-        actions: np.ndarray,
-        rewards: np.ndarray,
-        next_states: np.ndarray,
-        terminated: np.ndarray,
-        weights: np.ndarray,
-    ) -> UpdateStats:
-        """One Double-DQN gradient step on a batch; moves the target net when it is due."""
+    def update(self, table: MapTable, batch: ReplaySample) -> UpdateStats:
+        """One Double-DQN gradient step on a replay ``batch`` (its importance weights scale the loss);
+        moves the target net when it is due."""
         self.online.train()
-        actions_t = torch.as_tensor(np.asarray(actions), dtype=torch.int64, device=self.device)
-        rewards_t = torch.as_tensor(np.asarray(rewards), dtype=torch.float32, device=self.device)
-        done_t = torch.as_tensor(np.asarray(terminated), dtype=torch.float32, device=self.device)
-        weights_t = torch.as_tensor(np.asarray(weights), dtype=torch.float32, device=self.device)
+        actions_t = torch.as_tensor(batch.actions, dtype=torch.int64, device=self.device)
+        rewards_t = torch.as_tensor(batch.rewards, dtype=torch.float32, device=self.device)
+        done_t = torch.as_tensor(batch.terminated, dtype=torch.float32, device=self.device)
+        weights_t = torch.as_tensor(batch.weights, dtype=torch.float32, device=self.device)
         with torch.no_grad():
-            next_inputs = self._inputs(table, next_states)
+            next_inputs = self._inputs(table, batch.next_states)
             targets = double_dqn_targets(
                 self.online(*next_inputs), self.target(*next_inputs), rewards_t, done_t, self.config.gamma
             )
-        q = self.online(*self._inputs(table, states)).gather(1, actions_t[:, None]).squeeze(1)
+        q = self.online(*self._inputs(table, batch.states)).gather(1, actions_t[:, None]).squeeze(1)
         per_sample = nn.functional.smooth_l1_loss(q, targets, reduction="none")
         loss = (weights_t * per_sample).mean()
         self.optimizer.zero_grad(set_to_none=True)

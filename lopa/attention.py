@@ -198,6 +198,36 @@ def local_view(
     return out
 
 
+def _checked_batch(
+    elevations: Sequence[np.ndarray],
+    cell_sizes: Sequence[float],
+    map_ids: np.ndarray,
+    cells: Sequence[np.ndarray],
+    nogo: Sequence[np.ndarray | None] | None,
+) -> tuple[np.ndarray, list[np.ndarray], list[np.ndarray | None], list[np.ndarray]]:
+    """Check a batch once: ids, maps, masks, and that every cell lies inside its map."""
+    map_ids = np.asarray(map_ids, dtype=np.int64).reshape(-1)
+    cells = [np.asarray(c, dtype=np.int64).reshape(-1, 2) for c in cells]
+    n = len(map_ids)
+    if any(len(c) != n for c in cells):
+        raise QueryError(f"batch_views: {n} map ids but {[len(c) for c in cells]} agents/targets")
+    if len(elevations) != len(cell_sizes):
+        raise MapError(f"batch_views: {len(elevations)} elevation arrays but {len(cell_sizes)} cell sizes")
+    if n and (map_ids.min() < 0 or map_ids.max() >= len(elevations)):
+        raise MapError(f"batch_views: map ids must lie in 0..{len(elevations) - 1}")
+    maps = [np.asarray(e) for e in elevations]
+    masks = list(nogo) if nogo is not None else [None] * len(maps)
+    if len(masks) != len(maps):
+        raise MapError(f"batch_views: {len(maps)} elevation arrays but {len(masks)} no-go masks")
+    for m in np.unique(map_ids):
+        _check_map(maps[m], cell_sizes[m], masks[m])
+        rows, cols = maps[m].shape
+        here = np.concatenate([c[map_ids == m] for c in cells])
+        if (here < 0).any() or (here[:, 0] >= rows).any() or (here[:, 1] >= cols).any():
+            raise QueryError(f"batch_views: an agent or target cell is outside map {m} ({rows}x{cols})")
+    return map_ids, maps, masks, cells
+
+
 def batch_views(
     elevations: Sequence[np.ndarray],
     cell_sizes: Sequence[float],
@@ -214,30 +244,14 @@ def batch_views(
 
     Sample ``i`` shows map ``elevations[map_ids[i]]`` (with its no-go mask ``nogo[map_ids[i]]``
     when given) with the agent at ``agents[i]`` and the target at ``targets[i]`` (both
-    ``(row, col)``). Used by the trainer to rebuild views from
-    the compact integer states of the replay buffer; outputs are preallocated and filled by
-    slicing, so a batch of 128 costs a few milliseconds. Maps are checked once per call.
+    ``(row, col)``). Used by the trainer to rebuild views from the compact integer states of
+    the replay buffer; outputs are preallocated and filled by slicing, so a batch of 128 costs
+    a few milliseconds. Maps are checked once per call.
     """
-    map_ids = np.asarray(map_ids, dtype=np.int64).reshape(-1)
-    agents = np.asarray(agents, dtype=np.int64).reshape(-1, 2)
-    targets = np.asarray(targets, dtype=np.int64).reshape(-1, 2)
+    map_ids, maps, masks, (agents, targets) = _checked_batch(
+        elevations, cell_sizes, map_ids, (agents, targets), nogo
+    )
     n = len(map_ids)
-    if len(agents) != n or len(targets) != n:
-        raise QueryError(f"batch_views: {n} map ids but {len(agents)} agents and {len(targets)} targets")
-    if len(elevations) != len(cell_sizes):
-        raise MapError(f"batch_views: {len(elevations)} elevation arrays but {len(cell_sizes)} cell sizes")
-    if n and (map_ids.min() < 0 or map_ids.max() >= len(elevations)):
-        raise MapError(f"batch_views: map ids must lie in 0..{len(elevations) - 1}")
-    maps = [np.asarray(e) for e in elevations]
-    masks = list(nogo) if nogo is not None else [None] * len(maps)
-    if len(masks) != len(maps):
-        raise MapError(f"batch_views: {len(maps)} elevation arrays but {len(masks)} no-go masks")
-    for m in np.unique(map_ids):
-        _check_map(maps[m], cell_sizes[m], masks[m])
-        rows, cols = maps[m].shape
-        cells = np.concatenate([agents[map_ids == m], targets[map_ids == m]])
-        if (cells < 0).any() or (cells[:, 0] >= rows).any() or (cells[:, 1] >= cols).any():
-            raise QueryError(f"batch_views: an agent or target cell is outside map {m} ({rows}x{cols})")
     glob = np.zeros((n, 3, global_size, global_size), dtype=np.float32)
     loc = np.empty((n, 1, local_size, local_size), dtype=np.float32)
     for i in range(n):
@@ -247,6 +261,23 @@ def batch_views(
         _fill_global(glob[i], maps[m], float(cell_sizes[m]), a, t, margin, masks[m])
         _fill_local(loc[i], maps[m], float(cell_sizes[m]), a, masks[m])
     return glob, loc
+
+
+def batch_local_views(
+    elevations: Sequence[np.ndarray],
+    cell_sizes: Sequence[float],
+    map_ids: np.ndarray,
+    agents: np.ndarray,
+    *,
+    local_size: int = LOCAL_SIZE,
+    nogo: Sequence[np.ndarray | None] | None = None,
+) -> np.ndarray:
+    """The local views alone, ``(B, 1, L, L)`` float32, as :func:`batch_views` makes them."""
+    map_ids, maps, masks, (agents,) = _checked_batch(elevations, cell_sizes, map_ids, (agents,), nogo)
+    loc = np.empty((len(map_ids), 1, local_size, local_size), dtype=np.float32)
+    for i, m in enumerate(map_ids):
+        _fill_local(loc[i], maps[m], float(cell_sizes[m]), (int(agents[i, 0]), int(agents[i, 1])), masks[m])
+    return loc
 
 
 class AttentionModel:

@@ -24,38 +24,31 @@ paper gives no layers for either, so the choices are written down here.
     10 @ 3x3, ReLU: 2560 features), an MLP on the scalars (linear 32, ReLU), concatenated into
     the same dueling head.
 
-Planners ``dqn`` / ``ldqn`` (registry: ``lopa.baselines:DuelingDQNPlanner`` /
-``lopa.baselines:LDQNPlanner``) load ``lopa/weights/dqn.safetensors`` / ``ldqn.safetensors``
-(or the files named by ``$DQN_WEIGHTS`` / ``$LDQN_WEIGHTS``) and roll out exactly like
-``lopa`` (:class:`lopa.planner.LearnedPlanner`).
+Planners ``dqn`` / ``ldqn`` (:data:`lopa.agents.LEARNED_AGENTS`) load their weights where
+:func:`lopa.agents.weights_path` says (the ``weights`` parameter, ``$DQN_WEIGHTS`` /
+``$LDQN_WEIGHTS``, or ``lopa/weights/dqn.safetensors`` / ``ldqn.safetensors``) and roll out
+exactly like ``lopa`` (:class:`lopa.planner.LearnedPlanner`).
 """
 
 from __future__ import annotations
-
-import os
-from pathlib import Path
 
 import numpy as np
 import torch
 from torch import nn
 
-from lopa.agent import STATE_DIM, AgentSpec, MapTable, lopa_spec
-from lopa.attention import LOCAL_SIZE, batch_views, local_view
+from lopa.agent import STATE_DIM, AgentSpec, MapTable
+from lopa.attention import LOCAL_SIZE, batch_local_views, batch_views
 from lopa.network import (
-    GLOBAL_CHANNELS,
-    HIDDEN,
-    LOCAL_CHANNELS,
-    POOL_SIZE,
-    POOL_STRIDE,
+    dueling_branches,
+    dueling_q,
+    global_channel,
     global_features,
+    local_channel,
     local_features,
 )
 from lopa.planner import LearnedPlanner
-from lopa.weights import load_weights
-from planners.base import PlannerError
 from terrain.moves import N_ACTIONS
 
-WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
 DQN_MAP_SIZE = 50
 """Default canvas of ``dqn``: the paper's experiment-1 map is 50 x 50."""
 DISTANCE_SCALE = 100.0
@@ -67,17 +60,6 @@ MIN_MAP_SIZE = 10
 """Smallest canvas the global channel fits: 10 -> conv 8 -> pool 3 -> conv 1."""
 WHOLE_MAP_MARGIN = 1 << 30
 """A global-view margin that makes the window the whole map, whatever its size."""
-
-
-def _dueling_head(features: int, n_actions: int) -> tuple[nn.Module, nn.Module]:
-    advantage = nn.Sequential(nn.Linear(features, HIDDEN), nn.ReLU(), nn.Linear(HIDDEN, n_actions))
-    value = nn.Sequential(nn.Linear(features, HIDDEN), nn.ReLU(), nn.Linear(HIDDEN, 1))
-    return advantage, value
-
-
-def _dueling_q(advantage: nn.Module, value: nn.Module, x: torch.Tensor) -> torch.Tensor:
-    adv = advantage(x)
-    return value(x) + adv - adv.mean(dim=1, keepdim=True)
 
 
 def _states(states: np.ndarray) -> np.ndarray:
@@ -104,6 +86,7 @@ class FullMapEncoder:
             global_size=self.map_size,
             local_size=1,
             margin=WHOLE_MAP_MARGIN,
+            nogo=table.nogo,
         )
         return (torch.as_tensor(glob),)
 
@@ -116,30 +99,23 @@ class FullMapQNetwork(nn.Module):
         if map_size < MIN_MAP_SIZE:
             raise ValueError(f"FullMapQNetwork: map_size {map_size} is too small for the convolutions")
         self.map_size = map_size
-        self.body = nn.Sequential(
-            nn.Conv2d(3, GLOBAL_CHANNELS[0], 3),
-            nn.MaxPool2d(POOL_SIZE, stride=POOL_STRIDE),  # before the ReLU, as in lopa.network
-            nn.ReLU(),
-            nn.Conv2d(GLOBAL_CHANNELS[0], GLOBAL_CHANNELS[1], 3),
-            nn.ReLU(),
-            nn.Flatten(),
-        )
-        self.advantage, self.value = _dueling_head(global_features(map_size), n_actions)
+        self.body = global_channel()
+        self.advantage, self.value = dueling_branches(global_features(map_size), n_actions)
 
     def forward(self, full_map: torch.Tensor) -> torch.Tensor:
         expected = (3, self.map_size, self.map_size)
         if full_map.shape[1:] != expected:
             raise ValueError(f"FullMapQNetwork expects (B, {expected}), got {tuple(full_map.shape)}")
-        return _dueling_q(self.advantage, self.value, self.body(full_map))
+        return dueling_q(self.advantage, self.value, self.body(full_map))
 
 
-def dqn_spec(map_size: int = DQN_MAP_SIZE) -> AgentSpec:
+def dqn_spec(map_size: int = DQN_MAP_SIZE, n_actions: int = N_ACTIONS) -> AgentSpec:
     """Dueling DQN on the whole map (paper experiment 1)."""
     return AgentSpec(
         name="dqn",
         encoder=FullMapEncoder(map_size),
         network_class=FullMapQNetwork,
-        network_kwargs={"map_size": map_size, "n_actions": N_ACTIONS},
+        network_kwargs={"map_size": map_size, "n_actions": n_actions},
     )
 
 
@@ -167,9 +143,14 @@ class LocalTargetEncoder:
 
     def __call__(self, table: MapTable, states: np.ndarray) -> tuple[torch.Tensor, ...]:
         states = _states(states)
-        views = np.empty((len(states), 1, self.local_size, self.local_size), dtype=np.float32)
-        for i, (m, r, c, _, _) in enumerate(states):
-            views[i] = local_view(table.elevations[m], table.cell_sizes[m], (r, c), size=self.local_size)
+        views = batch_local_views(
+            table.elevations,
+            table.cell_sizes,
+            states[:, 0],
+            states[:, 1:3],
+            local_size=self.local_size,
+            nogo=table.nogo,
+        )
         return torch.as_tensor(views), torch.as_tensor(target_scalars(states))
 
 
@@ -181,15 +162,9 @@ class LocalTargetQNetwork(nn.Module):
         if local_features(local_size) <= 0:
             raise ValueError(f"LocalTargetQNetwork: local_size {local_size} is too small")
         self.local_size = local_size
-        self.local_channel = nn.Sequential(
-            nn.Conv2d(1, LOCAL_CHANNELS[0], 3),
-            nn.ReLU(),
-            nn.Conv2d(LOCAL_CHANNELS[0], LOCAL_CHANNELS[1], 3),
-            nn.ReLU(),
-            nn.Flatten(),
-        )
+        self.local_channel = local_channel()
         self.scalars = nn.Sequential(nn.Linear(SCALAR_FEATURES, SCALAR_HIDDEN), nn.ReLU())
-        self.advantage, self.value = _dueling_head(local_features(local_size) + SCALAR_HIDDEN, n_actions)
+        self.advantage, self.value = dueling_branches(local_features(local_size) + SCALAR_HIDDEN, n_actions)
 
     def forward(self, local: torch.Tensor, scalars: torch.Tensor) -> torch.Tensor:
         expected = (1, self.local_size, self.local_size)
@@ -199,64 +174,29 @@ class LocalTargetQNetwork(nn.Module):
                 f"got {tuple(local.shape)} and {tuple(scalars.shape)}"
             )
         x = torch.cat([self.local_channel(local), self.scalars(scalars)], dim=1)
-        return _dueling_q(self.advantage, self.value, x)
+        return dueling_q(self.advantage, self.value, x)
 
 
-def ldqn_spec(local_size: int = LOCAL_SIZE) -> AgentSpec:
+def ldqn_spec(local_size: int = LOCAL_SIZE, n_actions: int = N_ACTIONS) -> AgentSpec:
     """LDQN: local view + distance and orientation of the target (paper experiment 2)."""
     return AgentSpec(
         name="ldqn",
         encoder=LocalTargetEncoder(local_size),
         network_class=LocalTargetQNetwork,
-        network_kwargs={"local_size": local_size, "n_actions": N_ACTIONS},
+        network_kwargs={"local_size": local_size, "n_actions": n_actions},
     )
-
-
-AGENTS = {"lopa": lopa_spec, "dqn": dqn_spec, "ldqn": ldqn_spec}
-"""Learned agents by name: a factory of their default :class:`AgentSpec`."""
-
-
-def agent_spec(name: str, **kwargs: int) -> AgentSpec:
-    """The spec of a learned agent (``lopa``, ``dqn``, ``ldqn``); PlannerError if unknown."""
-    if name not in AGENTS:
-        raise PlannerError(f"unknown learned agent {name!r}; known: {', '.join(AGENTS)}")
-    return AGENTS[name](**kwargs)
 
 
 # ----------------------------------------------------------------------------------- planners
 
 
-def _weights_path(weights: str | Path | None, env_var: str, name: str) -> Path:
-    if weights is not None:
-        return Path(weights)
-    if os.environ.get(env_var):
-        return Path(os.environ[env_var])
-    return WEIGHTS_DIR / f"{name}.safetensors"
-
-
-def _network_kwargs(path: Path, name: str) -> dict:
-    """The sidecar's ``network_kwargs``, after checking the weights were trained for ``name``."""
-    _, sidecar = load_weights(path)
-    trained_for = sidecar.get("planner", name)
-    if trained_for != name:
-        raise PlannerError(f"{path}: weights are for planner {trained_for!r}, not {name!r}")
-    return dict(sidecar.get("network_kwargs", {}))
-
-
 class DuelingDQNPlanner(LearnedPlanner):
-    """``dqn``: greedy rollout of the full-map dueling DQN; weights default to lopa/weights/dqn.*."""
+    """``dqn``: greedy rollout of the full-map dueling DQN (its canvas size comes from the sidecar)."""
 
-    def __init__(self, weights: str | Path | None = None) -> None:
-        path = _weights_path(weights, "DQN_WEIGHTS", "dqn")
-        # the canvas size must be known before the encoder is built
-        map_size = int(_network_kwargs(path, "dqn").get("map_size", DQN_MAP_SIZE))
-        super().__init__(dqn_spec(map_size), path)
+    agent = "dqn"
 
 
 class LDQNPlanner(LearnedPlanner):
-    """``ldqn``: greedy rollout of the local-view DQN; weights default to lopa/weights/ldqn.*."""
+    """``ldqn``: greedy rollout of the local-view DQN."""
 
-    def __init__(self, weights: str | Path | None = None) -> None:
-        path = _weights_path(weights, "LDQN_WEIGHTS", "ldqn")
-        local_size = int(_network_kwargs(path, "ldqn").get("local_size", LOCAL_SIZE))
-        super().__init__(ldqn_spec(local_size), path)
+    agent = "ldqn"

@@ -10,6 +10,10 @@ Both flattened and concatenated (17936 features), then a dueling head (Wang et a
     advantage: linear 128 -> ReLU -> linear 8;   value: linear 128 -> ReLU -> linear 1;
     ``Q = V + A - mean(A)``.
 
+The three blocks, :func:`global_channel`, :func:`local_channel` and the dueling head
+(:func:`dueling_branches`, :func:`dueling_q`), are defined here once; the ``dqn`` and ``ldqn``
+baselines of :mod:`lopa.baselines` are built from the same blocks.
+
 The paper does not state the convolutions' padding or stride; they are "valid" (no padding,
 stride 1), the layers as written. Sizes are constructor arguments (paper defaults) so small
 networks can be tested; the flattened feature count is computed from them.
@@ -52,6 +56,51 @@ def local_features(local_size: int) -> int:
     return LOCAL_CHANNELS[1] * side * side
 
 
+def global_channel(in_channels: int = 3) -> nn.Sequential:
+    """The global channel: conv 8 @ 3x3, max-pool 2 stride 3, ReLU, conv 16 @ 3x3, ReLU, flatten.
+
+    The pool comes before the first ReLU (same function, see the module docstring). Layer
+    indices 0 and 3 hold the weights, as the shipped weights expect.
+    """
+    return nn.Sequential(
+        nn.Conv2d(in_channels, GLOBAL_CHANNELS[0], 3),
+        nn.MaxPool2d(POOL_SIZE, stride=POOL_STRIDE),
+        nn.ReLU(),
+        nn.Conv2d(GLOBAL_CHANNELS[0], GLOBAL_CHANNELS[1], 3),
+        nn.ReLU(),
+        nn.Flatten(),
+    )
+
+
+def local_channel() -> nn.Sequential:
+    """The local channel: conv 4 @ 3x3, ReLU, conv 10 @ 3x3, ReLU, flatten (no pooling)."""
+    return nn.Sequential(
+        nn.Conv2d(1, LOCAL_CHANNELS[0], 3),
+        nn.ReLU(),
+        nn.Conv2d(LOCAL_CHANNELS[0], LOCAL_CHANNELS[1], 3),
+        nn.ReLU(),
+        nn.Flatten(),
+    )
+
+
+def dueling_branches(features: int, n_actions: int) -> tuple[nn.Sequential, nn.Sequential]:
+    """The dueling head's branches (Wang et al. 2016) on ``features`` inputs: advantage (linear 128,
+    ReLU, linear ``n_actions``) and value (linear 128, ReLU, linear 1).
+
+    A network keeps them as its ``advantage`` and ``value`` attributes, the names the shipped
+    weights use, and combines them with :func:`dueling_q`.
+    """
+    advantage = nn.Sequential(nn.Linear(features, HIDDEN), nn.ReLU(), nn.Linear(HIDDEN, n_actions))
+    value = nn.Sequential(nn.Linear(features, HIDDEN), nn.ReLU(), nn.Linear(HIDDEN, 1))
+    return advantage, value
+
+
+def dueling_q(advantage: nn.Module, value: nn.Module, x: torch.Tensor) -> torch.Tensor:
+    """``Q = V + A - mean_a(A)`` of the features ``x``."""
+    adv = advantage(x)
+    return value(x) + adv - adv.mean(dim=1, keepdim=True)
+
+
 class DualChannelQNetwork(nn.Module):
     """Q-values ``(B, n_actions)`` from a global view ``(B, 3, G, G)`` and a local view ``(B, 1, L, L)``.
 
@@ -68,26 +117,10 @@ class DualChannelQNetwork(nn.Module):
         self.global_size = global_size
         self.local_size = local_size
         self.n_actions = n_actions
-        self.global_channel = nn.Sequential(
-            nn.Conv2d(3, GLOBAL_CHANNELS[0], 3),
-            nn.MaxPool2d(POOL_SIZE, stride=POOL_STRIDE),  # before the ReLU: same result, see docstring
-            nn.ReLU(),
-            nn.Conv2d(GLOBAL_CHANNELS[0], GLOBAL_CHANNELS[1], 3),
-            nn.ReLU(),
-            nn.Flatten(),
-        )
-        self.local_channel = nn.Sequential(
-            nn.Conv2d(1, LOCAL_CHANNELS[0], 3),
-            nn.ReLU(),
-            nn.Conv2d(LOCAL_CHANNELS[0], LOCAL_CHANNELS[1], 3),
-            nn.ReLU(),
-            nn.Flatten(),
-        )
+        self.global_channel = global_channel()
+        self.local_channel = local_channel()
         self.features = global_features(global_size) + local_features(local_size)
-        self.advantage = nn.Sequential(
-            nn.Linear(self.features, HIDDEN), nn.ReLU(), nn.Linear(HIDDEN, n_actions)
-        )
-        self.value = nn.Sequential(nn.Linear(self.features, HIDDEN), nn.ReLU(), nn.Linear(HIDDEN, 1))
+        self.advantage, self.value = dueling_branches(self.features, n_actions)
         self.to(memory_format=torch.channels_last)
 
     def forward(self, global_view: torch.Tensor, local_view: torch.Tensor) -> torch.Tensor:
@@ -101,8 +134,7 @@ class DualChannelQNetwork(nn.Module):
             )
         glob = self.global_channel(global_view.contiguous(memory_format=torch.channels_last))
         x = torch.cat([glob, self.local_channel(local_view)], dim=1)
-        adv = self.advantage(x)
-        return self.value(x) + adv - adv.mean(dim=1, keepdim=True)
+        return dueling_q(self.advantage, self.value, x)
 
 
 def parameter_count(model: nn.Module) -> int:

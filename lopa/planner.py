@@ -1,50 +1,64 @@
-"""The ``lopa`` planner: a greedy, loop-free rollout of the trained Q network.
+"""The learned planners (``lopa``, ``dqn``, ``ldqn``): a greedy, loop-free rollout of a trained Q network.
 
-Weights: ``lopa/weights/lopa.safetensors`` (with its ``lopa.json`` sidecar) next to the
-package, or the file named by the ``LOPA_WEIGHTS`` environment variable. They are loaded
-once, when the planner is built, so a missing or corrupt file fails early with a
+A learned planner has one parameter, ``weights``: the ``.safetensors`` file (with its ``.json``
+sidecar) to load; empty means ``$LOPA_WEIGHTS`` (``$DQN_WEIGHTS``, ``$LDQN_WEIGHTS``) or the
+shipped file, as :func:`lopa.agents.weights_path` resolves it. The weights are loaded once,
+when the planner is built, so a missing or corrupt file fails early with a
 :class:`~planners.base.PlannerError` naming it; the network is then reused for every query.
+The sidecar's ``network_kwargs`` rebuild the network (e.g. ``dqn``'s canvas size).
+
+The rollout is :func:`lopa.evaluate.greedy_rollouts`: at every step the best-valued move among
+the passable moves that do not revisit a cell. There is no search behind it: a rollout that
+gets stuck or reaches the step limit is a failure.
 """
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
 
-from lopa.agent import AgentSpec, MapTable, lopa_spec
+from lopa.agent import MapTable
+from lopa.agents import agent_spec, weights_path
 from lopa.evaluate import greedy_rollouts
 from lopa.weights import load_weights
-from planners.base import Planner, PlannerError, PlanOptions, PlanResult
-from terrain.maps import TerrainMap
-from terrain.moves import Cell
+from planners.base import Param, Planner, PlannerError, PlanningProblem, PlanResult
 
-DEFAULT_WEIGHTS = Path(__file__).resolve().parent / "weights" / "lopa.safetensors"
-WEIGHTS_ENV = "LOPA_WEIGHTS"
 INFERENCE_THREADS = 1
-"""Torch threads for inference: a batch of one is too small to gain from more."""
-
-
-def default_weights_path() -> Path:
-    """``$LOPA_WEIGHTS`` if set, else the shipped weights."""
-    return Path(os.environ[WEIGHTS_ENV]) if os.environ.get(WEIGHTS_ENV) else DEFAULT_WEIGHTS
+"""Torch threads for inference: a batch of one is too small to gain from more, and on a shared
+machine a second thread waits for its core at every layer."""
 
 
 class LearnedPlanner(Planner):
-    """A planner that rolls out a Q network built from ``spec`` with the weights at ``weights``."""
+    """A planner that rolls out the Q network of learned agent ``agent`` with the weights it is given."""
 
-    def __init__(self, spec: AgentSpec, weights: str | Path) -> None:
-        self.spec = spec
-        self.weights = Path(weights)
+    agent: ClassVar[str] = ""
+    parameters = (
+        Param(
+            "weights",
+            "",
+            "weights file (.safetensors, .json sidecar beside it); empty: $<AGENT>_WEIGHTS or shipped",
+            str,
+        ),
+    )
+
+    def __init__(self, **params: Any) -> None:
+        super().__init__(**params)
+        self.weights = weights_path(self.agent, self.params["weights"])
         state, self.sidecar = load_weights(self.weights)
-        kwargs = self.sidecar.get("network_kwargs", spec.network_kwargs)
-        self.network = spec.network_class(**kwargs)
+        trained_for = self.sidecar.get("planner", self.agent)
+        if trained_for != self.agent:
+            raise PlannerError(f"{self.weights}: weights are for planner {trained_for!r}, not {self.agent!r}")
+        self.spec = agent_spec(self.agent, **self.sidecar.get("network_kwargs", {}))
+        self.network = self.spec.build_network()
         try:
             self.network.load_state_dict(state)
         except RuntimeError as exc:
-            raise PlannerError(f"{self.weights}: weights do not fit the {spec.name} network ({exc})") from exc
+            raise PlannerError(
+                f"{self.weights}: weights do not fit the {self.agent} network ({exc})"
+            ) from exc
         self.network.eval()
 
     def model_files(self) -> list[Path]:
@@ -54,12 +68,16 @@ class LearnedPlanner(Planner):
         with torch.inference_mode():
             return self.network(*self.spec.encoder(table, states)).numpy()
 
-    def plan(self, terrain: TerrainMap, start: Cell, goal: Cell, options: PlanOptions) -> PlanResult:
+    def solve(self, problem: PlanningProblem) -> PlanResult:
         if torch.get_num_threads() > INFERENCE_THREADS:
             torch.set_num_threads(INFERENCE_THREADS)
-        passable = options.cost_model.edge_costs(terrain).passable
         (rollout,) = greedy_rollouts(
-            self._q_values, MapTable.from_maps([terrain]), [passable], [0], [start], [goal]
+            self._q_values,
+            MapTable.from_maps([problem.terrain]),
+            [problem.edges.passable],
+            [0],
+            [problem.start],
+            [problem.goal],
         )
         steps = len(rollout.path) - 1
         if not rollout.success:
@@ -68,7 +86,6 @@ class LearnedPlanner(Planner):
 
 
 class LopaPlanner(LearnedPlanner):
-    """LOPA (registry name ``lopa``); ``weights`` defaults to :func:`default_weights_path`."""
+    """LOPA (registry name ``lopa``)."""
 
-    def __init__(self, weights: str | Path | None = None) -> None:
-        super().__init__(lopa_spec(), weights if weights is not None else default_weights_path())
+    agent = "lopa"

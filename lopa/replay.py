@@ -21,6 +21,7 @@ full 50,000-transition buffer costs about 2.6 MB, small enough to travel in ever
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -251,6 +252,60 @@ class PrioritizedReplayBuffer:
         self._count = n
         self._next = int(state["next"]) % self.capacity
         self._max_priority = float(state["max_priority"])
+
+
+class TargetMixReplay:
+    """LOPA's replay: a main prioritized buffer and a small one of the transitions that reach the target.
+
+    Every transition goes to the main buffer; one that reaches the target also goes to the
+    target buffer (Table II's "batch size of target experiences", see :mod:`lopa.config`).
+    :meth:`sample` draws ``n_target`` of a batch from the target buffer (fewer while it holds
+    fewer) and the rest from the main one; :meth:`update_priorities` writes a batch's TD
+    errors back to whichever buffer each transition came from. A sample's ``indices`` below
+    the main capacity are main-buffer slots, the others are target-buffer slots offset by it.
+    """
+
+    def __init__(self, capacity: int, target_capacity: int, state_dim: int, alpha: float = 0.6) -> None:
+        self.main = PrioritizedReplayBuffer(capacity, state_dim, alpha=alpha)
+        self.target = PrioritizedReplayBuffer(target_capacity, state_dim, alpha=alpha)
+
+    def __len__(self) -> int:
+        return len(self.main)
+
+    def add(
+        self, state: np.ndarray, action: int, reward: float, next_state: np.ndarray, terminated: bool
+    ) -> None:
+        self.main.add(state, action, reward, next_state, terminated)
+        if terminated:
+            self.target.add(state, action, reward, next_state, True)
+
+    def sample(self, batch_size: int, n_target: int, beta: float, rng: np.random.Generator) -> ReplaySample:
+        """``batch_size`` transitions, ``min(n_target, len(target buffer))`` of them reaching the target."""
+        k = min(n_target, len(self.target))
+        parts = [self.main.sample(batch_size - k, beta, rng)]
+        if k:
+            goal = self.target.sample(k, beta, rng)
+            parts.append(dataclasses.replace(goal, indices=goal.indices + self.main.capacity))
+        return ReplaySample(
+            **{
+                f.name: np.concatenate([getattr(p, f.name) for p in parts])
+                for f in dataclasses.fields(ReplaySample)
+            }
+        )
+
+    def update_priorities(self, sample: ReplaySample, td_errors: np.ndarray) -> None:
+        """Give each sampled transition the priority of its new TD error, in its own buffer."""
+        td_errors = np.asarray(td_errors)
+        in_main = sample.indices < self.main.capacity
+        self.main.update_priorities(sample.indices[in_main], td_errors[in_main])
+        self.target.update_priorities(sample.indices[~in_main] - self.main.capacity, td_errors[~in_main])
+
+    def state_dict(self) -> dict[str, object]:
+        return {"main": self.main.state_dict(), "target": self.target.state_dict()}
+
+    def load_state_dict(self, state: dict[str, object]) -> None:
+        self.main.load_state_dict(state["main"])
+        self.target.load_state_dict(state["target"])
 
 
 def linear_schedule(start: float, end: float, steps: int) -> Callable[[int], float]:

@@ -19,6 +19,7 @@ from lopa.exploration import (
     greedy_action,
     hybrid_actions,
 )
+from lopa.replay import ReplaySample
 from terrain.cost import CostModel
 from terrain.graph import best_moves, cost_to_go
 from terrain.maps import TerrainMap
@@ -58,6 +59,14 @@ def test_double_dqn_target_hand_case():
     assert targets.tolist() == [11.0, -1.0]
 
 
+def sample(states, actions, rewards, next_states, terminated) -> ReplaySample:
+    n = len(states)
+    return ReplaySample(
+        states, np.asarray(actions), np.asarray(rewards, np.float32), next_states, np.asarray(terminated),
+        np.ones(n, np.float32), np.arange(n),
+    )  # fmt: skip
+
+
 def test_update_reduces_td_loss_on_a_fixed_batch():
     torch.manual_seed(0)
     rng = np.random.default_rng(0)
@@ -67,10 +76,10 @@ def test_update_reduces_td_loss_on_a_fixed_batch():
     n = 64
     states = compact_states(np.zeros(n), rng.integers(0, GRID, (n, 2)), rng.integers(0, GRID, (n, 2)))
     next_states = compact_states(np.zeros(n), rng.integers(0, GRID, (n, 2)), states[:, 3:5])
-    batch = (states, rng.integers(0, 8, n), rng.normal(size=n), next_states, rng.random(n) < 0.3, np.ones(n))
-    first = agent.update(table, *batch)
+    batch = sample(states, rng.integers(0, 8, n), rng.normal(size=n), next_states, rng.random(n) < 0.3)
+    first = agent.update(table, batch)
     for _ in range(200):
-        last = agent.update(table, *batch)
+        last = agent.update(table, batch)
     assert last.loss < 0.2 * first.loss
     assert last.td_errors.shape == (n,) and agent.updates == 201
 
@@ -80,12 +89,12 @@ def test_target_network_hard_update_every_interval():
     agent = DQNAgent(tiny_spec(), config)
     table = MapTable.from_maps([flat_map()])
     s = compact_states(np.zeros(4), np.ones((4, 2)), np.zeros((4, 2)))
-    batch = (s, np.arange(4), np.ones(4), s, np.zeros(4, bool), np.ones(4))
+    batch = sample(s, np.arange(4), np.ones(4), s, np.zeros(4, bool))
     frozen = [p.clone() for p in agent.target.parameters()]
-    agent.update(table, *batch)
-    agent.update(table, *batch)
+    agent.update(table, batch)
+    agent.update(table, batch)
     assert all(torch.equal(a, b) for a, b in zip(agent.target.parameters(), frozen, strict=True))
-    agent.update(table, *batch)
+    agent.update(table, batch)
     assert all(
         torch.equal(a, b) for a, b in zip(agent.target.parameters(), agent.online.parameters(), strict=True)
     )

@@ -7,6 +7,7 @@ import pytest
 import torch
 
 from lopa.agent import MapTable
+from lopa.agents import agent_spec
 from lopa.attention import LOCAL_SIZE, OUTSIDE_WALL
 from lopa.baselines import (
     DISTANCE_SCALE,
@@ -16,7 +17,6 @@ from lopa.baselines import (
     LDQNPlanner,
     LocalTargetEncoder,
     LocalTargetQNetwork,
-    agent_spec,
     dqn_spec,
     ldqn_spec,
     target_scalars,
@@ -24,7 +24,6 @@ from lopa.baselines import (
 from lopa.weights import save_weights
 from planners.base import PlannerError, PlanOptions
 from planners.registry import get_planner
-from terrain.cost import validate_path
 from terrain.generator import GeneratorParams, generate_map
 from terrain.maps import TerrainMap
 
@@ -65,6 +64,19 @@ def test_local_target_encoder_shapes_and_scalars(terrain):
     np.testing.assert_array_equal(scalars[1].numpy(), np.zeros(5))  # at the target: no bearing
 
 
+def test_encoders_show_nogo_cells_as_outside_the_map(terrain):
+    nogo = np.zeros(terrain.shape, dtype=bool)
+    nogo[5, 6] = True
+    lake = TerrainMap(terrain.elevation, terrain.cell_size, name="lake", nogo=nogo)
+    table = MapTable.from_maps([lake])
+    local, _ = LocalTargetEncoder()(table, np.array([[0, 5, 5, 0, 0]]))
+    assert local[0, 0, LOCAL_SIZE // 2, LOCAL_SIZE // 2 + 1] == OUTSIDE_WALL  # the lake, east of the agent
+    assert local[0, 0, LOCAL_SIZE // 2 + 1, LOCAL_SIZE // 2 + 1] != OUTSIDE_WALL
+    (views,) = FullMapEncoder(16)(table, np.array([[0, 5, 5, 0, 0]]))
+    top, left = (16 - 12) // 2, (16 - 10) // 2
+    assert views[0, 0, top + 5, left + 6] == 0 and views[0, 0, top + 6, left + 6] != 0
+
+
 def test_bearing_distinguishes_all_directions():
     offsets = [(-1, 0), (1, 0), (0, -1), (0, 1)]
     states = np.array([[0, 5, 5, 5 + dr, 5 + dc] for dr, dc in offsets])
@@ -99,26 +111,26 @@ def test_specs_encoders_fit_their_networks(terrain):
 )
 def test_planners_find_the_only_path_of_a_corridor(tmp_path, planner_class, spec):
     corridor = TerrainMap(np.array([[0.0] * 7, [1000.0] * 7]), 100.0, name="corridor")  # row 1: a wall
-    planner = planner_class(_weights(tmp_path, spec, spec.name))
-    result = planner.plan(corridor, (0, 0), (0, 6), PlanOptions())
+    planner = planner_class(weights=str(_weights(tmp_path, spec, spec.name)))
+    result = planner.run(corridor, (0, 0), (0, 6), PlanOptions())
     assert result.path == [(0, c) for c in range(7)]
 
 
 @pytest.mark.parametrize(
     "planner_class, spec", [(DuelingDQNPlanner, dqn_spec(16)), (LDQNPlanner, ldqn_spec())]
 )
-def test_planners_return_a_valid_path_or_a_reason(tmp_path, terrain, planner_class, spec):
-    planner = planner_class(_weights(tmp_path, spec, spec.name))
+def test_planners_fail_with_a_reason_when_walled_in(tmp_path, planner_class, spec):
+    z = np.zeros((12, 10))
+    z[:, 4] = 1000.0  # a wall from top to bottom: the goal's side cannot be reached
+    planner = planner_class(weights=str(_weights(tmp_path, spec, spec.name)))
     assert planner.model_files() == [tmp_path / f"{spec.name}.safetensors"]
-    result = planner.plan(terrain, (0, 0), (11, 9), PlanOptions())
-    if result.path is None:
-        assert result.error
-    else:
-        validate_path(terrain, result.path, (0, 0), (11, 9))
+    result = planner.run(TerrainMap(z, 100.0, name="walled"), (0, 0), (11, 9), PlanOptions())
+    assert result.path is None and "stuck" in result.error
+    assert 1 <= result.expanded < 4 * 12  # each of the 48 cells left of the wall visited at most once
 
 
 def test_dqn_planner_takes_its_canvas_from_the_sidecar(tmp_path):
-    planner = DuelingDQNPlanner(_weights(tmp_path, dqn_spec(24), "dqn"))
+    planner = DuelingDQNPlanner(weights=str(_weights(tmp_path, dqn_spec(24), "dqn")))
     assert planner.spec.encoder.map_size == 24 and planner.network.map_size == 24
 
 
@@ -132,4 +144,4 @@ def test_missing_weights_raise_planner_error_naming_the_file(tmp_path, monkeypat
 
 def test_weights_of_the_other_network_are_refused(tmp_path):
     with pytest.raises(PlannerError, match="weights are for planner 'dqn'"):
-        LDQNPlanner(_weights(tmp_path, dqn_spec(16), "mixed"))
+        LDQNPlanner(weights=str(_weights(tmp_path, dqn_spec(16), "mixed")))

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from lopa.agent import lopa_spec
-from lopa.planner import WEIGHTS_ENV, LopaPlanner
+from lopa.planner import LopaPlanner
 from lopa.weights import save_weights
 from planners.base import PlannerError, PlanOptions
 from planners.registry import get_planner
@@ -24,24 +24,37 @@ def random_weights(tmp_path):
 def test_missing_weights_name_the_file(tmp_path, monkeypatch):
     missing = tmp_path / "absent.safetensors"
     with pytest.raises(PlannerError, match="absent.safetensors"):
-        LopaPlanner(missing)
-    monkeypatch.setenv(WEIGHTS_ENV, str(missing))
+        LopaPlanner(weights=str(missing))
+    with pytest.raises(PlannerError, match="absent.safetensors"):
+        get_planner("lopa", {"weights": str(missing)})
+    monkeypatch.setenv("LOPA_WEIGHTS", str(missing))
     with pytest.raises(PlannerError, match="absent.safetensors"):
         get_planner("lopa")
+
+
+def test_the_weights_parameter_beats_the_environment_variable(random_weights, tmp_path, monkeypatch):
+    monkeypatch.setenv("LOPA_WEIGHTS", str(tmp_path / "elsewhere.safetensors"))
+    planner = get_planner("lopa", {"weights": str(random_weights)})
+    assert planner.model_files() == [random_weights] and planner.params == {"weights": str(random_weights)}
+    with pytest.raises(PlannerError, match="weights are for planner 'dqn'"):
+        spec = lopa_spec()
+        other = tmp_path / "dqn_named.safetensors"
+        save_weights(other, spec.build_network().state_dict(), {"planner": "dqn"})
+        LopaPlanner(weights=str(other))
 
 
 def test_corrupt_weights_name_the_file(tmp_path):
     bad = tmp_path / "bad.safetensors"
     bad.write_bytes(b"not a safetensors file")
     with pytest.raises(PlannerError, match="bad.safetensors"):
-        LopaPlanner(bad)
+        LopaPlanner(weights=str(bad))
 
 
 def test_corridor_forces_the_path_and_it_is_valid(random_weights, monkeypatch):
     z = np.full((3, 12), 1000.0)
     z[1] = np.linspace(0, 20, 12)  # only the middle row is passable; loop-free greedy must follow it
     terrain = TerrainMap(z, 100.0, name="corridor")
-    monkeypatch.setenv(WEIGHTS_ENV, str(random_weights))
+    monkeypatch.setenv("LOPA_WEIGHTS", str(random_weights))
     planner = get_planner("lopa")
     assert planner.model_files() == [random_weights]
     result = planner.run(terrain, (1, 0), (1, 11), PlanOptions())
@@ -49,14 +62,23 @@ def test_corridor_forces_the_path_and_it_is_valid(random_weights, monkeypatch):
     assert result.expanded == 11 and result.time_s > 0
 
 
-@pytest.mark.parametrize("shape", [(100, 100), (37, 150)])
-def test_any_map_size_gives_a_valid_path_or_a_reason(random_weights, shape):
-    terrain = generate_map(5, GeneratorParams(rows=shape[0], cols=shape[1]), name="m")
-    planner = LopaPlanner(random_weights)
-    start, goal = (2, 3), (shape[0] - 3, shape[1] - 4)
-    result = planner.run(terrain, start, goal, PlanOptions())
-    if result.path is None:
-        assert result.error
-    else:
-        validate_path(terrain, result.path, start, goal)
-    assert result.expanded >= 1
+@pytest.mark.parametrize("shape", [(3, 40), (3, 250), (250, 3)])
+def test_maps_of_any_size_are_planned_on(random_weights, shape):
+    """Maps narrower and wider than the 100-cell canvas (250: downsampled by 3): the only path is found."""
+    long_side = max(shape)
+    z = np.full((3, long_side), 1000.0)
+    z[1] = np.linspace(0, 20, long_side)  # the middle row is the only passable way
+    terrain = TerrainMap(z if shape[0] == 3 else z.T, 100.0, name="corridor")
+    start, goal = ((1, 0), (1, long_side - 1)) if shape[0] == 3 else ((0, 1), (long_side - 1, 1))
+    result = LopaPlanner(weights=str(random_weights)).run(terrain, start, goal, PlanOptions())
+    validate_path(terrain, result.path, start, goal)
+    assert result.expanded == long_side - 1
+
+
+def test_a_walled_in_start_fails_with_a_reason(random_weights):
+    z = generate_map(5, GeneratorParams(rows=30, cols=30), name="m").elevation.copy()
+    z[:, 15] = 5000.0  # a wall from top to bottom
+    result = LopaPlanner(weights=str(random_weights)).run(
+        TerrainMap(z, 100.0), (2, 3), (27, 26), PlanOptions()
+    )
+    assert result.path is None and "stuck" in result.error and result.expanded >= 1

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from lopa.replay import PrioritizedReplayBuffer, SumTree, linear_schedule
+from lopa.replay import PrioritizedReplayBuffer, SumTree, TargetMixReplay, linear_schedule
 
 
 def filled_buffer(n: int, capacity: int | None = None, state_dim: int = 5) -> PrioritizedReplayBuffer:
@@ -172,3 +172,23 @@ def test_state_dict_round_trip_through_a_weights_only_checkpoint(tmp_path) -> No
     np.testing.assert_array_equal(restored.states, buf.states)
     with pytest.raises(ValueError, match="does not fit"):
         PrioritizedReplayBuffer(3, 5).load_state_dict(buf.state_dict())
+
+
+def test_target_mix_replay_mixes_batches_and_writes_priorities_back_to_each_buffer() -> None:
+    replay = TargetMixReplay(capacity=20, target_capacity=5, state_dim=2)
+    for i in range(12):
+        replay.add(np.array([i, i]), 0, 0.0, np.array([i, i]), terminated=i % 4 == 3)  # 3 reach the target
+    assert len(replay) == 12 and len(replay.target) == 3
+    rng = np.random.default_rng(0)
+    batch = replay.sample(8, n_target=4, beta=0.5, rng=rng)  # only 3 target transitions exist
+    from_target = batch.indices >= replay.main.capacity
+    assert len(batch.indices) == 8 and from_target.sum() == 3
+    assert (batch.terminated[from_target]).all() and set(batch.states[from_target, 0]) <= {3, 7, 11}
+    replay.update_priorities(batch, np.full(8, 2.0))
+    expected = (2.0 + replay.main.eps) ** replay.main.alpha
+    np.testing.assert_allclose(replay.main.priorities[batch.indices[~from_target]], expected)
+    np.testing.assert_allclose(replay.target.priorities[batch.indices[from_target] - 20], expected)
+    state = replay.state_dict()
+    again = TargetMixReplay(capacity=20, target_capacity=5, state_dim=2)
+    again.load_state_dict(state)
+    np.testing.assert_array_equal(again.target.priorities, replay.target.priorities)

@@ -70,7 +70,7 @@ def test_training_writes_everything_and_resumes(sets, tmp_path):
     assert len(sidecar["train_manifest_sha256"]) == 64 and 0 <= sidecar["val"]["success_rate"] <= 1
     state = torch.load(out / "checkpoint.pt", weights_only=True)
     assert state["episode"] == TINY.episodes and state["agent"]["updates"] > 0
-    assert state["replay"]["states"].shape[0] > 0  # the buffers travel with the checkpoint
+    assert state["replay"]["main"]["states"].shape[0] > 0  # the buffers travel with the checkpoint
 
     other_lr = TrainConfig(**{**TINY.to_dict(), "learning_rate": 1e-3})
     with pytest.raises(ConfigError, match="learning_rate"):
