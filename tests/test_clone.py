@@ -82,7 +82,7 @@ def test_a_tiny_run_writes_its_files_keeps_the_best_weights_and_resumes(sets, tm
     assert sidecar["val_score"] == pytest.approx(float(best["score"]), rel=1e-5)
     assert sidecar["train_sets"] == train and sidecar["command"] == "test" and sidecar["levers"]
     assert set(sidecar["val"]) == set(val) and 0 <= sidecar["val"][val[0]]["success_rate"] <= 1
-    planner = LopaPlanner(out / "lopa.safetensors")  # the weights load as LOPA's
+    planner = LopaPlanner(weights=str(out / "lopa.safetensors"))  # the weights load as LOPA's
     result = planner.run(planner_map(val[0]), (2, 2), (25, 25), PlanOptions())
     assert result.path is not None or result.error
 
