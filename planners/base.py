@@ -191,21 +191,6 @@ class Planner(abc.ABC):
     def solve(self, problem: PlanningProblem) -> PlanResult:
         """Search ``problem``; the path, or ``None`` with the reason. May raise; the harness records why."""
 
-    def plan(self, terrain: TerrainMap, start: Cell, goal: Cell, options: PlanOptions) -> PlanResult:
-        """Transitional alias of :meth:`run` for callers of the former API; to be removed."""
-        return self.run(terrain, start, goal, options)
-
-    def __init_subclass__(cls, **kwargs: Any) -> None:
-        """Transitional: a subclass that still implements the former ``plan(terrain, start, goal, options)``
-        instead of :meth:`solve` is solved through it. To be removed once no planner does."""
-        super().__init_subclass__(**kwargs)
-        if "plan" in cls.__dict__ and "solve" not in cls.__dict__ and cls.solve is Planner.solve:
-
-            def solve(self: Planner, problem: PlanningProblem) -> PlanResult:
-                return cls.plan(self, problem.terrain, problem.start, problem.goal, problem.options)
-
-            cls.solve = solve  # type: ignore[method-assign]
-
     def run(
         self,
         terrain: TerrainMap,
