@@ -340,7 +340,7 @@ class CloneTrainer:
         )
         parts, ratios, wins = [], [], 0
         for (m, goal, to_go, values), start, rollout in zip(goals, starts, rollouts, strict=True):
-            cells = np.asarray(rollout.path[:-1] if rollout.success else rollout.path, dtype=np.int64)
+            cells = np.unique(np.asarray(rollout.walk[:-1] if rollout.success else rollout.walk), axis=0)
             if len(cells) > cfg.dagger_cells:
                 cells = cells[self.rng.choice(len(cells), cfg.dagger_cells, replace=False)]
             cells = cells[

@@ -35,14 +35,35 @@ def step_limit(rows: int, cols: int) -> int:
 
 @dataclass
 class Rollout:
-    """One greedy rollout: ``path`` (all cells visited, start first) and ``error`` ("" on success)."""
+    """One greedy rollout: ``walk`` (every cell the agent stood on, start first), ``path`` (the walk
+    with its loops erased: a simple path, what the planner returns) and ``error`` ("" on success)."""
 
-    path: list[Cell]
+    walk: list[Cell]
     error: str = ""
 
     @property
     def success(self) -> bool:
         return not self.error
+
+    @property
+    def path(self) -> list[Cell]:
+        return erase_loops(self.walk)
+
+
+def erase_loops(walk: Sequence[Cell]) -> list[Cell]:
+    """``walk`` with every loop cut out (chronological loop erasure): when a cell comes again, the
+    cells since its first visit are dropped. The result is a simple path with the same ends."""
+    path: list[Cell] = []
+    index: dict[Cell, int] = {}
+    for cell in walk:
+        if cell in index:
+            for dropped in path[index[cell] + 1 :]:
+                del index[dropped]
+            del path[index[cell] + 1 :]
+        else:
+            index[cell] = len(path)
+            path.append(cell)
+    return path
 
 
 def greedy_rollouts(
@@ -53,46 +74,53 @@ def greedy_rollouts(
     starts: Sequence[Cell],
     goals: Sequence[Cell],
     max_steps: int | None = None,
+    revisit: bool = True,
 ) -> list[Rollout]:
-    """Roll out the greedy loop-free policy for each (map, start, goal), batched.
+    """Roll out the greedy policy with loop protection for each (map, start, goal), batched.
 
-    ``passable[m]`` is ``CostModel.edge_costs(map m).passable``, shape (8, rows, cols).
+    Each step takes the passable move of highest Q value among those to a cell not yet visited.
+    When every passable move leads to a visited cell, the rollout is stuck: with ``revisit`` it
+    steps back to the least-visited neighbour (highest Q among those), so a dead end is left the
+    way it was entered, and the loops this makes are erased from the returned path; without
+    ``revisit`` it fails there. ``passable[m]`` is ``CostModel.edge_costs(map m).passable``,
+    shape (8, rows, cols).
     """
     n = len(map_ids)
     rollouts = [Rollout([tuple(map(int, s))]) for s in starts]
-    visited = []
+    visits = []
     for m, s in zip(map_ids, starts, strict=True):
-        grid = np.zeros(table.elevations[m].shape, dtype=bool)
-        grid[s[0], s[1]] = True
-        visited.append(grid)
+        grid = np.zeros(table.elevations[m].shape, dtype=np.int32)
+        grid[s[0], s[1]] = 1
+        visits.append(grid)
     limits = [max_steps if max_steps is not None else step_limit(*table.elevations[m].shape) for m in map_ids]
+    goal_array = np.asarray(goals, dtype=np.int64).reshape(-1, 2)
     active = [i for i in range(n) if tuple(starts[i]) != tuple(goals[i])]
     while active:
-        agents = np.array([rollouts[i].path[-1] for i in active], dtype=np.int64)
-        states = compact_states(
-            np.asarray(map_ids)[active], agents, np.asarray(goals, dtype=np.int64).reshape(-1, 2)[active]
-        )
-        q = q_function(table, states)
+        agents = np.array([rollouts[i].walk[-1] for i in active], dtype=np.int64)
+        q = q_function(table, compact_states(np.asarray(map_ids)[active], agents, goal_array[active]))
         still = []
         for k, i in enumerate(active):
             r, c = agents[k]
-            grid = visited[i]
-            allowed = passable[map_ids[i]][:, r, c].copy()
-            nxt = np.array([r, c]) + MOVE_ARRAY
-            for a in np.flatnonzero(allowed):
-                allowed[a] = not grid[nxt[a, 0], nxt[a, 1]]
-            if not allowed.any():
+            moves = np.flatnonzero(passable[map_ids[i]][:, r, c])
+            nxt = np.array([r, c]) + MOVE_ARRAY[moves]
+            count = visits[i][nxt[:, 0], nxt[:, 1]] if len(moves) else np.zeros(0, np.int32)
+            fresh = count == 0
+            if fresh.any():
+                allowed = moves[fresh]
+            elif revisit and len(moves):
+                allowed = moves[count == count.min()]
+            else:
                 rollouts[
                     i
                 ].error = f"stuck at {(int(r), int(c))}: every move is impassable or revisits a cell"
                 continue
-            a = int(np.argmax(np.where(allowed, q[k], -np.inf)))
-            cell = (int(nxt[a, 0]), int(nxt[a, 1]))
-            grid[cell] = True
-            rollouts[i].path.append(cell)
+            a = int(allowed[np.argmax(q[k, allowed])])
+            cell = (int(r + MOVE_ARRAY[a, 0]), int(c + MOVE_ARRAY[a, 1]))
+            visits[i][cell] += 1
+            rollouts[i].walk.append(cell)
             if cell == tuple(goals[i]):
                 continue
-            if len(rollouts[i].path) - 1 >= limits[i]:
+            if len(rollouts[i].walk) - 1 >= limits[i]:
                 rollouts[i].error = f"step limit of {limits[i]} moves reached"
                 continue
             still.append(i)
@@ -157,7 +185,7 @@ class QueryEvaluator:
             if np.isfinite(optimum) and optimum > 0:
                 self.queries.append((query, m, start, goal, optimum))
 
-    def evaluate(self, q_function: QFunction) -> EvalResult:
+    def evaluate(self, q_function: QFunction, revisit: bool = True) -> EvalResult:
         """Greedy rollouts of ``q_function`` on every query; each path is checked by the validator."""
         rollouts = greedy_rollouts(
             q_function,
@@ -166,6 +194,7 @@ class QueryEvaluator:
             [q[1] for q in self.queries],
             [q[2] for q in self.queries],
             [q[3] for q in self.queries],
+            revisit=revisit,
         )
         rows = []
         for (query, m, start, goal, optimum), rollout in zip(self.queries, rollouts, strict=True):

@@ -79,7 +79,7 @@ class LearnedPlanner(Planner):
             [problem.start],
             [problem.goal],
         )
-        steps = len(rollout.path) - 1
+        steps = len(rollout.walk) - 1
         if not rollout.success:
             return PlanResult(path=None, expanded=steps, error=rollout.error)
         return PlanResult(path=rollout.path, expanded=steps)

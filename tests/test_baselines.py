@@ -119,14 +119,15 @@ def test_planners_find_the_only_path_of_a_corridor(tmp_path, planner_class, spec
 @pytest.mark.parametrize(
     "planner_class, spec", [(DuelingDQNPlanner, dqn_spec(16)), (LDQNPlanner, ldqn_spec())]
 )
-def test_planners_fail_with_a_reason_when_walled_in(tmp_path, planner_class, spec):
+def test_planners_fail_at_the_step_limit_when_walled_in(tmp_path, planner_class, spec):
     z = np.zeros((12, 10))
     z[:, 4] = 1000.0  # a wall from top to bottom: the goal's side cannot be reached
     planner = planner_class(weights=str(_weights(tmp_path, spec, spec.name)))
     assert planner.model_files() == [tmp_path / f"{spec.name}.safetensors"]
     result = planner.run(TerrainMap(z, 100.0, name="walled"), (0, 0), (11, 9), PlanOptions())
-    assert result.path is None and "stuck" in result.error
-    assert 1 <= result.expanded < 4 * 12  # each of the 48 cells left of the wall visited at most once
+    assert (
+        result.path is None and result.error == "step limit of 150 moves reached" and result.expanded == 150
+    )
 
 
 def test_dqn_planner_takes_its_canvas_from_the_sidecar(tmp_path):

@@ -3,13 +3,13 @@
 import numpy as np
 import pytest
 
-from lopa.agent import lopa_spec
+from lopa.agent import MapTable, lopa_spec
+from lopa.evaluate import erase_loops, greedy_rollouts
 from lopa.planner import LopaPlanner
 from lopa.weights import save_weights
 from planners.base import PlannerError, PlanOptions
 from planners.registry import get_planner
-from terrain.cost import validate_path
-from terrain.generator import GeneratorParams, generate_map
+from terrain.cost import CostModel, validate_path
 from terrain.maps import TerrainMap
 
 
@@ -75,10 +75,41 @@ def test_maps_of_any_size_are_planned_on(random_weights, shape):
     assert result.expanded == long_side - 1
 
 
-def test_a_walled_in_start_fails_with_a_reason(random_weights):
-    z = generate_map(5, GeneratorParams(rows=30, cols=30), name="m").elevation.copy()
-    z[:, 15] = 5000.0  # a wall from top to bottom
-    result = LopaPlanner(weights=str(random_weights)).run(
-        TerrainMap(z, 100.0), (2, 3), (27, 26), PlanOptions()
+def test_a_walled_in_start_fails_at_the_step_limit(random_weights):
+    z = np.zeros((8, 8))
+    z[:, 4] = 5000.0  # a wall from top to bottom: the goal cannot be reached
+    result = LopaPlanner(weights=str(random_weights)).run(TerrainMap(z, 100.0), (2, 1), (6, 6), PlanOptions())
+    assert (
+        result.path is None and result.error == "step limit of 150 moves reached" and result.expanded == 150
     )
-    assert result.path is None and "stuck" in result.error and result.expanded >= 1
+
+
+def test_loops_are_erased_from_a_walk():
+    walk = [(0, 0), (0, 1), (1, 1), (1, 2), (1, 1), (0, 1), (0, 2), (0, 3), (0, 2), (1, 3)]
+    assert erase_loops(walk) == [(0, 0), (0, 1), (0, 2), (1, 3)]
+    assert erase_loops([(2, 2)]) == [(2, 2)]
+
+
+def dead_end_map() -> TerrainMap:
+    """Row 2 is a corridor east from the start that ends in a dead end; the goal is reached by row 0."""
+    z = np.zeros((5, 7))
+    z[1, 1:] = z[3, 1:] = z[4, :] = 1000.0
+    return TerrainMap(z, 100.0, name="dead_end")
+
+
+def east_first(table, states):
+    """A stand-in Q function: east best, then north-east, then the rest by action id."""
+    return np.tile(np.array([5.0, 6.0, 7.0, 1.0, 1.0, 1.0, 0.5, 2.0]), (len(states), 1))
+
+
+def test_a_rollout_steps_back_out_of_a_dead_end_and_returns_a_simple_path():
+    terrain = dead_end_map()
+    passable = CostModel().edge_costs(terrain).passable
+    table = MapTable.from_maps([terrain])
+    (strict,) = greedy_rollouts(east_first, table, [passable], [0], [(2, 0)], [(0, 6)], revisit=False)
+    assert not strict.success and strict.error.startswith("stuck at (2, 6)")
+    (rollout,) = greedy_rollouts(east_first, table, [passable], [0], [(2, 0)], [(0, 6)])
+    assert rollout.success and len(rollout.walk) > len(rollout.path)
+    assert len(set(rollout.path)) == len(rollout.path)  # simple: the dead end's loop is erased
+    validate_path(terrain, rollout.path, (2, 0), (0, 6))
+    assert rollout.path[:3] == [(2, 0), (2, 1), (1, 0)]
