@@ -81,24 +81,25 @@ def profile_excess(
     lookahead = (model.w_energy * energy + model.w_distance * np.hypot(step, climbs)).sum(axis=1)
     bound = lower[rr.astype(np.int64), cc.astype(np.int64)]
     excess = np.maximum(lookahead - bound, 0.0).reshape(len(lattice_r), len(lattice_c))
-    return interpolation_matrix(lattice_r, rows) @ excess @ interpolation_matrix(lattice_c, cols).T
+    return interpolate_axis(interpolate_axis(excess, lattice_r, rows, axis=0), lattice_c, cols, axis=1)
 
 
-def interpolation_matrix(points: np.ndarray, n: int) -> np.ndarray:
-    """(n, len(points)) weights of linear interpolation from the sorted ``points`` to ``0 .. n - 1``.
+def interpolate_axis(values: np.ndarray, points: np.ndarray, n: int, axis: int) -> np.ndarray:
+    """Linear interpolation of ``values`` along ``axis`` from the sorted lattice ``points`` to ``0 .. n - 1``.
 
-    Bilinear interpolation of a lattice is then ``W_rows @ values @ W_cols.T`` (two small
-    matrix products, far cheaper than interpolating every cell on its own).
+    Separable: bilinear interpolation of a lattice is this along rows, then along columns,
+    two gathers and a blend per axis (a few passes over the grid, no per-cell work).
     """
-    cells = np.arange(n, dtype=np.float64)
     if len(points) == 1:
-        return np.ones((n, 1))
+        return np.repeat(values, n, axis=axis)
+    cells = np.arange(n, dtype=np.float64)
     left = np.clip(np.searchsorted(points, cells, side="right") - 1, 0, len(points) - 2)
     frac = (cells - points[left]) / (points[left + 1] - points[left])
-    weights = np.zeros((n, len(points)))
-    weights[np.arange(n), left] = 1.0 - frac
-    weights[np.arange(n), left + 1] = frac
-    return weights
+    shape = [1, 1]
+    shape[axis] = n
+    frac = frac.reshape(shape)
+    low, high = np.take(values, left, axis=axis), np.take(values, left + 1, axis=axis)
+    return low + frac * (high - low)
 
 
 @register_planner("h3dm")
