@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import rough_map
+from conftest import LAKE_GOAL, LAKE_START, rough_map
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
@@ -250,23 +250,15 @@ def test_lazy_planner_is_imported_when_first_built():
         register_lazy_planner("astar", "planners.astar:AStarPlanner")
 
 
-def lake_map() -> tuple[TerrainMap, tuple[int, int], tuple[int, int]]:
-    """Gentle hills with a no-go lake across the straight line from start to goal (a gap at one end)."""
-    terrain = rough_map(3, 30)
-    nogo = np.zeros(terrain.shape, dtype=bool)
-    nogo[4:26, 13:17] = True  # a lake from row 4 to 25: the way round is by row 0-3 or 26-29
-    return TerrainMap(terrain.elevation, 100.0, name="lake", nogo=nogo), (15, 2), (15, 27)
-
-
 @pytest.mark.parametrize("name", ["dijkstra", "astar", "h3dm", "rrt"])
-def test_no_go_lake_is_avoided(name):
-    terrain, start, goal = lake_map()
+def test_no_go_lake_is_avoided(name, lake_map):
+    terrain, start, goal = lake_map, LAKE_START, LAKE_GOAL
     result = get_planner(name).run(terrain, start, goal, PlanOptions(seed=2))
     assert result.path is not None, result.error
     validate_path(terrain, result.path, start, goal)
     assert not any(terrain.nogo[cell] for cell in result.path)
-    rows = [row for row, col in result.path if 13 <= col <= 16]
-    assert rows and all(row < 4 or row >= 26 for row in rows)  # it went round the lake
+    rows = [row for row, col in result.path if 12 <= col <= 17]
+    assert rows and all(row < 6 or row >= 25 for row in rows)  # it went round the lake
     if name in ("dijkstra", "astar"):
         optimum = cost_to_go(terrain, goal)[start]
         assert path_metrics(terrain, result.path).cost == pytest.approx(optimum, rel=1e-6)
