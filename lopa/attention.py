@@ -52,6 +52,7 @@ No-go cells (a map's optional ``nogo`` mask: water, buildings, NODATA)
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -99,7 +100,34 @@ def _block_mean(window: np.ndarray, scale: int) -> np.ndarray:
     return sums / np.outer(counts_r, counts_c)
 
 
-def _fill_global(
+@dataclass(frozen=True)
+class GlobalWindow:
+    """Where the global view's window lies: map rows ``r0..r1`` and cols ``c0..c1`` (inclusive),
+    reduced by ``scale``, drawn as ``h x w`` pixels at ``(top, left)`` of the canvas."""
+
+    r0: int
+    r1: int
+    c0: int
+    c1: int
+    scale: int
+    top: int
+    left: int
+    h: int
+    w: int
+
+
+def global_window(shape: tuple[int, int], agent: Cell, target: Cell, size: int, margin: int) -> GlobalWindow:
+    """The window of the global view for ``agent`` and ``target`` on a map of ``shape`` (module docstring)."""
+    rows, cols = shape
+    (ar, ac), (tr, tc) = agent, target
+    r0, r1 = max(min(ar, tr) - margin, 0), min(max(ar, tr) + margin, rows - 1)
+    c0, c1 = max(min(ac, tc) - margin, 0), min(max(ac, tc) + margin, cols - 1)
+    scale = max(1, -(-max(r1 - r0 + 1, c1 - c0 + 1) // size))  # ceil division
+    h, w = -(-(r1 - r0 + 1) // scale), -(-(c1 - c0 + 1) // scale)
+    return GlobalWindow(r0, r1, c0, c1, scale, (size - h) // 2, (size - w) // 2, h, w)
+
+
+def fill_global(
     out: np.ndarray,
     elevation: np.ndarray,
     cell_size: float,
@@ -108,18 +136,14 @@ def _fill_global(
     margin: int,
     nogo: np.ndarray | None = None,
 ) -> None:
-    """Write the global view into the zeroed ``out`` of shape (3, size, size)."""
-    size = out.shape[1]
-    rows, cols = elevation.shape
+    """Write the global view into the zeroed ``out`` of shape (3, size, size) (no checks: callers check)."""
     (ar, ac), (tr, tc) = agent, target
-    r0, r1 = max(min(ar, tr) - margin, 0), min(max(ar, tr) + margin, rows - 1)
-    c0, c1 = max(min(ac, tc) - margin, 0), min(max(ac, tc) + margin, cols - 1)
+    win = global_window(elevation.shape, agent, target, out.shape[1], margin)
+    r0, r1, c0, c1, scale, top, left = win.r0, win.r1, win.c0, win.c1, win.scale, win.top, win.left
     window = elevation[r0 : r1 + 1, c0 : c1 + 1]
-    scale = max(1, -(-max(window.shape) // size))  # ceil division
     if scale > 1:
         window = _block_mean(window, scale)
     h, w = window.shape
-    top, left = (size - h) // 2, (size - w) // 2
     terrain = out[0, top : top + h, left : left + w]
     terrain[:] = (window - elevation[ar, ac]) / (cell_size * scale)
     if nogo is not None:
@@ -131,7 +155,7 @@ def _fill_global(
     out[TARGET_LAYER, top + (tr - r0) // scale, left + (tc - c0) // scale] = 1.0
 
 
-def _fill_local(
+def fill_local(
     out: np.ndarray,
     elevation: np.ndarray,
     cell_size: float,
@@ -173,7 +197,7 @@ def global_view(
     a = _check_cell(elevation, agent, "agent")
     t = _check_cell(elevation, target, "target")
     out = np.zeros((3, size, size), dtype=np.float32)
-    _fill_global(out, elevation, float(cell_size), a, t, margin, nogo)
+    fill_global(out, elevation, float(cell_size), a, t, margin, nogo)
     return out
 
 
@@ -194,7 +218,7 @@ def local_view(
     _check_map(elevation, cell_size, nogo)
     a = _check_cell(elevation, agent, "agent")
     out = np.empty((1, size, size), dtype=np.float32)
-    _fill_local(out, elevation, float(cell_size), a, nogo)
+    fill_local(out, elevation, float(cell_size), a, nogo)
     return out
 
 
@@ -258,8 +282,8 @@ def batch_views(
         m = map_ids[i]
         a = (int(agents[i, 0]), int(agents[i, 1]))
         t = (int(targets[i, 0]), int(targets[i, 1]))
-        _fill_global(glob[i], maps[m], float(cell_sizes[m]), a, t, margin, masks[m])
-        _fill_local(loc[i], maps[m], float(cell_sizes[m]), a, masks[m])
+        fill_global(glob[i], maps[m], float(cell_sizes[m]), a, t, margin, masks[m])
+        fill_local(loc[i], maps[m], float(cell_sizes[m]), a, masks[m])
     return glob, loc
 
 
@@ -276,7 +300,7 @@ def batch_local_views(
     map_ids, maps, masks, (agents,) = _checked_batch(elevations, cell_sizes, map_ids, (agents,), nogo)
     loc = np.empty((len(map_ids), 1, local_size, local_size), dtype=np.float32)
     for i, m in enumerate(map_ids):
-        _fill_local(loc[i], maps[m], float(cell_sizes[m]), (int(agents[i, 0]), int(agents[i, 1])), masks[m])
+        fill_local(loc[i], maps[m], float(cell_sizes[m]), (int(agents[i, 0]), int(agents[i, 1])), masks[m])
     return loc
 
 

@@ -22,7 +22,9 @@ import torch
 
 from lopa.agent import MapTable
 from lopa.agents import agent_spec, weights_path
+from lopa.attention import MARGIN
 from lopa.evaluate import greedy_rollouts
+from lopa.inference import FastLopaQ
 from lopa.weights import load_weights
 from planners.base import Param, Planner, PlannerError, PlanningProblem, PlanResult
 
@@ -86,6 +88,20 @@ class LearnedPlanner(Planner):
 
 
 class LopaPlanner(LearnedPlanner):
-    """LOPA (registry name ``lopa``)."""
+    """LOPA (registry name ``lopa``): the rollout asks :class:`lopa.inference.FastLopaQ`, the same
+    network computed only where the global view differs from its empty canvas."""
 
     agent = "lopa"
+
+    def __init__(self, **params: Any) -> None:
+        super().__init__(**params)
+        self.fast = FastLopaQ(self.network, MARGIN)
+
+    def _q_values(self, table: MapTable, states: np.ndarray) -> np.ndarray:
+        nogo = table.nogo or [None] * len(table.elevations)
+        return np.stack(
+            [
+                self.fast(table.elevations[m], table.cell_sizes[m], (r, c), (tr, tc), nogo[m])
+                for m, r, c, tr, tc in np.asarray(states, dtype=np.int64).tolist()
+            ]
+        )

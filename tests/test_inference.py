@@ -1,0 +1,43 @@
+"""FastLopaQ: the planner's single-state Q values equal the network's forward pass."""
+
+import numpy as np
+import pytest
+import torch
+
+from lopa.agent import MapTable, compact_states, lopa_spec
+from lopa.attention import MARGIN
+from lopa.inference import FastLopaQ
+
+
+@pytest.mark.parametrize("shape", [(100, 100), (40, 70), (250, 230)])
+def test_fast_q_values_equal_the_forward_pass(shape):
+    torch.manual_seed(0)
+    spec = lopa_spec()
+    network = spec.build_network().eval()
+    for p in network.parameters():  # larger weights than the default init, so differences would show
+        p.data.mul_(3.0)
+    rng = np.random.default_rng(1)
+    z = rng.uniform(0, 300, size=shape)
+    nogo = rng.random(shape) < 0.05
+    table = MapTable([z], [100.0], [nogo])
+    fast = FastLopaQ(network, MARGIN)
+    cells = (rng.random((12, 4)) * np.array([*shape, *shape])).astype(np.int64)
+    cells[0] = [0, 0, shape[0] - 1, shape[1] - 1]  # the widest window
+    cells[1] = [5, 5, 6, 7]  # a tiny window
+    states = compact_states(np.zeros(len(cells)), cells[:, :2], cells[:, 2:])
+    with torch.inference_mode():
+        expected = network(*spec.encoder(table, states)).numpy()
+    got = np.stack([fast(z, 100.0, tuple(s[1:3]), tuple(s[3:5]), nogo) for s in states])
+    np.testing.assert_allclose(got, expected, rtol=1e-4, atol=1e-4 * np.abs(expected).max())
+    assert (got.argmax(axis=1) == expected.argmax(axis=1)).all()
+
+
+@pytest.mark.parametrize("side", [10, 11, 12, 13, 64, 65, 66, 100])
+def test_the_strided_first_convolution_equals_conv_then_pool(side):
+    torch.manual_seed(2)
+    network = lopa_spec().build_network().eval()
+    fast = FastLopaQ(network, MARGIN)
+    canvas = torch.randn(1, 3, side, side)
+    with torch.inference_mode():
+        expected = network.global_channel[:-1](canvas)[0]
+        np.testing.assert_allclose(fast._global_features(canvas), expected, rtol=1e-5, atol=1e-5)
