@@ -9,8 +9,11 @@ the loops that the conversion cuts out (which only lower it). ``stateCost`` is z
 admissible because every move costs at least its 3-D length.
 
 RRT* keeps improving after its first solution, so it always runs its full iteration
-budget (parameter ``iterations``, default 1000 here): that budget, not the clock, decides
-the tree, so a seeded run repeats exactly. Its other parameters are ``rrt``'s; with
+budget (parameter ``iterations``, default 200 here): that budget, not the clock, decides
+the tree, so a seeded run repeats exactly. 200, chosen on ``val``: with ``rrt``'s tuned
+filter (more valid motions, so more rewiring per iteration) 1000 iterations took about 5 s
+a query for a mean ratio about 0.5% lower than 200's (1.034 at a median 0.54 s on a third
+of val). Its other parameters are ``rrt``'s; with
 ``budget_s`` it stops at that time budget instead (or at ``iterations``, whichever comes
 first) and returns its best path so far; such a run is not repeatable.
 """
@@ -30,7 +33,7 @@ class RRTStarPlanner(RRTPlanner):
     """OMPL RRT* minimising the shared Cost, run for a fixed iteration budget."""
 
     parameters = tuple(
-        Param("iterations", 1000, "iterations RRT* runs (it keeps improving until the budget ends)", int)
+        Param("iterations", 200, "iterations RRT* runs (it keeps improving until the budget ends)", int)
         if param.name == "iterations"
         else param
         for param in RRT_PARAMETERS
