@@ -26,7 +26,8 @@ run limited by the clock still ends on a small step size; it stops at progress 1
 
 Files in ``OUT``: ``checkpoint.pt`` (network, optimizer, counters, RNG states, the sample
 buffer), ``train.csv`` (every ``log_every`` steps), ``val.csv`` (each evaluation),
-``lopa.safetensors`` + ``lopa.json`` (the best weights and their sidecar). ``--resume``
+``lopa.safetensors`` + ``lopa.json`` (the best weights and their sidecar), ``evals/step_<N>.*``
+(each evaluation's weights, to choose from with :mod:`lopa.select`). ``--resume``
 continues from the checkpoint and drops the rows logged after it.
 """
 
@@ -108,8 +109,12 @@ class CloneConfig:
     eval_every_steps: int = 1_500
     eval_max_queries: int = 0
     """Val queries per set (0: all)."""
+    rollout_max_steps: int = 0
+    """Step limit of the val and DAgger rollouts (0: :func:`lopa.evaluate.step_limit`, the planner's)."""
     fail_ratio: float = 3.0
     worst_weight: float = 0.1
+    keep_eval_weights: bool = True
+    """Also write each evaluation's weights to ``OUT/evals/step_<N>.safetensors`` (for :mod:`lopa.select`)."""
     log_every: int = 100
     checkpoint_every_s: float = 300.0
     num_threads: int = 2
@@ -129,7 +134,7 @@ class CloneConfig:
                 raise CloneError(f"unknown config field {key!r}; fields: {', '.join(sorted(names))}")
             kind = type(getattr(target, name))
             try:
-                value = kind(text)
+                value = _parse_bool(text) if kind is bool else kind(text)
             except ValueError as exc:
                 raise CloneError(f"config field {key}: cannot read {text!r} as {kind.__name__}") from exc
             (sampler if target is self.sampler else top)[name] = value
@@ -337,6 +342,7 @@ class CloneTrainer:
             [m for m, *_ in goals],
             starts,
             [goal for _, goal, *_ in goals],
+            max_steps=cfg.rollout_max_steps or None,
         )
         parts, ratios, wins = [], [], 0
         for (m, goal, to_go, values), start, rollout in zip(goals, starts, rollouts, strict=True):
@@ -359,16 +365,16 @@ class CloneTrainer:
     def evaluate(self) -> None:
         """Greedy rollouts on every val set; the weights are kept when the combined score improves."""
         cfg = self.config
-        results: dict[str, EvalResult] = {
-            name: ev.evaluate(self.q_values) for name, ev in self.evaluators.items()
-        }
-        means, worsts = zip(*(r.penalised_ratio(cfg.fail_ratio) for r in results.values()), strict=True)
-        score = float(np.mean(means) - 1.0 + cfg.worst_weight * (np.mean(worsts) - 1.0))
+        limit = cfg.rollout_max_steps or None
+        results = {name: ev.evaluate(self.q_values, max_steps=limit) for name, ev in self.evaluators.items()}
+        score = combined_score(results, cfg.fail_ratio, cfg.worst_weight)
         best = score < self.progress.best_score
         val = {name: r.summary() for name, r in results.items()}
         if best:
             self.progress.best_score, self.progress.best_val = score, val
-            self.save_best_weights(score, val)
+            self.save_best_weights(self.out / f"{self.spec.name}.safetensors", score, val)
+        if cfg.keep_eval_weights:
+            self.save_best_weights(self.out / "evals" / f"step_{self.progress.step}.safetensors", score, val)
         row = {"step": self.progress.step, "train_s": self.progress.train_s, "samples": self.progress.samples,
                "score": score, "best": best}  # fmt: skip
         for name, summary in val.items():
@@ -384,7 +390,7 @@ class CloneTrainer:
     def checkpoint_path(self) -> Path:
         return self.out / "checkpoint.pt"
 
-    def save_best_weights(self, score: float, val: dict[str, Any]) -> None:
+    def save_best_weights(self, path: Path, score: float, val: dict[str, Any]) -> None:
         sidecar = {
             "planner": self.spec.name,
             "network_class": self.spec.network_class.__name__,
@@ -406,7 +412,7 @@ class CloneTrainer:
             "val_score": score,
             "command": self.command,
         }
-        save_weights(self.out / f"{self.spec.name}.safetensors", self.network.state_dict(), sidecar)
+        save_weights(path, self.network.state_dict(), sidecar)
 
     def save(self) -> None:
         p = self.progress
@@ -441,6 +447,14 @@ class CloneTrainer:
         self.buffer.load_state_dict(state["buffer"])
         self.train_log.keep_until("step", self.progress.step)
         self.val_log.keep_until("step", self.progress.step)
+
+
+def combined_score(results: dict[str, EvalResult], fail_ratio: float, worst_weight: float) -> float:
+    """The val score of the module docstring (lower is better): over the val sets, the mean of
+    ``mean_ratio - 1`` plus ``worst_weight`` times the mean of ``worst_ratio - 1``, a failure
+    counted as a ratio of ``fail_ratio``."""
+    means, worsts = zip(*(r.penalised_ratio(fail_ratio) for r in results.values()), strict=True)
+    return float(np.mean(means) - 1.0 + worst_weight * (np.mean(worsts) - 1.0))
 
 
 def _path_cost(edges, path: list[tuple[int, int]]) -> float:
@@ -481,6 +495,14 @@ def main(argv: list[str] | None = None) -> int:
     print(json.dumps({"steps": progress.step, "train_s": round(progress.train_s, 1),
                       "score": progress.best_score, "val": progress.best_val}))  # fmt: skip
     return 0
+
+
+def _parse_bool(text: str) -> bool:
+    if text.strip().lower() in ("true", "1", "yes"):
+        return True
+    if text.strip().lower() in ("false", "0", "no"):
+        return False
+    raise ValueError(text)
 
 
 def _names(text: str) -> list[str]:

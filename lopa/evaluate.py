@@ -185,8 +185,11 @@ class QueryEvaluator:
             if np.isfinite(optimum) and optimum > 0:
                 self.queries.append((query, m, start, goal, optimum))
 
-    def evaluate(self, q_function: QFunction, revisit: bool = True) -> EvalResult:
-        """Greedy rollouts of ``q_function`` on every query; each path is checked by the validator."""
+    def evaluate(
+        self, q_function: QFunction, revisit: bool = True, max_steps: int | None = None
+    ) -> EvalResult:
+        """Greedy rollouts of ``q_function`` on every query (at most ``max_steps`` moves each, default
+        :func:`step_limit`); each path is checked by the validator."""
         rollouts = greedy_rollouts(
             q_function,
             self.table,
@@ -194,6 +197,7 @@ class QueryEvaluator:
             [q[1] for q in self.queries],
             [q[2] for q in self.queries],
             [q[3] for q in self.queries],
+            max_steps=max_steps,
             revisit=revisit,
         )
         rows = []

@@ -26,6 +26,7 @@ import numpy as np
 import torch
 from torch.nn import functional as F  # noqa: N812 (the usual name)
 
+from lopa.agent import MapTable
 from lopa.attention import fill_global, fill_local, global_window
 from lopa.network import POOL_SIZE, POOL_STRIDE, DualChannelQNetwork
 
@@ -89,6 +90,16 @@ class FastLopaQ:
             shifted = torch.cat([canvas[:, :, a : a + h, b : b + w] for a in (0, 1) for b in (0, 1)])
             x = F.conv2d(shifted, *self.g1, stride=POOL_STRIDE).amax(dim=0, keepdim=True)
         return F.relu(F.conv2d(F.relu(x), *self.g2))[0]
+
+    def q_values(self, table: MapTable, states: np.ndarray) -> np.ndarray:
+        """Q values ``(B, 8)`` of compact states, one at a time: a :data:`lopa.evaluate.QFunction`."""
+        nogo = table.nogo or [None] * len(table.elevations)
+        return np.stack(
+            [
+                self(table.elevations[m], table.cell_sizes[m], (r, c), (tr, tc), nogo[m])
+                for m, r, c, tr, tc in np.asarray(states, dtype=np.int64).tolist()
+            ]
+        )
 
     def _span(self, start: int, length: int) -> tuple[int, int]:
         """Output cells ``i0..i1`` whose receptive field meets canvas cells ``start .. start+length-1``."""

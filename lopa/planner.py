@@ -98,10 +98,4 @@ class LopaPlanner(LearnedPlanner):
         self.fast = FastLopaQ(self.network, MARGIN)
 
     def _q_values(self, table: MapTable, states: np.ndarray) -> np.ndarray:
-        nogo = table.nogo or [None] * len(table.elevations)
-        return np.stack(
-            [
-                self.fast(table.elevations[m], table.cell_sizes[m], (r, c), (tr, tc), nogo[m])
-                for m, r, c, tr, tc in np.asarray(states, dtype=np.int64).tolist()
-            ]
-        )
+        return self.fast.q_values(table, states)

@@ -10,6 +10,7 @@ import torch
 from lopa.clone import CloneConfig, CloneError, CloneTrainer, clone_loss, main
 from lopa.demonstrations import SamplerConfig
 from lopa.planner import LopaPlanner
+from lopa.select import main as select_main
 from planners.base import PlanOptions
 from terrain.generator import GeneratorParams, generate_map
 from terrain.graph import cost_to_go
@@ -26,6 +27,7 @@ TINY = CloneConfig(
     dagger_rollouts=1,
     dagger_cells=8,
     eval_every_steps=4,
+    rollout_max_steps=20,
     log_every=2,
     checkpoint_every_s=0.0,
     num_threads=1,
@@ -86,6 +88,35 @@ def test_a_tiny_run_writes_its_files_keeps_the_best_weights_and_resumes(sets, tm
     result = planner.run(planner_map(val[0]), (2, 2), (25, 25), PlanOptions())
     assert result.path is not None or result.error
 
+    chosen, table = tmp_path / "chosen.safetensors", tmp_path / "selection.csv"
+    assert sorted(p.name for p in (out / "evals").glob("*.safetensors")) == [
+        "step_4.safetensors",
+        "step_8.safetensors",
+    ]
+    candidates = [str(out / "checkpoint.pt"), str(out / "evals" / "step_4.safetensors")]
+    assert (
+        select_main(
+            [
+                *candidates,
+                "--run",
+                str(out),
+                "--val",
+                val[0],
+                "--out",
+                str(chosen),
+                "--table",
+                str(table),
+                "--max-steps",
+                "20",
+            ]
+        )
+        == 0
+    )
+    assert [r["candidate"] for r in rows(table)] == candidates
+    chosen_sidecar = json.loads(chosen.with_suffix(".json").read_text())
+    assert chosen_sidecar["selected_from"]["chosen"] in candidates and set(chosen_sidecar["val"]) == set(val)
+    assert chosen_sidecar["command"] == "test"  # the run's own sidecar travels with the chosen weights
+
     with pytest.raises(CloneError, match="learning_rate"):
         CloneTrainer(CloneConfig(**{**TINY.__dict__, "learning_rate": 0.1}), train, val, out).run(resume=True)
     longer = CloneConfig(**{**TINY.__dict__, "max_steps": 12})
@@ -102,8 +133,12 @@ def planner_map(folder):
 
 
 def test_overrides_reach_the_sampler_and_bad_ones_are_one_line_errors(sets, tmp_path, capsys):
-    config = TINY.with_overrides({"sampler.temperature": "0.1", "max_steps": "5"})
-    assert config.sampler.temperature == 0.1 and config.max_steps == 5
+    config = TINY.with_overrides(
+        {"sampler.temperature": "0.1", "max_steps": "5", "keep_eval_weights": "false"}
+    )
+    assert config.sampler.temperature == 0.1 and config.max_steps == 5 and config.keep_eval_weights is False
+    with pytest.raises(CloneError, match="keep_eval_weights"):
+        TINY.with_overrides({"keep_eval_weights": "maybe"})
     with pytest.raises(CloneError, match="sampler.nosuch"):
         TINY.with_overrides({"sampler.nosuch": "1"})
     assert main(["--maps", str(tmp_path / "nowhere"), "--out", str(tmp_path / "o")]) == 2

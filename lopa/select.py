@@ -1,0 +1,113 @@
+"""Pick the weights to ship: every candidate rolled out as the planner rolls out, scored on the val sets.
+
+``python -m lopa.select --run runs/lopa_clone --val val,rugged-val,canyon-val
+--out lopa/weights/lopa.safetensors CANDIDATE ...``
+
+A candidate is a training checkpoint (``checkpoint.pt``, its ``network`` entry) or a weights file
+(``.safetensors``). Each is evaluated on all queries of every val set with the ``lopa`` planner's
+rollout (:func:`lopa.evaluate.greedy_rollouts`, loop protection that steps back out of dead ends)
+and scored with :func:`lopa.clone.combined_score`; the best is written to ``--out`` with a sidecar
+made of the run's own sidecar (``RUN/lopa.json``: config, command, levers) plus the selection:
+candidate, per-set val results and score. ``--table`` writes one row per candidate and val set.
+The test sets are never read.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import sys
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from lopa.agent import lopa_spec
+from lopa.attention import MARGIN
+from lopa.clone import combined_score
+from lopa.evaluate import EvalResult, QueryEvaluator
+from lopa.inference import FastLopaQ
+from lopa.runlog import load_checkpoint
+from lopa.weights import load_weights, save_weights
+from terrain.errors import LopaBenchError
+from terrain.mapsets import load_map_set
+
+
+def candidate_state(path: Path) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
+    """The network tensors of a checkpoint or weights file, and what is known of its training."""
+    if path.suffix == ".pt":
+        state = load_checkpoint(path)
+        return state["network"], {"step": int(state["step"]), "train_s": float(state["train_s"])}
+    tensors, sidecar = load_weights(path)
+    return tensors, {"step": sidecar.get("steps"), "train_s": sidecar.get("wall_time_s")}
+
+
+def evaluate_candidate(
+    tensors: dict[str, torch.Tensor], evaluators: dict[str, QueryEvaluator], max_steps: int | None = None
+) -> dict[str, EvalResult]:
+    """The planner's rollouts of these weights on every val set."""
+    network = lopa_spec().build_network()
+    network.load_state_dict(tensors)
+    q_values = FastLopaQ(network, MARGIN).q_values
+    return {name: ev.evaluate(q_values, max_steps=max_steps) for name, ev in evaluators.items()}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m lopa.select", description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "candidates", nargs="+", type=Path, help="checkpoints (.pt) or weights (.safetensors)"
+    )
+    parser.add_argument(
+        "--run", type=Path, required=True, help="the training run's folder (for its lopa.json)"
+    )
+    parser.add_argument("--val", default="val,rugged-val,canyon-val", help="val sets, comma-separated")
+    parser.add_argument("--out", type=Path, required=True, help="where to write the chosen weights")
+    parser.add_argument("--table", type=Path, help="CSV of every candidate's val results")
+    parser.add_argument("--max-steps", type=int, help="rollout step limit (default: the planner's)")
+    parser.add_argument("--threads", type=int, default=1)
+    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    torch.set_num_threads(args.threads)
+    try:
+        _, run_sidecar = load_weights(args.run / "lopa.safetensors")
+        config = run_sidecar["config"]
+        names = [n.strip() for n in args.val.split(",") if n.strip()]
+        evaluators = {name: QueryEvaluator(load_map_set(name)) for name in names}
+        rows, best = [], None
+        for path in args.candidates:
+            tensors, info = candidate_state(path)
+            results = evaluate_candidate(tensors, evaluators, args.max_steps)
+            score = combined_score(results, config["fail_ratio"], config["worst_weight"])
+            for name, result in results.items():
+                rows.append(
+                    {"candidate": str(path), **info, "val_set": name, **result.summary(), "score": score}
+                )
+            print(f"{path}: score {score:.4f} " + " ".join(
+                f"{n} {r.success_rate:.2f}/{r.mean_ratio:.4f}/{r.worst_ratio:.3f}" for n, r in results.items()
+            ), flush=True)  # fmt: skip
+            if best is None or score < best[0]:
+                best = (score, path, tensors, info, results)
+    except LopaBenchError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    if args.table:
+        with args.table.open("w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+    score, path, tensors, info, results = best
+    sidecar = {
+        **run_sidecar,
+        "steps": info["step"],
+        "wall_time_s": info["train_s"],
+        "val": {name: r.summary() for name, r in results.items()},
+        "val_score": score,
+        "val_rollout": "lopa planner (loop protection steps back out of dead ends, loops erased)",
+        "selected_from": {"candidates": [str(p) for p in args.candidates], "chosen": str(path)},
+    }
+    save_weights(args.out, tensors, sidecar)
+    print(f"chose {path} (score {score:.4f}) -> {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
