@@ -50,9 +50,13 @@ benchmark: $(STAMP)
 maps: $(STAMP)
 	$(BIN)/python -m terrain.mapsets build
 
-## Retrain LOPA with the CPU configuration (resumable: rerun to continue).
+## Retrain LOPA from the exact expert on the paper, rugged and canyon train sets, 105 min on 2 CPU cores
+## (resumable: rerun to continue), then pick the evaluation with the best combined val score.
 train: $(STAMP)
-	$(BIN)/python -m lopa.train --maps train --val val --config cpu --out runs/lopa_cpu --resume
+	$(BIN)/python -m lopa.clone --maps train,rugged-train,canyon-train --val val,rugged-val,canyon-val \
+		--out runs/lopa_clone --set time_budget_s=6300 --set num_threads=1 --resume
+	$(BIN)/python -m lopa.select --run runs/lopa_clone --val val,rugged-val,canyon-val \
+		--out runs/lopa_clone/selected.safetensors --table runs/lopa_clone/selection.csv runs/lopa_clone/evals/*.safetensors
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
