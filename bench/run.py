@@ -121,8 +121,9 @@ class SetRun:
         self._hashes = self.map_set.file_hashes()
 
     def map_file(self, map_name: str) -> str:
-        """The file name of a map (loading it checks its bytes against the manifest's sha256)."""
-        return Path(self.map_set.load(map_name).source).name
+        """The manifest's file name of a map (loading it checks its bytes against the manifest's sha256)."""
+        self.map_set.load(map_name)
+        return self.map_set.file_of(map_name)
 
     def inputs_of(
         self, row: RunRow, config: BenchConfig, params: dict[str, Any], model_files: dict[str, str]

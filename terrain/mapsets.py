@@ -119,6 +119,12 @@ class MapSet:
         self._cache[map_name] = terrain
         return terrain
 
+    def file_of(self, map_name: str) -> str:
+        """The manifest's file name of ``map_name`` (also for a map made on first use into the cache)."""
+        if map_name not in self._manifest:
+            self.load(map_name)  # raises the ManifestError naming the missing map
+        return self._manifest[map_name].file
+
     def file_hashes(self) -> dict[str, str]:
         """Map file name -> sha256, as the manifest pins them."""
         return {row.file: row.sha256 for row in self._manifest.values()}
