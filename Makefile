@@ -4,6 +4,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+FAMILY_TESTS := test,rugged-test,canyon-test,real-test
 
 .PHONY: bench results families scaling test benchmark maps train lint clean
 
@@ -13,10 +14,11 @@ $(STAMP): pyproject.toml constraints.txt
 	$(BIN)/pip install --quiet -c constraints.txt -e ".[test]"
 	touch $(STAMP)
 
-## The main job: the benchmark on the shipped test maps with the shipped LOPA weights.
-## It writes runs/test/ (git-ignored; a rerun resumes there); compare with the committed results/test/.
+## The main job: the benchmark on every test family (paper, rugged, canyon, real) with the shipped
+## LOPA weights. It writes runs/test+rugged-test+canyon-test+real-test/ (git-ignored; a rerun resumes
+## there); compare with the committed results/families/.
 bench: $(STAMP)
-	$(BIN)/python -m bench.run --maps test --planners lopa,astar,h3dm,rrt
+	$(BIN)/python -m bench.run --maps $(FAMILY_TESTS) --planners lopa,astar,h3dm,rrt,straight --workers 2
 
 ## Regenerate the committed canonical run in results/test/ from scratch.
 results: $(STAMP)
@@ -27,7 +29,7 @@ results: $(STAMP)
 ## canyon and real test sets; one subfolder per set, families.{csv,tex,md} and figures/ at the top).
 families: $(STAMP)
 	rm -rf results/families
-	$(BIN)/python -m bench.run --maps test,rugged-test,canyon-test,real-test \
+	$(BIN)/python -m bench.run --maps $(FAMILY_TESTS) \
 		--planners lopa,astar,h3dm,rrt,ldqn,straight --workers 2 --out results/families
 
 ## Regenerate the committed scaling study in results/scaling/ (large-test; its maps are generated
