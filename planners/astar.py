@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from planners.base import Param, Planner, PlannerError, PlanningProblem, PlanResult
 from planners.registry import register_planner
-from planners.search import best_first_search
+from planners.search import search_problem
 from terrain.cost import cost_lower_bound
 
 
@@ -34,12 +34,4 @@ class AStarPlanner(Planner):
     def solve(self, problem: PlanningProblem) -> PlanResult:
         weight = self.params["weight"]
         heuristic = weight * cost_lower_bound(problem.terrain, problem.goal, problem.options.cost_model)
-        outcome = best_first_search(
-            problem.edges.cost, heuristic, problem.start, problem.goal, problem.options.time_limit
-        )
-        return PlanResult(
-            path=outcome.path,
-            expanded=outcome.expanded,
-            error=outcome.error,
-            extras={"expanded_cells": outcome.expanded_cells, "weight": weight},
-        )
+        return search_problem(problem, heuristic, weight=weight)

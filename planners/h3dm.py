@@ -46,7 +46,7 @@ import scipy.ndimage
 
 from planners.base import Param, Planner, PlannerError, PlanningProblem, PlanResult
 from planners.registry import register_planner
-from planners.search import best_first_search
+from planners.search import search_problem
 from terrain.cost import CostModel, cost_lower_bound
 from terrain.maps import TerrainMap
 from terrain.moves import Cell
@@ -134,12 +134,4 @@ class H3DMPlanner(Planner):
 
     def solve(self, problem: PlanningProblem) -> PlanResult:
         heuristic = self.heuristic(problem.terrain, problem.goal, problem.options.cost_model)
-        outcome = best_first_search(
-            problem.edges.cost, heuristic, problem.start, problem.goal, problem.options.time_limit
-        )
-        return PlanResult(
-            path=outcome.path,
-            expanded=outcome.expanded,
-            error=outcome.error,
-            extras={"expanded_cells": outcome.expanded_cells},
-        )
+        return search_problem(problem, heuristic)

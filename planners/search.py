@@ -1,7 +1,8 @@
 """The best-first search core shared by the grid planners (``astar``, ``wastar``, ``h3dm``).
 
 One function, :func:`best_first_search`, runs A*-style search (priority ``g + h``) over the
-precomputed edge costs of the shared model. The caller decides the heuristic array ``h``
+precomputed edge costs of the shared model; :func:`search_problem` runs it on a planner's
+:class:`PlanningProblem` and answers a :class:`PlanResult`. The caller decides the heuristic array ``h``
 (already weighted): a consistent lower bound gives the exact optimum (A*), an inflated one
 gives fewer expansions and a bounded-suboptimal path (weighted A*, H3DM).
 
@@ -22,6 +23,7 @@ from heapq import heappop, heappush
 
 import numpy as np
 
+from planners.base import PlanningProblem, PlanResult
 from terrain.moves import MOVES, Cell
 
 CLOCK_CHECK_EVERY = 1024
@@ -123,3 +125,20 @@ def best_first_search(
     else:
         error = f"no path: goal unreachable, all {len(closed)} cells reachable from the start were expanded"
     return SearchOutcome(None, len(closed), expanded_cells, error)
+
+
+def search_problem(problem: PlanningProblem, heuristic: np.ndarray, **extras: object) -> PlanResult:
+    """:func:`best_first_search` on ``problem``'s priced edges, as the planner's result.
+
+    The closed cells go into ``extras["expanded_cells"]`` (the expansion figures draw them),
+    next to whatever the planner adds in ``extras`` (e.g. its weight).
+    """
+    outcome = best_first_search(
+        problem.edges.cost, heuristic, problem.start, problem.goal, problem.options.time_limit
+    )
+    return PlanResult(
+        path=outcome.path,
+        expanded=outcome.expanded,
+        error=outcome.error,
+        extras={"expanded_cells": outcome.expanded_cells, **extras},
+    )
