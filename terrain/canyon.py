@@ -144,15 +144,35 @@ def _segment(rng: np.random.Generator, params: CanyonParams, rows: int, cols: in
     """A random segment: start point, unit direction and length (cells)."""
     r0 = rng.uniform(0.0, rows - 1.0)
     c0 = rng.uniform(0.0, cols - 1.0)
+    ur, uc = _direction(rng)
+    length = rng.uniform(params.length_min, params.length_max)
+    # centre the segment on the drawn point so that most of it lies inside the map
+    return r0 - ur * length / 2.0, c0 - uc * length / 2.0, ur, uc, length
+
+
+def _direction(rng: np.random.Generator) -> tuple[float, float]:
+    """A random unit vector (row, column): a point of the unit disc away from its centre, normalised."""
     while True:
         dr, dc = rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)
         norm = math.sqrt(dr * dr + dc * dc)
         if 0.1 < norm <= 1.0:
-            break
-    length = rng.uniform(params.length_min, params.length_max)
-    # centre the segment on the drawn point so that most of it lies inside the map
-    ur, uc = dr / norm, dc / norm
-    return r0 - ur * length / 2.0, c0 - uc * length / 2.0, ur, uc, length
+            return dr / norm, dc / norm
+
+
+def _placed(
+    rng: np.random.Generator, params: CanyonParams, shape: tuple[int, int], width: tuple[float, float]
+) -> tuple[float, float, float, np.ndarray, np.ndarray]:
+    """A wall's, gorge's or mesa's segment, height and width (drawn in that order: the maps' bytes
+    depend on it) and every cell's frame along and across the segment.
+
+    Returns ``(length, height, width, t, d)``; ``width`` is drawn from the given ``(min, max)``.
+    """
+    rows, cols = shape
+    r0, c0, ur, uc, length = _segment(rng, params, rows, cols)
+    height = rng.uniform(params.height_min, params.height_max)
+    drawn_width = rng.uniform(*width)
+    t, d = _frame(rows, cols, r0, c0, ur, uc)
+    return length, height, drawn_width, t, d
 
 
 def _frame(rows: int, cols: int, r0: float, c0: float, ur: float, uc: float) -> tuple[np.ndarray, np.ndarray]:
@@ -177,11 +197,8 @@ def _add_band(
     rng: np.random.Generator, params: CanyonParams, sign: float, offset: np.ndarray, features: np.ndarray
 ) -> None:
     """A wall (``sign`` +1) or gorge (-1): a band along a segment, raised or cut, with gaps."""
-    rows, cols = offset.shape
-    r0, c0, ur, uc, length = _segment(rng, params, rows, cols)
-    height = rng.uniform(params.height_min, params.height_max)
-    half_width = rng.uniform(params.half_width_min, params.half_width_max)
-    t, d = _frame(rows, cols, r0, c0, ur, uc)
+    half_widths = (params.half_width_min, params.half_width_max)
+    length, height, half_width, t, d = _placed(rng, params, offset.shape, half_widths)
     band = (t >= 0.0) & (t <= length) & (d >= -half_width) & (d <= half_width)
     gap = _passes(rng, params, length, t)
     offset[band & ~gap] += sign * height
@@ -192,11 +209,8 @@ def _add_mesa(
     rng: np.random.Generator, params: CanyonParams, offset: np.ndarray, features: np.ndarray
 ) -> None:
     """A plateau on one side of a segment, ringed by cliffs, with narrow ramps up its escarpment."""
-    rows, cols = offset.shape
-    r0, c0, ur, uc, length = _segment(rng, params, rows, cols)
-    height = rng.uniform(params.height_min, params.height_max)
-    depth = rng.uniform(params.mesa_depth_min, params.mesa_depth_max)
-    t, d = _frame(rows, cols, r0, c0, ur, uc)
+    depths = (params.mesa_depth_min, params.mesa_depth_max)
+    length, height, depth, t, d = _placed(rng, params, offset.shape, depths)
     along = (t >= 0.0) & (t <= length)
     plateau = along & (d >= 0.0) & (d <= depth)
     ramp_cells = height / (_RAMP_TAN * params.base.cell_size)
@@ -214,10 +228,5 @@ def _lake(rng: np.random.Generator, params: CanyonParams, rows: int, cols: int) 
     centre_c = rng.uniform(0.0, cols - 1.0)
     a = rng.uniform(params.lake_radius_min, params.lake_radius_max)
     b = rng.uniform(params.lake_radius_min, params.lake_radius_max)
-    while True:
-        dr, dc = rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)
-        norm = math.sqrt(dr * dr + dc * dc)
-        if 0.1 < norm <= 1.0:
-            break
-    t, d = _frame(rows, cols, centre_r, centre_c, dr / norm, dc / norm)
+    t, d = _frame(rows, cols, centre_r, centre_c, *_direction(rng))
     return (t * t) / (a * a) + (d * d) / (b * b) <= 1.0
