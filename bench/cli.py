@@ -59,12 +59,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--workers", type=int, default=1, help="worker processes, one query at a time each (default 1)"
     )
-    parser.add_argument(
-        "--param",
-        action="append",
-        default=[],
-        metavar="PLANNER.NAME=VALUE",
-        help="a planner's parameter, e.g. astar.weight=2.0; repeatable (see --describe)",
+    add_repeatable(
+        parser, "--param", "PLANNER.NAME=VALUE", "a planner's parameter, e.g. astar.weight=2 (see --describe)"
     )
     parser.add_argument("--describe", metavar="PLANNER", help="print PLANNER's parameters and exit")
     parser.add_argument(
@@ -73,16 +69,15 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="ADDRESS",
         help="dask scheduler address: run the jobs on that cluster",
     )
-    parser.add_argument(
-        "--plugin",
-        action="append",
-        default=[],
-        metavar="MODULE",
-        help="import MODULE first (it registers planners); repeatable",
-    )
+    add_repeatable(parser, "--plugin", "MODULE", "import MODULE first (it registers planners)")
     parser.add_argument("--no-figures", action="store_true", help="write tables but no figures")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
+
+
+def add_repeatable(parser: argparse.ArgumentParser, flag: str, metavar: str, help_text: str) -> None:
+    """A flag that may be given many times: its values in order, an empty list when it is not given."""
+    parser.add_argument(flag, action="append", default=[], metavar=metavar, help=f"{help_text}; repeatable")
 
 
 def parse_params(items: Sequence[str], planners: Sequence[str]) -> tuple[tuple[str, str, str], ...]:
