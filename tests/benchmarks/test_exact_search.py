@@ -10,7 +10,7 @@ The graphs: one query of the paper ``test`` set (100 x 100) and the first query 
 ``astar`` runs on the map's :class:`~terrain.cost.EdgeCosts` (``Planner.run(..., edges=...)``),
 scipy and networkx on :func:`terrain.graph.grid_graph` built from the same edges, networkx's A*
 with the same heuristic (:func:`terrain.cost.cost_lower_bound`). Building the graphs and pricing
-the moves is outside the timed call, except in ``test_astar_full_run``, which times the harness's
+the moves is outside the timed call, except in ``test_astar[with-pricing-...]``, which times the harness's
 call (pricing included) for the 10-second target on 2000 x 2000. Each solver's Cost must equal
 scipy's optimum, so a fast wrong answer cannot post a time; ``extra_info`` records the Cost
 and the expansions. The ratio of the times is read off the group's table (or the JSON).
@@ -92,33 +92,23 @@ def record(benchmark, graph: Graph, solver: str, cost: float, expanded: int | No
 
 @pytest.mark.benchmark
 @pytest.mark.parametrize("case", list(CASES))
-def test_astar(benchmark, case):
+@pytest.mark.parametrize("pricing", [False, True], ids=["priced", "with-pricing"])
+def test_astar(benchmark, case, pricing):
+    """astar on the priced moves; with ``pricing``, the harness's call, which prices the map's moves
+    itself (the 2000 x 2000 target is 10 s)."""
     graph = graph_of(case)
     planner, options = get_planner("astar"), PlanOptions(time_limit=600.0)
     benchmark.group = case
     result = benchmark.pedantic(
         planner.run,
         args=(graph.terrain, graph.start, graph.goal, options),
-        kwargs={"edges": graph.edges},
+        kwargs={} if pricing else {"edges": graph.edges},
         rounds=rounds(case),
         iterations=1,
     )
     validate_path(graph.terrain, result.path, graph.start, graph.goal)
-    record(benchmark, graph, "astar", path_metrics(graph.terrain, result.path).cost, result.expanded)
-
-
-@pytest.mark.benchmark
-@pytest.mark.parametrize("case", list(CASES))
-def test_astar_full_run(benchmark, case):
-    """The harness's call: pricing the map's moves included (the 2000 x 2000 target is 10 s)."""
-    graph = graph_of(case)
-    planner, options = get_planner("astar"), PlanOptions(time_limit=600.0)
-    benchmark.group = case
-    result = benchmark.pedantic(
-        planner.run, args=(graph.terrain, graph.start, graph.goal, options), rounds=rounds(case), iterations=1
-    )
-    cost = path_metrics(graph.terrain, result.path).cost
-    record(benchmark, graph, "astar (with pricing)", cost, result.expanded)
+    solver = "astar (with pricing)" if pricing else "astar"
+    record(benchmark, graph, solver, path_metrics(graph.terrain, result.path).cost, result.expanded)
 
 
 def scipy_path(graph: Graph) -> tuple[list[Cell], int]:
