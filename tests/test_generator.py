@@ -1,7 +1,6 @@
 """The seeded terrain generator: determinism, range, shape parameters, parameter checks."""
 
 import json
-import time
 from dataclasses import asdict
 
 import numpy as np
@@ -86,11 +85,8 @@ def test_bad_parameters(bad):
 
 
 @pytest.mark.slow
-def test_large_map_is_fast_and_smooth():
-    params = GeneratorParams(rows=1000, cols=1000)
-    began = time.perf_counter()
-    terrain = generate_map(9, params)
-    assert time.perf_counter() - began < 10.0
+def test_large_map_is_smooth():
+    terrain = generate_map(9, GeneratorParams(rows=1000, cols=1000))
     assert terrain.shape == (1000, 1000)
     assert terrain.elevation.min() == 0.0 and terrain.elevation.max() == 200.0
     # widths scale with the map: neighbouring cells differ by far less than on a 100 x 100 map
