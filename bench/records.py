@@ -7,7 +7,7 @@ Why appending plus a final rewrite: a long run must keep every row it has comput
 is interrupted, so each row is appended (one ``write`` of a whole line, flushed) the moment it
 exists: its inputs record first, then its path, then its ``runs.csv`` line, so a row on disk
 always has the other two. A crash can at worst leave a last line without its newline; :class:`RunStore` drops
-such a line when it reopens the files. At the end (and on reopening) both files are rewritten
+such a line when it reopens the files. At the end (and on reopening) all three files are rewritten
 atomically, in a canonical order, so that two runs of the same work give the same files
 whatever order the workers finished in.
 

@@ -232,8 +232,9 @@ class _GridMotionValidator(ob.MotionValidator):
 class GridCostObjective(ob.OptimizationObjective):
     """The shared Cost of a segment's grid walk (``inf`` if it has no valid walk).
 
-    ``motionCostHeuristic`` is the 3-D distance lower bound (horizontal distance in metres),
-    admissible because every move costs at least its 3-D length; ``stateCost`` is zero.
+    ``motionCostHeuristic`` is the horizontal distance in metres, a lower bound of the 3-D length,
+    admissible at the contract's weights (``w_distance = 1``: every move costs at least its 3-D
+    length); ``stateCost`` is zero.
     """
 
     def __init__(self, si: ob.SpaceInformation, segments: GridSegments, cell_size: float) -> None:
@@ -329,7 +330,7 @@ def tree_edges(si: ob.SpaceInformation, planner: ob.Planner) -> tuple[int, np.nd
 
 @dataclass
 class OmplProblem:
-    """OMPL's objects for one query: the space information and the problem definition."""
+    """OMPL's objects for one query: space information, problem definition and motion validator."""
 
     si: ob.SpaceInformation
     problem: ob.ProblemDefinition
@@ -401,7 +402,7 @@ class RRTPlanner(Planner):
             )
 
     def make_planner(self, si: ob.SpaceInformation) -> ob.Planner:
-        """The OMPL planner to run, range and goal bias set; subclasses swap it (``rrtstar``)."""
+        """The OMPL planner to run, goal bias set (the range is set when it runs); ``rrtstar`` swaps it."""
         if self.params["bidirectional"]:
             return og.RRTConnect(si)
         planner = og.RRT(si)

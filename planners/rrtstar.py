@@ -5,15 +5,16 @@ Same state space, peak/valley filter, motion check, seeding and path conversion 
 ``motionCost`` is the exact shared-model Cost of the segment's grid walk (the same walk the
 final path is made of), so RRT* minimises precisely the Cost the harness scores, up to
 the loops that the conversion cuts out (which only lower it). ``stateCost`` is zero.
-``motionCostHeuristic`` is the 3-D distance lower bound (horizontal distance in metres),
-admissible because every move costs at least its 3-D length.
+``motionCostHeuristic`` is the horizontal distance in metres, a lower bound of the 3-D length,
+admissible at the contract's weights (every move costs at least its 3-D length).
 
 RRT* keeps improving after its first solution, so it always runs its full iteration
 budget (parameter ``iterations``, default 200 here): that budget, not the clock, decides
 the tree, so a seeded run repeats exactly. 200, chosen on ``val``: with ``rrt``'s tuned
 filter (more valid motions, so more rewiring per iteration) 1000 iterations took about 5 s
 a query for a mean ratio about 0.5% lower than 200's (1.034 at a median 0.54 s on a third
-of val). Its other parameters are ``rrt``'s; with
+of val). Its other parameters are ``rrt``'s except ``bidirectional`` and ``fallback`` (RRT* grows
+one tree for its whole budget); with
 ``budget_s`` it stops at that time budget instead (or at ``iterations``, whichever comes
 first) and returns its best path so far; such a run is not repeatable.
 """

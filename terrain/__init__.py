@@ -1,4 +1,5 @@
-"""2.5D terrain: maps, map sets, the shared cost model and the Gymnasium environment.
+"""2.5D terrain: maps, map sets, the shared cost model, the grid graph with its exact cost-to-go,
+the query checks and the Gymnasium environment. It imports no planner (and so no OMPL).
 
 Everything that scores a path in lopa-bench goes through :mod:`terrain.cost`; see
 ``docs/contract.md`` (sections 1-3) for the contract this package implements.

@@ -19,7 +19,7 @@ class ManifestError(LopaBenchError, ValueError):
 
 
 class QueryError(LopaBenchError, ValueError):
-    """A query's start or goal is outside the map, or start equals goal."""
+    """A query is unusable: start or goal outside the map or on a no-go cell, start equal to goal."""
 
 
 class InvalidPathError(LopaBenchError, ValueError):

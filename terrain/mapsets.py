@@ -39,7 +39,7 @@ from terrain.moves import Cell
 from terrain.query import check_query
 
 SHIPPED_SETS_DIR = Path(__file__).parent / "maps"
-"""Where the shipped ``train``, ``val`` and ``test`` sets live."""
+"""Where the shipped sets live: every family's sets (:func:`terrain.families.set_names`)."""
 
 MANIFEST_FILE = "manifest.csv"
 QUERIES_FILE = "queries.csv"
@@ -419,7 +419,7 @@ def sample_query(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``build`` or ``summary``; bad input prints one ``error:`` line and returns 2."""
+    """``build``, ``summary`` or ``picture``; bad input prints one ``error:`` line and returns 2."""
     parser = argparse.ArgumentParser(prog="python -m terrain.mapsets", description=__doc__.split("\n")[0])
     commands = parser.add_subparsers(dest="command", required=True)
     build = commands.add_parser("build", help="rebuild the shipped sets of every family, byte for byte")
