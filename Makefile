@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 FAMILY_TESTS := test,rugged-test,canyon-test,real-test
 
-.PHONY: bench results families scaling test benchmark maps train lint clean
+.PHONY: bench results test_all families scaling test benchmark maps train lint clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -20,10 +20,15 @@ $(STAMP): pyproject.toml constraints.txt
 bench: $(STAMP)
 	$(BIN)/python -m bench.run --maps $(FAMILY_TESTS) --planners lopa,astar,h3dm,rrt,straight --workers 2
 
-## Regenerate the committed canonical run in results/test/ from scratch.
-results: $(STAMP)
-	rm -rf results/test
-	$(BIN)/python -m bench.run --maps test --planners lopa,astar,h3dm,rrt --out results/test
+## Regenerate every committed canonical run: the families, every planner on the paper test set,
+## and the scaling study.
+results: families test_all scaling
+
+## Every registered planner on the paper test set, with the calibration baseline straight.
+test_all: $(STAMP)
+	rm -rf results/test_all
+	$(BIN)/python -m bench.run --maps test --out results/test_all \
+		--planners dijkstra,astar,wastar,h3dm,rrt,rrtstar,straight,lopa,ldqn,dqn
 
 ## Regenerate the committed cross-family run in results/families/ from scratch (paper, rugged,
 ## canyon and real test sets; one subfolder per set, families.{csv,tex,md} and figures/ at the top).
