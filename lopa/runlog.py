@@ -126,7 +126,7 @@ def plot_val_curve(val_csv: str | Path, out: str | Path, title: str) -> Path | N
     axes[1].set_ylabel("val mean Cost / optimum")
     axes[2].set_ylabel("val worst Cost / optimum")
     axes[2].set_yscale("log")
-    axes[2].set_xlabel("training time, min (2 CPU threads)")
+    axes[2].set_xlabel("training time, min (wall clock)")
     for ax in axes:
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3)
