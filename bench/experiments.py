@@ -43,6 +43,7 @@ from bench.records import atomic_write_text, csv_text
 from bench.run import BenchConfig, run_benchmark
 from bench.tables import display_name
 from lopa.agents import LEARNED_NAMES, agent_spec
+from lopa.config import add_set_option, parse_set_options
 from terrain.errors import LopaBenchError
 from terrain.generator import GeneratorParams, generate_map
 from terrain.maps import TerrainMap
@@ -267,7 +268,7 @@ def build_parser() -> argparse.ArgumentParser:
     exp1.add_argument("--map-seed", type=int, default=EXP1_MAP_SEED)
     exp1.add_argument("--max-steps", type=int, default=150, help="step limit of an episode")
     exp1.add_argument("--config", default="cpu", help="training preset: cpu or paper")
-    exp1.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="config override")
+    add_set_option(exp1)
     exp1.add_argument("--window", type=int, default=None, help="episodes per window (default episodes/50)")
     exp1.add_argument("--note", default="", help="a line added to the figure's title")
     for name, planners, help_text in (
@@ -292,11 +293,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     command = ["python", "-m", "bench.experiments", *argv]
     try:
         if args.experiment == "exp1":
-            if any("=" not in item for item in args.set):
-                raise ExperimentError(f"--set takes KEY=VALUE, got {args.set}")
             figure = run_experiment1(
                 args.out, args.episodes, _ints(args.seeds), _names(args.methods), args.map_size,
-                args.map_seed, args.max_steps, args.config, dict(s.split("=", 1) for s in args.set),
+                args.map_seed, args.max_steps, args.config, parse_set_options(args.set),
                 args.window, args.note, shlex.join(command),
             )  # fmt: skip
             print(f"figure in {figure}")

@@ -49,6 +49,7 @@ import torch
 from torch import nn
 
 from lopa.agent import MapTable, lopa_spec
+from lopa.config import add_set_option, parse_set_options
 from lopa.demonstrations import Demos, DemoSampler, SamplerConfig, label_cells
 from lopa.evaluate import EvalResult, QueryEvaluator, greedy_rollouts
 from lopa.runlog import CsvLog, load_checkpoint, plot_val_curve, save_checkpoint
@@ -470,9 +471,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--val", default="val", help="validation map sets, comma-separated")
     parser.add_argument("--out", required=True, help="output folder")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument(
-        "--set", action="append", default=[], metavar="KEY=VALUE", help="override a config field"
-    )
+    add_set_option(parser)
     parser.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt if present")
     return parser
 
@@ -481,9 +480,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     args = build_parser().parse_args(argv)
     try:
-        if any("=" not in item for item in args.set):
-            raise CloneError(f"--set takes KEY=VALUE, got {args.set}")
-        config = CloneConfig().with_overrides(dict(item.split("=", 1) for item in args.set))
+        config = CloneConfig().with_overrides(parse_set_options(args.set))
         command = shlex.join(["python", "-m", "lopa.clone", *argv])
         trainer = CloneTrainer(
             config, _names(args.maps), _names(args.val), args.out, seed=args.seed, command=command

@@ -34,7 +34,9 @@ the first ``anneal_fraction`` of the episodes and stay at the end values afterwa
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -197,3 +199,17 @@ def get_config(name: str) -> TrainConfig:
         return PRESETS[name]
     except KeyError:
         raise ConfigError(f"unknown config {name!r}; presets: {', '.join(PRESETS)}") from None
+
+
+def add_set_option(parser: argparse.ArgumentParser, example: str = "") -> None:
+    """Add the repeatable ``--set KEY=VALUE`` option that overrides a config field (every trainer CLI)."""
+    text = "override a config field" + (f", e.g. {example}" if example else "") + "; repeatable"
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=text)
+
+
+def parse_set_options(items: Sequence[str]) -> dict[str, str]:
+    """The ``--set`` values as ``{KEY: VALUE}``; :class:`ConfigError` naming an item without ``=``."""
+    bad = [item for item in items if "=" not in item]
+    if bad:
+        raise ConfigError(f"--set takes KEY=VALUE, got {bad[0]!r}")
+    return dict(item.split("=", 1) for item in items)

@@ -43,7 +43,14 @@ import torch
 
 from lopa.agent import STATE_DIM, AgentSpec, DQNAgent, MapTable, compact_states, lopa_spec
 from lopa.agents import LEARNED_NAMES, agent_spec
-from lopa.config import RESUMABLE_CHANGES, ConfigError, TrainConfig, get_config
+from lopa.config import (
+    RESUMABLE_CHANGES,
+    ConfigError,
+    TrainConfig,
+    add_set_option,
+    get_config,
+    parse_set_options,
+)
 from lopa.evaluate import QueryEvaluator
 from lopa.exploration import NETWORK, expert_action, exploration_probs, greedy_action, hybrid_actions
 from lopa.replay import TargetMixReplay
@@ -342,13 +349,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--agent", default="lopa", choices=LEARNED_NAMES, help="agent to train (default lopa)"
     )
-    parser.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a config field, e.g. episodes=500",
-    )
+    add_set_option(parser, example="episodes=500")
     parser.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt if present")
     return parser
 
@@ -357,9 +358,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     args = build_parser().parse_args(argv)
     try:
-        if any("=" not in item for item in args.set):
-            raise ConfigError(f"--set takes KEY=VALUE, got {args.set}")
-        config = get_config(args.config).with_overrides(dict(item.split("=", 1) for item in args.set))
+        config = get_config(args.config).with_overrides(parse_set_options(args.set))
         command = shlex.join(["python", "-m", "lopa.train", *(a for a in argv if a != "--resume")])
         spec = agent_spec(args.agent)
         trainer = Trainer(config, args.maps, args.val, args.out, seed=args.seed, spec=spec, command=command)
