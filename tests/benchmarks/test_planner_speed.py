@@ -16,14 +16,14 @@ import pytest
 
 import planners  # noqa: F401 (importing registers the built-in planners)
 from bench.runner import row_seed
+from lopa.agents import LEARNED_NAMES
 from planners.base import PlannerError, PlanOptions
 from planners.registry import get_planner
 from terrain.cost import path_metrics, validate_path
 from terrain.errors import LopaBenchError
 from terrain.generator import GeneratorParams, generate_map
 
-LEARNED = ("lopa", "ldqn", "dqn")
-PLANNERS = ("dijkstra", "astar", "wastar", "h3dm", "rrt", "rrtstar", "straight", *LEARNED)
+PLANNERS = ("dijkstra", "astar", "wastar", "h3dm", "rrt", "rrtstar", "straight", *LEARNED_NAMES)
 CASES = ("case1", "case2", "case3", "case4")
 LARGE_SIDE = 1000
 LARGE_SEED = 9_000
@@ -44,7 +44,7 @@ def _check(benchmark, name, terrain, result, start, goal) -> None:
     """Validate the path (a classical planner must have one) and record the outcome."""
     benchmark.extra_info.update({"success": result.path is not None, "error": result.error})
     benchmark.extra_info["expanded"] = result.expanded
-    if name not in LEARNED:
+    if name not in LEARNED_NAMES:
         assert result.path is not None, result.error
     if result.path is not None:
         validate_path(terrain, result.path, start, goal)
