@@ -49,7 +49,7 @@ import torch
 from torch import nn
 
 from lopa.agent import MapTable, lopa_spec
-from lopa.config import add_set_option, parse_set_options
+from lopa.config import add_run_options, parse_set_options
 from lopa.demonstrations import Demos, DemoSampler, SamplerConfig, label_cells
 from lopa.evaluate import EvalResult, QueryEvaluator, greedy_rollouts
 from lopa.runlog import CsvLog, load_checkpoint, plot_val_curve, save_checkpoint
@@ -469,10 +469,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m lopa.clone", description=__doc__.splitlines()[0])
     parser.add_argument("--maps", default="train", help="training map sets, comma-separated")
     parser.add_argument("--val", default="val", help="validation map sets, comma-separated")
-    parser.add_argument("--out", required=True, help="output folder")
-    parser.add_argument("--seed", type=int, default=0)
-    add_set_option(parser)
-    parser.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt if present")
+    add_run_options(parser)
     return parser
 
 

@@ -207,6 +207,14 @@ def add_set_option(parser: argparse.ArgumentParser, example: str = "") -> None:
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=text)
 
 
+def add_run_options(parser: argparse.ArgumentParser, set_example: str = "") -> None:
+    """Add the options every trainer CLI shares: ``--out``, ``--seed``, ``--set`` and ``--resume``."""
+    parser.add_argument("--out", required=True, help="output folder")
+    parser.add_argument("--seed", type=int, default=0)
+    add_set_option(parser, set_example)
+    parser.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt if present")
+
+
 def parse_set_options(items: Sequence[str]) -> dict[str, str]:
     """The ``--set`` values as ``{KEY: VALUE}``; :class:`ConfigError` naming an item without ``=``."""
     bad = [item for item in items if "=" not in item]

@@ -47,7 +47,7 @@ from lopa.config import (
     RESUMABLE_CHANGES,
     ConfigError,
     TrainConfig,
-    add_set_option,
+    add_run_options,
     get_config,
     parse_set_options,
 )
@@ -344,13 +344,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--maps", default="train", help="training map set (name or folder)")
     parser.add_argument("--val", default="val", help="validation map set, for picking the best weights")
     parser.add_argument("--config", default="cpu", help="preset: paper or cpu")
-    parser.add_argument("--out", required=True, help="output folder")
-    parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
         "--agent", default="lopa", choices=LEARNED_NAMES, help="agent to train (default lopa)"
     )
-    add_set_option(parser, example="episodes=500")
-    parser.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt if present")
+    add_run_options(parser, set_example="episodes=500")
     return parser
 
 
