@@ -148,6 +148,18 @@ def collect_experiment1_logs(
     return logs
 
 
+def sustained_success_episode(evals: pd.DataFrame, threshold: float = 0.9) -> int | None:
+    """The first evaluated episode from which the greedy success stays at or above ``threshold``.
+
+    ``evals`` is a run's ``eval.csv`` (columns ``episode`` and ``success_rate``); ``None`` means
+    never (the last evaluation is below the threshold, or there is none). This is claim C1's
+    verdict per run: "converged by episode N" in the paper's sense of a success that holds.
+    """
+    below = np.flatnonzero(evals["success_rate"].to_numpy() < threshold)
+    first = 0 if below.size == 0 else int(below[-1]) + 1
+    return int(evals["episode"].iloc[first]) if first < len(evals) else None
+
+
 # ----------------------------------------------------------------------------------- exp2/exp3
 
 

@@ -131,3 +131,13 @@ def test_globality_table_compares_on_commonly_solved_queries():
     assert table.loc["x", "Mean ratio"] == pytest.approx(2.25)
     assert table.loc["x", "Mean ratio (common)"] == pytest.approx(1.5)
     assert table.loc["x", "Common queries"] == 1
+
+
+def test_sustained_success_is_the_first_episode_from_which_success_holds():
+    from bench.experiments import sustained_success_episode
+
+    evals = pd.DataFrame({"episode": [100, 200, 300, 400, 500], "success_rate": [0.95, 0.5, 0.9, 1.0, 0.95]})
+    assert sustained_success_episode(evals) == 300
+    assert sustained_success_episode(evals, threshold=0.99) is None  # the last one is below
+    assert sustained_success_episode(evals.iloc[:1]) == 100
+    assert sustained_success_episode(evals.iloc[:0]) is None
