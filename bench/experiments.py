@@ -274,7 +274,7 @@ def build_parser() -> argparse.ArgumentParser:
     exp1 = sub.add_parser("exp1", help="Fig. 4: LOPA vs dueling-DQN training on one map")
     exp1.add_argument("--episodes", type=int, default=5000)
     exp1.add_argument("--seeds", default="0,1,2", help="comma-separated training seeds")
-    exp1.add_argument("--out", type=Path, default=Path("results/exp1"))
+    exp1.add_argument("--out", type=Path, default=Path("runs/exp1"), help="default runs/exp1 (git-ignored)")
     exp1.add_argument("--methods", default=",".join(EXP1_METHODS), help="learned agents to train")
     exp1.add_argument("--map-size", type=int, default=50)
     exp1.add_argument("--map-seed", type=int, default=EXP1_MAP_SEED)
