@@ -26,7 +26,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from lopa.attention import GLOBAL_SIZE, LOCAL_SIZE, batch_views
+from lopa.attention import GLOBAL_SIZE, LOCAL_SIZE, MARGIN, batch_views
 from lopa.config import TrainConfig
 from lopa.network import DualChannelQNetwork
 from lopa.replay import ReplaySample
@@ -65,11 +65,15 @@ class ObservationEncoder(Protocol):
 
 
 class LopaEncoder:
-    """LOPA's attention model: the (3, G, G) global and (1, L, L) local dynamic views (paper: 100, 20)."""
+    """LOPA's attention model: the (3, G, G) global and (1, L, L) local dynamic views (paper: 100, 20),
+    the global window ``margin`` cells wider than the agent-target rectangle (paper: 10)."""
 
-    def __init__(self, global_size: int = GLOBAL_SIZE, local_size: int = LOCAL_SIZE) -> None:
+    def __init__(
+        self, global_size: int = GLOBAL_SIZE, local_size: int = LOCAL_SIZE, margin: int = MARGIN
+    ) -> None:
         self.global_size = global_size
         self.local_size = local_size
+        self.margin = margin
 
     def __call__(self, table: MapTable, states: np.ndarray) -> tuple[torch.Tensor, ...]:
         states = np.asarray(states, dtype=np.int64).reshape(-1, STATE_DIM)
@@ -81,6 +85,7 @@ class LopaEncoder:
             states[:, 3:5],
             global_size=self.global_size,
             local_size=self.local_size,
+            margin=self.margin,
             nogo=table.nogo,
         )
         return torch.as_tensor(global_views), torch.as_tensor(local_views)
@@ -103,13 +108,33 @@ class AgentSpec:
         return self.network_class(**self.network_kwargs)
 
 
+WIDE_MARGIN = 30
+"""The global-view margin of the ``lopa-wide`` variant: on canyon-val, 8 of 50 optimal paths
+leave the paper's 10-cell window, by up to 26 cells."""
+
+
 def lopa_spec(
     global_size: int = GLOBAL_SIZE, local_size: int = LOCAL_SIZE, n_actions: int = N_ACTIONS
 ) -> AgentSpec:
     """LOPA: attention-model views into the dual-channel dueling network (paper sizes by default)."""
+    return _attention_spec("lopa", MARGIN, global_size, local_size, n_actions)
+
+
+def lopa_wide_spec(
+    global_size: int = GLOBAL_SIZE, local_size: int = LOCAL_SIZE, n_actions: int = N_ACTIONS
+) -> AgentSpec:
+    """``lopa-wide``, an ablation of the view's reach: LOPA with a :data:`WIDE_MARGIN`-cell margin.
+
+    The network and the canvas are LOPA's; only the global window is wider, so a pass up to 30
+    cells beside the agent-target rectangle is in view (the canvas is then downsampled sooner:
+    from a 40-cell rectangle instead of a 80-cell one)."""
+    return _attention_spec("lopa-wide", WIDE_MARGIN, global_size, local_size, n_actions)
+
+
+def _attention_spec(name: str, margin: int, global_size: int, local_size: int, n_actions: int) -> AgentSpec:
     return AgentSpec(
-        name="lopa",
-        encoder=LopaEncoder(global_size, local_size),
+        name=name,
+        encoder=LopaEncoder(global_size, local_size, margin),
         network_class=DualChannelQNetwork,
         network_kwargs={"global_size": global_size, "local_size": local_size, "n_actions": n_actions},
     )

@@ -1,4 +1,4 @@
-"""The learned agents of the suite, listed once: ``lopa``, ``dqn`` and ``ldqn``.
+"""The learned agents of the suite, listed once: ``lopa``, ``lopa-wide``, ``dqn`` and ``ldqn``.
 
 Everything that needs to know which learned agents exist reads :data:`LEARNED_AGENTS`: the
 planner registry (:mod:`lopa` registers each one lazily), the trainer's ``--agent`` choices,
@@ -41,6 +41,10 @@ LEARNED_AGENTS: tuple[LearnedAgent, ...] = (
         "attention views (global 100x100x3, local 20x20) into the dual-channel dueling network",
     ),
     LearnedAgent(
+        "lopa-wide", "lopa.planner:LopaWidePlanner", "lopa.agent:lopa_wide_spec", "LOPA_WIDE_WEIGHTS",
+        "ablation of the view's reach: lopa with a 30-cell global-view margin instead of 10",
+    ),
+    LearnedAgent(
         "dqn", "lopa.baselines:DuelingDQNPlanner", "lopa.baselines:dqn_spec", "DQN_WEIGHTS",
         "dueling DQN on the whole map (paper experiment 1)",
     ),
@@ -61,7 +65,8 @@ def learned_agent(name: str) -> LearnedAgent:
 
 
 def weights_path(name: str, weights: str | Path | None = None) -> Path:
-    """Where agent ``name``'s weights are: ``weights`` if given, else ``$<NAME>_WEIGHTS``, else shipped."""
+    """Where agent ``name``'s weights are: ``weights`` if given, else its variable (``$LOPA_WEIGHTS``,
+    ``$LOPA_WIDE_WEIGHTS``, ...), else the shipped ``lopa/weights/<name>.safetensors``."""
     if weights:
         return Path(weights)
     variable = learned_agent(name).weights_env

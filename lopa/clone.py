@@ -9,6 +9,11 @@ cross-entropy to the soft expert labels of :mod:`lopa.demonstrations`. The rollo
 trained network is the ``lopa`` planner's (greedy over the passable, unvisited moves); the
 network itself is unchanged, so the weights load wherever LOPA's do.
 
+``--set agent=NAME`` trains another learned agent of :data:`lopa.agents.LEARNED_AGENTS` the same
+way (``lopa-wide``, ``ldqn``, ``dqn``: the baselines on equal terms; ``dqn``'s canvas is the
+largest train map's side), and ``--set init_weights=FILE`` starts from a weights file whose
+tensors fit the agent's network (e.g. ``lopa-wide`` from LOPA's, whose network it shares).
+
 One loop, top to bottom: label states (expert demonstrations of fresh goals; from
 ``dagger_start`` on, also the cells the current policy visits on its own greedy rollouts,
 labelled by the expert: DAgger) -> store them in a ring buffer -> one gradient step on a
@@ -26,7 +31,7 @@ run limited by the clock still ends on a small step size; it stops at progress 1
 
 Files in ``OUT``: ``checkpoint.pt`` (network, optimizer, counters, RNG states, the sample
 buffer), ``train.csv`` (every ``log_every`` steps), ``val.csv`` (each evaluation),
-``lopa.safetensors`` + ``lopa.json`` (the best weights and their sidecar), ``evals/step_<N>.*``
+``<agent>.safetensors`` + ``<agent>.json`` (the best weights and their sidecar), ``evals/step_<N>.*``
 (each evaluation's weights, to choose from with :mod:`lopa.select`). ``--resume``
 continues from the checkpoint and drops the rows logged after it.
 """
@@ -48,12 +53,13 @@ import numpy as np
 import torch
 from torch import nn
 
-from lopa.agent import MapTable, lopa_spec
+from lopa.agent import AgentSpec, MapTable
+from lopa.agents import LEARNED_NAMES, agent_spec
 from lopa.config import add_run_options, parse_set_options
 from lopa.demonstrations import Demos, DemoSampler, SamplerConfig, label_cells
 from lopa.evaluate import EvalResult, QueryEvaluator, greedy_rollouts
 from lopa.runlog import CsvLog, load_checkpoint, plot_val_curve, save_checkpoint
-from lopa.weights import save_weights
+from lopa.weights import load_weights, save_weights
 from terrain.cost import CostModel
 from terrain.errors import LopaBenchError
 from terrain.mapsets import load_map_set
@@ -90,6 +96,10 @@ class CloneError(LopaBenchError, ValueError):
 class CloneConfig:
     """Every knob of a behaviour-cloning run."""
 
+    agent: str = "lopa"
+    """The learned agent to train (:data:`lopa.agents.LEARNED_NAMES`)."""
+    init_weights: str = ""
+    """Weights file to start from (empty: a fresh network)."""
     batch_size: int = 128
     learning_rate: float = 1e-3
     lr_final: float = 5e-5
@@ -224,7 +234,6 @@ class CloneTrainer:
         torch.manual_seed(seed)
         self.rng = np.random.default_rng(seed)
         self.model = CostModel()
-        self.spec = lopa_spec()
         maps, weights, self.manifests = [], [], {}
         for name in train_sets:
             map_set = load_map_set(name)
@@ -233,6 +242,7 @@ class CloneTrainer:
             maps += family
             weights += [1.0 / len(family)] * len(family)  # every family drawn equally often
         self.maps = maps
+        self.spec = clone_spec(config.agent, maps)
         self.table = MapTable.from_maps(maps)
         self.edges = [self.model.edge_costs(m) for m in maps]
         self.passable = [e.passable for e in self.edges]
@@ -240,6 +250,8 @@ class CloneTrainer:
         limit = config.eval_max_queries or None
         self.evaluators = {name: QueryEvaluator(load_map_set(name), limit, self.model) for name in val_sets}
         self.network = self.spec.build_network()
+        if config.init_weights:
+            initial_weights(self.network, Path(config.init_weights))
         self.optimizer = torch.optim.Adam(self.network.parameters(), lr=config.learning_rate)
         self.buffer = DemoBuffer(config.buffer_capacity)
         self.progress = Progress()
@@ -382,7 +394,9 @@ class CloneTrainer:
             row.update({f"{name}.{k}": summary[k] for k in ("success_rate", "mean_ratio", "worst_ratio")})
         self.val_log.append(row)
         plot_val_curve(
-            self.val_log.path, self.out / "val_curve.png", f"LOPA behaviour cloning ({self.out.name})"
+            self.val_log.path,
+            self.out / "val_curve.png",
+            f"{self.spec.name} behaviour cloning ({self.out.name})",
         )
 
     # ------------------------------------------------------------------ files
@@ -397,7 +411,8 @@ class CloneTrainer:
             "network_class": self.spec.network_class.__name__,
             "network_kwargs": self.spec.network_kwargs,
             "method": "behaviour cloning from the exact expert with DAgger (lopa.clone)",
-            "levers": list(LEVERS),
+            "levers": list(LEVERS)
+            + ([f"initialised from {self.config.init_weights}"] if self.config.init_weights else []),
             "config": self.config.to_dict(),
             "seed": self.seed,
             "train_sets": self.train_sets,
@@ -448,6 +463,26 @@ class CloneTrainer:
         self.buffer.load_state_dict(state["buffer"])
         self.train_log.keep_until("step", self.progress.step)
         self.val_log.keep_until("step", self.progress.step)
+
+
+def clone_spec(agent: str, maps: list) -> AgentSpec:
+    """The spec of learned agent ``agent`` for these train maps (``dqn``'s canvas: the largest side)."""
+    if agent not in LEARNED_NAMES:
+        known = ", ".join(LEARNED_NAMES)
+        raise CloneError(f"config field agent: {agent!r} is not a learned agent; known: {known}")
+    if agent == "dqn":
+        return agent_spec(agent, map_size=max(max(m.elevation.shape) for m in maps))
+    return agent_spec(agent)
+
+
+def initial_weights(network: nn.Module, path: Path) -> None:
+    """Load ``path``'s tensors into ``network``; :class:`CloneError` naming the file if they do not fit."""
+    tensors, _ = load_weights(path)
+    try:
+        network.load_state_dict(tensors)
+    except RuntimeError as exc:
+        first = str(exc).strip().splitlines()[0]
+        raise CloneError(f"{path}: weights do not fit the network being trained ({first})") from exc
 
 
 def combined_score(results: dict[str, EvalResult], fail_ratio: float, worst_weight: float) -> float:

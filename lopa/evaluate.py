@@ -1,10 +1,11 @@
 """Greedy rollouts of a Q network, and their evaluation on a map set's queries.
 
 A greedy rollout starts at the start and takes, at every step, the action with the highest
-Q value among the moves that are passable and lead to a cell not yet visited. Never
-revisiting a cell rules out loops (a greedy policy that oscillates between two cells would
-otherwise run to the step limit), and it keeps the path simple. The rollout fails when every
-move is blocked (stuck) or after :func:`step_limit` moves.
+Q value among the moves that are passable and lead to a cell not yet visited (a greedy policy
+that oscillates between two cells would otherwise run to the step limit). In a dead end, where
+every passable move revisits, it steps back to the least-visited neighbour, so it leaves the
+way it came in; the loops this makes are erased from the returned path, which is simple. The
+rollout fails after :func:`step_limit` moves, or when no move is passable at all.
 
 Many rollouts run together: each step asks the network once for all unfinished ones. The
 planner runs a batch of one; :class:`QueryEvaluator` runs a map set's queries, which is how

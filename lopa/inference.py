@@ -10,6 +10,10 @@ canvas, ``f0``. So, for each state:
   stride 3, conv 3), so the rows and columns that meet the window, aligned to the pool's stride;
 * the first layer of the dueling head (advantage and value branches fused into one 256-row
   matrix) is applied to ``f - f0`` on those cells only, plus the cached product with ``f0``;
+* that product, and the local features' product with the same layer, are sums of weight rows
+  taken only where the features are not zero (``embedding_bag`` with the features as weights):
+  after the ReLUs most are zero (on a paper test query, 88% of the global and 61% of the local
+  ones), and reading the head's weights is what a step costs, so this reads a fraction of them;
 * the local channel and the rest of the head run as usual, with ``torch.inference_mode``.
 
 (The crop arithmetic holds because the pooling windows, 2 wide at stride 3, do not overlap.)
@@ -26,9 +30,25 @@ import numpy as np
 import torch
 from torch.nn import functional as F  # noqa: N812 (the usual name)
 
-from lopa.agent import MapTable
+from lopa.agent import AgentSpec, LopaEncoder, MapTable
 from lopa.attention import fill_global, fill_local, global_window
+from lopa.evaluate import QFunction
 from lopa.network import POOL_SIZE, POOL_STRIDE, DualChannelQNetwork
+
+
+def q_function(spec: AgentSpec, network: torch.nn.Module) -> QFunction:
+    """The fastest exact Q function of a trained network: :class:`FastLopaQ` for LOPA's views
+    (``lopa``, ``lopa-wide``), otherwise the network's batched forward pass in inference mode."""
+    network.eval()
+    if isinstance(network, DualChannelQNetwork) and isinstance(spec.encoder, LopaEncoder):
+        return FastLopaQ(network, spec.encoder.margin).q_values
+
+    def batched(table: MapTable, states: np.ndarray) -> np.ndarray:
+        with torch.inference_mode():
+            return network(*spec.encoder(table, states)).numpy()
+
+    return batched
+
 
 RECEPTIVE = 9
 """Output cell ``i`` of the global channel sees canvas rows ``3i .. 3i + RECEPTIVE``."""
@@ -55,7 +75,9 @@ class FastLopaQ:
             self.bias = torch.cat([network.advantage[0].bias, network.value[0].bias])
             n_global = f0.numel()
             w_global = first[:, :n_global].reshape(-1, f0.shape[0], self.n, self.n)
-            self.w_global = w_global.permute(2, 3, 1, 0).contiguous()  # (i, j, channel, 256)
+            # one row of 256 per global feature, ordered (i, j, channel), and the row numbers alike
+            self.w_global = w_global.permute(2, 3, 1, 0).reshape(n_global, -1).contiguous()
+            self.global_rows = torch.arange(n_global).reshape(self.n, self.n, f0.shape[0])
             self.w_local = first[:, n_global:].t().contiguous()
             self.h0 = first[:, :n_global] @ f0.reshape(-1)
             self.f0 = f0.permute(1, 2, 0).contiguous()  # (i, j, channel)
@@ -128,11 +150,20 @@ class FastLopaQ:
                 None, :, r0 : POOL_STRIDE * i1 + RECEPTIVE + 1, c0 : POOL_STRIDE * j1 + RECEPTIVE + 1
             ]
             delta = self._global_features(crop).permute(1, 2, 0) - self.f0[i0 : i1 + 1, j0 : j1 + 1]
-            ni, nj, k = delta.shape
-            weights = self.w_global[i0 : i1 + 1, j0 : j1 + 1].reshape(ni, nj * k, -1)
-            hidden = self.h0 + torch.bmm(delta.reshape(ni, 1, nj * k), weights).sum(dim=(0, 1))
+            changed = delta != 0
+            rows = self.global_rows[i0 : i1 + 1, j0 : j1 + 1][changed]
+            hidden = self.h0 + _weighted_rows(self.w_global, rows, delta[changed])
             local = F.relu(F.conv2d(F.relu(F.conv2d(self.local_t, *self.l1)), *self.l2)).reshape(-1)
-            hidden = F.relu(hidden + local @ self.w_local + self.bias)
+            active = torch.nonzero(local).squeeze(1)
+            hidden = F.relu(hidden + _weighted_rows(self.w_local, active, local[active]) + self.bias)
             adv = F.linear(hidden[: self.hidden], *self.adv2)
             value = F.linear(hidden[self.hidden :], *self.val2)
             return (value + adv - adv.mean()).numpy()
+
+
+_ONE_BAG = torch.zeros(1, dtype=torch.long)
+
+
+def _weighted_rows(matrix: torch.Tensor, rows: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
+    """``weights @ matrix[rows]`` without copying the rows out: one bag of ``embedding_bag``."""
+    return F.embedding_bag(rows, matrix, _ONE_BAG, mode="sum", per_sample_weights=weights)[0]

@@ -1,15 +1,16 @@
-"""The learned planners (``lopa``, ``dqn``, ``ldqn``): a greedy, loop-free rollout of a trained Q network.
+"""The learned planners (``lopa``, ``lopa-wide``, ``dqn``, ``ldqn``): greedy rollouts of a Q network.
 
 A learned planner has one parameter, ``weights``: the ``.safetensors`` file (with its ``.json``
-sidecar) to load; empty means ``$LOPA_WEIGHTS`` (``$DQN_WEIGHTS``, ``$LDQN_WEIGHTS``) or the
-shipped file, as :func:`lopa.agents.weights_path` resolves it. The weights are loaded once,
-when the planner is built, so a missing or corrupt file fails early with a
-:class:`~planners.base.PlannerError` naming it; the network is then reused for every query.
+sidecar) to load; empty means ``$LOPA_WEIGHTS`` (``$LOPA_WIDE_WEIGHTS``, ``$DQN_WEIGHTS``,
+``$LDQN_WEIGHTS``) or the shipped file, as :func:`lopa.agents.weights_path` resolves it. The
+weights are loaded once, when the planner is built, so a missing or corrupt file fails early
+with a :class:`~planners.base.PlannerError` naming it; the network is then reused for every
+query.
 The sidecar's ``network_kwargs`` rebuild the network (e.g. ``dqn``'s canvas size).
 
 The rollout is :func:`lopa.evaluate.greedy_rollouts`: at every step the best-valued move among
-the passable moves that do not revisit a cell. There is no search behind it: a rollout that
-gets stuck or reaches the step limit is a failure.
+the passable moves that do not revisit a cell, stepping back out of dead ends. There is no
+search behind it: a rollout that reaches the step limit is a failure.
 """
 
 from __future__ import annotations
@@ -17,14 +18,12 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, ClassVar
 
-import numpy as np
 import torch
 
 from lopa.agent import MapTable
 from lopa.agents import agent_spec, weights_path
-from lopa.attention import MARGIN
 from lopa.evaluate import greedy_rollouts
-from lopa.inference import FastLopaQ
+from lopa.inference import q_function
 from lopa.weights import load_weights
 from planners.base import Param, Planner, PlannerError, PlanningProblem, PlanResult
 
@@ -61,20 +60,16 @@ class LearnedPlanner(Planner):
             raise PlannerError(
                 f"{self.weights}: weights do not fit the {self.agent} network ({exc})"
             ) from exc
-        self.network.eval()
+        self.q_values = q_function(self.spec, self.network)
 
     def model_files(self) -> list[Path]:
         return [self.weights]
-
-    def _q_values(self, table: MapTable, states: np.ndarray) -> np.ndarray:
-        with torch.inference_mode():
-            return self.network(*self.spec.encoder(table, states)).numpy()
 
     def solve(self, problem: PlanningProblem) -> PlanResult:
         if torch.get_num_threads() > INFERENCE_THREADS:
             torch.set_num_threads(INFERENCE_THREADS)
         (rollout,) = greedy_rollouts(
-            self._q_values,
+            self.q_values,
             MapTable.from_maps([problem.terrain]),
             [problem.edges.passable],
             [0],
@@ -88,14 +83,14 @@ class LearnedPlanner(Planner):
 
 
 class LopaPlanner(LearnedPlanner):
-    """LOPA (registry name ``lopa``): the rollout asks :class:`lopa.inference.FastLopaQ`, the same
-    network computed only where the global view differs from its empty canvas."""
+    """LOPA (registry name ``lopa``); its Q values come from :class:`lopa.inference.FastLopaQ`, the
+    same network computed only where the global view differs from its empty canvas."""
 
     agent = "lopa"
 
-    def __init__(self, **params: Any) -> None:
-        super().__init__(**params)
-        self.fast = FastLopaQ(self.network, MARGIN)
 
-    def _q_values(self, table: MapTable, states: np.ndarray) -> np.ndarray:
-        return self.fast.q_values(table, states)
+class LopaWidePlanner(LearnedPlanner):
+    """``lopa-wide``: LOPA's rollout with the 30-cell global-view margin of
+    :func:`lopa.agent.lopa_wide_spec` (an ablation of the view's reach, never a replacement)."""
+
+    agent = "lopa-wide"

@@ -1,13 +1,14 @@
 """Pick the weights to ship: every candidate rolled out as the planner rolls out, scored on the val sets.
 
 ``python -m lopa.select --run runs/lopa_clone --val val,rugged-val,canyon-val
---out lopa/weights/lopa.safetensors CANDIDATE ...``
+--out lopa/weights/lopa.safetensors CANDIDATE ...`` (``--agent lopa-wide``, ``ldqn``, ``dqn`` for
+the other learned agents; ``lopa`` by default)
 
 A candidate is a training checkpoint (``checkpoint.pt``, its ``network`` entry) or a weights file
-(``.safetensors``). Each is evaluated on all queries of every val set with the ``lopa`` planner's
+(``.safetensors``). Each is evaluated on all queries of every val set with the agent's planner
 rollout (:func:`lopa.evaluate.greedy_rollouts`, loop protection that steps back out of dead ends)
 and scored with :func:`lopa.clone.combined_score`; the best is written to ``--out`` with a sidecar
-made of the run's own sidecar (``RUN/lopa.json``: config, command, levers) plus the selection:
+made of the run's own sidecar (``RUN/<agent>.json``: config, command, levers) plus the selection:
 candidate, per-set val results and score. ``--table`` writes one row per candidate and val set.
 The test sets are never read.
 """
@@ -22,11 +23,11 @@ from typing import Any
 
 import torch
 
-from lopa.agent import lopa_spec
-from lopa.attention import MARGIN
+from lopa.agent import AgentSpec
+from lopa.agents import LEARNED_NAMES, agent_spec
 from lopa.clone import combined_score
 from lopa.evaluate import EvalResult, QueryEvaluator
-from lopa.inference import FastLopaQ
+from lopa.inference import q_function
 from lopa.runlog import load_checkpoint
 from lopa.weights import load_weights, save_weights
 from terrain.errors import LopaBenchError
@@ -43,12 +44,15 @@ def candidate_state(path: Path) -> tuple[dict[str, torch.Tensor], dict[str, Any]
 
 
 def evaluate_candidate(
-    tensors: dict[str, torch.Tensor], evaluators: dict[str, QueryEvaluator], max_steps: int | None = None
+    spec: AgentSpec,
+    tensors: dict[str, torch.Tensor],
+    evaluators: dict[str, QueryEvaluator],
+    max_steps: int | None = None,
 ) -> dict[str, EvalResult]:
-    """The planner's rollouts of these weights on every val set."""
-    network = lopa_spec().build_network()
+    """The planner's rollouts of these weights (for the agent of ``spec``) on every val set."""
+    network = spec.build_network()
     network.load_state_dict(tensors)
-    q_values = FastLopaQ(network, MARGIN).q_values
+    q_values = q_function(spec, network)
     return {name: ev.evaluate(q_values, max_steps=max_steps) for name, ev in evaluators.items()}
 
 
@@ -58,8 +62,9 @@ def main(argv: list[str] | None = None) -> int:
         "candidates", nargs="+", type=Path, help="checkpoints (.pt) or weights (.safetensors)"
     )
     parser.add_argument(
-        "--run", type=Path, required=True, help="the training run's folder (for its lopa.json)"
+        "--run", type=Path, required=True, help="the training run's folder (for its <agent>.json)"
     )
+    parser.add_argument("--agent", default="lopa", choices=LEARNED_NAMES, help="the run's agent")
     parser.add_argument("--val", default="val,rugged-val,canyon-val", help="val sets, comma-separated")
     parser.add_argument("--out", type=Path, required=True, help="where to write the chosen weights")
     parser.add_argument("--table", type=Path, help="CSV of every candidate's val results")
@@ -68,14 +73,15 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     torch.set_num_threads(args.threads)
     try:
-        _, run_sidecar = load_weights(args.run / "lopa.safetensors")
+        _, run_sidecar = load_weights(args.run / f"{args.agent}.safetensors")
+        spec = agent_spec(args.agent, **run_sidecar.get("network_kwargs", {}))
         config = run_sidecar["config"]
         names = [n.strip() for n in args.val.split(",") if n.strip()]
         evaluators = {name: QueryEvaluator(load_map_set(name)) for name in names}
         rows, best = [], None
         for path in args.candidates:
             tensors, info = candidate_state(path)
-            results = evaluate_candidate(tensors, evaluators, args.max_steps)
+            results = evaluate_candidate(spec, tensors, evaluators, args.max_steps)
             score = combined_score(results, config["fail_ratio"], config["worst_weight"])
             for name, result in results.items():
                 rows.append(
@@ -101,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
         "wall_time_s": info["train_s"],
         "val": {name: r.summary() for name, r in results.items()},
         "val_score": score,
-        "val_rollout": "lopa planner (loop protection steps back out of dead ends, loops erased)",
+        "val_rollout": f"{args.agent} planner (loop protection steps back out of dead ends, loops erased)",
         "selected_from": {"candidates": [str(p) for p in args.candidates], "chosen": str(path)},
     }
     save_weights(args.out, tensors, sidecar)
