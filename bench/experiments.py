@@ -41,6 +41,7 @@ import pandas as pd
 from bench.exp_figures import draw_training_curves, save_png
 from bench.records import atomic_write_text, csv_text
 from bench.run import BenchConfig, run_benchmark
+from bench.study_cli import add_harness_options
 from bench.tables import display_name
 from lopa.agents import LEARNED_NAMES, agent_spec
 from lopa.config import add_set_option, parse_set_options
@@ -292,9 +293,7 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--planners", default=",".join(planners))
         p.add_argument("--queries", default="all")
         p.add_argument("--out", type=Path, default=Path(f"results/{name}"))
-        p.add_argument("--workers", type=int, default=1)
-        p.add_argument("--seed", type=int, default=0)
-        p.add_argument("--no-progress", action="store_true")
+        add_harness_options(p)
     return parser
 
 

@@ -161,6 +161,7 @@ def write_scaling(run_folder: Path, out: Path, map_set, planners: list[str]) -> 
 
 def build_parser() -> argparse.ArgumentParser:
     from bench.cli import OneLineParser
+    from bench.study_cli import add_harness_options
 
     parser = OneLineParser(prog="python -m bench.scaling", description=__doc__.split("\n\n")[0])
     parser.add_argument("--maps", default="large-test", help="map set of growing sides (default large-test)")
@@ -172,11 +173,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--time-limit", type=float, default=600.0, help="seconds per planner and query (default 600)"
     )
-    parser.add_argument(
-        "--workers", type=int, default=1, help="worker processes (default 1: timings undisturbed)"
-    )
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--no-progress", action="store_true")
+    add_harness_options(parser, "worker processes (default 1: timings undisturbed)")
     return parser
 
 

@@ -62,8 +62,14 @@ WHOLE_MAP_MARGIN = 1 << 30
 """A global-view margin that makes the window the whole map, whatever its size."""
 
 
-def _states(states: np.ndarray) -> np.ndarray:
-    return np.asarray(states, dtype=np.int64).reshape(-1, STATE_DIM)
+def _columns(states: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Compact states (one or a batch) split into map ids ``(B,)``, agents and targets ``(B, 2)``.
+
+    The inverse of :func:`lopa.agent.compact_states`, so the encoders below name the columns
+    instead of slicing them.
+    """
+    states = np.asarray(states, dtype=np.int64).reshape(-1, STATE_DIM)
+    return states[:, 0], states[:, 1:3], states[:, 3:5]
 
 
 # ---------------------------------------------------------------------------------------- dqn
@@ -76,13 +82,13 @@ class FullMapEncoder:
         self.map_size = map_size
 
     def __call__(self, table: MapTable, states: np.ndarray) -> tuple[torch.Tensor, ...]:
-        states = _states(states)
+        map_ids, agents, targets = _columns(states)
         glob, _ = batch_views(
             table.elevations,
             table.cell_sizes,
-            states[:, 0],
-            states[:, 1:3],
-            states[:, 3:5],
+            map_ids,
+            agents,
+            targets,
             global_size=self.map_size,
             local_size=1,
             margin=WHOLE_MAP_MARGIN,
@@ -124,8 +130,8 @@ def dqn_spec(map_size: int = DQN_MAP_SIZE, n_actions: int = N_ACTIONS) -> AgentS
 
 def target_scalars(states: np.ndarray) -> np.ndarray:
     """LDQN's scalars per compact state, float32 (B, 5): offset, distance, sin/cos of the bearing."""
-    states = _states(states)
-    offset = (states[:, 3:5] - states[:, 1:3]).astype(np.float64)
+    _, agents, targets = _columns(states)
+    offset = (targets - agents).astype(np.float64)
     distance = np.hypot(offset[:, 0], offset[:, 1])
     bearing = np.arctan2(offset[:, 1], offset[:, 0])
     at_target = distance == 0
@@ -142,12 +148,12 @@ class LocalTargetEncoder:
         self.local_size = local_size
 
     def __call__(self, table: MapTable, states: np.ndarray) -> tuple[torch.Tensor, ...]:
-        states = _states(states)
+        map_ids, agents, _ = _columns(states)
         views = batch_local_views(
             table.elevations,
             table.cell_sizes,
-            states[:, 0],
-            states[:, 1:3],
+            map_ids,
+            agents,
             local_size=self.local_size,
             nogo=table.nogo,
         )

@@ -67,9 +67,10 @@ class TrainConfig:
     learning_rate: float = 5e-4
     """Adam learning rate (Table II)."""
     lr_decay_start: float = 1.0
-    """Fraction of the episodes after which the learning rate decays linearly ..."""
+    """Fraction of the episodes after which the learning rate decays linearly, reaching
+    ``learning_rate * lr_final_factor`` at the last episode (:meth:`learning_rate_at`)."""
     lr_final_factor: float = 1.0
-    """... to ``learning_rate * lr_final_factor`` at the last episode (1.0: constant, Table II)."""
+    """The learning rate at the last episode, as a fraction of ``learning_rate`` (1.0: constant, Table II)."""
     gamma: float = 0.99
     """Discount factor (Table II)."""
     batch_size: int = 128
@@ -85,9 +86,9 @@ class TrainConfig:
     max_grad_norm: float = 10.0
     """Gradient-norm clip of each step (stabilises early Q targets)."""
     target_update_interval: int = 500
-    """Every this many gradient steps the target net moves toward the online net ..."""
+    """Every this many gradient steps the target net moves toward the online net by ``tau``."""
     tau: float = 1.0
-    """... by ``target = tau * online + (1 - tau) * target`` (1.0 = hard copy)."""
+    """Step of a target-net update: ``target = tau * online + (1 - tau) * target`` (1.0 = hard copy)."""
 
     # --- prioritized replay
     replay_capacity: int = 50_000
@@ -168,14 +169,7 @@ class TrainConfig:
 PRESETS: dict[str, TrainConfig] = {
     "paper": TrainConfig(),
     "cpu": TrainConfig(
-        episodes=5_000,
-        lr_decay_start=0.6,
-        lr_final_factor=0.1,
-        n_envs=16,
-        batches_per_training=3,
-        train_every_episodes=1,
-        learning_starts=2_000,
-        target_update_interval=250,
+        # the expert-guided heuristic and how often each source of actions is drawn
         heuristic="expert",
         p_random_start=0.2,
         p_heuristic_start=0.6,
@@ -184,6 +178,17 @@ PRESETS: dict[str, TrainConfig] = {
         p_heuristic_end=0.03,
         p_network_end=0.95,
         anneal_fraction=0.5,
+        # vectorized environments; fewer but full-size updates per episode
+        n_envs=16,
+        batches_per_training=3,
+        train_every_episodes=1,
+        learning_starts=2_000,
+        target_update_interval=250,
+        # 5 000 episodes, the learning rate decaying linearly to a tenth over the last 40 %
+        episodes=5_000,
+        lr_decay_start=0.6,
+        lr_final_factor=0.1,
+        # evaluation, checkpoints, the 2 shared cores
         eval_every_episodes=200,
         eval_max_queries=60,
         checkpoint_every_s=240.0,

@@ -42,52 +42,50 @@ class GeneratorParams:
     detail makes about a quarter of the moves steeper than that, while almost none exceed
     the 30-degree limit, so the optimal path has to pick its way round the relief.
 
-    Arguments:
-        rows, cols: grid size in cells.
-        cell_size: horizontal size of a cell, metres.
-        min_height, max_height: the elevations are scaled to exactly this range, metres.
-        n_hills: number of hills plus valleys.
-        valley_fraction: probability that a feature is a valley (negative) rather than a hill.
-        width_min, width_max: a feature's width ``sigma`` is drawn uniformly from this range,
-            as a fraction of the map's shorter side.
-        amplitude_min: a feature's height is drawn from ``[amplitude_min, 1]`` (relative units).
-        detail_amplitude: amplitude of the value-noise detail relative to a full hill; 0 = none.
-        detail_octaves: number of noise octaves; each halves the wavelength.
-        detail_base_cells: lattice cells across the shorter side at the coarsest octave.
-        detail_persistence: amplitude ratio of one octave to the previous (higher = rougher).
-        height_exponent: the normalised heights (0..1) are raised to this integer power before
-            scaling: above 1, valleys flatten and peaks steepen (the ``rugged`` family uses 3).
-        length_scale_cells: 0 (default): lengths are fractions of the map's shorter side and
-            ``n_hills`` is per map. > 0: lengths are fractions of this many cells and ``n_hills`` is
-            per ``length_scale_cells`` squared cells, so the landscape per kilometre is fixed.
-        height_scale: 0 (default): heights are scaled to exactly ``min_height..max_height``. > 0:
-            metres per raw generator unit (``max_height`` is then not used), so that a large map's
-            slopes match a small one's instead of being squeezed into the same range.
-        height_step: 0 (default): heights as computed. > 0: heights rounded to multiples of this many
-            metres (1/16 m for the newer families: a map file then deflates to a third of its size).
-
     Fields after ``detail_persistence`` were added later; :func:`params_dict` writes them only
     when they differ from their defaults, so maps made before them keep their exact bytes.
     """
 
     rows: int = 100
     cols: int = 100
+    """Grid size in cells."""
     cell_size: float = 100.0
+    """Horizontal size of a cell, metres."""
     min_height: float = 0.0
     max_height: float = 200.0
+    """The elevations are scaled to exactly this range, metres."""
     n_hills: int = 16
+    """Number of hills plus valleys."""
     valley_fraction: float = 0.35
+    """Probability that a feature is a valley (negative) rather than a hill."""
     width_min: float = 0.04
     width_max: float = 0.1
+    """A feature's width ``sigma`` is drawn uniformly from ``width_min..width_max``, as a fraction
+    of the map's shorter side."""
     amplitude_min: float = 0.4
+    """A feature's height is drawn from ``[amplitude_min, 1]`` (relative units)."""
     detail_amplitude: float = 1.5
+    """Amplitude of the value-noise detail relative to a full hill; 0 = none."""
     detail_octaves: int = 4
+    """Number of noise octaves; each halves the wavelength."""
     detail_base_cells: int = 6
+    """Lattice cells across the shorter side at the coarsest octave."""
     detail_persistence: float = 0.75
+    """Amplitude ratio of one octave to the previous (higher = rougher)."""
     height_exponent: int = 1
+    """The normalised heights (0..1) are raised to this integer power before scaling: above 1,
+    valleys flatten and peaks steepen (the ``rugged`` family uses 3)."""
     length_scale_cells: int = 0
+    """0 (default): lengths are fractions of the map's shorter side and ``n_hills`` is per map.
+    > 0: lengths are fractions of this many cells and ``n_hills`` is per ``length_scale_cells``
+    squared cells, so the landscape per kilometre is fixed."""
     height_scale: float = 0.0
+    """0 (default): heights are scaled to exactly ``min_height..max_height``. > 0: metres per raw
+    generator unit (``max_height`` is then not used), so that a large map's slopes match a small
+    one's instead of being squeezed into the same range."""
     height_step: float = 0.0
+    """0 (default): heights as computed. > 0: heights rounded to multiples of this many metres
+    (1/16 m for the newer families: a map file then deflates to a third of its size)."""
 
     def check(self) -> None:
         """Raise :class:`MapError` naming the parameter if the parameters cannot make a map."""

@@ -1,15 +1,21 @@
 """Shared fixtures and map makers: small maps, so tests are fast and need no shipped files.
 
 The plain functions (``rough_map``, ``lake_map``) can be imported by test modules that need a map
-at import time (``from conftest import rough_map``); the fixtures wrap them.
+at import time (``from conftest import rough_map``); the fixtures wrap them. ``small_map_set`` writes
+the tiny map sets that the training tests build their module-scoped fixtures from.
 """
+
+from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 import pytest
 import scipy.ndimage
 
 from terrain.generator import GeneratorParams, generate_map
+from terrain.graph import cost_to_go
 from terrain.maps import TerrainMap
+from terrain.mapsets import Query, write_map_set
 
 SMALL = GeneratorParams(rows=30, cols=30)
 
@@ -34,6 +40,18 @@ def lake_map() -> TerrainMap:
     nogo = np.zeros((30, 30), dtype=bool)
     nogo[6:25, 12:18] = True
     return TerrainMap(z, 100.0, name="lake", nogo=nogo)
+
+
+def small_map_set(root: Path, prefix: str, seeds: Sequence[int]) -> Path:
+    """A map-set folder for the training tests: a :data:`SMALL` map per seed, named ``PREFIX<seed>``,
+    each with one query ``q0`` to cell (25, 25) from the first cell that can reach it."""
+    maps = [generate_map(seed, SMALL, name=f"{prefix}{seed}") for seed in seeds]
+    queries = []
+    for terrain in maps:
+        to_go = cost_to_go(terrain, (25, 25))
+        start = tuple(int(x) for x in np.argwhere(np.isfinite(to_go) & (to_go > 0))[0])
+        queries.append(Query(terrain.name, "q0", start, (25, 25)))
+    return write_map_set(root, maps, queries)
 
 
 @pytest.fixture

@@ -6,15 +6,13 @@ import json
 import numpy as np
 import pytest
 import torch
+from conftest import small_map_set
 
 from lopa.clone import CloneConfig, CloneError, CloneTrainer, clone_loss, main
 from lopa.demonstrations import SamplerConfig
 from lopa.planner import LopaPlanner
 from lopa.select import main as select_main
 from planners.base import PlanOptions
-from terrain.generator import GeneratorParams, generate_map
-from terrain.graph import cost_to_go
-from terrain.mapsets import Query, write_map_set
 
 TINY = CloneConfig(
     batch_size=16,
@@ -36,13 +34,7 @@ TINY = CloneConfig(
 
 
 def small_set(root, prefix, seeds):
-    maps = [generate_map(seed, GeneratorParams(rows=30, cols=30), name=f"{prefix}{seed}") for seed in seeds]
-    queries = []
-    for terrain in maps:
-        to_go = cost_to_go(terrain, (25, 25))
-        start = tuple(int(x) for x in np.argwhere(np.isfinite(to_go) & (to_go > 0))[0])
-        queries.append(Query(terrain.name, "q0", start, (25, 25)))
-    return str(write_map_set(root, maps, queries))
+    return str(small_map_set(root, prefix, seeds))
 
 
 @pytest.fixture(scope="module")

@@ -1,19 +1,18 @@
 """A tiny end-to-end LOPA training run: checkpoint, CSV logs, curve, best weights + sidecar, resume."""
 
 import csv
+import dataclasses
 import json
 
-import numpy as np
 import pytest
 import torch
+from conftest import small_map_set
 
 from lopa.config import PRESETS, ConfigError, TrainConfig
 from lopa.train import Trainer, main
-from terrain.generator import GeneratorParams, generate_map
-from terrain.graph import cost_to_go
-from terrain.mapsets import Query, write_map_set
 
-TINY = TrainConfig(
+TINY = dataclasses.replace(
+    PRESETS["cpu"],
     episodes=8,
     max_steps=25,
     n_envs=2,
@@ -23,29 +22,19 @@ TINY = TrainConfig(
     learning_starts=32,
     replay_capacity=2_000,
     target_replay_capacity=200,
-    heuristic="expert",
     eval_every_episodes=4,
     eval_max_queries=2,
     checkpoint_every_s=0.0,
     num_threads=1,
 )
-
-
-def small_set(root, prefix, seeds):
-    params = GeneratorParams(rows=30, cols=30)
-    maps = [generate_map(seed, params, name=f"{prefix}{seed}") for seed in seeds]
-    queries = []
-    for terrain in maps:
-        to_go = cost_to_go(terrain, (25, 25))
-        start = tuple(int(x) for x in np.argwhere(np.isfinite(to_go) & (to_go > 0))[0])
-        queries.append(Query(terrain.name, "q0", start, (25, 25)))
-    return write_map_set(root, maps, queries)
+"""The ``cpu`` preset that the experiments train with (expert heuristic, decaying learning rate),
+shrunk to a run of a few seconds."""
 
 
 @pytest.fixture(scope="module")
 def sets(tmp_path_factory):
     root = tmp_path_factory.mktemp("sets")
-    return small_set(root / "train", "t", [1, 2]), small_set(root / "val", "v", [3])
+    return small_map_set(root / "train", "t", [1, 2]), small_map_set(root / "val", "v", [3])
 
 
 def read_rows(path):
@@ -103,8 +92,9 @@ def test_presets_follow_table_ii():
 
 
 def test_learning_rate_is_constant_by_default_and_decays_linearly_when_asked():
-    assert {TINY.learning_rate_at(f) for f in (0.0, 0.5, 1.0)} == {TINY.learning_rate}
-    decaying = TrainConfig(**{**TINY.to_dict(), "lr_decay_start": 0.6, "lr_final_factor": 0.1})
+    default = TrainConfig()
+    assert {default.learning_rate_at(f) for f in (0.0, 0.5, 1.0)} == {default.learning_rate}
+    decaying = TrainConfig(**{**default.to_dict(), "lr_decay_start": 0.6, "lr_final_factor": 0.1})
     lr = decaying.learning_rate
     assert decaying.learning_rate_at(0.6) == lr
     assert decaying.learning_rate_at(0.8) == pytest.approx(lr * 0.55)
