@@ -16,7 +16,10 @@
     ``figures/paths_case*.png`` (3-D and 2-D paths) and ``profile_case*.png`` (energy and
     length along the path) are the paper's Figs. 5-8. ``OUT/exp2_table.csv`` / ``.md``: per
     planner, success and ratio to the optimum over all test queries, and over the queries
-    that every planner solved (a like-for-like comparison).
+    that every planner solved (a like-for-like comparison). Claim C2 (LOPA's paths are more
+    global than LDQN's) is decided by ``OUT/exp2_paired.csv`` and the table's last lines: for
+    each other learned planner, LDQN's Cost/optimum minus its own on the queries both solved,
+    the mean with a paired 95% bootstrap interval, beside both success counts.
 
 ``exp3`` (Tables III-VI)
     :func:`bench.run.run_benchmark` on the test set with ``lopa,astar,h3dm,rrt``.
@@ -42,6 +45,7 @@ from bench.exp_figures import draw_training_curves, save_png
 from bench.records import atomic_write_text, csv_text
 from bench.run import BenchConfig, run_benchmark
 from bench.study_cli import add_harness_options
+from bench.summary import bootstrap_mean_ci
 from bench.tables import display_name
 from lopa.agents import LEARNED_NAMES, agent_spec
 from lopa.config import add_set_option, parse_set_options
@@ -241,9 +245,67 @@ def globality_table(runs: pd.DataFrame, planners: Sequence[str]) -> pd.DataFrame
     return pd.DataFrame(rows)
 
 
+C2_BASELINE = "ldqn"
+"""The planner claim C2 compares the others with: LDQN, which sees only its local view."""
+
+
+def paired_ratio_difference(runs: pd.DataFrame, planner: str, baseline: str = C2_BASELINE) -> dict:
+    """C2's comparison: ``baseline``'s Cost/optimum minus ``planner``'s, query by query.
+
+    Over the queries with a reachable goal: each planner's successes, and on the queries both
+    solved the mean difference with its 95% percentile bootstrap interval (paired: one resample
+    draws whole queries). Positive means ``baseline``'s paths are longer detours; an interval
+    above 0 supports C2, one that contains 0 does not decide it.
+    """
+    runs = runs[(runs["repeat"] == 0) & runs["optimum"].notna()].copy()
+    runs["success"] = runs["success"].astype(str).str.lower() == "true"
+    by_query = {
+        name: runs[runs["planner"] == name].set_index(["map", "query"]) for name in (planner, baseline)
+    }
+    both = by_query[planner]["success"] & by_query[baseline]["success"].reindex(by_query[planner].index)
+    keys = both[both.fillna(False).astype(bool)].index
+    differences = (
+        by_query[baseline].loc[keys, "ratio"].astype(float)
+        - by_query[planner].loc[keys, "ratio"].astype(float)
+    ).to_numpy()
+    low, high = bootstrap_mean_ci(differences, seed=0)
+    return {
+        "planner": planner,
+        "baseline": baseline,
+        "queries": len(by_query[planner]),
+        "planner_successes": int(by_query[planner]["success"].sum()),
+        "baseline_successes": int(by_query[baseline]["success"].sum()),
+        "both_solved": len(keys),
+        "mean_difference": float(differences.mean()) if len(keys) else float("nan"),
+        "ci_low": low,
+        "ci_high": high,
+    }
+
+
+def c2_sentence(row: dict) -> str:
+    """One line of the table's C2 verdict for a :func:`paired_ratio_difference` row."""
+    verdict = (
+        "supports C2"
+        if row["ci_low"] > 0
+        else "contradicts C2"
+        if row["ci_high"] < 0
+        else "does not decide C2"
+    )
+    return (
+        f"C2, {display_name(row['planner'])} vs {display_name(row['baseline'])}: on the {row['both_solved']} "
+        f"queries both solved, {display_name(row['baseline'])}'s ratio minus "
+        f"{display_name(row['planner'])}'s is {row['mean_difference']:+.3f} "
+        f"[{row['ci_low']:+.3f}, {row['ci_high']:+.3f}] (95% paired bootstrap); successes "
+        f"{row['planner_successes']}/{row['queries']} and {row['baseline_successes']}/{row['queries']}: "
+        f"the interval {verdict}."
+    )
+
+
 def write_globality_table(out: Path, planners: Sequence[str]) -> list[Path]:
-    """``OUT/exp2_table.csv`` and ``.md`` from ``OUT/runs.csv``."""
-    table = globality_table(pd.read_csv(out / "runs.csv"), planners)
+    """``OUT/exp2_table.csv`` and ``.md`` from ``OUT/runs.csv``, and ``OUT/exp2_paired.csv``
+    when LDQN and another learned planner both ran."""
+    runs = pd.read_csv(out / "runs.csv")
+    table = globality_table(runs, planners)
 
     def cell(value: object) -> str:
         return f"{value:.3f}" if isinstance(value, float) and np.isfinite(value) else str(value)
@@ -251,8 +313,23 @@ def write_globality_table(out: Path, planners: Sequence[str]) -> list[Path]:
     csv_path = atomic_write_text(out / "exp2_table.csv", csv_text(list(table.columns), table.values.tolist()))
     lines = ["| " + " | ".join(table.columns) + " |", "|" + "---|" * len(table.columns)]
     lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in table.itertuples(index=False)]
+    ran = set(runs["planner"])
+    paired = [
+        paired_ratio_difference(runs, name)
+        for name in planners
+        if name in LEARNED_NAMES and name != C2_BASELINE and {name, C2_BASELINE} <= ran
+    ]
+    written = [csv_path]
+    if paired:
+        lines += ["", *(c2_sentence(row) for row in paired)]
+        columns = list(paired[0])
+        written.append(
+            atomic_write_text(
+                out / "exp2_paired.csv", csv_text(columns, [[r[c] for c in columns] for r in paired])
+            )
+        )
     md_path = atomic_write_text(out / "exp2_table.md", "\n".join(lines) + "\n")
-    return [csv_path, md_path]
+    return [*written, md_path]
 
 
 # ----------------------------------------------------------------------------------- the CLI

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from lopa.agent import MapTable, compact_states, lopa_spec, lopa_wide_spec
 from lopa.attention import (
     GLOBAL_SIZE,
     LOCAL_SIZE,
@@ -168,3 +169,13 @@ def test_downsampled_block_is_nogo_when_half_its_cells_are() -> None:
     assert view[0, 0, 0] == 0.0 and view[0, 0, 1] != 0.0
     with pytest.raises(MapError, match="nogo"):
         global_view(z, 1.0, (0, 0), (1, 1), nogo=nogo[:10])
+
+
+def test_lopa_wide_sees_30_cells_beside_the_rectangle_where_lopa_sees_10():
+    z = np.random.default_rng(0).uniform(0, 200, size=(100, 100))
+    table = MapTable([z], [100.0])
+    state = compact_states(np.zeros(1), np.array([[50, 40]]), np.array([[50, 60]]))
+    for spec, side in ((lopa_spec(), 21), (lopa_wide_spec(), 61)):
+        terrain = spec.encoder(table, state)[0][0, 0].numpy()
+        rows = np.flatnonzero((terrain != 0).any(axis=1))
+        assert len(rows) == side, spec.name  # agent and target on one row, +- the margin

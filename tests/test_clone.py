@@ -1,6 +1,7 @@
 """Behaviour cloning from the expert: the loss, a tiny run's files, val selection and resume."""
 
 import csv
+import dataclasses
 import json
 
 import numpy as np
@@ -12,7 +13,10 @@ from lopa.clone import CloneConfig, CloneError, CloneTrainer, clone_loss, main
 from lopa.demonstrations import SamplerConfig
 from lopa.planner import LopaPlanner
 from lopa.select import main as select_main
+from lopa.weights import load_weights
 from planners.base import PlanOptions
+from planners.registry import get_planner
+from terrain.mapsets import load_map_set
 
 TINY = CloneConfig(
     batch_size=16,
@@ -143,3 +147,37 @@ def test_the_learning_rate_warms_up_then_decays_to_its_floor():
     assert config.learning_rate_at(10, 0.0) == pytest.approx(1e-3)
     assert config.learning_rate_at(500, 0.5) == pytest.approx((1e-3 + 1e-5) / 2)
     assert config.learning_rate_at(900, 1.0) == pytest.approx(1e-5)
+
+
+@pytest.mark.parametrize("agent", ["ldqn", "dqn"])
+def test_the_baselines_train_the_same_way_and_load_as_their_planners(sets, tmp_path, agent):
+    train, val = sets
+    out = tmp_path / agent
+    trainer = CloneTrainer(dataclasses.replace(TINY, agent=agent), train, val, out, seed=1)
+    trainer.run()
+    sidecar = json.loads((out / f"{agent}.json").read_text())
+    assert sidecar["planner"] == agent
+    if agent == "dqn":
+        assert sidecar["network_kwargs"]["map_size"] == 30  # the train maps' side
+    planner = get_planner(agent, {"weights": str(out / f"{agent}.safetensors")})
+    query = load_map_set(val[0]).queries[0]
+    terrain = load_map_set(val[0]).load(query.map)
+    result = planner.run(terrain, query.start, query.goal, PlanOptions())
+    assert result.expanded > 0  # it rolled out its own network on the map
+
+
+def test_init_weights_start_the_network_from_a_file_that_fits(sets, tmp_path):
+    train, val = sets
+    lopa_run = tmp_path / "lopa"
+    CloneTrainer(TINY, train, val, lopa_run, seed=1).run()
+    start = str(lopa_run / "lopa.safetensors")
+    wide = CloneTrainer(
+        dataclasses.replace(TINY, agent="lopa-wide", init_weights=start), train, val, tmp_path / "w"
+    )
+    tensors, _ = load_weights(start)
+    for name, value in wide.network.state_dict().items():
+        assert torch.equal(value, tensors[name]), name
+    with pytest.raises(CloneError, match="lopa.safetensors: weights do not fit"):
+        CloneTrainer(dataclasses.replace(TINY, agent="ldqn", init_weights=start), train, val, tmp_path / "x")
+    with pytest.raises(CloneError, match="'nosuch' is not a learned agent"):
+        CloneTrainer(dataclasses.replace(TINY, agent="nosuch"), train, val, tmp_path / "y")

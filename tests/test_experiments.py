@@ -9,7 +9,14 @@ import pandas as pd
 import pytest
 
 from bench.exp_figures import windowed
-from bench.experiments import EXP1_MAP_SEED, experiment1_map, globality_table, main
+from bench.experiments import (
+    EXP1_MAP_SEED,
+    c2_sentence,
+    experiment1_map,
+    globality_table,
+    main,
+    paired_ratio_difference,
+)
 from lopa.baselines import ldqn_spec
 from lopa.weights import save_weights
 from terrain.generator import GeneratorParams, generate_map
@@ -131,6 +138,40 @@ def test_globality_table_compares_on_commonly_solved_queries():
     assert table.loc["x", "Mean ratio"] == pytest.approx(2.25)
     assert table.loc["x", "Mean ratio (common)"] == pytest.approx(1.5)
     assert table.loc["x", "Common queries"] == 1
+
+
+def c2_runs(lopa_ratios, ldqn_ratios):
+    """runs.csv rows of lopa and ldqn on the same queries (NaN: a failure)."""
+    n = len(lopa_ratios)
+    ratios = [*lopa_ratios, *ldqn_ratios]
+    return pd.DataFrame(
+        {
+            "map": ["m"] * 2 * n,
+            "query": [f"q{k}" for k in range(n)] * 2,
+            "planner": ["lopa"] * n + ["ldqn"] * n,
+            "repeat": [0] * 2 * n,
+            "optimum": [1000.0] * 2 * n,
+            "success": [not np.isnan(r) for r in ratios],
+            "ratio": ratios,
+        }
+    )
+
+
+def test_c2_pairs_the_queries_both_solved_and_says_what_the_interval_decides():
+    row = paired_ratio_difference(c2_runs([1.0, 1.1, 1.2, np.nan], [1.5, 1.4, np.nan, 1.3]), "lopa")
+    assert (row["queries"], row["planner_successes"], row["baseline_successes"], row["both_solved"]) == (
+        4,
+        3,
+        3,
+        2,
+    )
+    assert row["mean_difference"] == pytest.approx(0.4)  # (0.5 + 0.3) / 2, on q0 and q1 only
+    assert 0 < row["ci_low"] <= row["mean_difference"] <= row["ci_high"]
+    assert "supports C2" in c2_sentence(row)
+    mixed = paired_ratio_difference(c2_runs([1.0, 1.5, 1.0, 1.5], [1.5, 1.0, 1.5, 1.0]), "lopa")
+    assert mixed["mean_difference"] == pytest.approx(0.0) and "does not decide C2" in c2_sentence(mixed)
+    worse = paired_ratio_difference(c2_runs([1.5, 1.6, 1.7], [1.0, 1.1, 1.0]), "lopa")
+    assert worse["ci_high"] < 0 and "contradicts C2" in c2_sentence(worse)
 
 
 def test_sustained_success_is_the_first_episode_from_which_success_holds():
