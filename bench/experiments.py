@@ -14,7 +14,7 @@
 ``exp2`` (Figs. 5-8, globality)
     :func:`bench.run.run_benchmark` on the test set with ``lopa,ldqn,dijkstra``: its
     ``figures/paths_case*.png`` (3-D and 2-D paths) and ``profile_case*.png`` (energy and
-    length along the path) are the paper's Figs. 5-8. ``OUT/exp2_table.csv`` / ``.md``: per
+    length along the path) are the paper's Figs. 5-8. ``OUT/exp2_table.{csv,tex,md}``: per
     planner, success and ratio to the optimum over all test queries, and over the queries
     that every planner solved (a like-for-like comparison). Claim C2 (LOPA's paths are more
     global than LDQN's) is decided by ``OUT/exp2_paired.csv`` and the table's last lines: for
@@ -46,7 +46,7 @@ from bench.records import atomic_write_text, csv_text
 from bench.run import BenchConfig, run_benchmark
 from bench.study_cli import add_harness_options
 from bench.summary import bootstrap_mean_ci
-from bench.tables import display_name
+from bench.tables import csv_cell, display_name, frame_table, render_markdown, write_table
 from lopa.agents import LEARNED_NAMES, agent_spec
 from lopa.config import add_set_option, parse_set_options
 from terrain.errors import LopaBenchError
@@ -101,8 +101,14 @@ def run_experiment1(
     window: int | None = None,
     note: str = "",
     command: str = "",
+    train: bool = True,
 ) -> Path:
-    """Train (or resume) every (method, seed) run, then write ``episodes.csv`` and Fig. 4; returns the PNG."""
+    """Train (or resume) every (method, seed) run, then write ``episodes.csv``, Fig. 4 and
+    ``progress.md`` (:func:`experiment1_progress`); returns the PNG.
+
+    With ``train=False`` nothing is trained: the report is made from the runs' logs as they are
+    (a long run's progress; runs that have not started are listed as such and left out of the
+    figure)."""
     from lopa.config import get_config
     from lopa.train import Trainer
 
@@ -116,22 +122,29 @@ def run_experiment1(
     settings = {"episodes": str(episodes), "max_steps": str(max_steps), "eval_max_queries": str(EXP1_QUERIES)}
     config = get_config(preset).with_overrides({**settings, **(overrides or {})})
     for seed in seeds:
-        for method in methods:
+        for method in methods if train else ():
             run_dir = out / "runs" / f"{method}_seed{seed}"
             trainer = Trainer(
                 config, str(map_dir), str(map_dir), run_dir, seed=seed, spec=_spec(method, map_size),
                 command=command,
             )  # fmt: skip
             trainer.run(resume=True)
-    logs = collect_experiment1_logs(out, methods, seeds)
+    logs = collect_experiment1_logs(out, methods, seeds, missing_ok=not train)
     frames = [frame.assign(method=m, seed=s) for m, by_seed in logs.items() for s, frame in by_seed.items()]
+    if not frames:
+        raise ExperimentError(f"{out / 'runs'}: no run of {list(methods)} has started")
     atomic_write_text(out / "episodes.csv", pd.concat(frames).to_csv(index=False))
+    progress = experiment1_progress(out, methods, seeds, episodes)
+    atomic_write_text(out / "progress.md", render_markdown(frame_table(progress)))
     window = window or max(1, episodes // 50)
     seed_list = ",".join(map(str, seeds))
     title = (
         f"Experiment 1: one {map_size}x{map_size} map, {episodes} episodes x seeds {seed_list}, "
         f"<= {config.max_steps} steps, preset {preset!r}; window {window} episodes"
     )
+    done = progress["episodes done"].to_numpy()
+    if (done < episodes).any():
+        title += f"\nIN PROGRESS: {int((done >= episodes).sum())} of {len(done)} runs complete"
     if note:
         title += f"\n{note}"
     fig = draw_training_curves(logs, window, title, max_steps=config.max_steps)
@@ -139,18 +152,49 @@ def run_experiment1(
 
 
 def collect_experiment1_logs(
-    out: Path, methods: Sequence[str], seeds: Sequence[int]
+    out: Path, methods: Sequence[str], seeds: Sequence[int], missing_ok: bool = False
 ) -> dict[str, dict[int, pd.DataFrame]]:
-    """Each run's ``episodes.csv`` as ``logs[method][seed]``; ExperimentError naming a missing file."""
+    """Each run's ``episodes.csv`` as ``logs[method][seed]``; ExperimentError naming a missing file
+    (with ``missing_ok``, a run that has not started is left out instead)."""
     logs: dict[str, dict[int, pd.DataFrame]] = {}
     for method in methods:
         logs[method] = {}
         for seed in seeds:
             path = out / "runs" / f"{method}_seed{seed}" / "episodes.csv"
-            if not path.is_file():
+            if path.is_file():
+                logs[method][seed] = pd.read_csv(path)
+            elif not missing_ok:
                 raise ExperimentError(f"{path}: no episode log (the run did not start)")
-            logs[method][seed] = pd.read_csv(path)
     return logs
+
+
+def experiment1_progress(
+    out: Path, methods: Sequence[str], seeds: Sequence[int], episodes: int
+) -> pd.DataFrame:
+    """One row per run: episodes done, claim C1's verdict (:func:`sustained_success_episode`) and
+    the last greedy evaluation; "so far" marks the verdict of a run that has not finished."""
+    rows = []
+    for method in methods:
+        for seed in seeds:
+            run = out / "runs" / f"{method}_seed{seed}"
+            log, evals = run / "episodes.csv", run / "eval.csv"
+            done = int(pd.read_csv(log)["episode"].max()) + 1 if log.is_file() else 0
+            table = pd.read_csv(evals) if evals.is_file() else pd.DataFrame()
+            verdict = sustained_success_episode(table) if len(table) else None
+            text = "not started" if not done else "never" if verdict is None else str(verdict)
+            if 0 < done < episodes:
+                text += " (so far)"
+            last = table.iloc[-1] if len(table) else None
+            rows.append(
+                {
+                    "run": run.name,
+                    "episodes done": min(done, episodes),
+                    "greedy success >= 0.9 from episode": text,
+                    "last success": "" if last is None else f"{last['success_rate']:.2f}",
+                    "last mean ratio": "" if last is None else f"{last['mean_ratio']:.3f}",
+                }
+            )
+    return pd.DataFrame(rows)
 
 
 def sustained_success_episode(evals: pd.DataFrame, threshold: float = 0.9) -> int | None:
@@ -302,34 +346,22 @@ def c2_sentence(row: dict) -> str:
 
 
 def write_globality_table(out: Path, planners: Sequence[str]) -> list[Path]:
-    """``OUT/exp2_table.csv`` and ``.md`` from ``OUT/runs.csv``, and ``OUT/exp2_paired.csv``
-    when LDQN and another learned planner both ran."""
+    """``OUT/exp2_table.{csv,tex,md}`` from ``OUT/runs.csv``, with claim C2's verdict as the
+    table's note and in ``OUT/exp2_paired.csv`` when LDQN and another learned planner both ran."""
     runs = pd.read_csv(out / "runs.csv")
-    table = globality_table(runs, planners)
-
-    def cell(value: object) -> str:
-        return f"{value:.3f}" if isinstance(value, float) and np.isfinite(value) else str(value)
-
-    csv_path = atomic_write_text(out / "exp2_table.csv", csv_text(list(table.columns), table.values.tolist()))
-    lines = ["| " + " | ".join(table.columns) + " |", "|" + "---|" * len(table.columns)]
-    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in table.itertuples(index=False)]
     ran = set(runs["planner"])
     paired = [
         paired_ratio_difference(runs, name)
         for name in planners
         if name in LEARNED_NAMES and name != C2_BASELINE and {name, C2_BASELINE} <= ran
     ]
-    written = [csv_path]
+    note = " ".join(c2_sentence(row) for row in paired)
+    written = write_table(out, "exp2_table", frame_table(globality_table(runs, planners), note=note))
     if paired:
-        lines += ["", *(c2_sentence(row) for row in paired)]
         columns = list(paired[0])
-        written.append(
-            atomic_write_text(
-                out / "exp2_paired.csv", csv_text(columns, [[r[c] for c in columns] for r in paired])
-            )
-        )
-    md_path = atomic_write_text(out / "exp2_table.md", "\n".join(lines) + "\n")
-    return [*written, md_path]
+        rows = [[csv_cell(r[c]) for c in columns] for r in paired]
+        written.append(atomic_write_text(out / "exp2_paired.csv", csv_text(columns, rows)))
+    return written
 
 
 # ----------------------------------------------------------------------------------- the CLI
@@ -361,6 +393,11 @@ def build_parser() -> argparse.ArgumentParser:
     add_set_option(exp1)
     exp1.add_argument("--window", type=int, default=None, help="episodes per window (default episodes/50)")
     exp1.add_argument("--note", default="", help="a line added to the figure's title")
+    exp1.add_argument(
+        "--report-only",
+        action="store_true",
+        help="train nothing: write the figure, episodes.csv and progress.md from the runs' logs as they are",
+    )
     for name, planners, help_text in (
         ("exp2", EXP2_PLANNERS, "Figs. 5-8 and globality table: LOPA vs LDQN"),
         ("exp3", EXP3_PLANNERS, "Tables III-VI: LOPA vs A*, H3DM, RRT"),
@@ -384,7 +421,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             figure = run_experiment1(
                 args.out, args.episodes, _ints(args.seeds), _names(args.methods), args.map_size,
                 args.map_seed, args.max_steps, args.config, parse_set_options(args.set),
-                args.window, args.note, shlex.join(command),
+                args.window, args.note, shlex.join(command), train=not args.report_only,
             )  # fmt: skip
             print(f"figure in {figure}")
             return 0

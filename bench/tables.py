@@ -161,6 +161,23 @@ def csv_cell(value: Any) -> str:
     return str(value)
 
 
+def frame_table(frame: pd.DataFrame, title: str = "", note: str = "", digits: int = 3) -> Table:
+    """A data frame as a :class:`Table`: floats shown to ``digits`` places (NaN empty), numbers
+    right-aligned, the ``.csv`` in full precision."""
+
+    def shown(value: Any) -> str:
+        if isinstance(value, float | np.floating):
+            return f"{value:.{digits}f}" if math.isfinite(value) else ""
+        return str(value)
+
+    rows = frame.values.tolist()
+    align = "".join("r" if pd.api.types.is_numeric_dtype(kind) else "l" for kind in frame.dtypes)
+    columns = tuple(str(c) for c in frame.columns)
+    return Table(
+        columns, [[shown(v) for v in row] for row in rows], columns, rows, align, title=title, note=note
+    )
+
+
 def write_table(folder: str | Path, stem: str, table: Table) -> list[Path]:
     """Write ``<stem>.csv``, ``<stem>.tex`` and ``<stem>.md`` into ``folder``; returns the files."""
     folder = Path(folder)

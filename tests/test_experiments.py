@@ -66,6 +66,22 @@ def test_exp1_two_episodes_writes_logs_and_figure(tmp_path):
     assert (episodes["steps"] <= 5).all()
     assert (out / "runs" / "dqn_seed0" / "dqn.safetensors").is_file()
     assert load_map_set(out / "map").map_names() == ["exp1_12x12_s5050"]
+    assert "| lopa_seed0 | 2 |" in (out / "progress.md").read_text()
+
+
+def test_exp1_report_only_trains_nothing_and_lists_the_runs_not_started(tmp_path, capsys):
+    out = tmp_path / "exp1"
+    small = ["--map-size", "12", "--max-steps", "5", "--set", "n_envs=2", "--set", "eval_max_queries=2"]
+    report = ["exp1", "--report-only", "--episodes", "4", "--seeds", "0,1", "--out", str(out), *small]
+    assert main(report) == 2 and "no run of ['lopa', 'dqn'] has started" in capsys.readouterr().err
+    assert (
+        main(["exp1", "--episodes", "2", "--seeds", "0", "--methods", "lopa", "--out", str(out), *small]) == 0
+    )
+    assert main(report) == 0
+    progress = (out / "progress.md").read_text()
+    assert "| lopa_seed0 | 2 |" in progress and "(so far)" in progress
+    assert "| lopa_seed1 | 0 | not started |" in progress and "| dqn_seed1 | 0 | not started |" in progress
+    assert not (out / "runs" / "dqn_seed0").exists()  # nothing was trained
 
 
 def test_exp1_rejects_unknown_methods_and_bad_seeds(tmp_path, capsys):
