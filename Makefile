@@ -5,8 +5,12 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 FAMILY_TESTS := test,rugged-test,canyon-test,real-test
+TRAIN_SETS := train,rugged-train,canyon-train
+VAL_SETS := val,rugged-val,canyon-val
+CLONE := $(BIN)/python -m lopa.clone --maps $(TRAIN_SETS) --val $(VAL_SETS) --set num_threads=1 --resume
+SELECT := $(BIN)/python -m lopa.select --val $(VAL_SETS)
 
-.PHONY: bench results test_all families scaling test benchmark maps train lint clean
+.PHONY: bench results test_all families scaling test benchmark maps train train_wide train_ldqn lint clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -28,14 +32,14 @@ results: families test_all scaling
 test_all: $(STAMP)
 	rm -rf results/test_all
 	$(BIN)/python -m bench.run --maps test --out results/test_all \
-		--planners dijkstra,astar,wastar,h3dm,rrt,rrtstar,straight,lopa,ldqn,dqn
+		--planners dijkstra,astar,wastar,h3dm,rrt,rrtstar,straight,lopa,lopa-wide,ldqn,dqn
 
 ## Regenerate the committed cross-family run in results/families/ from scratch (paper, rugged,
 ## canyon and real test sets; one subfolder per set, families.{csv,tex,md} and figures/ at the top).
 families: $(STAMP)
 	rm -rf results/families
 	$(BIN)/python -m bench.run --maps $(FAMILY_TESTS) \
-		--planners lopa,astar,h3dm,rrt,ldqn,straight --workers 2 --out results/families
+		--planners lopa,lopa-wide,astar,h3dm,rrt,ldqn,straight --workers 2 --out results/families
 
 ## Regenerate the committed scaling study in results/scaling/ (large-test; its maps are generated
 ## on first use; the rows are kept under runs/scaling/, so a rerun resumes).
@@ -60,10 +64,22 @@ maps: $(STAMP)
 ## Retrain LOPA from the exact expert on the paper, rugged and canyon train sets, 105 min on 2 CPU cores
 ## (resumable: rerun to continue), then pick the evaluation with the best combined val score.
 train: $(STAMP)
-	$(BIN)/python -m lopa.clone --maps train,rugged-train,canyon-train --val val,rugged-val,canyon-val \
-		--out runs/lopa_clone --set time_budget_s=6300 --set num_threads=1 --resume
-	$(BIN)/python -m lopa.select --run runs/lopa_clone --val val,rugged-val,canyon-val \
-		--out runs/lopa_clone/selected.safetensors --table runs/lopa_clone/selection.csv runs/lopa_clone/evals/*.safetensors
+	$(CLONE) --out runs/lopa_clone --set time_budget_s=6300
+	$(SELECT) --run runs/lopa_clone --out runs/lopa_clone/selected.safetensors \
+		--table runs/lopa_clone/selection.csv runs/lopa_clone/evals/*.safetensors
+
+## The lopa-wide ablation (30-cell margin): 45 min of cloning started from the shipped LOPA weights.
+train_wide: $(STAMP)
+	$(CLONE) --out runs/lopa_wide --set agent=lopa-wide --set init_weights=lopa/weights/lopa.safetensors \
+		--set learning_rate=3e-4 --set dagger_start=0 --set time_budget_s=2700
+	$(SELECT) --agent lopa-wide --run runs/lopa_wide --out runs/lopa_wide/selected.safetensors \
+		--table runs/lopa_wide/selection.csv runs/lopa_wide/evals/*.safetensors
+
+## LDQN on equal terms: the same expert, families and budget as LOPA's run (22 500 steps or 105 min).
+train_ldqn: $(STAMP)
+	$(CLONE) --out runs/ldqn_clone --set agent=ldqn --set max_steps=22500 --set time_budget_s=6300
+	$(SELECT) --agent ldqn --run runs/ldqn_clone --out runs/ldqn_clone/selected.safetensors \
+		--table runs/ldqn_clone/selection.csv runs/ldqn_clone/evals/*.safetensors
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

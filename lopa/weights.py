@@ -33,6 +33,7 @@ def save_weights(path: str | Path, state_dict: dict[str, torch.Tensor], sidecar:
     tensors = {key: value.detach().cpu().contiguous() for key, value in state_dict.items()}
     tmp = path.with_name(path.name + ".tmp")
     save_file(tensors, str(tmp))
+    tmp.chmod(0o644)  # safetensors creates the file private (0600); weights are for sharing
     side = sidecar_path(path)
     side_tmp = side.with_name(side.name + ".tmp")
     side_tmp.write_text(json.dumps(sidecar, indent=2, sort_keys=True, default=str) + "\n")
