@@ -159,7 +159,11 @@ def test_the_baselines_train_the_same_way_and_load_as_their_planners(sets, tmp_p
     assert sidecar["planner"] == agent
     if agent == "dqn":
         assert sidecar["network_kwargs"]["map_size"] == 30  # the train maps' side
-    planner = get_planner(agent, {"weights": str(out / f"{agent}.safetensors")})
+    chosen = tmp_path / f"chosen_{agent}.safetensors"
+    assert select_main(["--agent", agent, "--run", str(out), "--val", val[0], "--out", str(chosen),
+                        *map(str, sorted((out / "evals").glob("*.safetensors")))]) == 0  # fmt: skip
+    assert json.loads(chosen.with_suffix(".json").read_text())["planner"] == agent
+    planner = get_planner(agent, {"weights": str(chosen)})
     query = load_map_set(val[0]).queries[0]
     terrain = load_map_set(val[0]).load(query.map)
     result = planner.run(terrain, query.start, query.goal, PlanOptions())
