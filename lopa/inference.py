@@ -74,13 +74,13 @@ class FastLopaQ:
             first = torch.cat([network.advantage[0].weight, network.value[0].weight])  # (256, features)
             self.bias = torch.cat([network.advantage[0].bias, network.value[0].bias])
             n_global = f0.numel()
-            w_global = first[:, :n_global].reshape(-1, f0.shape[0], self.n, self.n)
-            # one row of 256 per global feature, ordered (i, j, channel), and the row numbers alike
-            self.w_global = w_global.permute(2, 3, 1, 0).reshape(n_global, -1).contiguous()
-            self.global_rows = torch.arange(n_global).reshape(self.n, self.n, f0.shape[0])
+            # one row of 256 per global feature, in the network's flatten order (channel, i, j),
+            # and the row numbers laid out as the features are
+            self.w_global = first[:, :n_global].t().contiguous()
+            self.global_rows = torch.arange(n_global).reshape(f0.shape)
             self.w_local = first[:, n_global:].t().contiguous()
             self.h0 = first[:, :n_global] @ f0.reshape(-1)
-            self.f0 = f0.permute(1, 2, 0).contiguous()  # (i, j, channel)
+            self.f0 = f0
             self.hidden = network.advantage[0].out_features
             self.adv2 = (
                 network.advantage[2].weight.detach().clone(),
@@ -149,9 +149,9 @@ class FastLopaQ:
             crop = self.canvas_t[
                 None, :, r0 : POOL_STRIDE * i1 + RECEPTIVE + 1, c0 : POOL_STRIDE * j1 + RECEPTIVE + 1
             ]
-            delta = self._global_features(crop).permute(1, 2, 0) - self.f0[i0 : i1 + 1, j0 : j1 + 1]
+            delta = self._global_features(crop) - self.f0[:, i0 : i1 + 1, j0 : j1 + 1]
             changed = delta != 0
-            rows = self.global_rows[i0 : i1 + 1, j0 : j1 + 1][changed]
+            rows = self.global_rows[:, i0 : i1 + 1, j0 : j1 + 1][changed]
             hidden = self.h0 + _weighted_rows(self.w_global, rows, delta[changed])
             local = F.relu(F.conv2d(F.relu(F.conv2d(self.local_t, *self.l1)), *self.l2)).reshape(-1)
             active = torch.nonzero(local).squeeze(1)
