@@ -25,6 +25,7 @@ CASE_QUERIES: tuple[str, ...] = ("case1", "case2", "case3", "case4")
 
 DISPLAY_NAMES: dict[str, str] = {
     "lopa": "LOPA",
+    "lopa-wide": "LOPA-wide",
     "astar": "A*",
     "h3dm": "H3DM",
     "rrt": "RRT",
