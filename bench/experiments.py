@@ -20,6 +20,9 @@
     global than LDQN's) is decided by ``OUT/exp2_paired.csv`` and the table's last lines: for
     each other learned planner, LDQN's Cost/optimum minus its own on the queries both solved,
     the mean with a paired 95% bootstrap interval, beside both success counts.
+    ``OUT/exp2_reach.{csv,tex,md}`` splits the queries by whether Dijkstra's optimal path stays
+    inside LOPA's global window at the start (the start-goal rectangle plus ``MARGIN`` cells) and
+    counts each planner's successes in both groups: do failures come from passes out of view?
 
 ``exp3`` (Tables III-VI)
     :func:`bench.run.run_benchmark` on the test set with ``lopa,astar,h3dm,rrt``.
@@ -42,12 +45,13 @@ import numpy as np
 import pandas as pd
 
 from bench.exp_figures import draw_training_curves, save_png
-from bench.records import atomic_write_text, csv_text
+from bench.records import RunStore, atomic_write_text, csv_text
 from bench.run import BenchConfig, run_benchmark
 from bench.study_cli import add_harness_options
 from bench.summary import bootstrap_mean_ci
 from bench.tables import csv_cell, display_name, frame_table, render_markdown, write_table
 from lopa.agents import LEARNED_NAMES, agent_spec
+from lopa.attention import MARGIN
 from lopa.config import add_set_option, parse_set_options
 from terrain.errors import LopaBenchError
 from terrain.generator import GeneratorParams, generate_map
@@ -345,6 +349,38 @@ def c2_sentence(row: dict) -> str:
     )
 
 
+def window_excursion(path: Sequence[Sequence[int]], margin: int = MARGIN) -> int:
+    """Cells by which ``path`` leaves the rectangle spanned by its two ends widened by ``margin``
+    on every side; 0 when it stays inside. With LOPA's margin, whether an optimal path lies in
+    the global view's window at the start of the query."""
+    cells = np.asarray(path, dtype=np.int64)
+    low = np.minimum(cells[0], cells[-1]) - margin
+    high = np.maximum(cells[0], cells[-1]) + margin
+    return int(max(0, (low - cells).max(), (cells - high).max()))
+
+
+def reach_table(out: Path, planners: Sequence[str], margin: int = MARGIN) -> pd.DataFrame:
+    """Per group of queries (Dijkstra's optimal path inside the start window, or leaving it): the
+    number of queries, how far the paths leave it at most, and each planner's successes."""
+    rows = [row for row in RunStore(out).rows.values() if row.repeat == 0]
+    optimal = {
+        (r.map, r.query): window_excursion(r.path, margin) for r in rows if r.planner == "dijkstra" and r.path
+    }
+    solved = {(r.map, r.query, r.planner) for r in rows if r.success}
+    present = [p for p in planners if p != "dijkstra" and any(r.planner == p for r in rows)]
+    table = []
+    for label, group in (
+        (f"inside (margin {margin})", [k for k, e in optimal.items() if e == 0]),
+        (f"leaves it (margin {margin})", [k for k, e in optimal.items() if e > 0]),
+    ):
+        line = {"Optimal path vs start window": label, "Queries": len(group)}
+        line["Most cells outside"] = max((optimal[k] for k in group), default=0)
+        for planner in present:
+            line[f"{display_name(planner)} solved"] = sum((*k, planner) in solved for k in group)
+        table.append(line)
+    return pd.DataFrame(table)
+
+
 def write_globality_table(out: Path, planners: Sequence[str]) -> list[Path]:
     """``OUT/exp2_table.{csv,tex,md}`` from ``OUT/runs.csv``, with claim C2's verdict as the
     table's note and in ``OUT/exp2_paired.csv`` when LDQN and another learned planner both ran."""
@@ -361,6 +397,9 @@ def write_globality_table(out: Path, planners: Sequence[str]) -> list[Path]:
         columns = list(paired[0])
         rows = [[csv_cell(r[c]) for c in columns] for r in paired]
         written.append(atomic_write_text(out / "exp2_paired.csv", csv_text(columns, rows)))
+    if "dijkstra" in ran:
+        reach = frame_table(reach_table(out, planners), title="Failures and the global view's reach")
+        written += write_table(out, "exp2_reach", reach)
     return written
 
 

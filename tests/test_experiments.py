@@ -16,6 +16,7 @@ from bench.experiments import (
     globality_table,
     main,
     paired_ratio_difference,
+    window_excursion,
 )
 from lopa.baselines import ldqn_spec
 from lopa.weights import save_weights
@@ -117,6 +118,8 @@ def test_exp2_runs_ldqn_and_dijkstra_and_leaves_out_missing_lopa(tmp_path, tiny_
     assert table.loc["Dijkstra", "Success rate"] == 1.0
     assert table.loc["Dijkstra", "Mean ratio"] == pytest.approx(1.0)
     assert (out / "exp2_table.md").read_text().startswith("| Method |")
+    reach = pd.read_csv(out / "exp2_reach.csv")
+    assert reach["Queries"].sum() == 4 and (reach["LDQN solved"] <= reach["Queries"]).all()
     assert (out / "figures" / "paths_case1.png").is_file()
     assert (out / "figures" / "profile_case1.png").is_file()
 
@@ -188,6 +191,13 @@ def test_c2_pairs_the_queries_both_solved_and_says_what_the_interval_decides():
     assert mixed["mean_difference"] == pytest.approx(0.0) and "does not decide C2" in c2_sentence(mixed)
     worse = paired_ratio_difference(c2_runs([1.5, 1.6, 1.7], [1.0, 1.1, 1.0]), "lopa")
     assert worse["ci_high"] < 0 and "contradicts C2" in c2_sentence(worse)
+
+
+def test_window_excursion_counts_the_cells_a_path_leaves_the_widened_rectangle_by():
+    path = [(10, 10), (10, 11), (3, 15), (10, 20)]  # ends on row 10; one detour 7 rows up
+    assert window_excursion(path, margin=10) == 0
+    assert window_excursion(path, margin=5) == 2
+    assert window_excursion([(0, 0), (0, 1)], margin=0) == 0
 
 
 def test_sustained_success_is_the_first_episode_from_which_success_holds():
