@@ -1,4 +1,5 @@
-"""The paper's three experiments: ``python -m bench.experiments exp1|exp2|exp3 ...``.
+"""The paper's three experiments: ``python -m bench.experiments exp1|exp2|exp3 ...`` (and
+``ablation``, the exploration ablation of :mod:`bench.ablation`).
 
 ``exp1`` (Fig. 4, convergence)
     Trains LOPA and the whole-map dueling DQN multi-task on ONE generated map (default 50 x 50,
@@ -44,6 +45,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from bench.ablation import run_ablation
 from bench.exp_figures import draw_training_curves, save_png
 from bench.records import RunStore, atomic_write_text, csv_text
 from bench.run import BenchConfig, run_benchmark
@@ -437,6 +439,18 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="train nothing: write the figure, episodes.csv and progress.md from the runs' logs as they are",
     )
+    ablation = sub.add_parser(
+        "ablation", help="exploration ablation: greedy vs expert heuristic (bench.ablation)"
+    )
+    ablation.add_argument("--episodes", type=int, default=5000)
+    ablation.add_argument("--seeds", default="0,1", help="comma-separated training seeds")
+    ablation.add_argument("--variants", default="greedy,expert", help="of: greedy, expert")
+    ablation.add_argument("--sets", default="train,val,test", help="train, val and test map sets")
+    ablation.add_argument("--out", type=Path, default=Path("runs/ablation"), help="default runs/ablation")
+    add_set_option(ablation)
+    ablation.add_argument(
+        "--report-only", action="store_true", help="train nothing: report the runs as they are"
+    )
     for name, planners, help_text in (
         ("exp2", EXP2_PLANNERS, "Figs. 5-8 and globality table: LOPA vs LDQN"),
         ("exp3", EXP3_PLANNERS, "Tables III-VI: LOPA vs A*, H3DM, RRT"),
@@ -463,6 +477,17 @@ def main(argv: Sequence[str] | None = None) -> int:
                 args.window, args.note, shlex.join(command), train=not args.report_only,
             )  # fmt: skip
             print(f"figure in {figure}")
+            return 0
+        if args.experiment == "ablation":
+            sets = _names(args.sets)
+            if len(sets) != 3:
+                raise ExperimentError(f"--sets takes train,val,test map sets, got {args.sets!r}")
+            overrides = parse_set_options(args.set)
+            files = run_ablation(
+                args.out, args.episodes, _ints(args.seeds), _names(args.variants), overrides,
+                shlex.join(command), train=not args.report_only, sets=sets,
+            )  # fmt: skip
+            print(f"report in {files[2]}")
             return 0
         out, _ = run_bench_experiment(
             args.experiment, args.maps, _names(args.planners), args.out, args.queries, args.workers,

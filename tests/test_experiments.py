@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import small_map_set
 
 from bench.exp_figures import windowed
 from bench.experiments import (
@@ -208,3 +209,43 @@ def test_sustained_success_is_the_first_episode_from_which_success_holds():
     assert sustained_success_episode(evals, threshold=0.99) is None  # the last one is below
     assert sustained_success_episode(evals.iloc[:1]) == 100
     assert sustained_success_episode(evals.iloc[:0]) is None
+
+
+def test_the_ablation_trains_both_variants_and_reports_val_and_test(tmp_path, capsys):
+    train = small_map_set(tmp_path / "train", "t", [1])
+    val, test = small_map_set(tmp_path / "val", "v", [2]), small_map_set(tmp_path / "test", "s", [3])
+    out = tmp_path / "ablation"
+    small = [
+        "--set",
+        "n_envs=2",
+        "--set",
+        "max_steps=5",
+        "--set",
+        "eval_max_queries=1",
+        "--set",
+        "num_threads=1",
+    ]
+    argv = [
+        "ablation",
+        "--episodes",
+        "2",
+        "--seeds",
+        "0",
+        "--out",
+        str(out),
+        "--sets",
+        f"{train},{val},{test}",
+        *small,
+    ]
+    assert main(argv) == 0
+    report = pd.read_csv(out / "ablation.csv")
+    assert list(report["Variant"]) == ["greedy", "expert"]
+    assert {"val success", "val mean ratio", "test success", "test mean ratio"} <= set(report.columns)
+    assert (out / "ablation_training.png").is_file()
+    sidecar = json.loads((out / "runs" / "greedy_seed0" / "lopa.json").read_text())
+    assert sidecar["config"]["heuristic"] == "greedy"
+    assert (
+        json.loads((out / "runs" / "expert_seed0" / "lopa.json").read_text())["config"]["heuristic"]
+        == "expert"
+    )
+    assert main([*argv, "--variants", "ppo"]) == 2 and "--variants must be of" in capsys.readouterr().err

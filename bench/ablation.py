@@ -1,0 +1,136 @@
+"""The exploration ablation: LOPA trained by DQN with the paper's greedy heuristic or the expert one.
+
+``python -m bench.experiments ablation --episodes 5000 --seeds 0,1 --out runs/ablation``
+
+The paper's hybrid exploration takes some actions from a heuristic. The paper's heuristic is
+greedy (the move that most reduces the straight-line distance to the target); this suite's
+``cpu`` preset uses an expert one (the best move under the exact cost-to-go). Both variants
+here are the ``cpu`` preset on the paper family (``train``, best weights chosen on ``val``),
+differing **only** in ``heuristic``, so a difference between them is the heuristic's.
+
+Every run lives in ``OUT/runs/<variant>_seed<k>/`` (the :class:`lopa.train.Trainer`'s files)
+and resumes from its checkpoint. The report, ``OUT/ablation.{csv,tex,md}``, evaluates each run's
+best-on-val weights with the ``lopa`` planner's rollout on every query of ``val`` and of
+``test`` (the test set is read here, after training, and never to choose anything), and
+``OUT/ablation_training.png`` draws the training curves of both variants.
+``--report-only`` makes the report from the runs as they are.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import pandas as pd
+
+from bench.exp_figures import draw_training_curves, save_png
+from bench.tables import frame_table, write_table
+from terrain.errors import LopaBenchError
+from terrain.mapsets import load_map_set
+
+ABLATION_VARIANTS: dict[str, dict[str, str]] = {
+    "greedy": {"heuristic": "greedy"},
+    "expert": {"heuristic": "expert"},
+}
+"""The two variants: the ``cpu`` preset with the paper's greedy heuristic, or the expert one."""
+PAPER_SETS = ("train", "val", "test")
+"""The paper family's train, val and test sets: what the ablation runs on unless told otherwise."""
+
+
+class AblationError(LopaBenchError):
+    """A bad ablation option, or nothing to report."""
+
+
+def run_ablation(
+    out: Path,
+    episodes: int,
+    seeds: Sequence[int],
+    variants: Sequence[str] = tuple(ABLATION_VARIANTS),
+    overrides: dict[str, str] | None = None,
+    command: str = "",
+    train: bool = True,
+    sets: Sequence[str] = PAPER_SETS,
+) -> list[Path]:
+    """Train (or resume) every (variant, seed) run, then write the report; returns its files.
+
+    ``sets`` are the (train, val, test) map sets; ``train=False`` only writes the report."""
+    from lopa.config import get_config
+    from lopa.train import Trainer
+
+    unknown = [v for v in variants if v not in ABLATION_VARIANTS]
+    if unknown or not variants:
+        raise AblationError(
+            f"ablation: --variants must be of {list(ABLATION_VARIANTS)}, got {list(variants)}"
+        )
+    settings = {"episodes": str(episodes), **(overrides or {})}
+    for seed in seeds:
+        for variant in variants if train else ():
+            config = get_config("cpu").with_overrides({**settings, **ABLATION_VARIANTS[variant]})
+            run = out / "runs" / f"{variant}_seed{seed}"
+            Trainer(config, sets[0], sets[1], run, seed=seed, command=command).run(resume=True)
+    return write_ablation_report(out, variants, seeds, episodes, sets[1:])
+
+
+def write_ablation_report(
+    out: Path, variants: Sequence[str], seeds: Sequence[int], episodes: int, eval_sets: Sequence[str]
+) -> list[Path]:
+    """``OUT/ablation.{csv,tex,md}`` and ``OUT/ablation_training.png`` from the runs that exist."""
+    rows, logs = [], {}
+    for variant in variants:
+        logs[variant] = {}
+        for seed in seeds:
+            run = out / "runs" / f"{variant}_seed{seed}"
+            if not (run / "episodes.csv").is_file():
+                continue
+            logs[variant][seed] = pd.read_csv(run / "episodes.csv")
+            rows.append({"Variant": variant, "Seed": seed, **_run_results(run, episodes, eval_sets)})
+    if not rows:
+        raise AblationError(f"{out / 'runs'}: no ablation run has started")
+    note = (
+        f"LOPA by Double DQN, cpu preset, {episodes} episodes per run, best weights on val; "
+        "the variants differ only in the exploration heuristic. Success and mean Cost/optimum "
+        "(over successes) with the lopa planner's rollout on every val and test query."
+    )
+    table = frame_table(
+        pd.DataFrame(rows), title="Exploration ablation: greedy vs expert heuristic", note=note
+    )
+    written = write_table(out, "ablation", table)
+    title = f"Exploration ablation on the paper family ({episodes} episodes per run)"
+    figure = draw_training_curves(
+        {v: by_seed for v, by_seed in logs.items() if by_seed}, max(1, episodes // 50), title
+    )
+    return [*written, save_png(figure, out / "ablation_training.png")]
+
+
+def _run_results(run: Path, episodes: int, eval_sets: Sequence[str]) -> dict[str, object]:
+    """Episodes done, the best weights' episode, and their val and test results (empty: no weights yet)."""
+    done = int(pd.read_csv(run / "episodes.csv")["episode"].max()) + 1
+    line: dict[str, object] = {
+        "Episodes": f"{min(done, episodes)}" + ("" if done >= episodes else " (running)")
+    }
+    weights = run / "lopa.safetensors"
+    if not weights.is_file():
+        return line
+    results, best_episode = evaluate_weights(weights, eval_sets)
+    line["Best at episode"] = best_episode
+    for role, result in zip(("val", "test"), results.values(), strict=True):
+        line[f"{role} success"] = result.success_rate
+        line[f"{role} mean ratio"] = result.mean_ratio
+    return line
+
+
+def evaluate_weights(weights: Path, sets: Sequence[str]) -> tuple[dict, int | None]:
+    """The ``lopa`` planner's rollouts of ``weights`` on every query of each set, and the episode
+    the weights were saved at (from their sidecar)."""
+    from lopa.agents import agent_spec
+    from lopa.evaluate import QueryEvaluator
+    from lopa.inference import q_function
+    from lopa.weights import load_weights
+
+    tensors, sidecar = load_weights(weights)
+    spec = agent_spec("lopa", **sidecar.get("network_kwargs", {}))
+    network = spec.build_network()
+    network.load_state_dict(tensors)
+    q_values = q_function(spec, network)
+    results = {name: QueryEvaluator(load_map_set(name)).evaluate(q_values) for name in sets}
+    return results, sidecar.get("episodes")
