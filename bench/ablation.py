@@ -18,13 +18,16 @@ best-on-val weights with the ``lopa`` planner's rollout on every query of ``val`
 
 from __future__ import annotations
 
+import json
 from collections.abc import Sequence
 from pathlib import Path
 
 import pandas as pd
 
 from bench.exp_figures import draw_training_curves, save_png
+from bench.records import atomic_write_text
 from bench.tables import frame_table, write_table
+from lopa.runlog import episodes_done
 from terrain.errors import LopaBenchError
 from terrain.mapsets import load_map_set
 
@@ -62,13 +65,36 @@ def run_ablation(
         raise AblationError(
             f"ablation: --variants must be of {list(ABLATION_VARIANTS)}, got {list(variants)}"
         )
-    settings = {"episodes": str(episodes), **(overrides or {})}
+    overrides = dict(overrides or {})
+    if {"episodes", "heuristic"} & set(overrides):
+        raise AblationError("ablation: set episodes with --episodes; the heuristic is what the variants vary")
+    if len(set(sets)) != 3:
+        raise AblationError(f"ablation: train, val and test must be three different sets, got {list(sets)}")
+    check_inputs(out, {"sets": list(sets), "episodes": episodes, "overrides": overrides}, record=train)
+    settings = {"episodes": str(episodes), **overrides}
     for seed in seeds:
         for variant in variants if train else ():
             config = get_config("cpu").with_overrides({**settings, **ABLATION_VARIANTS[variant]})
             run = out / "runs" / f"{variant}_seed{seed}"
             Trainer(config, sets[0], sets[1], run, seed=seed, command=command).run(resume=True)
     return write_ablation_report(out, variants, seeds, episodes, sets[1:])
+
+
+def check_inputs(out: Path, inputs: dict, record: bool = True) -> None:
+    """Refuse inputs that differ from those in ``OUT/ablation.json``, and (with ``record``) write
+    them there on first use: a resumed run, or a report, must not mix map sets, lengths or settings."""
+    path = out / "ablation.json"
+    if path.is_file():
+        saved = json.loads(path.read_text())
+        changed = sorted(k for k in inputs if saved.get(k) != inputs[k])
+        if changed:
+            raise AblationError(
+                f"{path}: this study was run with other {', '.join(changed)} "
+                f"({ {k: saved.get(k) for k in changed} }); use another --out"
+            )
+    elif record:
+        out.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(path, json.dumps(inputs, indent=2, sort_keys=True) + "\n")
 
 
 def write_ablation_report(
@@ -86,14 +112,16 @@ def write_ablation_report(
             rows.append({"Variant": variant, "Seed": seed, **_run_results(run, episodes, eval_sets)})
     if not rows:
         raise AblationError(f"{out / 'runs'}: no ablation run has started")
+    val, test = eval_sets
     note = (
-        f"LOPA by Double DQN, cpu preset, {episodes} episodes per run, best weights on val; "
+        f"LOPA by Double DQN, cpu preset, {episodes} episodes per run, best weights on val ({val}); "
         "the variants differ only in the exploration heuristic. Success and mean Cost/optimum "
-        "(over successes) with the lopa planner's rollout on every val and test query."
+        f"(over successes) with the lopa planner's rollout on every query of {val} and {test}."
     )
-    table = frame_table(
-        pd.DataFrame(rows), title="Exploration ablation: greedy vs expert heuristic", note=note
-    )
+    frame = pd.DataFrame(rows)
+    if "Best at episode" in frame:
+        frame["Best at episode"] = frame["Best at episode"].astype("Int64")
+    table = frame_table(frame, title="Exploration ablation: greedy vs expert heuristic", note=note)
     written = write_table(out, "ablation", table)
     title = f"Exploration ablation on the paper family ({episodes} episodes per run)"
     figure = draw_training_curves(
@@ -104,7 +132,7 @@ def write_ablation_report(
 
 def _run_results(run: Path, episodes: int, eval_sets: Sequence[str]) -> dict[str, object]:
     """Episodes done, the best weights' episode, and their val and test results (empty: no weights yet)."""
-    done = int(pd.read_csv(run / "episodes.csv")["episode"].max()) + 1
+    done = episodes_done(run / "episodes.csv")
     line: dict[str, object] = {
         "Episodes": f"{min(done, episodes)}" + ("" if done >= episodes else " (running)")
     }

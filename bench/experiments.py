@@ -18,7 +18,7 @@
     length along the path) are the paper's Figs. 5-8. ``OUT/exp2_table.{csv,tex,md}``: per
     planner, success and ratio to the optimum over all test queries, and over the queries
     that every planner solved (a like-for-like comparison). Claim C2 (LOPA's paths are more
-    global than LDQN's) is decided by ``OUT/exp2_paired.csv`` and the table's last lines: for
+    global than LDQN's) is decided by ``OUT/exp2_paired.csv`` and the table's note: for
     each other learned planner, LDQN's Cost/optimum minus its own on the queries both solved,
     the mean with a paired 95% bootstrap interval, beside both success counts.
     ``OUT/exp2_reach.{csv,tex,md}`` splits the queries by whether Dijkstra's optimal path stays
@@ -47,7 +47,7 @@ import pandas as pd
 
 from bench.ablation import run_ablation
 from bench.exp_figures import draw_training_curves, save_png
-from bench.records import RunStore, atomic_write_text, csv_text
+from bench.records import atomic_write_text, csv_text, read_paths
 from bench.run import BenchConfig, run_benchmark
 from bench.study_cli import add_harness_options
 from bench.summary import bootstrap_mean_ci
@@ -55,6 +55,7 @@ from bench.tables import csv_cell, display_name, frame_table, render_markdown, w
 from lopa.agents import LEARNED_NAMES, agent_spec
 from lopa.attention import MARGIN
 from lopa.config import add_set_option, parse_set_options
+from lopa.runlog import episodes_done
 from terrain.errors import LopaBenchError
 from terrain.generator import GeneratorParams, generate_map
 from terrain.maps import TerrainMap
@@ -124,7 +125,8 @@ def run_experiment1(
             f"exp1: --methods must name learned agents of {LEARNED_NAMES}, got {list(methods)}"
         )
     out.mkdir(parents=True, exist_ok=True)
-    map_dir = write_experiment1_map(out / "map", map_size, map_seed)
+    # a report only reads the runs' logs: it must not add a map beside the one they train on
+    map_dir = write_experiment1_map(out / "map", map_size, map_seed) if train else out / "map"
     settings = {"episodes": str(episodes), "max_steps": str(max_steps), "eval_max_queries": str(EXP1_QUERIES)}
     config = get_config(preset).with_overrides({**settings, **(overrides or {})})
     for seed in seeds:
@@ -184,7 +186,7 @@ def experiment1_progress(
         for seed in seeds:
             run = out / "runs" / f"{method}_seed{seed}"
             log, evals = run / "episodes.csv", run / "eval.csv"
-            done = int(pd.read_csv(log)["episode"].max()) + 1 if log.is_file() else 0
+            done = episodes_done(log)
             table = pd.read_csv(evals) if evals.is_file() else pd.DataFrame()
             verdict = sustained_success_episode(table) if len(table) else None
             text = "not started" if not done else "never" if verdict is None else str(verdict)
@@ -323,6 +325,7 @@ def paired_ratio_difference(runs: pd.DataFrame, planner: str, baseline: str = C2
         "planner": planner,
         "baseline": baseline,
         "queries": len(by_query[planner]),
+        "baseline_queries": len(by_query[baseline]),
         "planner_successes": int(by_query[planner]["success"].sum()),
         "baseline_successes": int(by_query[baseline]["success"].sum()),
         "both_solved": len(keys),
@@ -332,21 +335,28 @@ def paired_ratio_difference(runs: pd.DataFrame, planner: str, baseline: str = C2
     }
 
 
+MIN_PAIRED_QUERIES = 10
+"""Fewer commonly solved queries than this decide nothing: a bootstrap of a handful of values
+gives an interval as narrow as it is meaningless."""
+
+
 def c2_sentence(row: dict) -> str:
     """One line of the table's C2 verdict for a :func:`paired_ratio_difference` row."""
-    verdict = (
-        "supports C2"
-        if row["ci_low"] > 0
-        else "contradicts C2"
-        if row["ci_high"] < 0
-        else "does not decide C2"
-    )
+    if row["both_solved"] < MIN_PAIRED_QUERIES:
+        verdict = f"is over fewer than {MIN_PAIRED_QUERIES} queries and does not decide C2"
+    elif row["ci_low"] > 0:
+        verdict = "supports C2"
+    elif row["ci_high"] < 0:
+        verdict = "contradicts C2"
+    else:
+        verdict = "does not decide C2"
     return (
         f"C2, {display_name(row['planner'])} vs {display_name(row['baseline'])}: on the {row['both_solved']} "
         f"queries both solved, {display_name(row['baseline'])}'s ratio minus "
         f"{display_name(row['planner'])}'s is {row['mean_difference']:+.3f} "
         f"[{row['ci_low']:+.3f}, {row['ci_high']:+.3f}] (95% paired bootstrap); successes "
-        f"{row['planner_successes']}/{row['queries']} and {row['baseline_successes']}/{row['queries']}: "
+        f"{row['planner_successes']}/{row['queries']} and "
+        f"{row['baseline_successes']}/{row['baseline_queries']}: "
         f"the interval {verdict}."
     )
 
@@ -364,12 +374,17 @@ def window_excursion(path: Sequence[Sequence[int]], margin: int = MARGIN) -> int
 def reach_table(out: Path, planners: Sequence[str], margin: int = MARGIN) -> pd.DataFrame:
     """Per group of queries (Dijkstra's optimal path inside the start window, or leaving it): the
     number of queries, how far the paths leave it at most, and each planner's successes."""
-    rows = [row for row in RunStore(out).rows.values() if row.repeat == 0]
+    runs = pd.read_csv(out / "runs.csv")
+    runs = runs[runs["repeat"] == 0]
+    paths = read_paths(out)
     optimal = {
-        (r.map, r.query): window_excursion(r.path, margin) for r in rows if r.planner == "dijkstra" and r.path
+        (m, q): window_excursion(path, margin)
+        for (m, q, planner, repeat), path in paths.items()
+        if planner == "dijkstra" and repeat == 0
     }
-    solved = {(r.map, r.query, r.planner) for r in rows if r.success}
-    present = [p for p in planners if p != "dijkstra" and any(r.planner == p for r in rows)]
+    won = runs[runs["success"].astype(str).str.lower() == "true"]
+    solved = set(zip(won["map"], won["query"], won["planner"], strict=True))
+    present = [p for p in planners if p != "dijkstra" and p in set(runs["planner"])]
     table = []
     for label, group in (
         (f"inside (margin {margin})", [k for k, e in optimal.items() if e == 0]),
@@ -394,7 +409,10 @@ def write_globality_table(out: Path, planners: Sequence[str]) -> list[Path]:
         if name in LEARNED_NAMES and name != C2_BASELINE and {name, C2_BASELINE} <= ran
     ]
     note = " ".join(c2_sentence(row) for row in paired)
-    written = write_table(out, "exp2_table", frame_table(globality_table(runs, planners), note=note))
+    table = frame_table(
+        globality_table(runs, planners), title="Experiment 2: success and Cost/optimum", note=note
+    )
+    written = write_table(out, "exp2_table", table)
     if paired:
         columns = list(paired[0])
         rows = [[csv_cell(r[c]) for c in columns] for r in paired]

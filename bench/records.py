@@ -311,6 +311,14 @@ def _keyed_records(path: Path) -> Iterable[tuple[RowKey, dict[str, Any]]]:
         yield key, record
 
 
+def read_paths(out: str | Path) -> dict[RowKey, list[list[int]]]:
+    """The paths of a finished output folder's ``paths.jsonl`` by row key, read only (a report
+    must not rewrite a folder that a benchmark may still be appending to, as :class:`RunStore` does)."""
+    return {
+        key: record["path"] for key, record in _keyed_records(Path(out) / "paths.jsonl") if record.get("path")
+    }
+
+
 def rows_frame(rows: Iterable[RunRow]) -> pd.DataFrame:
     """Rows as a DataFrame with exactly :data:`RUN_COLUMNS`, typed as the reports need them."""
     records = [{column: getattr(row, column) for column in RUN_COLUMNS} for row in rows]

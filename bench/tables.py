@@ -140,6 +140,8 @@ def render_tex(table: Table) -> str:
     out = [r"% requires \usepackage{booktabs}"]
     if table.title:
         out += [r"\begin{table}[htp]", r"\centering", rf"\caption{{{tex_escape(caption)}}}"]
+    elif table.note:
+        out.append(f"% {table.note}")
     out += [rf"\begin{{tabular}}{{{table.align}}}", r"\toprule"]
     out.append(" & ".join(rf"\textbf{{{tex_escape(c)}}}" for c in table.columns) + r" \\")
     out.append(r"\midrule")
@@ -167,11 +169,13 @@ def frame_table(frame: pd.DataFrame, title: str = "", note: str = "", digits: in
     right-aligned, the ``.csv`` in full precision."""
 
     def shown(value: Any) -> str:
+        if value is None or value is pd.NA:
+            return ""
         if isinstance(value, float | np.floating):
             return f"{value:.{digits}f}" if math.isfinite(value) else ""
         return str(value)
 
-    rows = frame.values.tolist()
+    rows = frame.astype(object).values.tolist()  # object: integer columns keep their integers
     align = "".join("r" if pd.api.types.is_numeric_dtype(kind) else "l" for kind in frame.dtypes)
     columns = tuple(str(c) for c in frame.columns)
     return Table(

@@ -6,8 +6,8 @@
 The paper's network (:class:`lopa.network.DualChannelQNetwork`, the paper's views) is trained
 as a policy: its 8 outputs, with the impassable moves masked out, are logits, fitted by
 cross-entropy to the soft expert labels of :mod:`lopa.demonstrations`. The rollout of the
-trained network is the ``lopa`` planner's (greedy over the passable, unvisited moves); the
-network itself is unchanged, so the weights load wherever LOPA's do.
+trained network is the agent's planner's (greedy over the passable, unvisited moves); the
+network itself is unchanged, so the weights load wherever that agent's do.
 
 ``--set agent=NAME`` trains another learned agent of :data:`lopa.agents.LEARNED_AGENTS` the same
 way (``lopa-wide``, ``ldqn``, ``dqn``: the baselines on equal terms; ``dqn``'s canvas is the
@@ -447,9 +447,10 @@ class CloneTrainer:
 
     def load(self) -> None:
         state = load_checkpoint(self.checkpoint_path)
-        saved = json.loads(state["config"])
+        # a field the checkpoint does not know (added since it was written) had its default then
+        saved = {**CloneConfig().to_dict(), **json.loads(state["config"])}
         current = self.config.to_dict()
-        changed = sorted(k for k in current if k not in RESUMABLE and saved.get(k) != current[k])
+        changed = sorted(k for k in current if k not in RESUMABLE and saved[k] != current[k])
         if changed:
             raise CloneError(f"{self.checkpoint_path}: config differs from the checkpoint's in {changed}")
         self.network.load_state_dict(state["network"])
@@ -477,6 +478,8 @@ def clone_spec(agent: str, maps: list) -> AgentSpec:
 
 def initial_weights(network: nn.Module, path: Path) -> None:
     """Load ``path``'s tensors into ``network``; :class:`CloneError` naming the file if they do not fit."""
+    if not path.is_file():
+        raise CloneError(f"{path}: init_weights file not found")
     tensors, _ = load_weights(path)
     try:
         network.load_state_dict(tensors)

@@ -11,9 +11,10 @@ canvas, ``f0``. So, for each state:
 * the first layer of the dueling head (advantage and value branches fused into one 256-row
   matrix) is applied to ``f - f0`` on those cells only, plus the cached product with ``f0``;
 * that product, and the local features' product with the same layer, are sums of weight rows
-  taken only where the features are not zero (``embedding_bag`` with the features as weights):
-  after the ReLUs most are zero (on a paper test query, 88% of the global and 61% of the local
-  ones), and reading the head's weights is what a step costs, so this reads a fraction of them;
+  taken only where ``f - f0`` (for the global features) or the local features are not zero
+  (``embedding_bag`` with those values as weights): after the ReLUs most are zero (on a paper
+  test query, 88% of the global and 61% of the local ones), and reading the head's weights is
+  what a step costs, so this reads a fraction of them;
 * the local channel and the rest of the head run as usual, with ``torch.inference_mode``.
 
 (The crop arithmetic holds because the pooling windows, 2 wide at stride 3, do not overlap.)

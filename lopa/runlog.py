@@ -53,6 +53,17 @@ def _fmt(value: Any) -> Any:
     return f"{value:.6g}" if isinstance(value, float) else value
 
 
+def episodes_done(path: str | Path) -> int:
+    """Episodes in a run's ``episodes.csv`` (one row per episode, numbered from 0): 0 when the file
+    is missing or has no rows yet (a resume can leave just the header)."""
+    path = Path(path)
+    if not path.is_file():
+        return 0
+    with path.open(newline="") as handle:
+        episodes = [int(row["episode"]) for row in csv.DictReader(handle)]
+    return max(episodes) + 1 if episodes else 0
+
+
 def save_checkpoint(path: str | Path, state: dict[str, Any]) -> None:
     """Atomic ``torch.save`` (temp file, then rename) of tensors and plain values only."""
     path = Path(path)

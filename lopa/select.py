@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
+import shlex
 import sys
 from pathlib import Path
 from typing import Any
@@ -34,13 +36,25 @@ from terrain.errors import LopaBenchError
 from terrain.mapsets import load_map_set
 
 
-def candidate_state(path: Path) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
-    """The network tensors of a checkpoint or weights file, and what is known of its training."""
+class SelectError(LopaBenchError):
+    """A candidate that is not the selected agent's, or does not fit its network."""
+
+
+def candidate_state(path: Path, agent: str) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
+    """The network tensors of a ``lopa.clone`` checkpoint or a weights file, and what is known of
+    its training; :class:`SelectError` when it was trained for another agent than ``agent``
+    (``lopa`` and ``lopa-wide`` share a network, so only the record tells them apart)."""
     if path.suffix == ".pt":
         state = load_checkpoint(path)
-        return state["network"], {"step": int(state["step"]), "train_s": float(state["train_s"])}
-    tensors, sidecar = load_weights(path)
-    return tensors, {"step": sidecar.get("steps"), "train_s": sidecar.get("wall_time_s")}
+        trained_for = json.loads(state["config"]).get("agent", "lopa")
+        tensors, info = state["network"], {"step": int(state["step"]), "train_s": float(state["train_s"])}
+    else:
+        tensors, sidecar = load_weights(path)
+        trained_for = sidecar.get("planner", "lopa")
+        info = {"step": sidecar.get("steps"), "train_s": sidecar.get("wall_time_s")}
+    if trained_for != agent:
+        raise SelectError(f"{path}: a candidate for agent {trained_for!r}, not {agent!r}")
+    return tensors, info
 
 
 def evaluate_candidate(
@@ -48,10 +62,15 @@ def evaluate_candidate(
     tensors: dict[str, torch.Tensor],
     evaluators: dict[str, QueryEvaluator],
     max_steps: int | None = None,
+    where: str = "candidate",
 ) -> dict[str, EvalResult]:
     """The planner's rollouts of these weights (for the agent of ``spec``) on every val set."""
     network = spec.build_network()
-    network.load_state_dict(tensors)
+    try:
+        network.load_state_dict(tensors)
+    except RuntimeError as exc:
+        first = str(exc).strip().splitlines()[0]
+        raise SelectError(f"{where}: weights do not fit the {spec.name} network ({first})") from exc
     q_values = q_function(spec, network)
     return {name: ev.evaluate(q_values, max_steps=max_steps) for name, ev in evaluators.items()}
 
@@ -70,18 +89,24 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--table", type=Path, help="CSV of every candidate's val results")
     parser.add_argument("--max-steps", type=int, help="rollout step limit (default: the planner's)")
     parser.add_argument("--threads", type=int, default=1)
-    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    argv = sys.argv[1:] if argv is None else argv
+    args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
     try:
-        _, run_sidecar = load_weights(args.run / f"{args.agent}.safetensors")
+        run_weights = args.run / f"{args.agent}.safetensors"
+        _, run_sidecar = load_weights(run_weights)
+        if run_sidecar.get("planner", "lopa") != args.agent:
+            raise SelectError(
+                f"{run_weights}: the run trained {run_sidecar.get('planner')!r}, not {args.agent!r}"
+            )
         spec = agent_spec(args.agent, **run_sidecar.get("network_kwargs", {}))
         config = run_sidecar["config"]
         names = [n.strip() for n in args.val.split(",") if n.strip()]
         evaluators = {name: QueryEvaluator(load_map_set(name)) for name in names}
         rows, best = [], None
         for path in args.candidates:
-            tensors, info = candidate_state(path)
-            results = evaluate_candidate(spec, tensors, evaluators, args.max_steps)
+            tensors, info = candidate_state(path, args.agent)
+            results = evaluate_candidate(spec, tensors, evaluators, args.max_steps, where=str(path))
             score = combined_score(results, config["fail_ratio"], config["worst_weight"])
             for name, result in results.items():
                 rows.append(
@@ -108,7 +133,11 @@ def main(argv: list[str] | None = None) -> int:
         "val": {name: r.summary() for name, r in results.items()},
         "val_score": score,
         "val_rollout": f"{args.agent} planner (loop protection steps back out of dead ends, loops erased)",
-        "selected_from": {"candidates": [str(p) for p in args.candidates], "chosen": str(path)},
+        "selected_from": {
+            "candidates": [str(p) for p in args.candidates],
+            "chosen": str(path),
+            "command": shlex.join(["python", "-m", "lopa.select", *argv]),
+        },
     }
     save_weights(args.out, tensors, sidecar)
     print(f"chose {path} (score {score:.4f}) -> {args.out}")

@@ -13,10 +13,9 @@ from lopa.clone import CloneConfig, CloneError, CloneTrainer, clone_loss, main
 from lopa.demonstrations import SamplerConfig
 from lopa.planner import LopaPlanner
 from lopa.select import main as select_main
-from lopa.weights import load_weights
+from lopa.weights import load_weights, save_weights
 from planners.base import PlanOptions
 from planners.registry import get_planner
-from terrain.mapsets import load_map_set
 
 TINY = CloneConfig(
     batch_size=16,
@@ -164,10 +163,8 @@ def test_the_baselines_train_the_same_way_and_load_as_their_planners(sets, tmp_p
                         *map(str, sorted((out / "evals").glob("*.safetensors")))]) == 0  # fmt: skip
     assert json.loads(chosen.with_suffix(".json").read_text())["planner"] == agent
     planner = get_planner(agent, {"weights": str(chosen)})
-    query = load_map_set(val[0]).queries[0]
-    terrain = load_map_set(val[0]).load(query.map)
-    result = planner.run(terrain, query.start, query.goal, PlanOptions())
-    assert result.expanded > 0  # it rolled out its own network on the map
+    tensors, _ = load_weights(chosen)
+    assert all(torch.equal(v, tensors[k]) for k, v in planner.network.state_dict().items())
 
 
 def test_init_weights_start_the_network_from_a_file_that_fits(sets, tmp_path):
@@ -185,3 +182,35 @@ def test_init_weights_start_the_network_from_a_file_that_fits(sets, tmp_path):
         CloneTrainer(dataclasses.replace(TINY, agent="ldqn", init_weights=start), train, val, tmp_path / "x")
     with pytest.raises(CloneError, match="'nosuch' is not a learned agent"):
         CloneTrainer(dataclasses.replace(TINY, agent="nosuch"), train, val, tmp_path / "y")
+    with pytest.raises(CloneError, match="nothere.safetensors: init_weights file not found"):
+        CloneTrainer(
+            dataclasses.replace(TINY, init_weights=str(tmp_path / "nothere.safetensors")),
+            train,
+            val,
+            tmp_path,
+        )
+
+
+def test_select_refuses_candidates_and_runs_of_another_agent(sets, tmp_path, capsys):
+    train, val = sets
+    run = tmp_path / "lopa"
+    CloneTrainer(TINY, train, val, run, seed=1).run()
+    tensors, sidecar = load_weights(run / "lopa.safetensors")
+    wide = save_weights(tmp_path / "wide.safetensors", tensors, {**sidecar, "planner": "lopa-wide"})
+    base = ["--run", str(run), "--val", val[0], "--out", str(tmp_path / "chosen.safetensors")]
+    assert select_main([*base, "--agent", "lopa", str(run / "lopa.safetensors"), str(wide)]) == 2
+    assert "wide.safetensors: a candidate for agent 'lopa-wide', not 'lopa'" in capsys.readouterr().err
+    assert select_main([*base, "--agent", "lopa-wide", str(wide)]) == 2  # the run's sidecar is lopa's
+    assert not (tmp_path / "chosen.safetensors").exists()
+
+
+def test_a_checkpoint_from_before_the_agent_fields_resumes(sets, tmp_path):
+    train, val = sets
+    out = tmp_path / "run"
+    CloneTrainer(dataclasses.replace(TINY, max_steps=4), train, val, out, seed=1).run()
+    state = torch.load(out / "checkpoint.pt", weights_only=True)
+    config = json.loads(state["config"])
+    del config["agent"], config["init_weights"]  # as a checkpoint written before they existed
+    state["config"] = json.dumps(config, sort_keys=True)
+    torch.save(state, out / "checkpoint.pt")
+    assert CloneTrainer(TINY, train, val, out, seed=1).run(resume=True).step == TINY.max_steps

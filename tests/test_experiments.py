@@ -17,9 +17,12 @@ from bench.experiments import (
     globality_table,
     main,
     paired_ratio_difference,
+    reach_table,
     window_excursion,
 )
+from bench.tables import frame_table
 from lopa.baselines import ldqn_spec
+from lopa.runlog import episodes_done
 from lopa.weights import save_weights
 from terrain.generator import GeneratorParams, generate_map
 from terrain.mapsets import load_map_set, sample_query, write_map_set
@@ -118,9 +121,14 @@ def test_exp2_runs_ldqn_and_dijkstra_and_leaves_out_missing_lopa(tmp_path, tiny_
     table = pd.read_csv(out / "exp2_table.csv").set_index("Method")
     assert table.loc["Dijkstra", "Success rate"] == 1.0
     assert table.loc["Dijkstra", "Mean ratio"] == pytest.approx(1.0)
-    assert (out / "exp2_table.md").read_text().startswith("| Method |")
-    reach = pd.read_csv(out / "exp2_reach.csv")
-    assert reach["Queries"].sum() == 4 and (reach["LDQN solved"] <= reach["Queries"]).all()
+    assert "| Method |" in (out / "exp2_table.md").read_text()
+    reach = pd.read_csv(out / "exp2_reach.csv").set_index("Optimal path vs start window")
+    paths = [json.loads(line) for line in (out / "paths.jsonl").read_text().splitlines()]
+    optimal = [p["path"] for p in paths if p["planner"] == "dijkstra"]
+    outside = sum(window_excursion(path) > 0 for path in optimal)
+    assert list(reach["Queries"]) == [4 - outside, outside]
+    solved = runs[(runs["planner"] == "ldqn") & runs["success"]]
+    assert reach["LDQN solved"].sum() == len(solved)
     assert (out / "figures" / "paths_case1.png").is_file()
     assert (out / "figures" / "profile_case1.png").is_file()
 
@@ -187,11 +195,26 @@ def test_c2_pairs_the_queries_both_solved_and_says_what_the_interval_decides():
     )
     assert row["mean_difference"] == pytest.approx(0.4)  # (0.5 + 0.3) / 2, on q0 and q1 only
     assert 0 < row["ci_low"] <= row["mean_difference"] <= row["ci_high"]
-    assert "supports C2" in c2_sentence(row)
-    mixed = paired_ratio_difference(c2_runs([1.0, 1.5, 1.0, 1.5], [1.5, 1.0, 1.5, 1.0]), "lopa")
+    assert "fewer than 10 queries and does not decide C2" in c2_sentence(row)  # 2 queries decide nothing
+    better = paired_ratio_difference(c2_runs([1.0] * 12, [1.2, 1.3] * 6), "lopa")
+    assert better["ci_low"] > 0 and "supports C2" in c2_sentence(better)
+    mixed = paired_ratio_difference(c2_runs([1.0, 1.5] * 6, [1.5, 1.0] * 6), "lopa")
     assert mixed["mean_difference"] == pytest.approx(0.0) and "does not decide C2" in c2_sentence(mixed)
-    worse = paired_ratio_difference(c2_runs([1.5, 1.6, 1.7], [1.0, 1.1, 1.0]), "lopa")
+    worse = paired_ratio_difference(c2_runs([1.5, 1.6, 1.7] * 4, [1.0, 1.1, 1.0] * 4), "lopa")
     assert worse["ci_high"] < 0 and "contradicts C2" in c2_sentence(worse)
+
+
+def test_reach_table_splits_queries_by_their_optimal_paths_excursion(tmp_path):
+    rows, paths = [], []
+    for q, optimal in (("a", [[10, 10], [10, 20]]), ("b", [[10, 10], [40, 15], [10, 20]])):  # b: 30 rows out
+        for planner, success in (("dijkstra", True), ("lopa", q == "a"), ("ldqn", True)):
+            rows.append({"map": "m", "query": q, "planner": planner, "repeat": 0, "success": success})
+            paths.append({"map": "m", "query": q, "planner": planner, "repeat": 0, "path": optimal})
+    pd.DataFrame(rows).to_csv(tmp_path / "runs.csv", index=False)
+    (tmp_path / "paths.jsonl").write_text("".join(json.dumps(p) + "\n" for p in paths))
+    table = reach_table(tmp_path, ["lopa", "ldqn", "dijkstra"])
+    assert table["Queries"].tolist() == [1, 1] and table["Most cells outside"].tolist() == [0, 20]
+    assert table["LOPA solved"].tolist() == [1, 0] and table["LDQN solved"].tolist() == [1, 1]
 
 
 def test_window_excursion_counts_the_cells_a_path_leaves_the_widened_rectangle_by():
@@ -249,3 +272,21 @@ def test_the_ablation_trains_both_variants_and_reports_val_and_test(tmp_path, ca
         == "expert"
     )
     assert main([*argv, "--variants", "ppo"]) == 2 and "--variants must be of" in capsys.readouterr().err
+    other = ["--sets", f"{train},{test},{val}"]  # the same runs resumed on other sets would mix inputs
+    assert main([*argv, *other]) == 2 and "this study was run with other sets" in capsys.readouterr().err
+    assert main([*argv, "--set", "episodes=9"]) == 2 and "--episodes" in capsys.readouterr().err
+
+
+def test_frame_tables_keep_integers_and_leave_missing_cells_empty():
+    frame = pd.DataFrame(
+        {"n": [3, 4], "ratio": [1.23456, np.nan], "episode": pd.array([200, None], dtype="Int64")}
+    )
+    table = frame_table(frame)
+    assert table.cells == [["3", "1.235", "200"], ["4", "", ""]]
+
+
+def test_a_log_with_only_its_header_counts_no_episodes(tmp_path):
+    (tmp_path / "episodes.csv").write_text("episode,return\n")
+    assert episodes_done(tmp_path / "episodes.csv") == 0 and episodes_done(tmp_path / "none.csv") == 0
+    (tmp_path / "episodes.csv").write_text("episode,return\n0,1.0\n1,2.0\n")
+    assert episodes_done(tmp_path / "episodes.csv") == 2
