@@ -10,7 +10,7 @@ VAL_SETS := val,rugged-val,canyon-val
 CLONE := $(BIN)/python -m lopa.clone --maps $(TRAIN_SETS) --val $(VAL_SETS) --set num_threads=1 --resume
 SELECT := $(BIN)/python -m lopa.select --val $(VAL_SETS)
 
-.PHONY: bench results test_all families scaling test benchmark maps train train_wide train_ldqn lint clean
+.PHONY: bench results test_all families scaling test benchmark maps train train_wide train_ldqn train_dqn lint clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -80,6 +80,12 @@ train_ldqn: $(STAMP)
 	$(CLONE) --out runs/ldqn_clone --set agent=ldqn --set max_steps=22500 --set time_budget_s=6300
 	$(SELECT) --agent ldqn --run runs/ldqn_clone --out runs/ldqn_clone/selected.safetensors \
 		--table runs/ldqn_clone/selection.csv runs/ldqn_clone/evals/*.safetensors
+
+## The whole-map dueling DQN on the same terms (its canvas: the train maps' 100-cell side).
+train_dqn: $(STAMP)
+	$(CLONE) --out runs/dqn_clone --set agent=dqn --set max_steps=22500 --set time_budget_s=6300
+	$(SELECT) --agent dqn --run runs/dqn_clone --out runs/dqn_clone/selected.safetensors \
+		--table runs/dqn_clone/selection.csv runs/dqn_clone/evals/*.safetensors
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
