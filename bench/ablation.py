@@ -150,15 +150,9 @@ def _run_results(run: Path, episodes: int, eval_sets: Sequence[str]) -> dict[str
 def evaluate_weights(weights: Path, sets: Sequence[str]) -> tuple[dict, int | None]:
     """The ``lopa`` planner's rollouts of ``weights`` on every query of each set, and the episode
     the weights were saved at (from their sidecar)."""
-    from lopa.agents import agent_spec
     from lopa.evaluate import QueryEvaluator
-    from lopa.inference import q_function
-    from lopa.weights import load_weights
+    from planners.registry import get_planner
 
-    tensors, sidecar = load_weights(weights)
-    spec = agent_spec("lopa", **sidecar.get("network_kwargs", {}))
-    network = spec.build_network()
-    network.load_state_dict(tensors)
-    q_values = q_function(spec, network)
-    results = {name: QueryEvaluator(load_map_set(name)).evaluate(q_values) for name in sets}
-    return results, sidecar.get("episodes")
+    planner = get_planner("lopa", {"weights": str(weights)})
+    results = {name: QueryEvaluator(load_map_set(name)).evaluate(planner.q_values) for name in sets}
+    return results, planner.sidecar.get("episodes")

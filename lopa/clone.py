@@ -59,7 +59,7 @@ from lopa.config import add_run_options, parse_set_options
 from lopa.demonstrations import Demos, DemoSampler, SamplerConfig, label_cells
 from lopa.evaluate import EvalResult, QueryEvaluator, greedy_rollouts
 from lopa.runlog import CsvLog, load_checkpoint, plot_val_curve, save_checkpoint
-from lopa.weights import load_weights, save_weights
+from lopa.weights import load_tensors, load_weights, save_weights
 from terrain.cost import CostModel
 from terrain.errors import LopaBenchError
 from terrain.mapsets import load_map_set
@@ -481,11 +481,7 @@ def initial_weights(network: nn.Module, path: Path) -> None:
     if not path.is_file():
         raise CloneError(f"{path}: init_weights file not found")
     tensors, _ = load_weights(path)
-    try:
-        network.load_state_dict(tensors)
-    except RuntimeError as exc:
-        first = str(exc).strip().splitlines()[0]
-        raise CloneError(f"{path}: weights do not fit the network being trained ({first})") from exc
+    load_tensors(network, tensors, path)
 
 
 def combined_score(results: dict[str, EvalResult], fail_ratio: float, worst_weight: float) -> float:

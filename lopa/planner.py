@@ -24,7 +24,7 @@ from lopa.agent import MapTable
 from lopa.agents import agent_spec, weights_path
 from lopa.evaluate import greedy_rollouts
 from lopa.inference import q_function
-from lopa.weights import load_weights
+from lopa.weights import load_tensors, load_weights
 from planners.base import Param, Planner, PlannerError, PlanningProblem, PlanResult
 
 INFERENCE_THREADS = 1
@@ -54,12 +54,7 @@ class LearnedPlanner(Planner):
             raise PlannerError(f"{self.weights}: weights are for planner {trained_for!r}, not {self.agent!r}")
         self.spec = agent_spec(self.agent, **self.sidecar.get("network_kwargs", {}))
         self.network = self.spec.build_network()
-        try:
-            self.network.load_state_dict(state)
-        except RuntimeError as exc:
-            raise PlannerError(
-                f"{self.weights}: weights do not fit the {self.agent} network ({exc})"
-            ) from exc
+        load_tensors(self.network, state, self.weights)
         self.q_values = q_function(self.spec, self.network)
 
     def model_files(self) -> list[Path]:

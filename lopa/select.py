@@ -31,13 +31,13 @@ from lopa.clone import combined_score
 from lopa.evaluate import EvalResult, QueryEvaluator
 from lopa.inference import q_function
 from lopa.runlog import load_checkpoint
-from lopa.weights import load_weights, save_weights
+from lopa.weights import load_tensors, load_weights, save_weights
 from terrain.errors import LopaBenchError
 from terrain.mapsets import load_map_set
 
 
 class SelectError(LopaBenchError):
-    """A candidate that is not the selected agent's, or does not fit its network."""
+    """A candidate that was trained for another agent than the one selected."""
 
 
 def candidate_state(path: Path, agent: str) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
@@ -66,11 +66,7 @@ def evaluate_candidate(
 ) -> dict[str, EvalResult]:
     """The planner's rollouts of these weights (for the agent of ``spec``) on every val set."""
     network = spec.build_network()
-    try:
-        network.load_state_dict(tensors)
-    except RuntimeError as exc:
-        first = str(exc).strip().splitlines()[0]
-        raise SelectError(f"{where}: weights do not fit the {spec.name} network ({first})") from exc
+    load_tensors(network, tensors, where)
     q_values = q_function(spec, network)
     return {name: ev.evaluate(q_values, max_steps=max_steps) for name, ev in evaluators.items()}
 

@@ -26,6 +26,16 @@ def sidecar_path(weights: str | Path) -> Path:
     return Path(weights).with_suffix(".json")
 
 
+def load_tensors(network: torch.nn.Module, tensors: dict[str, torch.Tensor], where: str | Path) -> None:
+    """Load ``tensors`` into ``network``; a one-line :class:`PlannerError` naming ``where`` (the file
+    they came from) when they do not fit it."""
+    try:
+        network.load_state_dict(tensors)
+    except RuntimeError as exc:
+        first = str(exc).strip().splitlines()[0]
+        raise PlannerError(f"{where}: weights do not fit the {type(network).__name__} ({first})") from exc
+
+
 def save_weights(path: str | Path, state_dict: dict[str, torch.Tensor], sidecar: dict[str, Any]) -> Path:
     """Write ``state_dict`` as safetensors at ``path`` and ``sidecar`` as JSON beside it."""
     path = Path(path)

@@ -14,7 +14,7 @@ from lopa.demonstrations import SamplerConfig
 from lopa.planner import LopaPlanner
 from lopa.select import main as select_main
 from lopa.weights import load_weights, save_weights
-from planners.base import PlanOptions
+from planners.base import PlannerError, PlanOptions
 from planners.registry import get_planner
 
 TINY = CloneConfig(
@@ -178,7 +178,7 @@ def test_init_weights_start_the_network_from_a_file_that_fits(sets, tmp_path):
     tensors, _ = load_weights(start)
     for name, value in wide.network.state_dict().items():
         assert torch.equal(value, tensors[name]), name
-    with pytest.raises(CloneError, match="lopa.safetensors: weights do not fit"):
+    with pytest.raises(PlannerError, match="lopa.safetensors: weights do not fit"):
         CloneTrainer(dataclasses.replace(TINY, agent="ldqn", init_weights=start), train, val, tmp_path / "x")
     with pytest.raises(CloneError, match="'nosuch' is not a learned agent"):
         CloneTrainer(dataclasses.replace(TINY, agent="nosuch"), train, val, tmp_path / "y")
