@@ -24,7 +24,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from bench.exp_figures import draw_training_curves, save_png
+from bench.exp_figures import draw_training_curves, draw_val_curves, save_png
 from bench.records import atomic_write_text
 from bench.tables import frame_table, write_table
 from lopa.runlog import episodes_done
@@ -100,15 +100,18 @@ def check_inputs(out: Path, inputs: dict, record: bool = True) -> None:
 def write_ablation_report(
     out: Path, variants: Sequence[str], seeds: Sequence[int], episodes: int, eval_sets: Sequence[str]
 ) -> list[Path]:
-    """``OUT/ablation.{csv,tex,md}`` and ``OUT/ablation_training.png`` from the runs that exist."""
-    rows, logs = [], {}
+    """``OUT/ablation.{csv,tex,md}``, ``OUT/ablation_training.png`` and ``OUT/ablation_val.png``
+    (val success and ratio at each evaluation during training) from the runs that exist."""
+    rows, logs, evals = [], {}, {}
     for variant in variants:
-        logs[variant] = {}
+        logs[variant], evals[variant] = {}, {}
         for seed in seeds:
             run = out / "runs" / f"{variant}_seed{seed}"
             if not (run / "episodes.csv").is_file():
                 continue
             logs[variant][seed] = pd.read_csv(run / "episodes.csv")
+            if (run / "eval.csv").is_file():
+                evals[variant][seed] = pd.read_csv(run / "eval.csv")
             rows.append({"Variant": variant, "Seed": seed, **_run_results(run, episodes, eval_sets)})
     if not rows:
         raise AblationError(f"{out / 'runs'}: no ablation run has started")
@@ -127,7 +130,12 @@ def write_ablation_report(
     figure = draw_training_curves(
         {v: by_seed for v, by_seed in logs.items() if by_seed}, max(1, episodes // 50), title
     )
-    return [*written, save_png(figure, out / "ablation_training.png")]
+    val_figure = draw_val_curves(evals, f"{title}: {val} during training")
+    return [
+        *written,
+        save_png(figure, out / "ablation_training.png"),
+        save_png(val_figure, out / "ablation_val.png"),
+    ]
 
 
 def _run_results(run: Path, episodes: int, eval_sets: Sequence[str]) -> dict[str, object]:

@@ -98,6 +98,35 @@ def draw_training_curves(
     return fig
 
 
+VAL_QUANTITIES = (("success_rate", "val success (greedy rollout)"),
+                  ("mean_ratio", "val mean Cost/optimum (successes)"))  # fmt: skip
+
+
+def draw_val_curves(evals: dict[str, dict[int, pd.DataFrame]], title: str) -> plt.Figure:
+    """Validation curves during training: ``evals[variant][seed]`` is a run's ``eval.csv`` table.
+
+    One row per quantity (success, mean ratio), one line per run, a variant per colour; the
+    ratio axis is logarithmic, as early ratios are several times the late ones.
+    """
+    fig, axes = plt.subplots(len(VAL_QUANTITIES), 1, figsize=(7, 6), sharex=True)
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for colour, (variant, by_seed) in zip(colours, evals.items(), strict=False):
+        for seed, frame in sorted(by_seed.items()):
+            for ax, (quantity, _) in zip(axes, VAL_QUANTITIES, strict=True):
+                ax.plot(frame["episode"], frame[quantity], color=colour, lw=1.2, marker=".",
+                        label=f"{variant} seed {seed}")  # fmt: skip
+    for ax, (quantity, label) in zip(axes, VAL_QUANTITIES, strict=True):
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+        if quantity == "mean_ratio":
+            ax.set_yscale("log")
+    axes[0].legend(fontsize=7)
+    axes[-1].set_xlabel("episode")
+    fig.suptitle("\n".join(textwrap.fill(line, 80) for line in title.splitlines()), fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
 def save_png(fig: plt.Figure, path: str | Path, dpi: int = 110) -> Path:
     """Write ``fig`` as PNG atomically and close it."""
     buffer = io.BytesIO()

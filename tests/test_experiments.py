@@ -264,7 +264,7 @@ def test_the_ablation_trains_both_variants_and_reports_val_and_test(tmp_path, ca
     report = pd.read_csv(out / "ablation.csv")
     assert list(report["Variant"]) == ["greedy", "expert"]
     assert {"val success", "val mean ratio", "test success", "test mean ratio"} <= set(report.columns)
-    assert (out / "ablation_training.png").is_file()
+    assert (out / "ablation_training.png").is_file() and (out / "ablation_val.png").is_file()
     sidecar = json.loads((out / "runs" / "greedy_seed0" / "lopa.json").read_text())
     assert sidecar["config"]["heuristic"] == "greedy"
     assert (
