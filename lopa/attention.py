@@ -115,6 +115,10 @@ class GlobalWindow:
     h: int
     w: int
 
+    def pixel(self, cell: Cell) -> tuple[int, int]:
+        """The canvas pixel that shows map ``cell`` (a cell of the window)."""
+        return self.top + (cell[0] - self.r0) // self.scale, self.left + (cell[1] - self.c0) // self.scale
+
 
 def global_window(shape: tuple[int, int], agent: Cell, target: Cell, size: int, margin: int) -> GlobalWindow:
     """The window of the global view for ``agent`` and ``target`` on a map of ``shape`` (module docstring)."""
@@ -135,9 +139,10 @@ def fill_global(
     target: tuple[int, int],
     margin: int,
     nogo: np.ndarray | None = None,
-) -> None:
-    """Write the global view into the zeroed ``out`` of shape (3, size, size) (no checks: callers check)."""
-    (ar, ac), (tr, tc) = agent, target
+) -> GlobalWindow:
+    """Write the global view into the zeroed ``out`` of shape (3, size, size) and return its window
+    (no checks: callers check)."""
+    ar, ac = agent
     win = global_window(elevation.shape, agent, target, out.shape[1], margin)
     r0, r1, c0, c1, scale, top, left = win.r0, win.r1, win.c0, win.c1, win.scale, win.top, win.left
     window = elevation[r0 : r1 + 1, c0 : c1 + 1]
@@ -151,8 +156,9 @@ def fill_global(
         if scale > 1:
             blocked = _block_mean(blocked.astype(np.float64), scale) >= 0.5
         terrain[blocked] = 0.0
-    out[AGENT_LAYER, top + (ar - r0) // scale, left + (ac - c0) // scale] = 1.0
-    out[TARGET_LAYER, top + (tr - r0) // scale, left + (tc - c0) // scale] = 1.0
+    out[(AGENT_LAYER, *win.pixel(agent))] = 1.0
+    out[(TARGET_LAYER, *win.pixel(target))] = 1.0
+    return win
 
 
 def fill_local(

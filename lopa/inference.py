@@ -8,6 +8,10 @@ canvas, ``f0``. So, for each state:
 * only the canvas crop whose features can differ from ``f0`` goes through the global channel:
   output cell ``(i, j)`` of its last convolution sees canvas rows ``3i .. 3i + 9`` (conv 3, pool 2
   stride 3, conv 3), so the rows and columns that meet the window, aligned to the pool's stride;
+* of the canvas's three layers only the terrain goes through the first convolution: the agent
+  and target layers are one-hot, so each adds its 3 x 3 kernel (flipped) to the outputs that
+  see its one; and the 2 x 2, stride-3 max-pool is the maximum of four strided slices (both
+  are several times quicker than the general operations on a batch of one, measured);
 * the first layer of the dueling head (advantage and value branches fused into one 256-row
   matrix) is applied to ``f - f0`` on those cells only, plus the cached product with ``f0``;
 * that product, and the local features' product with the same layer, are sums of weight rows
@@ -27,12 +31,14 @@ on the weights alone.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import torch
 from torch.nn import functional as F  # noqa: N812 (the usual name)
 
 from lopa.agent import AgentSpec, LopaEncoder, MapTable
-from lopa.attention import fill_global, fill_local, global_window
+from lopa.attention import AGENT_LAYER, TARGET_LAYER, fill_global, fill_local
 from lopa.evaluate import QFunction
 from lopa.network import POOL_SIZE, POOL_STRIDE, DualChannelQNetwork
 
@@ -53,8 +59,8 @@ def q_function(spec: AgentSpec, network: torch.nn.Module) -> QFunction:
 
 RECEPTIVE = 9
 """Output cell ``i`` of the global channel sees canvas rows ``3i .. 3i + RECEPTIVE``."""
-STRIDED_FROM = 64 * 64
-"""Crops of at least this many cells take the strided first convolution (see ``_global_features``)."""
+Mark = tuple[int, int, int]
+"""A one of the global view's one-hot layers: (layer, row, column) in the canvas crop."""
 
 
 class FastLopaQ:
@@ -66,11 +72,14 @@ class FastLopaQ:
         g, loc = network.global_channel, network.local_channel
         with torch.inference_mode():
             # plain (NCHW) copies of the convolutions: one memory layout for the small crops
-            self.g1 = (g[0].weight.detach().contiguous(), g[0].bias.detach().clone())
+            weight = g[0].weight.detach()
+            self.g1 = (weight[:, :1].contiguous(), g[0].bias.detach().clone())  # the terrain layer's
+            # what a one in layer k adds to the 3 x 3 outputs that see it: its kernel, flipped
+            self.mark_kernels = {k: weight[:, k].flip(1, 2).contiguous() for k in (AGENT_LAYER, TARGET_LAYER)}
             self.g2 = (g[3].weight.detach().contiguous(), g[3].bias.detach().clone())
             self.l1 = (loc[0].weight.detach().contiguous(), loc[0].bias.detach().clone())
             self.l2 = (loc[2].weight.detach().contiguous(), loc[2].bias.detach().clone())
-            f0 = self._global_features(torch.zeros(1, 3, self.size, self.size))  # (16, n, n)
+            f0 = self._global_features(torch.zeros(1, 1, self.size, self.size), [])  # (16, n, n)
             self.n = f0.shape[-1]
             first = torch.cat([network.advantage[0].weight, network.value[0].weight])  # (256, features)
             self.bias = torch.cat([network.advantage[0].bias, network.value[0].bias])
@@ -93,26 +102,17 @@ class FastLopaQ:
         self.canvas_t = torch.from_numpy(self.canvas)  # shares memory with the numpy canvas
         self.local_t = torch.from_numpy(self.local_view)
 
-    def _global_features(self, canvas: torch.Tensor) -> torch.Tensor:
-        """The global channel before its flatten, ``(16, n, n)``, of a ``(1, 3, H, W)`` canvas.
-
-        On a large crop the first convolution is computed only where the pool reads it: the
-        pool's 2 x 2 window at stride 3 is the maximum over the four offsets ``(a, b)`` in
-        ``{0, 1}^2`` of the convolution taken at stride 3 from row ``a``, column ``b``. Four
-        small convolutions in one batch do 4/9 of the work (about half the time on a 100 x 100
-        canvas, measured); on a small crop the plain convolution and pool are quicker.
-        """
-        rows, cols = canvas.shape[2], canvas.shape[3]
-        if rows * cols < STRIDED_FROM:
-            x = F.max_pool2d(F.conv2d(canvas, *self.g1), POOL_SIZE, POOL_STRIDE)
-        else:
-            # pool outputs along an axis of length L: (L - 2 - POOL_SIZE) // POOL_STRIDE + 1, each made
-            # by a stride-3 convolution from POOL_STRIDE times as many input rows
-            h = POOL_STRIDE * ((rows - 2 - POOL_SIZE) // POOL_STRIDE + 1)
-            w = POOL_STRIDE * ((cols - 2 - POOL_SIZE) // POOL_STRIDE + 1)
-            shifted = torch.cat([canvas[:, :, a : a + h, b : b + w] for a in (0, 1) for b in (0, 1)])
-            x = F.conv2d(shifted, *self.g1, stride=POOL_STRIDE).amax(dim=0, keepdim=True)
-        return F.relu(F.conv2d(F.relu(x), *self.g2))[0]
+    def _global_features(self, terrain: torch.Tensor, marks: list[Mark]) -> torch.Tensor:
+        """The global channel before its flatten, ``(16, n, n)``, of a canvas crop given as its
+        terrain layer ``(1, 1, H, W)`` and the ``marks`` of its one-hot layers (module doc)."""
+        x = F.conv2d(terrain, *self.g1)[0]
+        rows, cols = x.shape[1], x.shape[2]
+        for layer, r, c in marks:  # outputs r-2..r, c-2..c see the one at (r, c)
+            a0, a1, b0, b1 = max(r - 2, 0), min(r, rows - 1), max(c - 2, 0), min(c, cols - 1)
+            x[:, a0 : a1 + 1, b0 : b1 + 1] += self.mark_kernels[layer][
+                :, a0 - r + 2 : a1 - r + 3, b0 - c + 2 : b1 - c + 3
+            ]
+        return F.relu(F.conv2d(F.relu(_max_pool(x))[None], *self.g2))[0]
 
     def q_values(self, table: MapTable, states: np.ndarray) -> np.ndarray:
         """Q values ``(B, 8)`` of compact states, one at a time: a :data:`lopa.evaluate.QFunction`."""
@@ -139,24 +139,28 @@ class FastLopaQ:
         nogo: np.ndarray | None,
     ) -> np.ndarray:
         """The 8 Q values of the agent at ``agent`` heading for ``target`` on this map."""
-        win = global_window(elevation.shape, agent, target, self.size, self.margin)
         self.canvas.fill(0.0)
-        fill_global(self.canvas, elevation, cell_size, agent, target, self.margin, nogo)
+        win = fill_global(self.canvas, elevation, cell_size, agent, target, self.margin, nogo)
         fill_local(self.local_view[0], elevation, cell_size, agent, nogo)
         i0, i1 = self._span(win.top, win.h)
         j0, j1 = self._span(win.left, win.w)
         r0, c0 = POOL_STRIDE * i0, POOL_STRIDE * j0
+        marks = [
+            (k, r - r0, c - c0)
+            for k, (r, c) in ((AGENT_LAYER, win.pixel(agent)), (TARGET_LAYER, win.pixel(target)))
+        ]
         with torch.inference_mode():
             crop = self.canvas_t[
-                None, :, r0 : POOL_STRIDE * i1 + RECEPTIVE + 1, c0 : POOL_STRIDE * j1 + RECEPTIVE + 1
+                None, :1, r0 : POOL_STRIDE * i1 + RECEPTIVE + 1, c0 : POOL_STRIDE * j1 + RECEPTIVE + 1
             ]
-            delta = self._global_features(crop) - self.f0[:, i0 : i1 + 1, j0 : j1 + 1]
-            changed = delta != 0
-            rows = self.global_rows[:, i0 : i1 + 1, j0 : j1 + 1][changed]
-            hidden = self.h0 + _weighted_rows(self.w_global, rows, delta[changed])
+            delta = (self._global_features(crop, marks) - self.f0[:, i0 : i1 + 1, j0 : j1 + 1]).reshape(-1)
+            changed = delta.nonzero().squeeze(1)
+            rows = self.global_rows[:, i0 : i1 + 1, j0 : j1 + 1].reshape(-1).index_select(0, changed)
+            hidden = self.h0 + _weighted_rows(self.w_global, rows, delta.index_select(0, changed))
             local = F.relu(F.conv2d(F.relu(F.conv2d(self.local_t, *self.l1)), *self.l2)).reshape(-1)
-            active = torch.nonzero(local).squeeze(1)
-            hidden = F.relu(hidden + _weighted_rows(self.w_local, active, local[active]) + self.bias)
+            active = local.nonzero().squeeze(1)
+            hidden = _weighted_rows(self.w_local, active, local.index_select(0, active)) + hidden
+            hidden = F.relu(hidden + self.bias)
             adv = F.linear(hidden[: self.hidden], *self.adv2)
             value = F.linear(hidden[self.hidden :], *self.val2)
             return (value + adv - adv.mean()).numpy()
@@ -168,3 +172,16 @@ _ONE_BAG = torch.zeros(1, dtype=torch.long)
 def _weighted_rows(matrix: torch.Tensor, rows: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
     """``weights @ matrix[rows]`` without copying the rows out: one bag of ``embedding_bag``."""
     return F.embedding_bag(rows, matrix, _ONE_BAG, mode="sum", per_sample_weights=weights)[0]
+
+
+def _max_pool(x: torch.Tensor) -> torch.Tensor:
+    """``max_pool2d(x, POOL_SIZE, POOL_STRIDE)`` of a ``(C, H, W)`` tensor, as the maximum of the
+    strided slices that start at each offset of the pool's window."""
+    h = (x.shape[1] - POOL_SIZE) // POOL_STRIDE + 1
+    w = (x.shape[2] - POOL_SIZE) // POOL_STRIDE + 1
+    slices = [
+        x[:, a : POOL_STRIDE * h : POOL_STRIDE, b : POOL_STRIDE * w : POOL_STRIDE]
+        for a in range(POOL_SIZE)
+        for b in range(POOL_SIZE)
+    ]
+    return functools.reduce(torch.maximum, slices)

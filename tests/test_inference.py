@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from lopa.agent import MapTable, compact_states, lopa_spec
-from lopa.attention import MARGIN
+from lopa.attention import AGENT_LAYER, MARGIN, TARGET_LAYER
 from lopa.inference import FastLopaQ
 
 
@@ -33,11 +33,18 @@ def test_fast_q_values_equal_the_forward_pass(shape):
 
 
 @pytest.mark.parametrize("side", [10, 11, 12, 13, 64, 65, 66, 100])
-def test_the_strided_first_convolution_equals_conv_then_pool(side):
+def test_global_features_from_terrain_and_marks_equal_the_global_channel(side):
+    """The first convolution on the terrain layer plus the one-hot layers' kernels, and the pool
+    as strided slices, give the network's global channel, marks at the crop's edges included."""
     torch.manual_seed(2)
     network = lopa_spec().build_network().eval()
     fast = FastLopaQ(network, MARGIN)
-    canvas = torch.randn(1, 3, side, side)
-    with torch.inference_mode():
-        expected = network.global_channel[:-1](canvas)[0]
-        np.testing.assert_allclose(fast._global_features(canvas), expected, rtol=1e-5, atol=1e-5)
+    for agent, target in [((0, 0), (side - 1, side - 1)), ((side // 2, 1), (side - 2, side // 3))]:
+        canvas = torch.zeros(1, 3, side, side)
+        canvas[0, 0] = torch.randn(side, side)
+        canvas[(0, AGENT_LAYER, *agent)] = canvas[(0, TARGET_LAYER, *target)] = 1.0
+        marks = [(AGENT_LAYER, *agent), (TARGET_LAYER, *target)]
+        with torch.inference_mode():
+            expected = network.global_channel[:-1](canvas)[0]
+            got = fast._global_features(canvas[:, :1], marks)
+        np.testing.assert_allclose(got, expected, rtol=1e-5, atol=1e-5)
