@@ -39,7 +39,7 @@ test_all: $(STAMP)
 families: $(STAMP)
 	rm -rf results/families
 	$(BIN)/python -m bench.run --maps $(FAMILY_TESTS) \
-		--planners lopa,lopa-wide,astar,h3dm,rrt,ldqn,straight --workers 2 --out results/families
+		--planners lopa,lopa-wide,astar,h3dm,rrt,ldqn,dqn,straight --workers 2 --out results/families
 
 ## Regenerate the committed scaling study in results/scaling/ (large-test; its maps are generated
 ## on first use; the rows are kept under runs/scaling/, so a rerun resumes).

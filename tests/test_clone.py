@@ -80,8 +80,10 @@ def test_a_tiny_run_writes_its_files_keeps_the_best_weights_and_resumes(sets, tm
     assert sidecar["train_sets"] == train and sidecar["command"] == "test" and sidecar["levers"]
     assert set(sidecar["val"]) == set(val) and 0 <= sidecar["val"][val[0]]["success_rate"] <= 1
     planner = LopaPlanner(weights=str(out / "lopa.safetensors"))  # the weights load as LOPA's
+    tensors, _ = load_weights(out / "lopa.safetensors")
+    assert all(torch.equal(v, tensors[k]) for k, v in planner.network.state_dict().items())
     result = planner.run(planner_map(val[0]), (2, 2), (25, 25), PlanOptions())
-    assert result.path is not None or result.error
+    assert result.error or (tuple(result.path[0]), tuple(result.path[-1])) == ((2, 2), (25, 25))
 
     chosen, table = tmp_path / "chosen.safetensors", tmp_path / "selection.csv"
     assert sorted(p.name for p in (out / "evals").glob("*.safetensors")) == [
