@@ -22,12 +22,14 @@ import json
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from bench.exp_figures import draw_training_curves, draw_val_curves, save_png
 from bench.records import atomic_write_text
+from bench.summary import bootstrap_mean_ci
 from bench.tables import frame_table, write_table
-from lopa.runlog import episodes_done
+from lopa.runlog import episodes_done, sustained_success_episode
 from terrain.errors import LopaBenchError
 from terrain.mapsets import load_map_set
 
@@ -100,9 +102,11 @@ def check_inputs(out: Path, inputs: dict, record: bool = True) -> None:
 def write_ablation_report(
     out: Path, variants: Sequence[str], seeds: Sequence[int], episodes: int, eval_sets: Sequence[str]
 ) -> list[Path]:
-    """``OUT/ablation.{csv,tex,md}``, ``OUT/ablation_training.png`` and ``OUT/ablation_val.png``
-    (val success and ratio at each evaluation during training) from the runs that exist."""
-    rows, logs, evals = [], {}, {}
+    """The report of the runs that exist: ``OUT/ablation.{csv,tex,md}`` (one row per run; the note
+    gives each later variant's paired difference from the first), ``OUT/ablation_queries.csv``
+    (every query's result), ``OUT/ablation_training.png`` and ``OUT/ablation_val.png`` (val success
+    and ratio at each evaluation during training)."""
+    rows, queries, logs, evals = [], [], {}, {}
     for variant in variants:
         logs[variant], evals[variant] = {}, {}
         for seed in seeds:
@@ -112,20 +116,31 @@ def write_ablation_report(
             logs[variant][seed] = pd.read_csv(run / "episodes.csv")
             if (run / "eval.csv").is_file():
                 evals[variant][seed] = pd.read_csv(run / "eval.csv")
-            rows.append({"Variant": variant, "Seed": seed, **_run_results(run, episodes, eval_sets)})
+            line, per_query = _run_results(run, episodes, eval_sets)
+            rows.append({"Variant": variant, "Seed": seed, **line})
+            queries.extend({"variant": variant, "seed": seed, **row} for row in per_query)
     if not rows:
         raise AblationError(f"{out / 'runs'}: no ablation run has started")
     val, test = eval_sets
     note = (
         f"LOPA by Double DQN, cpu preset, {episodes} episodes per run, best weights on val ({val}); "
-        "the variants differ only in the exploration heuristic. Success and mean Cost/optimum "
-        f"(over successes) with the lopa planner's rollout on every query of {val} and {test}."
+        "the variants differ only in the exploration heuristic. Success and Cost/optimum (mean, "
+        f"median and worst over successes) with the lopa planner's rollout on every query of {val} "
+        f"and {test}; 'val >= 0.9 from' is the first evaluation from which the greedy success on "
+        f"{val} stays at or above 0.9 during training."
     )
+    queries_frame = pd.DataFrame(queries)
+    sentences = [note, *_paired_sentences(queries_frame, variants, eval_sets)]
     frame = pd.DataFrame(rows)
-    if "Best at episode" in frame:
-        frame["Best at episode"] = frame["Best at episode"].astype("Int64")
-    table = frame_table(frame, title="Exploration ablation: greedy vs expert heuristic", note=note)
+    for column in ("Best at episode", "val >= 0.9 from"):
+        if column in frame:
+            frame[column] = frame[column].astype("Int64")
+    table = frame_table(
+        frame, title="Exploration ablation: greedy vs expert heuristic", note=" ".join(sentences)
+    )
     written = write_table(out, "ablation", table)
+    if not queries_frame.empty:
+        written.append(atomic_write_text(out / "ablation_queries.csv", queries_frame.to_csv(index=False)))
     title = f"Exploration ablation on the paper family ({episodes} episodes per run)"
     figure = draw_training_curves(
         {v: by_seed for v, by_seed in logs.items() if by_seed}, max(1, episodes // 50), title
@@ -138,21 +153,65 @@ def write_ablation_report(
     ]
 
 
-def _run_results(run: Path, episodes: int, eval_sets: Sequence[str]) -> dict[str, object]:
-    """Episodes done, the best weights' episode, and their val and test results (empty: no weights yet)."""
+def _run_results(run: Path, episodes: int, eval_sets: Sequence[str]) -> tuple[dict[str, object], list[dict]]:
+    """A run's report line (episodes done, the sustained-success episode, the best weights' episode
+    and their val and test results) and the per-query rows of those results (none: no weights yet)."""
     done = episodes_done(run / "episodes.csv")
     line: dict[str, object] = {
         "Episodes": f"{min(done, episodes)}" + ("" if done >= episodes else " (running)")
     }
+    if (run / "eval.csv").is_file():
+        line["val >= 0.9 from"] = sustained_success_episode(pd.read_csv(run / "eval.csv"))
     weights = run / "lopa.safetensors"
     if not weights.is_file():
-        return line
+        return line, []
     results, best_episode = evaluate_weights(weights, eval_sets)
     line["Best at episode"] = best_episode
-    for role, result in zip(("val", "test"), results.values(), strict=True):
+    per_query = []
+    for role, (name, result) in zip(("val", "test"), results.items(), strict=True):
+        ratios = pd.Series([row["ratio"] for row in result.rows if row["success"]], dtype=float)
         line[f"{role} success"] = result.success_rate
         line[f"{role} mean ratio"] = result.mean_ratio
-    return line
+        if role == "test":
+            line["test median ratio"] = ratios.median()
+            line["test worst ratio"] = ratios.max()
+        per_query.extend(
+            {
+                "set": name,
+                "map": row["map"],
+                "query": row["query"],
+                "success": row["success"],
+                "ratio": row.get("ratio"),
+            }
+            for row in result.rows
+        )
+    return line, per_query
+
+
+def _paired_sentences(queries: pd.DataFrame, variants: Sequence[str], eval_sets: Sequence[str]) -> list[str]:
+    """For each variant after the first and each set: its Cost/optimum minus the first variant's on
+    the queries both solved (same seed), mean with a 95% paired bootstrap interval."""
+    if queries.empty:
+        return []
+    solved = queries[queries["success"].astype(bool)]
+    sentences = []
+    reference = variants[0]
+    for variant in variants[1:]:
+        for name in eval_sets:
+            keys = ["seed", "map", "query"]
+            mine = solved[(solved["variant"] == variant) & (solved["set"] == name)]
+            theirs = solved[(solved["variant"] == reference) & (solved["set"] == name)]
+            both = mine.merge(theirs, on=keys, suffixes=("", "_ref"))
+            if both.empty:
+                continue
+            differences = (both["ratio"] - both["ratio_ref"]).to_numpy(dtype=float)
+            low, high = bootstrap_mean_ci(differences, seed=0)
+            sentences.append(
+                f"On {name}, {variant}'s ratio minus {reference}'s: {differences.mean():+.4f} "
+                f"[{low:+.4f}, {high:+.4f}] (95% paired bootstrap; median {np.median(differences):+.4f}) "
+                f"over the {len(both)} queries both solved; positive: {variant}'s paths cost more."
+            )
+    return sentences
 
 
 def evaluate_weights(weights: Path, sets: Sequence[str]) -> tuple[dict, int | None]:

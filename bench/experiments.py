@@ -55,7 +55,7 @@ from bench.tables import csv_cell, display_name, frame_table, render_markdown, w
 from lopa.agents import LEARNED_NAMES, agent_spec
 from lopa.attention import MARGIN
 from lopa.config import add_set_option, parse_set_options
-from lopa.runlog import episodes_done
+from lopa.runlog import episodes_done, sustained_success_episode
 from terrain.errors import LopaBenchError
 from terrain.generator import GeneratorParams, generate_map
 from terrain.maps import TerrainMap
@@ -203,18 +203,6 @@ def experiment1_progress(
                 }
             )
     return pd.DataFrame(rows)
-
-
-def sustained_success_episode(evals: pd.DataFrame, threshold: float = 0.9) -> int | None:
-    """The first evaluated episode from which the greedy success stays at or above ``threshold``.
-
-    ``evals`` is a run's ``eval.csv`` (columns ``episode`` and ``success_rate``); ``None`` means
-    never (the last evaluation is below the threshold, or there is none). This is claim C1's
-    verdict per run: "converged by episode N" in the paper's sense of a success that holds.
-    """
-    below = np.flatnonzero(evals["success_rate"].to_numpy() < threshold)
-    first = 0 if below.size == 0 else int(below[-1]) + 1
-    return int(evals["episode"].iloc[first]) if first < len(evals) else None
 
 
 # ----------------------------------------------------------------------------------- exp2/exp3

@@ -12,11 +12,15 @@ from __future__ import annotations
 import csv
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+import numpy as np
 import torch
 
 from terrain.errors import LopaBenchError
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 class CsvLog:
@@ -62,6 +66,18 @@ def episodes_done(path: str | Path) -> int:
     with path.open(newline="") as handle:
         episodes = [int(row["episode"]) for row in csv.DictReader(handle)]
     return max(episodes) + 1 if episodes else 0
+
+
+def sustained_success_episode(evals: pd.DataFrame, threshold: float = 0.9) -> int | None:
+    """The first evaluated episode from which the greedy success stays at or above ``threshold``.
+
+    ``evals`` is a run's ``eval.csv`` (columns ``episode`` and ``success_rate``); ``None`` means
+    never (the last evaluation is below the threshold, or there is none). This is claim C1's
+    verdict per run: "converged by episode N" in the paper's sense of a success that holds.
+    """
+    below = np.flatnonzero(evals["success_rate"].to_numpy() < threshold)
+    first = 0 if below.size == 0 else int(below[-1]) + 1
+    return int(evals["episode"].iloc[first]) if first < len(evals) else None
 
 
 def save_checkpoint(path: str | Path, state: dict[str, Any]) -> None:

@@ -22,7 +22,7 @@ from bench.experiments import (
 )
 from bench.tables import frame_table
 from lopa.baselines import ldqn_spec
-from lopa.runlog import episodes_done
+from lopa.runlog import episodes_done, sustained_success_episode
 from lopa.weights import save_weights
 from terrain.generator import GeneratorParams, generate_map
 from terrain.mapsets import load_map_set, sample_query, write_map_set
@@ -225,7 +225,6 @@ def test_window_excursion_counts_the_cells_a_path_leaves_the_widened_rectangle_b
 
 
 def test_sustained_success_is_the_first_episode_from_which_success_holds():
-    from bench.experiments import sustained_success_episode
 
     evals = pd.DataFrame({"episode": [100, 200, 300, 400, 500], "success_rate": [0.95, 0.5, 0.9, 1.0, 0.95]})
     assert sustained_success_episode(evals) == 300
@@ -263,7 +262,12 @@ def test_the_ablation_trains_both_variants_and_reports_val_and_test(tmp_path, ca
     assert main(argv) == 0
     report = pd.read_csv(out / "ablation.csv")
     assert list(report["Variant"]) == ["greedy", "expert"]
-    assert {"val success", "val mean ratio", "test success", "test mean ratio"} <= set(report.columns)
+    assert {"val success", "val mean ratio", "test success", "test mean ratio", "test worst ratio"} <= set(
+        report.columns
+    )
+    queries = pd.read_csv(out / "ablation_queries.csv")  # one row per variant, seed, set and query
+    assert len(queries) == 2 * (len(load_map_set(val).queries) + len(load_map_set(test).queries))
+    assert set(queries["variant"]) == {"greedy", "expert"} and set(queries["set"]) == {str(val), str(test)}
     assert (out / "ablation_training.png").is_file() and (out / "ablation_val.png").is_file()
     sidecar = json.loads((out / "runs" / "greedy_seed0" / "lopa.json").read_text())
     assert sidecar["config"]["heuristic"] == "greedy"
