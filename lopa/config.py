@@ -17,8 +17,10 @@ Two presets:
     environments (one forward pass serves ``n_envs`` agents), fewer but full-size updates
     per episode (3 instead of 20; ~2.6 updates per finished episode on average, ~0.7 s per
     episode on 2 threads with nothing else running), the expert-guided heuristic (the exact
-    planner's next move instead of the greedy move toward the target), which shows the agent
-    optimal transitions from the start, and a learning rate that decays linearly to a tenth
+    planner's next move instead of the greedy move toward the target), meant to show the agent
+    optimal transitions from the start (the exploration ablation, ``bench.experiments ablation``,
+    found it no better than the greedy one at 5000 episodes, one seed each), and a learning
+    rate that decays linearly to a tenth
     over the last 40 % of the 5 000 episodes (at a constant 5e-4 the validation ratio to the
     optimum stalled between 1.06 and 1.12 from episode 2 800 to 3 800).
 
