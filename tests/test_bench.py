@@ -249,6 +249,16 @@ def test_resume_does_not_recompute(map_set, tmp_path):
     assert sorted({r["repeat"] for r in read_runs(tmp_path)}) == ["0", "1"]
 
 
+@pytest.fixture
+def sigint_raises():
+    """Ctrl-C raises KeyboardInterrupt in this process, as in a terminal. A shell starts a
+    background job with SIGINT ignored, and Python then leaves it ignored."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
+@pytest.mark.usefixtures("sigint_raises")
 def test_interrupted_run_keeps_its_rows_stops_its_workers_and_resumes(map_set, tmp_path, capsys):
     argv = ["--maps", str(map_set), "--planners", "test_interrupting", "--out", str(tmp_path), "--no-figures"]
     assert main([*argv, "--no-progress"]) == 130
