@@ -206,10 +206,13 @@ def _paired_sentences(queries: pd.DataFrame, variants: Sequence[str], eval_sets:
                 continue
             differences = (both["ratio"] - both["ratio_ref"]).to_numpy(dtype=float)
             low, high = bootstrap_mean_ci(differences, seed=0)
+            seeds = ", ".join(str(seed) for seed in sorted(both["seed"].unique()))
             sentences.append(
                 f"On {name}, {variant}'s ratio minus {reference}'s: {differences.mean():+.4f} "
-                f"[{low:+.4f}, {high:+.4f}] (95% paired bootstrap; median {np.median(differences):+.4f}) "
-                f"over the {len(both)} queries both solved; positive: {variant}'s paths cost more."
+                f"[{low:+.4f}, {high:+.4f}] (95% paired bootstrap over queries, for these weights of "
+                f"seed {seeds}: training-seed variation is not in it; median "
+                f"{np.median(differences):+.4f}) over the {len(both)} queries both solved; "
+                f"positive: {variant}'s paths cost more."
             )
     return sentences
 

@@ -109,6 +109,8 @@ class FastLopaQ:
         rows, cols = x.shape[1], x.shape[2]
         for layer, r, c in marks:  # outputs r-2..r, c-2..c see the one at (r, c)
             a0, a1, b0, b1 = max(r - 2, 0), min(r, rows - 1), max(c - 2, 0), min(c, cols - 1)
+            if a0 > a1 or b0 > b1:  # past the last rows the pool reads: the network never sees it
+                continue
             x[:, a0 : a1 + 1, b0 : b1 + 1] += self.mark_kernels[layer][
                 :, a0 - r + 2 : a1 - r + 3, b0 - c + 2 : b1 - c + 3
             ]

@@ -48,3 +48,19 @@ def test_global_features_from_terrain_and_marks_equal_the_global_channel(side):
             expected = network.global_channel[:-1](canvas)[0]
             got = fast._global_features(canvas[:, :1], marks)
         np.testing.assert_allclose(got, expected, rtol=1e-5, atol=1e-5)
+
+
+def test_a_mark_past_the_rows_the_pool_reads_is_ignored_as_the_network_ignores_it():
+    """With a canvas side that is a multiple of 3 the pool never reads the last rows, and an agent
+    or target drawn there changes nothing (it used to crash the mark loop)."""
+    torch.manual_seed(3)
+    spec = lopa_spec(global_size=99)
+    network = spec.build_network().eval()
+    z = np.random.default_rng(4).uniform(0, 300, size=(99, 99))
+    table = MapTable([z], [100.0], [None])
+    fast = FastLopaQ(network, MARGIN)
+    states = compact_states(np.zeros(2), np.array([[0, 0], [98, 98]]), np.array([[98, 98], [0, 0]]))
+    with torch.inference_mode():
+        expected = network(*spec.encoder(table, states)).numpy()
+    got = np.stack([fast(z, 100.0, tuple(s[1:3]), tuple(s[3:5]), None) for s in states])
+    np.testing.assert_allclose(got, expected, rtol=1e-4, atol=1e-4 * np.abs(expected).max())
