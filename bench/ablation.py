@@ -116,7 +116,7 @@ def write_ablation_report(
             logs[variant][seed] = pd.read_csv(run / "episodes.csv")
             if (run / "eval.csv").is_file():
                 evals[variant][seed] = pd.read_csv(run / "eval.csv")
-            line, per_query = _run_results(run, episodes, eval_sets)
+            line, per_query = _run_results(run, episodes, eval_sets, evals[variant].get(seed))
             rows.append({"Variant": variant, "Seed": seed, **line})
             queries.extend({"variant": variant, "seed": seed, **row} for row in per_query)
     if not rows:
@@ -153,15 +153,18 @@ def write_ablation_report(
     ]
 
 
-def _run_results(run: Path, episodes: int, eval_sets: Sequence[str]) -> tuple[dict[str, object], list[dict]]:
-    """A run's report line (episodes done, the sustained-success episode, the best weights' episode
-    and their val and test results) and the per-query rows of those results (none: no weights yet)."""
+def _run_results(
+    run: Path, episodes: int, eval_sets: Sequence[str], evals: pd.DataFrame | None
+) -> tuple[dict[str, object], list[dict]]:
+    """A run's report line (episodes done, the sustained-success episode from its ``eval.csv``
+    table ``evals``, the best weights' episode and their val and test results) and the per-query
+    rows of those results (none: no weights yet)."""
     done = episodes_done(run / "episodes.csv")
     line: dict[str, object] = {
         "Episodes": f"{min(done, episodes)}" + ("" if done >= episodes else " (running)")
     }
-    if (run / "eval.csv").is_file():
-        line["val >= 0.9 from"] = sustained_success_episode(pd.read_csv(run / "eval.csv"))
+    if evals is not None:
+        line["val >= 0.9 from"] = sustained_success_episode(evals)
     weights = run / "lopa.safetensors"
     if not weights.is_file():
         return line, []
