@@ -27,7 +27,7 @@ import pandas as pd
 
 from bench.exp_figures import draw_training_curves, draw_val_curves, save_png
 from bench.records import atomic_write_text
-from bench.summary import bootstrap_mean_ci
+from bench.summary import bootstrap_mean_ci, paired_differences
 from bench.tables import frame_table, write_table
 from lopa.runlog import episodes_done, sustained_success_episode
 from terrain.errors import LopaBenchError
@@ -196,25 +196,28 @@ def _paired_sentences(queries: pd.DataFrame, variants: Sequence[str], eval_sets:
     the queries both solved (same seed), mean with a 95% paired bootstrap interval."""
     if queries.empty:
         return []
-    solved = queries[queries["success"].astype(bool)]
+    solved = queries.assign(ratio=queries["ratio"].astype(float).where(queries["success"].astype(bool)))
+    ratios = {  # (variant, set) -> ratio by (seed, map, query), NaN where it failed
+        key: frame.set_index(["seed", "map", "query"])["ratio"]
+        for key, frame in solved.groupby(["variant", "set"], sort=False)
+    }
     sentences = []
     reference = variants[0]
     for variant in variants[1:]:
         for name in eval_sets:
-            keys = ["seed", "map", "query"]
-            mine = solved[(solved["variant"] == variant) & (solved["set"] == name)]
-            theirs = solved[(solved["variant"] == reference) & (solved["set"] == name)]
-            both = mine.merge(theirs, on=keys, suffixes=("", "_ref"))
-            if both.empty:
+            if (variant, name) not in ratios or (reference, name) not in ratios:
                 continue
-            differences = (both["ratio"] - both["ratio_ref"]).to_numpy(dtype=float)
+            paired = paired_differences(ratios[(variant, name)], ratios[(reference, name)])
+            if paired.empty:
+                continue
+            differences = paired.to_numpy()
             low, high = bootstrap_mean_ci(differences, seed=0)
-            seeds = ", ".join(str(seed) for seed in sorted(both["seed"].unique()))
+            seeds = ", ".join(str(seed) for seed in sorted(paired.index.get_level_values("seed").unique()))
             sentences.append(
                 f"On {name}, {variant}'s ratio minus {reference}'s: {differences.mean():+.4f} "
                 f"[{low:+.4f}, {high:+.4f}] (95% paired bootstrap over queries, for these weights of "
                 f"seed {seeds}: training-seed variation is not in it; median "
-                f"{np.median(differences):+.4f}) over the {len(both)} queries both solved; "
+                f"{np.median(differences):+.4f}) over the {len(differences)} queries both solved; "
                 f"positive: {variant}'s paths cost more."
             )
     return sentences

@@ -50,7 +50,7 @@ from bench.exp_figures import draw_training_curves, save_png
 from bench.records import atomic_write_text, csv_text, read_paths
 from bench.run import BenchConfig, run_benchmark
 from bench.study_cli import add_harness_options
-from bench.summary import bootstrap_mean_ci
+from bench.summary import bootstrap_mean_ci, paired_differences
 from bench.tables import csv_cell, display_name, frame_table, render_markdown, write_table
 from lopa.agents import LEARNED_NAMES, agent_spec
 from lopa.attention import MARGIN
@@ -302,12 +302,8 @@ def paired_ratio_difference(runs: pd.DataFrame, planner: str, baseline: str = C2
     by_query = {
         name: runs[runs["planner"] == name].set_index(["map", "query"]) for name in (planner, baseline)
     }
-    both = by_query[planner]["success"] & by_query[baseline]["success"].reindex(by_query[planner].index)
-    keys = both[both.fillna(False).astype(bool)].index
-    differences = (
-        by_query[baseline].loc[keys, "ratio"].astype(float)
-        - by_query[planner].loc[keys, "ratio"].astype(float)
-    ).to_numpy()
+    ratios = {name: frame["ratio"].astype(float).where(frame["success"]) for name, frame in by_query.items()}
+    differences = paired_differences(ratios[baseline], ratios[planner]).to_numpy()
     low, high = bootstrap_mean_ci(differences, seed=0)
     return {
         "planner": planner,
@@ -316,8 +312,8 @@ def paired_ratio_difference(runs: pd.DataFrame, planner: str, baseline: str = C2
         "baseline_queries": len(by_query[baseline]),
         "planner_successes": int(by_query[planner]["success"].sum()),
         "baseline_successes": int(by_query[baseline]["success"].sum()),
-        "both_solved": len(keys),
-        "mean_difference": float(differences.mean()) if len(keys) else float("nan"),
+        "both_solved": len(differences),
+        "mean_difference": float(differences.mean()) if len(differences) else float("nan"),
         "ci_low": low,
         "ci_high": high,
     }

@@ -66,6 +66,14 @@ def bootstrap_mean_ci(
     return (float(low), float(high))
 
 
+def paired_differences(minuend: pd.Series, subtrahend: pd.Series) -> pd.Series:
+    """``minuend - subtrahend`` on the keys (index labels) where both have a value, in
+    ``minuend``'s order: the per-query differences of a paired comparison, where a failed query
+    has no ratio (NaN) and so drops out."""
+    both = pd.concat({"minuend": minuend, "subtrahend": subtrahend}, axis=1, join="inner").dropna()
+    return both["minuend"] - both["subtrahend"]
+
+
 def summarize_planner(runs: pd.DataFrame, planner: str, seed: int = 0) -> PlannerSummary | None:
     """The summary of ``planner``'s rows in ``runs``; None when it has none."""
     mine = runs[runs["planner"] == planner]

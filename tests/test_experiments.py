@@ -294,3 +294,12 @@ def test_a_log_with_only_its_header_counts_no_episodes(tmp_path):
     assert episodes_done(tmp_path / "episodes.csv") == 0 and episodes_done(tmp_path / "none.csv") == 0
     (tmp_path / "episodes.csv").write_text("episode,return\n0,1.0\n1,2.0\n")
     assert episodes_done(tmp_path / "episodes.csv") == 2
+
+
+def test_paired_differences_keep_the_queries_both_solved_in_the_first_ones_order():
+    from bench.summary import paired_differences
+
+    first = pd.Series([1.2, np.nan, 1.5, 1.1], index=["b", "a", "c", "d"])
+    second = pd.Series([1.0, 1.0, np.nan, 1.0], index=["a", "b", "c", "e"])
+    differences = paired_differences(first, second)
+    assert list(differences.index) == ["b"] and differences["b"] == pytest.approx(0.2)
