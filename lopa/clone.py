@@ -9,6 +9,11 @@ cross-entropy to the soft expert labels of :mod:`lopa.demonstrations`. The rollo
 trained network is the agent's planner's (greedy over the passable, unvisited moves); the
 network itself is unchanged, so the weights load wherever that agent's do.
 
+``--set loss=dqfd`` fine-tunes with DQfD's losses instead of cross-entropy (:mod:`lopa.dqfd`:
+a large margin toward the expert's move, each move's regret its margin, plus 1-step TD with a
+target network on the expert's and the network's own moves), e.g. from the cloned weights with
+``--set init_weights=lopa/weights/lopa.safetensors``; ``td_weight=0`` keeps the margin loss alone.
+
 ``--set agent=NAME`` trains another learned agent of :data:`lopa.agents.LEARNED_AGENTS` the same
 way (``lopa-wide``, ``ldqn``, ``dqn``: the baselines on equal terms; ``dqn``'s canvas is the
 largest train map's side), and ``--set init_weights=FILE`` starts from a weights file whose
@@ -39,6 +44,7 @@ continues from the checkpoint and drops the rows logged after it.
 from __future__ import annotations
 
 import argparse
+import copy
 import dataclasses
 import json
 import math
@@ -57,6 +63,7 @@ from lopa.agent import AgentSpec, MapTable
 from lopa.agents import LEARNED_NAMES, agent_spec
 from lopa.config import add_run_options, parse_set_options
 from lopa.demonstrations import Demos, DemoSampler, SamplerConfig, label_cells
+from lopa.dqfd import expert_actions, margin_loss, td_loss, transitions
 from lopa.evaluate import EvalResult, QueryEvaluator, greedy_rollouts
 from lopa.runlog import CsvLog, load_checkpoint, plot_val_curve, save_checkpoint
 from lopa.weights import load_tensors, load_weights, save_weights
@@ -75,6 +82,7 @@ LEVERS = (
     "equal sampling weight per terrain family",
     "linear warm-up and cosine learning-rate decay over the step or time budget",
 )
+LOSSES = ("cross_entropy", "dqfd")
 TRAIN_FIELDS = [
     "step",
     "train_s",
@@ -100,6 +108,19 @@ class CloneConfig:
     """The learned agent to train (:data:`lopa.agents.LEARNED_NAMES`)."""
     init_weights: str = ""
     """Weights file to start from (empty: a fresh network)."""
+    loss: str = "cross_entropy"
+    """``cross_entropy`` (behaviour cloning on the soft labels) or ``dqfd`` (:mod:`lopa.dqfd`)."""
+    q_scale: float = 0.03
+    """dqfd: flat moves per network output unit (the soft-label temperature: cloned logits are then
+    advantages in flat moves)."""
+    margin_cap: float = 1.0
+    """dqfd: a move's margin is its regret, at most this many flat moves."""
+    td_weight: float = 1.0
+    """dqfd: weight of the 1-step TD loss (0: the margin loss alone)."""
+    gamma: float = 1.0
+    """dqfd: discount of the TD target (1: the Cost is undiscounted)."""
+    target_sync_steps: int = 500
+    """dqfd: the TD target network is the online network copied every this many steps."""
     batch_size: int = 128
     learning_rate: float = 1e-3
     lr_final: float = 5e-5
@@ -228,6 +249,8 @@ class CloneTrainer:
         seed: int = 0,
         command: str = "",
     ) -> None:
+        if config.loss not in LOSSES:
+            raise CloneError(f"config field loss: {config.loss!r} is not one of {', '.join(LOSSES)}")
         self.config, self.out, self.seed, self.command = config, Path(out), seed, command
         self.train_sets, self.val_sets = train_sets, val_sets
         torch.set_num_threads(config.num_threads)
@@ -252,6 +275,7 @@ class CloneTrainer:
         self.network = self.spec.build_network()
         if config.init_weights:
             initial_weights(self.network, Path(config.init_weights))
+        self.target_network = copy.deepcopy(self.network).eval() if self.uses_td else None
         self.optimizer = torch.optim.Adam(self.network.parameters(), lr=config.learning_rate)
         self.buffer = DemoBuffer(config.buffer_capacity)
         self.progress = Progress()
@@ -287,6 +311,8 @@ class CloneTrainer:
                 demos, dagger = self.dagger_demos()
                 self.buffer.add(demos)
             # train
+            if self.target_network is not None and step % cfg.target_sync_steps == 0:
+                self.target_network.load_state_dict(self.network.state_dict())
             lr = cfg.learning_rate_at(step, self.progress_fraction())
             window.append(self.update(self.buffer.sample(cfg.batch_size, self.rng), lr))
             self.progress.step += 1
@@ -311,6 +337,10 @@ class CloneTrainer:
                 last_checkpoint = time.perf_counter()
         return self.progress
 
+    @property
+    def uses_td(self) -> bool:
+        return self.config.loss == "dqfd" and self.config.td_weight > 0
+
     def progress_fraction(self) -> float:
         cfg = self.config
         return max(self.progress.step / cfg.max_steps, self.progress.train_s / cfg.time_budget_s)
@@ -325,7 +355,10 @@ class CloneTrainer:
         self.network.train()
         logits = self.network(*self.spec.encoder(self.table, batch.states))
         passable = torch.as_tensor(batch.passable)
-        loss = clone_loss(logits, torch.as_tensor(batch.targets), passable)
+        if self.config.loss == "dqfd":
+            loss = self.dqfd_loss(logits, batch)
+        else:
+            loss = clone_loss(logits, torch.as_tensor(batch.targets), passable)
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         nn.utils.clip_grad_norm_(self.network.parameters(), self.config.max_grad_norm)
@@ -334,6 +367,23 @@ class CloneTrainer:
         rows = np.arange(len(chosen))
         top1 = float(np.mean(chosen == batch.targets.argmax(axis=1)))
         return float(loss.item()), top1, float(np.mean(batch.regret[rows, chosen]))
+
+    def dqfd_loss(self, logits: torch.Tensor, batch: Demos) -> torch.Tensor:
+        """:mod:`lopa.dqfd`'s margin loss plus ``td_weight`` times the 1-step TD loss on the moves
+        of the expert and of the network's own greedy choice from every state of ``batch``."""
+        cfg = self.config
+        q = logits * cfg.q_scale
+        passable = torch.as_tensor(batch.passable)
+        loss = margin_loss(q, torch.as_tensor(batch.regret), passable, cfg.margin_cap)
+        if self.target_network is None:
+            return loss
+        greedy = q.detach().masked_fill(~passable, -torch.inf).argmax(dim=1).numpy()
+        states = np.concatenate([batch.states, batch.states])
+        moves = transitions(states, np.concatenate([expert_actions(batch.regret), greedy]), self.edges,
+                            self.sampler.units)  # fmt: skip
+        with torch.no_grad():
+            next_q = self.target_network(*self.spec.encoder(self.table, moves.next_states)) * cfg.q_scale
+        return loss + cfg.td_weight * td_loss(torch.cat([q, q]), moves, next_q, cfg.gamma)
 
     def q_values(self, table: MapTable, states: np.ndarray) -> np.ndarray:
         self.network.eval()
@@ -410,7 +460,7 @@ class CloneTrainer:
             "planner": self.spec.name,
             "network_class": self.spec.network_class.__name__,
             "network_kwargs": self.spec.network_kwargs,
-            "method": "behaviour cloning from the exact expert with DAgger (lopa.clone)",
+            "method": self.method,
             "levers": list(LEVERS)
             + ([f"initialised from {self.config.init_weights}"] if self.config.init_weights else []),
             "config": self.config.to_dict(),
@@ -430,6 +480,13 @@ class CloneTrainer:
         }
         save_weights(path, self.network.state_dict(), sidecar)
 
+    @property
+    def method(self) -> str:
+        if self.config.loss == "cross_entropy":
+            return "behaviour cloning from the exact expert with DAgger (lopa.clone)"
+        td = f" plus 1-step TD (weight {self.config.td_weight})" if self.uses_td else ""
+        return f"DQfD-style: large-margin loss on the exact expert's regret{td}, with DAgger (lopa.clone)"
+
     def save(self) -> None:
         p = self.progress
         save_checkpoint(
@@ -442,6 +499,7 @@ class CloneTrainer:
                 "rng": self.rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
                 "config": json.dumps(self.config.to_dict(), sort_keys=True), "seed": self.seed,
                 "buffer": self.buffer.state_dict(),
+                **({"target_network": self.target_network.state_dict()} if self.target_network else {}),
             },
         )  # fmt: skip
 
@@ -454,6 +512,8 @@ class CloneTrainer:
         if changed:
             raise CloneError(f"{self.checkpoint_path}: config differs from the checkpoint's in {changed}")
         self.network.load_state_dict(state["network"])
+        if self.target_network is not None:
+            self.target_network.load_state_dict(state["target_network"])
         self.optimizer.load_state_dict(state["optimizer"])
         self.progress = Progress(
             int(state["step"]), int(state["samples"]), float(state["train_s"]),

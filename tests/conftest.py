@@ -12,6 +12,8 @@ import numpy as np
 import pytest
 import scipy.ndimage
 
+from lopa.clone import CloneConfig
+from lopa.demonstrations import SamplerConfig
 from terrain.generator import GeneratorParams, generate_map
 from terrain.graph import cost_to_go
 from terrain.maps import TerrainMap
@@ -64,3 +66,31 @@ def small_map() -> TerrainMap:
 def lake_map_fixture() -> TerrainMap:
     """:func:`lake_map`."""
     return lake_map()
+
+
+TINY_CLONE = CloneConfig(
+    batch_size=16,
+    warmup_steps=2,
+    max_steps=8,
+    buffer_capacity=512,
+    goals_per_step=1,
+    dagger_start=2,
+    dagger_every=4,
+    dagger_rollouts=1,
+    dagger_cells=8,
+    eval_every_steps=4,
+    rollout_max_steps=20,
+    log_every=2,
+    checkpoint_every_s=0.0,
+    num_threads=1,
+    sampler=SamplerConfig(starts=1, min_start_cells=10, on_path=4, near_path=4, near_goal=2, uniform=2),
+)
+"""A training run of 8 steps on :func:`clone_sets`, for the tests of :mod:`lopa.clone`."""
+
+
+@pytest.fixture(scope="session")
+def clone_sets(tmp_path_factory) -> tuple[list[str], list[str]]:
+    """Two one-map train sets and a one-map val set (:func:`small_map_set`, seeds 1, 2 and 3)."""
+    root = tmp_path_factory.mktemp("clone_sets")
+    train = [str(small_map_set(root / "a", "a", [1])), str(small_map_set(root / "b", "b", [2]))]
+    return train, [str(small_map_set(root / "v", "v", [3]))]

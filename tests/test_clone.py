@@ -7,45 +7,14 @@ import json
 import numpy as np
 import pytest
 import torch
-from conftest import small_map_set
+from conftest import TINY_CLONE as TINY
 
 from lopa.clone import CloneConfig, CloneError, CloneTrainer, clone_loss, main
-from lopa.demonstrations import SamplerConfig
 from lopa.planner import LopaPlanner
 from lopa.select import main as select_main
 from lopa.weights import load_weights, save_weights
 from planners.base import PlannerError, PlanOptions
 from planners.registry import get_planner
-
-TINY = CloneConfig(
-    batch_size=16,
-    warmup_steps=2,
-    max_steps=8,
-    buffer_capacity=512,
-    goals_per_step=1,
-    dagger_start=2,
-    dagger_every=4,
-    dagger_rollouts=1,
-    dagger_cells=8,
-    eval_every_steps=4,
-    rollout_max_steps=20,
-    log_every=2,
-    checkpoint_every_s=0.0,
-    num_threads=1,
-    sampler=SamplerConfig(starts=1, min_start_cells=10, on_path=4, near_path=4, near_goal=2, uniform=2),
-)
-
-
-def small_set(root, prefix, seeds):
-    return str(small_map_set(root, prefix, seeds))
-
-
-@pytest.fixture(scope="module")
-def sets(tmp_path_factory):
-    root = tmp_path_factory.mktemp("sets")
-    return [small_set(root / "a", "a", [1]), small_set(root / "b", "b", [2])], [
-        small_set(root / "v", "v", [3])
-    ]
 
 
 def rows(path):
@@ -63,8 +32,8 @@ def test_the_loss_ignores_impassable_moves():
     assert (logits.grad[0, 2:] == 0).all() and logits.grad[0, 0] < 0 < logits.grad[0, 1]
 
 
-def test_a_tiny_run_writes_its_files_keeps_the_best_weights_and_resumes(sets, tmp_path):
-    train, val = sets
+def test_a_tiny_run_writes_its_files_keeps_the_best_weights_and_resumes(clone_sets, tmp_path):
+    train, val = clone_sets
     out = tmp_path / "run"
     progress = CloneTrainer(TINY, train, val, out, seed=1, command="test").run()
     assert progress.step == TINY.max_steps
@@ -129,7 +98,7 @@ def planner_map(folder):
     return map_set.load(map_set.map_names()[0])
 
 
-def test_overrides_reach_the_sampler_and_bad_ones_are_one_line_errors(sets, tmp_path, capsys):
+def test_overrides_reach_the_sampler_and_bad_ones_are_one_line_errors(clone_sets, tmp_path, capsys):
     config = TINY.with_overrides(
         {"sampler.temperature": "0.1", "max_steps": "5", "keep_eval_weights": "false"}
     )
@@ -151,8 +120,8 @@ def test_the_learning_rate_warms_up_then_decays_to_its_floor():
 
 
 @pytest.mark.parametrize("agent", ["ldqn", "dqn"])
-def test_the_baselines_train_the_same_way_and_load_as_their_planners(sets, tmp_path, agent):
-    train, val = sets
+def test_the_baselines_train_the_same_way_and_load_as_their_planners(clone_sets, tmp_path, agent):
+    train, val = clone_sets
     out = tmp_path / agent
     trainer = CloneTrainer(dataclasses.replace(TINY, agent=agent), train, val, out, seed=1)
     trainer.run()
@@ -169,8 +138,8 @@ def test_the_baselines_train_the_same_way_and_load_as_their_planners(sets, tmp_p
     assert all(torch.equal(v, tensors[k]) for k, v in planner.network.state_dict().items())
 
 
-def test_init_weights_start_the_network_from_a_file_that_fits(sets, tmp_path):
-    train, val = sets
+def test_init_weights_start_the_network_from_a_file_that_fits(clone_sets, tmp_path):
+    train, val = clone_sets
     lopa_run = tmp_path / "lopa"
     CloneTrainer(TINY, train, val, lopa_run, seed=1).run()
     start = str(lopa_run / "lopa.safetensors")
@@ -193,8 +162,8 @@ def test_init_weights_start_the_network_from_a_file_that_fits(sets, tmp_path):
         )
 
 
-def test_select_refuses_candidates_and_runs_of_another_agent(sets, tmp_path, capsys):
-    train, val = sets
+def test_select_refuses_candidates_and_runs_of_another_agent(clone_sets, tmp_path, capsys):
+    train, val = clone_sets
     run = tmp_path / "lopa"
     CloneTrainer(TINY, train, val, run, seed=1).run()
     tensors, sidecar = load_weights(run / "lopa.safetensors")
@@ -206,8 +175,8 @@ def test_select_refuses_candidates_and_runs_of_another_agent(sets, tmp_path, cap
     assert not (tmp_path / "chosen.safetensors").exists()
 
 
-def test_a_checkpoint_from_before_the_agent_fields_resumes(sets, tmp_path):
-    train, val = sets
+def test_a_checkpoint_from_before_the_agent_fields_resumes(clone_sets, tmp_path):
+    train, val = clone_sets
     out = tmp_path / "run"
     CloneTrainer(dataclasses.replace(TINY, max_steps=4), train, val, out, seed=1).run()
     state = torch.load(out / "checkpoint.pt", weights_only=True)
