@@ -1,0 +1,154 @@
+"""Compare training runs of :mod:`lopa.clone` on their val logs: one figure, one table.
+
+``python -m lopa.compare --run cross-entropy=runs/ce --run dqfd=runs/dqfd --out results/finetune``
+
+Reads each run's ``val.csv`` (nothing is evaluated again) and writes into ``OUT``:
+
+* ``val_compare.png``: for every val set, the success rate and the mean Cost/optimum against
+  training minutes, one line per run, so the runs' curves share axes;
+* ``val_compare.csv`` and ``val_compare.md``: each run's evaluation with the lowest combined val
+  score (:func:`lopa.clone.combined_score`), its step, minutes, score and per-set success, mean
+  and worst ratio, and how many evaluations the run made.
+
+The runs must have been validated on the same val sets; a run without ``val.csv`` or with other
+sets is a one-line error naming it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+from terrain.errors import LopaBenchError
+
+QUANTITIES = (("success_rate", "val success rate"), ("mean_ratio", "val mean Cost / optimum"))
+
+
+class CompareError(LopaBenchError, ValueError):
+    """A run that cannot be compared."""
+
+
+def read_runs(runs: dict[str, Path]) -> dict[str, pd.DataFrame]:
+    """Each run's ``val.csv``, checked to cover the same val sets as the first run's."""
+    frames, first_sets = {}, None
+    for label, folder in runs.items():
+        path = Path(folder) / "val.csv"
+        if not path.is_file():
+            raise CompareError(f"{path}: no val.csv (run {label!r} has not been evaluated)")
+        frame = pd.read_csv(path)
+        if frame.empty:
+            raise CompareError(f"{path}: no evaluations yet (run {label!r})")
+        sets = val_sets(frame)
+        if first_sets is None:
+            first_sets = sets
+        elif sets != first_sets:
+            raise CompareError(f"{path}: validated on {', '.join(sets)}, not on {', '.join(first_sets)}")
+        frames[label] = frame
+    return frames
+
+
+def val_sets(frame: pd.DataFrame) -> list[str]:
+    """The val sets of a ``val.csv`` table, in its column order."""
+    return [c.removesuffix(".success_rate") for c in frame.columns if c.endswith(".success_rate")]
+
+
+def best_rows(frames: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """One row per run: its evaluation of lowest ``score``, with ``minutes`` and ``evaluations``."""
+    rows = []
+    for label, frame in frames.items():
+        best = frame.loc[frame["score"].idxmin()]
+        row = {"run": label, "step": int(best["step"]), "minutes": round(best["train_s"] / 60.0, 1),
+               "evaluations": len(frame), "score": best["score"]}  # fmt: skip
+        for name in val_sets(frame):
+            for quantity in ("success_rate", "mean_ratio", "worst_ratio"):
+                row[f"{name}.{quantity}"] = best[f"{name}.{quantity}"]
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def markdown_table(best: pd.DataFrame) -> str:
+    """``best_rows`` as a Markdown table: success / mean / worst ratio per val set."""
+    sets = [c.removesuffix(".success_rate") for c in best.columns if c.endswith(".success_rate")]
+    header = ["run", "step", "minutes", "score", *sets]
+    lines = ["| " + " | ".join(header) + " |", "|" + " --- |" * len(header)]
+    for _, row in best.iterrows():
+        cells = [str(row["run"]), str(row["step"]), f"{row['minutes']:.1f}", f"{row['score']:.3f}"]
+        cells += [
+            f"{row[f'{s}.success_rate']:.2f} / {row[f'{s}.mean_ratio']:.4f} / {row[f'{s}.worst_ratio']:.2f}"
+            for s in sets
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def plot(frames: dict[str, pd.DataFrame], path: Path, title: str) -> Path:
+    """The curves of every run, a column per val set and a row per quantity of :data:`QUANTITIES`."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    sets = val_sets(next(iter(frames.values())))
+    shape = (len(QUANTITIES), len(sets))
+    fig, axes = plt.subplots(*shape, figsize=(4 * len(sets), 6), sharex=True, squeeze=False)
+    for label, frame in frames.items():
+        for row, (quantity, _) in enumerate(QUANTITIES):
+            for col, name in enumerate(sets):
+                minutes = frame["train_s"] / 60.0
+                axes[row, col].plot(minutes, frame[f"{name}.{quantity}"], "o-", ms=3, label=label)
+    for col, name in enumerate(sets):
+        axes[0, col].set_title(name)
+        axes[-1, col].set_xlabel("training time, min")
+        for row, (_, ylabel) in enumerate(QUANTITIES):
+            axes[row, col].grid(alpha=0.3)
+            if col == 0:
+                axes[row, col].set_ylabel(ylabel)
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def compare(runs: dict[str, Path], out: Path, title: str = "val during training") -> pd.DataFrame:
+    """Write the figure and the tables of the module docstring into ``out``; return the table."""
+    frames = read_runs(runs)
+    out.mkdir(parents=True, exist_ok=True)
+    best = best_rows(frames)
+    best.to_csv(out / "val_compare.csv", index=False)
+    (out / "val_compare.md").write_text(
+        "Each run's best evaluation on val (lowest combined score); per set: success / mean / worst"
+        " Cost/optimum.\n\n" + markdown_table(best)
+    )
+    plot(frames, out / "val_compare.png", title)
+    return best
+
+
+def _run_option(text: str) -> tuple[str, Path]:
+    label, sep, folder = text.partition("=")
+    if not sep or not label or not folder:
+        raise argparse.ArgumentTypeError(f"expected LABEL=RUN_FOLDER, got {text!r}")
+    return label, Path(folder)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m lopa.compare", description=__doc__.splitlines()[0])
+    parser.add_argument("--run", action="append", type=_run_option, required=True, metavar="LABEL=RUN_FOLDER")
+    parser.add_argument("--out", type=Path, required=True, help="folder for val_compare.{png,csv,md}")
+    parser.add_argument("--title", default="val during training")
+    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    try:
+        best = compare(dict(args.run), args.out, args.title)
+    except LopaBenchError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(markdown_table(best), end="")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
