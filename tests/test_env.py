@@ -291,7 +291,8 @@ def test_render_draws_the_map_path_start_and_target(env: TerrainEnv) -> None:
     assert pixel((2, 3)) == (220, 30, 30)  # path
     assert pixel(env.agent) == (0, 0, 0)  # agent
     assert len({pixel((r, 18)) for r in range(20)}) > 3  # shaded terrain, not a flat fill
-    assert TerrainEnv([hills(1)]).render() is None
+    with pytest.warns(UserWarning, match="without a render_mode"):
+        assert TerrainEnv([hills(1)]).render() is None
 
 
 def test_path_cells_are_consecutive_moves(env: TerrainEnv) -> None:
