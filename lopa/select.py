@@ -9,7 +9,9 @@ A candidate is a training checkpoint (``checkpoint.pt``, its ``network`` entry) 
 rollout (:func:`lopa.evaluate.greedy_rollouts`, loop protection that steps back out of dead ends)
 and scored with :func:`lopa.clone.combined_score`; the best is written to ``--out`` with a sidecar
 made of the run's own sidecar (``RUN/<agent>.json``: config, command, levers) plus the selection:
-candidate, per-set val results and score. ``--table`` writes one row per candidate and val set.
+candidate, per-set val results and score. ``--table`` writes one row per candidate and val set,
+``--queries`` one row per candidate and val query (success, Cost/optimum, steps), for paired
+comparisons of candidates on the same queries.
 The test sets are never read.
 """
 
@@ -34,6 +36,9 @@ from lopa.runlog import load_checkpoint
 from lopa.weights import load_tensors, load_weights, save_weights
 from terrain.errors import LopaBenchError
 from terrain.mapsets import load_map_set
+
+QUERY_FIELDS = ("map", "query", "success", "ratio", "steps", "error")
+"""The columns of ``--queries`` after the candidate and the val set (ratio and steps empty on a failure)."""
 
 
 class SelectError(LopaBenchError):
@@ -83,6 +88,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--val", default="val,rugged-val,canyon-val", help="val sets, comma-separated")
     parser.add_argument("--out", type=Path, required=True, help="where to write the chosen weights")
     parser.add_argument("--table", type=Path, help="CSV of every candidate's val results")
+    parser.add_argument("--queries", type=Path, help="CSV of every candidate's result on every val query")
     parser.add_argument("--max-steps", type=int, help="rollout step limit (default: the planner's)")
     parser.add_argument("--threads", type=int, default=1)
     argv = sys.argv[1:] if argv is None else argv
@@ -99,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
         config = run_sidecar["config"]
         names = [n.strip() for n in args.val.split(",") if n.strip()]
         evaluators = {name: QueryEvaluator(load_map_set(name)) for name in names}
-        rows, best = [], None
+        rows, query_rows, best = [], [], None
         for path in args.candidates:
             tensors, info = candidate_state(path, args.agent)
             results = evaluate_candidate(spec, tensors, evaluators, args.max_steps, where=str(path))
@@ -108,6 +114,10 @@ def main(argv: list[str] | None = None) -> int:
                 rows.append(
                     {"candidate": str(path), **info, "val_set": name, **result.summary(), "score": score}
                 )
+                query_rows += [
+                    {"candidate": str(path), "val_set": name, **{k: row.get(k) for k in QUERY_FIELDS}}
+                    for row in result.rows
+                ]
             print(f"{path}: score {score:.4f} " + " ".join(
                 f"{n} {r.success_rate:.2f}/{r.mean_ratio:.4f}/{r.worst_ratio:.3f}" for n, r in results.items()
             ), flush=True)  # fmt: skip
@@ -116,11 +126,9 @@ def main(argv: list[str] | None = None) -> int:
     except LopaBenchError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    if args.table:
-        with args.table.open("w", newline="") as fh:
-            writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
-            writer.writeheader()
-            writer.writerows(rows)
+    for path, table in ((args.table, rows), (args.queries, query_rows)):
+        if path:
+            _write_csv(path, table)
     score, path, tensors, info, results = best
     sidecar = {
         **run_sidecar,
@@ -138,6 +146,13 @@ def main(argv: list[str] | None = None) -> int:
     save_weights(args.out, tensors, sidecar)
     print(f"chose {path} (score {score:.4f}) -> {args.out}")
     return 0
+
+
+def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
+    with path.open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
 
 
 if __name__ == "__main__":

@@ -54,7 +54,7 @@ def test_a_tiny_run_writes_its_files_keeps_the_best_weights_and_resumes(clone_se
     result = planner.run(planner_map(val[0]), (2, 2), (25, 25), PlanOptions())
     assert result.error or (tuple(result.path[0]), tuple(result.path[-1])) == ((2, 2), (25, 25))
 
-    chosen, table = tmp_path / "chosen.safetensors", tmp_path / "selection.csv"
+    chosen, table, queries = tmp_path / "chosen.safetensors", tmp_path / "selection.csv", tmp_path / "q.csv"
     assert sorted(p.name for p in (out / "evals").glob("*.safetensors")) == [
         "step_4.safetensors",
         "step_8.safetensors",
@@ -72,6 +72,8 @@ def test_a_tiny_run_writes_its_files_keeps_the_best_weights_and_resumes(clone_se
                 str(chosen),
                 "--table",
                 str(table),
+                "--queries",
+                str(queries),
                 "--max-steps",
                 "20",
             ]
@@ -79,6 +81,9 @@ def test_a_tiny_run_writes_its_files_keeps_the_best_weights_and_resumes(clone_se
         == 0
     )
     assert [r["candidate"] for r in rows(table)] == candidates
+    per_query = rows(queries)  # one row per candidate and val query, the same queries for each
+    assert [(r["candidate"], r["query"]) for r in per_query] == [(c, "q0") for c in candidates]
+    assert all((r["success"] == "True") == (r["ratio"] != "") for r in per_query)
     chosen_sidecar = json.loads(chosen.with_suffix(".json").read_text())
     assert chosen_sidecar["selected_from"]["chosen"] in candidates and set(chosen_sidecar["val"]) == set(val)
     assert chosen_sidecar["command"] == "test"  # the run's own sidecar travels with the chosen weights

@@ -3,7 +3,7 @@
 import pandas as pd
 import pytest
 
-from lopa.compare import CompareError, compare, main
+from bench.compare_runs import CompareError, compare, main, paired_markdown, paired_val
 
 
 def write_val(folder, scores, sets=("val", "canyon-val")):
@@ -51,3 +51,27 @@ def test_runs_on_other_val_sets_or_without_a_log_are_one_line_errors(tmp_path, c
     assert "c/val.csv: no val.csv (run 'c' has not been evaluated)" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["--run", "no-equals-sign", "--out", str(tmp_path / "out")])
+
+
+def test_candidates_are_paired_with_the_baseline_on_the_same_val_queries(tmp_path):
+    def rows(candidate, outcomes):
+        return [
+            {"candidate": candidate, "val_set": s, "map": "m", "query": q, "success": ok, "ratio": r}
+            for (s, q), (ok, r) in outcomes.items()
+        ]
+
+    base = {("val", "a"): (True, 1.1), ("val", "b"): (True, 1.2), ("canyon-val", "c"): (False, None)}
+    better = {("val", "a"): (True, 1.0), ("val", "b"): (True, 1.0), ("canyon-val", "c"): (True, 5.0)}
+    queries = pd.DataFrame(rows("shipped", base) + rows("new", better))
+    paired = paired_val(queries, "shipped", fail_ratio=3.0).set_index("val_set")
+    assert paired.loc["val", "mean_difference"] == pytest.approx(-0.15)
+    assert paired.loc["canyon-val", "mean_difference"] == pytest.approx(
+        0.0
+    )  # 5.0 is capped at the failure's 3
+    assert paired.loc["all", "queries"] == 3 and paired.loc["all", "mean_difference"] == pytest.approx(-0.1)
+    assert paired.loc["val", "ci_low"] <= -0.15 <= paired.loc["val", "ci_high"]
+    assert "| new | -0.1500 [" in paired_markdown(paired.reset_index(), "shipped")
+    with pytest.raises(CompareError, match="'nosuch' is not a candidate"):
+        paired_val(queries, "nosuch")
+    with pytest.raises(CompareError, match="'new' was not evaluated on the baseline's val queries"):
+        paired_val(queries.iloc[:-1], "shipped")

@@ -1,6 +1,8 @@
-"""Compare training runs of :mod:`lopa.clone` on their val logs: one figure, one table.
+"""Compare training runs of :mod:`lopa.clone` on val: their curves, their best evaluations, and
+candidates paired query by query.
 
-``python -m lopa.compare --run cross-entropy=runs/ce --run dqfd=runs/dqfd --out results/finetune``
+``python -m bench.compare_runs --run cross-entropy=runs/ce --run dqfd=runs/dqfd --out results/finetune
+[--queries val_queries.csv --baseline CANDIDATE]``
 
 Reads each run's ``val.csv`` (nothing is evaluated again) and writes into ``OUT``:
 
@@ -9,6 +11,13 @@ Reads each run's ``val.csv`` (nothing is evaluated again) and writes into ``OUT`
 * ``val_compare.csv`` and ``val_compare.md``: each run's evaluation with the lowest combined val
   score (:func:`lopa.clone.combined_score`), its step, minutes, score and per-set success, mean
   and worst ratio, and how many evaluations the run made.
+
+With ``--queries`` (the per-query CSV of ``lopa.select --queries``) and ``--baseline`` (one of
+its candidates), also ``val_paired.csv`` / ``val_paired.md``: for every other candidate, its
+penalised Cost/optimum minus the baseline's on the same val queries (a failure counts as
+``fail_ratio``, ratios are capped there, as in the combined score), the mean difference per val
+set and over all of them, with a paired bootstrap 95% interval. An interval that holds 0 says the
+val sets cannot tell the two apart, which is what should decide whether to replace shipped weights.
 
 The runs must have been validated on the same val sets; a run without ``val.csv`` or with other
 sets is a one-line error naming it.
@@ -22,6 +31,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from bench.summary import bootstrap_mean_ci
 from terrain.errors import LopaBenchError
 
 QUANTITIES = (("success_rate", "val success rate"), ("mean_ratio", "val mean Cost / optimum"))
@@ -128,6 +138,50 @@ def compare(runs: dict[str, Path], out: Path, title: str = "val during training"
     return best
 
 
+def penalised(queries: pd.DataFrame, fail_ratio: float) -> pd.Series:
+    """Each row's Cost/optimum capped at ``fail_ratio``, ``fail_ratio`` for a failure."""
+    success = queries["success"].astype(str).str.lower() == "true"
+    ratio = pd.to_numeric(queries["ratio"], errors="coerce").clip(upper=fail_ratio)
+    return ratio.where(success, fail_ratio)
+
+
+def paired_val(queries: pd.DataFrame, baseline: str, fail_ratio: float = 3.0, seed: int = 0) -> pd.DataFrame:
+    """Every other candidate minus ``baseline`` on the same val queries (module docstring): one row
+    per candidate and val set, and one over all sets (``val_set`` ``all``)."""
+    if baseline not in set(queries["candidate"]):
+        raise CompareError(f"baseline {baseline!r} is not a candidate of the queries table")
+    keyed = queries.assign(value=penalised(queries, fail_ratio)).set_index(["val_set", "map", "query"])
+    base = keyed[keyed["candidate"] == baseline]["value"]
+    rows = []
+    for candidate, mine in keyed[keyed["candidate"] != baseline].groupby("candidate", sort=False):
+        joined = pd.concat({"candidate": mine["value"], "baseline": base}, axis=1, join="inner")
+        if len(joined) != len(base) or len(joined) != len(mine):
+            raise CompareError(f"candidate {candidate!r} was not evaluated on the baseline's val queries")
+        difference = joined["candidate"] - joined["baseline"]
+        groups = [(name, d) for name, d in difference.groupby(level="val_set", sort=False)]
+        for name, values in [*groups, ("all", difference)]:
+            low, high = bootstrap_mean_ci(values.to_numpy(), seed)
+            rows.append({"candidate": candidate, "val_set": name, "queries": len(values),
+                         "mean_difference": values.mean(), "ci_low": low, "ci_high": high})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def paired_markdown(paired: pd.DataFrame, baseline: str) -> str:
+    """``paired_val`` as Markdown: mean difference [95% interval] per candidate and val set."""
+    sets = list(dict.fromkeys(paired["val_set"]))
+    lines = [
+        f"Penalised Cost/optimum minus the baseline's ({baseline}) on the same val queries: mean [95% paired"
+        " bootstrap interval]. Negative: the candidate is better.",
+        "",
+        "| candidate | " + " | ".join(sets) + " |",
+        "|" + " --- |" * (len(sets) + 1),
+    ]
+    for candidate, rows in paired.groupby("candidate", sort=False):
+        cells = [f"{r.mean_difference:+.4f} [{r.ci_low:+.4f}, {r.ci_high:+.4f}]" for r in rows.itertuples()]
+        lines.append(f"| {candidate} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def _run_option(text: str) -> tuple[str, Path]:
     label, sep, folder = text.partition("=")
     if not sep or not label or not folder:
@@ -136,17 +190,30 @@ def _run_option(text: str) -> tuple[str, Path]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m lopa.compare", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m bench.compare_runs", description=__doc__.splitlines()[0])
     parser.add_argument("--run", action="append", type=_run_option, required=True, metavar="LABEL=RUN_FOLDER")
     parser.add_argument("--out", type=Path, required=True, help="folder for val_compare.{png,csv,md}")
     parser.add_argument("--title", default="val during training")
+    parser.add_argument("--queries", type=Path, help="per-query CSV of lopa.select --queries")
+    parser.add_argument("--baseline", help="the candidate of --queries the others are paired with")
+    parser.add_argument("--fail-ratio", type=float, default=3.0, help="a failure's penalised ratio")
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    if (args.queries is None) != (args.baseline is None):
+        parser.error("--queries and --baseline go together")
     try:
         best = compare(dict(args.run), args.out, args.title)
+        print(markdown_table(best), end="")
+        if args.queries:
+            if not args.queries.is_file():
+                raise CompareError(f"{args.queries}: queries file not found")
+            paired = paired_val(pd.read_csv(args.queries), args.baseline, args.fail_ratio)
+            paired.to_csv(args.out / "val_paired.csv", index=False)
+            text = paired_markdown(paired, args.baseline)
+            (args.out / "val_paired.md").write_text(text)
+            print(text, end="")
     except LopaBenchError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    print(markdown_table(best), end="")
     return 0
 
 
