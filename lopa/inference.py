@@ -19,9 +19,7 @@ canvas, ``f0``. So, for each state:
   (``embedding_bag`` with those values as weights): after the ReLUs most are zero (on a paper
   test query, 88% of the global and 61% of the local ones), and reading the head's weights is
   what a step costs, so this reads a fraction of them;
-* the dueling head's second layers and ``Q = V + A - mean(A)`` are linear in the hidden units,
-  so they are folded into one ``(8, 256)`` matrix: one product instead of two and a mean;
-* the local channel runs as usual, everything with ``torch.inference_mode``.
+* the local channel and the rest of the head run as usual, with ``torch.inference_mode``.
 
 (The crop arithmetic holds because the pooling windows, 2 wide at stride 3, do not overlap.)
 
@@ -93,13 +91,12 @@ class FastLopaQ:
             self.w_local = first[:, n_global:].t().contiguous()
             self.h0 = first[:, :n_global] @ f0.reshape(-1)
             self.f0 = f0
-            # Q = V + A - mean(A) = (W_a - mean_rows(W_a)) h_a + W_v h_v + (b_a - mean(b_a) + b_v)
-            adv_w, adv_b = network.advantage[2].weight, network.advantage[2].bias
-            val_w, val_b = network.value[2].weight, network.value[2].bias
-            self.q_layer = (
-                torch.cat([adv_w - adv_w.mean(dim=0), val_w.expand(len(adv_w), -1)], dim=1).contiguous(),
-                adv_b - adv_b.mean() + val_b,
+            self.hidden = network.advantage[0].out_features
+            self.adv2 = (
+                network.advantage[2].weight.detach().clone(),
+                network.advantage[2].bias.detach().clone(),
             )
+            self.val2 = (network.value[2].weight.detach().clone(), network.value[2].bias.detach().clone())
         self.canvas = np.zeros((3, self.size, self.size), dtype=np.float32)
         self.local_view = np.empty((1, 1, self.local_size, self.local_size), dtype=np.float32)
         self.canvas_t = torch.from_numpy(self.canvas)  # shares memory with the numpy canvas
@@ -165,7 +162,10 @@ class FastLopaQ:
             local = F.relu(F.conv2d(F.relu(F.conv2d(self.local_t, *self.l1)), *self.l2)).reshape(-1)
             active = local.nonzero().squeeze(1)
             hidden = _weighted_rows(self.w_local, active, local.index_select(0, active)) + hidden
-            return F.linear(F.relu(hidden + self.bias), *self.q_layer).numpy()
+            hidden = F.relu(hidden + self.bias)
+            adv = F.linear(hidden[: self.hidden], *self.adv2)
+            value = F.linear(hidden[self.hidden :], *self.val2)
+            return (value + adv - adv.mean()).numpy()
 
 
 _ONE_BAG = torch.zeros(1, dtype=torch.long)
