@@ -339,6 +339,7 @@ class CloneTrainer:
 
     @property
     def uses_td(self) -> bool:
+        """Whether the loss has a TD term, and so a target network."""
         return self.config.loss == "dqfd" and self.config.td_weight > 0
 
     def progress_fraction(self) -> float:
@@ -482,10 +483,15 @@ class CloneTrainer:
 
     @property
     def method(self) -> str:
+        """How the weights are trained, in words, for the sidecar."""
         if self.config.loss == "cross_entropy":
             return "behaviour cloning from the exact expert with DAgger (lopa.clone)"
         td = f" plus 1-step TD (weight {self.config.td_weight})" if self.uses_td else ""
         return f"DQfD-style: large-margin loss on the exact expert's regret{td}, with DAgger (lopa.clone)"
+
+    def _target_state(self) -> dict[str, Any]:
+        """The TD target network's tensors for the checkpoint (none without a TD loss)."""
+        return {} if self.target_network is None else {"target_network": self.target_network.state_dict()}
 
     def save(self) -> None:
         p = self.progress
@@ -499,7 +505,7 @@ class CloneTrainer:
                 "rng": self.rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
                 "config": json.dumps(self.config.to_dict(), sort_keys=True), "seed": self.seed,
                 "buffer": self.buffer.state_dict(),
-                **({"target_network": self.target_network.state_dict()} if self.target_network else {}),
+                **self._target_state(),
             },
         )  # fmt: skip
 

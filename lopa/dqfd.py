@@ -4,8 +4,7 @@ Deep Q-learning from Demonstrations (Hester et al. 2018) trains a Q-network on t
 supervised *large-margin* loss, ``max_a [Q(s, a) + l(a_E, a)] - Q(s, a_E)``, which is zero once
 the expert's move ``a_E`` beats every other move by its margin, and the TD loss of DQN. Here the
 expert is exact, so the margin of a move is its own regret (in flat moves, capped at
-``margin_cap``): the loss asks the network's advantages to rank moves by what they really cost,
-and it ignores moves that are within the cap of each other only by their difference.
+``margin_cap``): the loss asks the network's advantages to rank moves by what they really cost.
 
 The network's outputs are read as Q-values in flat moves times ``1 / q_scale``. With ``q_scale``
 equal to the soft-label temperature of :mod:`lopa.demonstrations`, the logits of a cloned network
@@ -62,17 +61,18 @@ def transitions(
 ) -> Transitions:
     """The moves ``actions`` (all passable) taken from ``states``, priced by each map's ``edges``."""
     maps, rows, cols = states[:, 0], states[:, 1], states[:, 2]
-    step = MOVE_ARRAY[actions]
     next_states = states.copy()
-    next_states[:, 1:3] += step
+    next_states[:, 1:3] += MOVE_ARRAY[actions]
     rewards = np.empty(len(states), np.float32)
-    next_passable = np.empty((len(states), 8), bool)
     for m in np.unique(maps):
         sel = np.flatnonzero(maps == m)
         rewards[sel] = -edges[m].cost[actions[sel], rows[sel], cols[sel]] / units[m]
-        next_passable[sel] = edges[m].passable[:, next_states[sel, 1], next_states[sel, 2]].T
-    if not np.all(np.isfinite(rewards)):
+    if not np.all(np.isfinite(rewards)):  # before the next cells are read: one may be off the map
         raise ValueError("transitions: an impassable move was taken")
+    next_passable = np.empty((len(states), 8), bool)
+    for m in np.unique(maps):
+        sel = np.flatnonzero(maps == m)
+        next_passable[sel] = edges[m].passable[:, next_states[sel, 1], next_states[sel, 2]].T
     terminal = np.all(next_states[:, 1:3] == states[:, 3:5], axis=1)
     return Transitions(actions, rewards, next_states, terminal, next_passable)
 
@@ -82,7 +82,9 @@ def margin_loss(q: torch.Tensor, regret: torch.Tensor, passable: torch.Tensor, c
 
     ``q`` (N, 8) Q-values in flat moves, ``regret`` (N, 8) in flat moves (``inf`` where
     impassable), ``passable`` (N, 8) bool. Zero when the expert's move leads every passable move
-    ``a`` by at least ``min(regret(a), cap)``."""
+    ``a`` by at least ``min(regret(a), cap)``. The expert's move is :func:`expert_actions`' (the
+    first optimal one), so where optimal moves tie the loss asks it to be at least level with
+    the others: an order among equals that cross-entropy's soft labels do not impose."""
     margins = torch.where(passable, regret.clamp(max=cap), torch.zeros_like(regret))
     scored = (q + margins).masked_fill(~passable, -torch.inf)
     expert = regret.masked_fill(~passable, torch.inf).argmin(dim=1, keepdim=True)
@@ -107,4 +109,6 @@ def td_loss(
     bootstrap = torch.where(terminal | ~next_passable.any(dim=1), 0.0, best_next)
     target = torch.as_tensor(batch.rewards) + gamma * bootstrap
     kept = terminal | next_passable.any(dim=1)
+    if not kept.any():
+        return q.sum() * 0.0  # nothing to fit: a zero that keeps the graph
     return functional.smooth_l1_loss(q.gather(1, actions).squeeze(1)[kept], target[kept])
