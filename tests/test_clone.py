@@ -186,7 +186,17 @@ def test_a_checkpoint_from_before_the_agent_fields_resumes(clone_sets, tmp_path)
     CloneTrainer(dataclasses.replace(TINY, max_steps=4), train, val, out, seed=1).run()
     state = torch.load(out / "checkpoint.pt", weights_only=True)
     config = json.loads(state["config"])
-    del config["agent"], config["init_weights"]  # as a checkpoint written before they existed
+    for name in (
+        "agent",
+        "init_weights",
+        "loss",
+        "q_scale",
+        "margin_cap",
+        "td_weight",
+        "gamma",
+        "target_sync_steps",
+    ):
+        del config[name]  # as a checkpoint written before these fields existed
     state["config"] = json.dumps(config, sort_keys=True)
     torch.save(state, out / "checkpoint.pt")
     assert CloneTrainer(TINY, train, val, out, seed=1).run(resume=True).step == TINY.max_steps

@@ -75,3 +75,22 @@ def test_candidates_are_paired_with_the_baseline_on_the_same_val_queries(tmp_pat
         paired_val(queries, "nosuch")
     with pytest.raises(CompareError, match="'new' was not evaluated on the baseline's val queries"):
         paired_val(queries.iloc[:-1], "shipped")
+
+
+def test_the_command_writes_the_paired_tables_beside_the_curves(tmp_path):
+    run = write_val(tmp_path / "a", [0.3])
+    rows = [
+        {"candidate": c, "val_set": "val", "map": "m", "query": q, "success": True, "ratio": r}
+        for c, q, r in [("old", "a", 1.2), ("old", "b", 1.1), ("new", "a", 1.1), ("new", "b", 1.1)]
+    ]
+    queries = tmp_path / "queries.csv"
+    pd.DataFrame(rows).to_csv(queries, index=False)
+    out = tmp_path / "out"
+    assert main(["--run", f"a={run}", "--out", str(out), "--queries", str(queries), "--baseline", "old"]) == 0
+    paired = pd.read_csv(out / "val_paired.csv")
+    assert paired[["candidate", "val_set"]].values.tolist() == [["new", "val"], ["new", "all"]]
+    assert paired["mean_difference"].tolist() == pytest.approx([-0.05, -0.05])
+    assert "| new | -0.0500 [" in (out / "val_paired.md").read_text()
+    extra = pd.DataFrame([*rows, {**rows[-1], "query": "c"}])
+    with pytest.raises(CompareError, match="'new' was not evaluated on the baseline's val queries"):
+        paired_val(extra, "old")
