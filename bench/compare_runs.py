@@ -8,12 +8,12 @@ Reads each run's ``val.csv`` (nothing is evaluated again) and writes into ``OUT`
 
 * ``val_compare.png``: for every val set, the success rate and the mean Cost/optimum against
   training minutes, one line per run, so the runs' curves share axes;
-* ``val_compare.csv`` and ``val_compare.md``: each run's evaluation with the lowest combined val
+* ``val_compare.{csv,tex,md}``: each run's evaluation with the lowest combined val
   score (:func:`lopa.clone.combined_score`), its step, minutes, score and per-set success, mean
   and worst ratio, and how many evaluations the run made.
 
 With ``--queries`` (the per-query CSV of ``lopa.select --queries``) and ``--baseline`` (one of
-its candidates), also ``val_paired.csv`` / ``val_paired.md``: for every other candidate, its
+its candidates), also ``val_paired.{csv,tex,md}``: for every other candidate, its
 penalised Cost/optimum minus the baseline's on the same val queries (a failure counts as
 ``fail_ratio``, ratios are capped there, as in the combined score), the mean difference per val
 set and over all of them, with a paired bootstrap 95% interval. An interval that holds 0 says the
@@ -31,7 +31,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from bench.summary import bootstrap_mean_ci
+from bench.summary import bootstrap_mean_ci, paired_differences
+from bench.tables import Table, render_markdown, write_table
 from terrain.errors import LopaBenchError
 
 QUANTITIES = (("success_rate", "val success rate"), ("mean_ratio", "val mean Cost / optimum"))
@@ -79,19 +80,23 @@ def best_rows(frames: dict[str, pd.DataFrame]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def markdown_table(best: pd.DataFrame) -> str:
-    """``best_rows`` as a Markdown table: success / mean / worst ratio per val set."""
-    sets = [c.removesuffix(".success_rate") for c in best.columns if c.endswith(".success_rate")]
-    header = ["run", "step", "minutes", "score", *sets]
-    lines = ["| " + " | ".join(header) + " |", "|" + " --- |" * len(header)]
-    for _, row in best.iterrows():
-        cells = [str(row["run"]), str(row["step"]), f"{row['minutes']:.1f}", f"{row['score']:.3f}"]
-        cells += [
+def best_table(best: pd.DataFrame) -> Table:
+    """``best_rows`` as a :class:`bench.tables.Table`: success / mean / worst ratio per val set
+    (the ``.csv`` keeps every column in full precision)."""
+    sets = val_sets(best)
+    cells = [
+        [str(row["run"]), str(row["step"]), f"{row['minutes']:.1f}", f"{row['score']:.3f}"]
+        + [
             f"{row[f'{s}.success_rate']:.2f} / {row[f'{s}.mean_ratio']:.4f} / {row[f'{s}.worst_ratio']:.2f}"
             for s in sets
-        ]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
+        ]  # fmt: skip
+        for _, row in best.iterrows()
+    ]
+    return Table(
+        ("run", "step", "minutes", "score", *sets), cells, tuple(best.columns), best.values.tolist(),
+        "lrrr" + "l" * len(sets), title="Each run's best evaluation on val",
+        note="Lowest combined val score; per val set: success / mean / worst Cost/optimum.",
+    )  # fmt: skip
 
 
 def plot(frames: dict[str, pd.DataFrame], path: Path, title: str) -> Path:
@@ -129,11 +134,7 @@ def compare(runs: dict[str, Path], out: Path, title: str = "val during training"
     frames = read_runs(runs)
     out.mkdir(parents=True, exist_ok=True)
     best = best_rows(frames)
-    best.to_csv(out / "val_compare.csv", index=False)
-    (out / "val_compare.md").write_text(
-        "Each run's best evaluation on val (lowest combined score); per set: success / mean / worst"
-        " Cost/optimum.\n\n" + markdown_table(best)
-    )
+    write_table(out, "val_compare", best_table(best))
     plot(frames, out / "val_compare.png", title)
     return best
 
@@ -154,10 +155,9 @@ def paired_val(queries: pd.DataFrame, baseline: str, fail_ratio: float = 3.0, se
     base = keyed[keyed["candidate"] == baseline]["value"]
     rows = []
     for candidate, mine in keyed[keyed["candidate"] != baseline].groupby("candidate", sort=False):
-        joined = pd.concat({"candidate": mine["value"], "baseline": base}, axis=1, join="inner")
-        if len(joined) != len(base) or len(joined) != len(mine):
+        difference = paired_differences(mine["value"], base)
+        if len(difference) != len(base) or len(difference) != len(mine):
             raise CompareError(f"candidate {candidate!r} was not evaluated on the baseline's val queries")
-        difference = joined["candidate"] - joined["baseline"]
         groups = [(name, d) for name, d in difference.groupby(level="val_set", sort=False)]
         for name, values in [*groups, ("all", difference)]:
             low, high = bootstrap_mean_ci(values.to_numpy(), seed)
@@ -166,20 +166,25 @@ def paired_val(queries: pd.DataFrame, baseline: str, fail_ratio: float = 3.0, se
     return pd.DataFrame(rows)
 
 
-def paired_markdown(paired: pd.DataFrame, baseline: str) -> str:
-    """``paired_val`` as Markdown: mean difference [95% interval] per candidate and val set."""
+def paired_table(paired: pd.DataFrame, baseline: str) -> Table:
+    """``paired_val`` as a :class:`bench.tables.Table`: mean difference [95% interval] per
+    candidate and val set (the ``.csv`` keeps ``paired_val``'s rows)."""
     sets = list(dict.fromkeys(paired["val_set"]))
-    lines = [
-        f"Penalised Cost/optimum minus the baseline's ({baseline}) on the same val queries: mean [95% paired"
-        " bootstrap interval]. Negative: the candidate is better.",
-        "",
-        "| candidate | " + " | ".join(sets) + " |",
-        "|" + " --- |" * (len(sets) + 1),
+    cells = [
+        [
+            candidate,
+            *(f"{r.mean_difference:+.4f} [{r.ci_low:+.4f}, {r.ci_high:+.4f}]" for r in rows.itertuples()),
+        ]
+        for candidate, rows in paired.groupby("candidate", sort=False)
     ]
-    for candidate, rows in paired.groupby("candidate", sort=False):
-        cells = [f"{r.mean_difference:+.4f} [{r.ci_low:+.4f}, {r.ci_high:+.4f}]" for r in rows.itertuples()]
-        lines.append(f"| {candidate} | " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
+    note = (
+        f"Penalised Cost/optimum minus the baseline's ({baseline}) on the same val queries: mean [95% "
+        "paired bootstrap interval]; 'all' pools every query. Negative: the candidate is better."
+    )
+    return Table(
+        ("candidate", *sets), cells, tuple(paired.columns), paired.values.tolist(), "l" * (len(sets) + 1),
+        title="Candidates paired with the baseline on val", note=note,
+    )  # fmt: skip
 
 
 def _run_option(text: str) -> tuple[str, Path]:
@@ -192,7 +197,7 @@ def _run_option(text: str) -> tuple[str, Path]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bench.compare_runs", description=__doc__.splitlines()[0])
     parser.add_argument("--run", action="append", type=_run_option, required=True, metavar="LABEL=RUN_FOLDER")
-    parser.add_argument("--out", type=Path, required=True, help="folder for val_compare.{png,csv,md}")
+    parser.add_argument("--out", type=Path, required=True, help="folder for val_compare.{png,csv,tex,md}")
     parser.add_argument("--title", default="val during training")
     parser.add_argument("--queries", type=Path, help="per-query CSV of lopa.select --queries")
     parser.add_argument("--baseline", help="the candidate of --queries the others are paired with")
@@ -201,16 +206,15 @@ def main(argv: list[str] | None = None) -> int:
     if (args.queries is None) != (args.baseline is None):
         parser.error("--queries and --baseline go together")
     try:
-        best = compare(dict(args.run), args.out, args.title)
-        print(markdown_table(best), end="")
+        print(render_markdown(best_table(compare(dict(args.run), args.out, args.title))))
         if args.queries:
             if not args.queries.is_file():
                 raise CompareError(f"{args.queries}: queries file not found")
-            paired = paired_val(pd.read_csv(args.queries), args.baseline, args.fail_ratio)
-            paired.to_csv(args.out / "val_paired.csv", index=False)
-            text = paired_markdown(paired, args.baseline)
-            (args.out / "val_paired.md").write_text(text)
-            print(text, end="")
+            table = paired_table(
+                paired_val(pd.read_csv(args.queries), args.baseline, args.fail_ratio), args.baseline
+            )
+            write_table(args.out, "val_paired", table)
+            print(render_markdown(table))
     except LopaBenchError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -3,7 +3,8 @@
 import pandas as pd
 import pytest
 
-from bench.compare_runs import CompareError, compare, main, paired_markdown, paired_val
+from bench.compare_runs import CompareError, compare, main, paired_table, paired_val
+from bench.tables import render_markdown
 
 
 def write_val(folder, scores, sets=("val", "canyon-val")):
@@ -70,7 +71,7 @@ def test_candidates_are_paired_with_the_baseline_on_the_same_val_queries(tmp_pat
     )  # 5.0 is capped at the failure's 3
     assert paired.loc["all", "queries"] == 3 and paired.loc["all", "mean_difference"] == pytest.approx(-0.1)
     assert paired.loc["val", "ci_low"] <= -0.15 <= paired.loc["val", "ci_high"]
-    assert "| new | -0.1500 [" in paired_markdown(paired.reset_index(), "shipped")
+    assert "| new | -0.1500 [" in render_markdown(paired_table(paired.reset_index(), "shipped"))
     with pytest.raises(CompareError, match="'nosuch' is not a candidate"):
         paired_val(queries, "nosuch")
     with pytest.raises(CompareError, match="'new' was not evaluated on the baseline's val queries"):
