@@ -7,8 +7,8 @@ STAMP := $(VENV)/.installed
 FAMILY_TESTS := test,rugged-test,canyon-test,real-test
 TRAIN_SETS := train,rugged-train,canyon-train
 VAL_SETS := val,rugged-val,canyon-val
-CLONE := $(BIN)/python -m lopa.clone --maps $(TRAIN_SETS) --val $(VAL_SETS) --set num_threads=1 --resume
-SELECT := $(BIN)/python -m lopa.select --val $(VAL_SETS)
+CLONE := $(BIN)/python -m lopa.train.clone --maps $(TRAIN_SETS) --val $(VAL_SETS) --set num_threads=1 --resume
+SELECT := $(BIN)/python -m lopa.train.select --val $(VAL_SETS)
 
 .PHONY: bench results test_all families scaling test benchmark maps train train_wide train_ldqn train_dqn lint clean
 
@@ -44,7 +44,7 @@ families: $(STAMP)
 ## Regenerate the committed scaling study in results/scaling/ (large-test; its maps are generated
 ## on first use; the rows are kept under runs/scaling/, so a rerun resumes).
 scaling: $(STAMP)
-	$(BIN)/python -m bench.scaling --out results/scaling
+	$(BIN)/python -m bench.studies.scaling --out results/scaling
 
 ## The tests (fast ones; `$(BIN)/pytest -m slow` runs the slow ones) and the linter.
 test: $(STAMP)

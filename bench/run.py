@@ -7,12 +7,12 @@ returns the output folder. A run has three stages:
    ``--out``, ``--plugin`` modules, every planner with its ``--param`` values and weights, the
    map sets, their maps and the query ids), lock the output folders, read what an earlier run
    stored there and keep it only where every input of a stored row is unchanged
-   (:mod:`bench.fingerprint`); otherwise stop with one line that names the change;
+   (:mod:`bench.harness.fingerprint`); otherwise stop with one line that names the change;
 2. :func:`compute`: compute the pending rows of every set in worker processes that enforce
-   ``--time-limit`` (:mod:`bench.isolation`), appending each row the moment it exists;
+   ``--time-limit`` (:mod:`bench.harness.isolation`), appending each row the moment it exists;
 3. :func:`finalize`: rewrite the row files in a canonical order, redraw every table and
    figure from them, write ``meta.json`` (from the rows' own input records), and with
-   several sets the cross-family tables and figures (:mod:`bench.families`).
+   several sets the cross-family tables and figures (:mod:`bench.report.families`).
 
 With one set the results go to ``--out`` (default ``runs/<set>/``); with several, to one
 subfolder per set under ``--out`` (default ``runs/<set1>+<set2>+.../``). Committed results
@@ -28,15 +28,15 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from bench.cli import build_parser, check_out, check_values, make_folder, parse_params
-from bench.figures import save_figure_data, write_figures
-from bench.fingerprint import PLANNER_FIELDS, SHARED_FIELDS, first_change, plain, row_inputs
-from bench.meta import build_meta, portable_path, sha256_file, write_meta
-from bench.paper import write_comparison
-from bench.records import FolderLock, RunRow, RunStore
-from bench.runner import BenchConfigError, PlannerSpec, QueryJob, build_planner, import_plugins
-from bench.summary import write_summary
-from bench.tables import CASE_QUERIES
+from bench.harness.cli import build_parser, check_out, check_values, make_folder, parse_params
+from bench.harness.fingerprint import PLANNER_FIELDS, SHARED_FIELDS, first_change, plain, row_inputs
+from bench.harness.meta import build_meta, portable_path, sha256_file, write_meta
+from bench.harness.records import FolderLock, RunRow, RunStore
+from bench.harness.runner import BenchConfigError, PlannerSpec, QueryJob, build_planner, import_plugins
+from bench.report.figures import save_figure_data, write_figures
+from bench.report.paper import write_comparison
+from bench.report.summary import write_summary
+from bench.report.tables import CASE_QUERIES
 from terrain.cost import CostModel
 from terrain.errors import LopaBenchError
 from terrain.mapsets import SHIPPED_SETS_DIR, MapSet, load_map_set
@@ -128,7 +128,7 @@ class SetRun:
     def inputs_of(
         self, row: RunRow, config: BenchConfig, params: dict[str, Any], model_files: dict[str, str]
     ) -> dict[str, Any]:
-        """The present inputs of ``row`` (its fingerprint, :func:`bench.fingerprint.row_inputs`)."""
+        """The present inputs of ``row`` (its fingerprint, :func:`bench.harness.fingerprint.row_inputs`)."""
         query = self.queries[row.map, row.query]
         return row_inputs(
             map_sha256=self._hashes[self.map_file(row.map)],
@@ -288,7 +288,7 @@ def _jobs(
 
 def _check_layout(root: Path, several: bool) -> None:
     """Refuse to write a several-set run over a one-set folder, or the other way round."""
-    from bench.families import FAMILIES_STEM
+    from bench.report.families import FAMILIES_STEM
 
     if several and (root / "runs.csv").exists():
         raise BenchConfigError(f"{root}: holds a one-set run (runs.csv); give several sets another --out")
@@ -355,7 +355,7 @@ def plan(config: BenchConfig) -> RunPlan:
 
 def _execute(jobs: list[QueryJob], config: BenchConfig):
     """Every row of ``jobs``, each as soon as it is done, computed under the time limit."""
-    from bench.isolation import WorkerPool, run_isolated
+    from bench.harness.isolation import WorkerPool, run_isolated
 
     if config.scheduler is None:
         with WorkerPool(config.workers) as pool:
@@ -470,7 +470,7 @@ def write_reports(
     out: Path, store: RunStore, planners: list[str], map_set: MapSet, config: BenchConfig
 ) -> None:
     """Tables, summary, paper-vs-ours (the paper's own test set only) and figures, from the stored rows."""
-    from bench.tables import write_case_tables
+    from bench.report.tables import write_case_tables
 
     runs = store.frame()
     write_case_tables(runs, planners, out / "tables")
@@ -507,7 +507,7 @@ def finalize(run_plan: RunPlan) -> RunReport:
         write_meta(run.out / "meta.json", _meta(run_plan, run, finished))
         report.append((run.map_set.name, run.out, run.resumed, computed))
     if len(run_plan.sets) > 1:
-        from bench.families import write_families
+        from bench.report.families import write_families
 
         write_families(
             run_plan.out, [(r.map_set.name, r.store.frame()) for r in run_plan.sets], list(config.planners),
@@ -564,7 +564,7 @@ def config_from_args(args, command: Sequence[str]) -> BenchConfig:
 
 def print_report(report: RunReport) -> None:
     """The summary table of every set (and the families table), then where everything went."""
-    from bench.families import FAMILIES_STEM
+    from bench.report.families import FAMILIES_STEM
 
     for name, folder, _, _ in report.sets:
         print(f"\n{name}: {folder / 'tables' / 'summary.md'}\n")

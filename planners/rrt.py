@@ -73,7 +73,6 @@ from ompl import geometric as og
 from ompl import util as ou
 
 from planners.base import Param, Planner, PlannerError, PlanningProblem, PlanOptions, PlanResult
-from planners.registry import register_planner
 from terrain.cost import EdgeCosts
 from terrain.maps import TerrainMap
 from terrain.moves import MOVE_ARRAY, MOVES, Cell, action_of, line_cells
@@ -388,9 +387,10 @@ RRT_PARAMETERS = (
 )
 
 
-@register_planner("rrt")
 class RRTPlanner(Planner):
     """OMPL RRT with a peak/valley-avoiding validity filter, stopped by an iteration budget."""
+
+    name = "rrt"
 
     parameters = RRT_PARAMETERS
 

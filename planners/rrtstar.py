@@ -25,13 +25,13 @@ from ompl import base as ob
 from ompl import geometric as og
 
 from planners.base import Param
-from planners.registry import register_planner
 from planners.rrt import RRT_PARAMETERS, GridCostObjective, GridSegments, RRTPlanner
 
 
-@register_planner("rrtstar")
 class RRTStarPlanner(RRTPlanner):
     """OMPL RRT* minimising the shared Cost, run for a fixed iteration budget."""
+
+    name = "rrtstar"
 
     parameters = tuple(
         Param("iterations", 200, "iterations RRT* runs (it keeps improving until the budget ends)", int)

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 import scipy.ndimage
 
-from lopa.clone import CloneConfig
-from lopa.demonstrations import SamplerConfig
+from lopa.train.clone import CloneConfig
+from lopa.train.demonstrations import SamplerConfig
 from terrain.generator import GeneratorParams, generate_map
 from terrain.graph import cost_to_go
 from terrain.maps import TerrainMap
@@ -85,7 +85,7 @@ TINY_CLONE = CloneConfig(
     num_threads=1,
     sampler=SamplerConfig(starts=1, min_start_cells=10, on_path=4, near_path=4, near_goal=2, uniform=2),
 )
-"""A training run of 8 steps on :func:`clone_sets`, for the tests of :mod:`lopa.clone`."""
+"""A training run of 8 steps on :func:`clone_sets`, for the tests of :mod:`lopa.train.clone`."""
 
 
 @pytest.fixture(scope="session")

@@ -7,9 +7,10 @@ import pytest
 import torch
 from torch import nn
 
-from lopa.agent import AgentSpec, DQNAgent, LopaEncoder, MapTable, compact_states, double_dqn_targets
-from lopa.config import PRESETS, ConfigError, TrainConfig
-from lopa.exploration import (
+from lopa.model.spec import AgentSpec, LopaEncoder, MapTable, compact_states
+from lopa.train.config import PRESETS, ConfigError, TrainConfig
+from lopa.train.dqn_agent import DQNAgent, double_dqn_targets
+from lopa.train.exploration import (
     HEURISTIC,
     NETWORK,
     RANDOM,
@@ -19,7 +20,7 @@ from lopa.exploration import (
     greedy_action,
     hybrid_actions,
 )
-from lopa.replay import ReplaySample
+from lopa.train.replay import ReplaySample
 from terrain.cost import CostModel
 from terrain.graph import best_moves, cost_to_go
 from terrain.maps import TerrainMap

@@ -3,8 +3,7 @@
 import numpy as np
 import pytest
 
-from lopa.agent import MapTable, compact_states, lopa_spec, lopa_wide_spec
-from lopa.attention import (
+from lopa.model.attention import (
     GLOBAL_SIZE,
     LOCAL_SIZE,
     OUTSIDE_WALL,
@@ -13,6 +12,7 @@ from lopa.attention import (
     global_view,
     local_view,
 )
+from lopa.model.spec import MapTable, compact_states, lopa_spec, lopa_wide_spec
 from terrain.errors import MapError, QueryError
 
 

@@ -6,22 +6,21 @@ import numpy as np
 import pytest
 import torch
 
-from lopa.agent import MapTable
-from lopa.agents import agent_spec
-from lopa.attention import LOCAL_SIZE, OUTSIDE_WALL
-from lopa.baselines import (
+from lopa.model.attention import LOCAL_SIZE, OUTSIDE_WALL
+from lopa.model.baselines import (
     DISTANCE_SCALE,
-    DuelingDQNPlanner,
     FullMapEncoder,
     FullMapQNetwork,
-    LDQNPlanner,
     LocalTargetEncoder,
     LocalTargetQNetwork,
     dqn_spec,
     ldqn_spec,
     target_scalars,
 )
-from lopa.weights import save_weights
+from lopa.model.spec import MapTable
+from lopa.model.weights import save_weights
+from lopa.planner.agents import agent_spec
+from lopa.planner.learned import DuelingDQNPlanner, LDQNPlanner
 from planners.base import PlannerError, PlanOptions
 from planners.registry import get_planner
 from terrain.generator import GeneratorParams, generate_map

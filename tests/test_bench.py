@@ -13,11 +13,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bench.records import RUN_COLUMNS, RunRow, RunStore, atomic_write_text
+from bench.harness.records import RUN_COLUMNS, RunRow, RunStore, atomic_write_text
+from bench.harness.runner import row_seed
+from bench.report.summary import bootstrap_mean_ci
+from bench.report.tables import CaseRow, case_table, render_markdown, render_tex
 from bench.run import BenchConfig, main, run_benchmark
-from bench.runner import row_seed
-from bench.summary import bootstrap_mean_ci
-from bench.tables import CaseRow, case_table, render_markdown, render_tex
 from planners.base import Planner, PlanResult
 from planners.registry import get_planner, register_planner
 from terrain.cost import validate_path
@@ -419,7 +419,7 @@ def test_atomic_write_keeps_the_old_file_when_interrupted(tmp_path, monkeypatch)
     def boom(src, dst):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr("bench.records.os.replace", boom)
+    monkeypatch.setattr("bench.harness.records.os.replace", boom)
     with pytest.raises(KeyboardInterrupt):
         atomic_write_text(target, "new\n")
     assert target.read_text() == "old\n"
@@ -452,7 +452,7 @@ def test_dask_scheduler_gives_the_same_paths_as_serial(map_set, tmp_path):
 
 
 def test_meta_paths_inside_the_checkout_are_relative(tmp_path):
-    from bench.meta import REPO_ROOT, portable_path
+    from bench.harness.meta import REPO_ROOT, portable_path
 
     weights = REPO_ROOT / "lopa" / "weights" / "lopa.safetensors"
     assert portable_path(weights) == "lopa/weights/lopa.safetensors"

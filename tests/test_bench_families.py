@@ -9,10 +9,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from bench.families import families_table
+from bench.report.families import families_table
+from bench.report.summary import summarize
+from bench.report.tables import Table, render_markdown, render_tex
 from bench.run import default_out, is_paper_set, main
-from bench.summary import summarize
-from bench.tables import Table, render_markdown, render_tex
 from terrain.maps import TerrainMap
 from terrain.mapsets import Query, load_map_set, write_map_set
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bench.records import FolderLock
+from bench.harness.records import FolderLock
 from bench.run import BenchConfig, main, run_benchmark
 from planners.base import Param, Planner, PlanResult
 from planners.registry import get_planner, register_planner

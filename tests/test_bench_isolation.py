@@ -7,8 +7,8 @@ import signal
 
 import numpy as np
 
-from bench.isolation import WorkerPool, grace_s
-from bench.runner import PlannerSpec, QueryJob
+from bench.harness.isolation import WorkerPool, grace_s
+from bench.harness.runner import PlannerSpec, QueryJob
 from terrain.cost import CostModel
 from terrain.maps import TerrainMap
 

@@ -1,4 +1,4 @@
-"""bench.scaling on a tiny generated set of growing sides: the csv, the fit and the figure."""
+"""bench.studies.scaling on a tiny generated set of growing sides: the csv, the fit and the figure."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from bench.scaling import SCALING_COLUMNS, Growth, crossing_side, fit_growth, main
+from bench.studies.scaling import SCALING_COLUMNS, Growth, crossing_side, fit_growth, main
 from terrain.maps import TerrainMap
 from terrain.mapsets import Query, write_map_set
 

@@ -9,10 +9,10 @@ import pytest
 import torch
 from conftest import TINY_CLONE as TINY
 
-from lopa.clone import CloneConfig, CloneError, CloneTrainer, clone_loss, main
-from lopa.planner import LopaPlanner
-from lopa.select import main as select_main
-from lopa.weights import load_weights, save_weights
+from lopa.model.weights import load_weights, save_weights
+from lopa.planner.learned import LopaPlanner
+from lopa.train.clone import CloneConfig, CloneError, CloneTrainer, clone_loss, main
+from lopa.train.select import main as select_main
 from planners.base import PlannerError, PlanOptions
 from planners.registry import get_planner
 

@@ -3,8 +3,8 @@
 import pandas as pd
 import pytest
 
-from bench.compare_runs import CompareError, compare, main, paired_table, paired_val
-from bench.tables import render_markdown
+from bench.report.tables import render_markdown
+from bench.studies.compare_runs import CompareError, compare, main, paired_table, paired_val
 
 
 def write_val(folder, scores, sets=("val", "canyon-val")):

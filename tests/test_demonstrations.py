@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from lopa.demonstrations import (
+from lopa.train.demonstrations import (
     DemoSampler,
     SamplerConfig,
     flat_move_cost,

@@ -8,9 +8,9 @@ import pytest
 import torch
 from conftest import TINY_CLONE as TINY
 
-from lopa.clone import CloneConfig, CloneError, CloneTrainer
-from lopa.dqfd import Transitions, expert_actions, margin_loss, td_loss, transitions
-from lopa.planner import LopaPlanner
+from lopa.planner.learned import LopaPlanner
+from lopa.train.clone import CloneConfig, CloneError, CloneTrainer
+from lopa.train.dqfd import Transitions, expert_actions, margin_loss, td_loss, transitions
 from terrain.cost import CostModel
 from terrain.moves import MOVE_ARRAY
 

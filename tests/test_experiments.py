@@ -1,4 +1,4 @@
-"""Smoke tests of ``python -m bench.experiments`` on tiny maps, and of its table and figure helpers."""
+"""Smoke tests of ``python -m bench.studies.experiments`` on tiny maps; its table and figure helpers."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ import pandas as pd
 import pytest
 from conftest import small_map_set
 
-from bench.exp_figures import windowed
-from bench.experiments import (
+from bench.report.tables import frame_table
+from bench.studies.experiments import (
     EXP1_MAP_SEED,
     c2_sentence,
     experiment1_map,
@@ -20,10 +20,10 @@ from bench.experiments import (
     reach_table,
     window_excursion,
 )
-from bench.tables import frame_table
-from lopa.baselines import ldqn_spec
-from lopa.runlog import episodes_done, sustained_success_episode
-from lopa.weights import save_weights
+from bench.studies.figures import windowed
+from lopa.model.baselines import ldqn_spec
+from lopa.model.weights import save_weights
+from lopa.train.runlog import episodes_done, sustained_success_episode
 from terrain.generator import GeneratorParams, generate_map
 from terrain.mapsets import load_map_set, sample_query, write_map_set
 
@@ -297,7 +297,7 @@ def test_a_log_with_only_its_header_counts_no_episodes(tmp_path):
 
 
 def test_paired_differences_keep_the_queries_both_solved_in_the_first_ones_order():
-    from bench.summary import paired_differences
+    from bench.report.summary import paired_differences
 
     first = pd.Series([1.2, np.nan, 1.5, 1.1], index=["b", "a", "c", "d"])
     second = pd.Series([1.0, 1.0, np.nan, 1.0], index=["a", "b", "c", "e"])

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 import torch
 
-from lopa.agent import MapTable, compact_states, lopa_spec
-from lopa.attention import AGENT_LAYER, MARGIN, TARGET_LAYER
-from lopa.inference import FastLopaQ
+from lopa.model.attention import AGENT_LAYER, MARGIN, TARGET_LAYER
+from lopa.model.inference import FastLopaQ
+from lopa.model.spec import MapTable, compact_states, lopa_spec
 
 
 @pytest.mark.parametrize("shape", [(100, 100), (40, 70), (250, 230)])

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from lopa.agent import MapTable, lopa_spec
-from lopa.evaluate import erase_loops, greedy_rollouts
-from lopa.planner import LopaPlanner
-from lopa.weights import save_weights
+from lopa.evaluation.rollout import erase_loops, greedy_rollouts
+from lopa.model.spec import MapTable, lopa_spec
+from lopa.model.weights import save_weights
+from lopa.planner.learned import LopaPlanner
 from planners.base import PlannerError, PlanOptions
 from planners.registry import get_planner
 from terrain.cost import CostModel, validate_path

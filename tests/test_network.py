@@ -4,7 +4,7 @@ import pytest
 import torch
 from torch import nn
 
-from lopa.network import DualChannelQNetwork, global_features, local_features, parameter_count
+from lopa.model.network import DualChannelQNetwork, global_features, local_features, parameter_count
 
 
 def paper_order_reference(net: DualChannelQNetwork) -> nn.ModuleDict:

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from lopa.replay import PrioritizedReplayBuffer, SumTree, TargetMixReplay, linear_schedule
+from lopa.train.replay import PrioritizedReplayBuffer, SumTree, TargetMixReplay, linear_schedule
 
 
 def filled_buffer(n: int, capacity: int | None = None, state_dim: int = 5) -> PrioritizedReplayBuffer:

@@ -8,8 +8,8 @@ import pytest
 import torch
 from conftest import small_map_set
 
-from lopa.config import PRESETS, ConfigError, TrainConfig
-from lopa.train import Trainer, main
+from lopa.train.config import PRESETS, ConfigError, TrainConfig
+from lopa.train.dqn import Trainer, main
 
 TINY = dataclasses.replace(
     PRESETS["cpu"],

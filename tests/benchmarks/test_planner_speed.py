@@ -15,8 +15,8 @@ from __future__ import annotations
 import pytest
 
 import planners  # noqa: F401 (importing registers the built-in planners)
-from bench.runner import row_seed
-from lopa.agents import LEARNED_NAMES
+from bench.harness.runner import row_seed
+from lopa.planner.agents import LEARNED_NAMES
 from planners.base import PlannerError, PlanOptions
 from planners.registry import get_planner
 from terrain.cost import path_metrics, validate_path

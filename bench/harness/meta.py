@@ -1,0 +1,122 @@
+"""``meta.json``: what a result depends on, so anyone can tell whether two runs are comparable.
+
+It records the command line, seed and options, package versions, the git commit of the code,
+the CPU (timings mean nothing without it), and the sha256 of every map file and model file
+the run read. Package versions come from the installed distributions' metadata, so no heavy
+package (torch) is imported just to ask its version.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.metadata
+import json
+import os
+import platform
+import subprocess
+import sys
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+from bench.harness.records import atomic_write_text
+
+PACKAGES: tuple[str, ...] = ("numpy", "scipy", "torch", "gymnasium", "ompl", "pandas", "matplotlib")
+REPO_ROOT = Path(__file__).resolve().parents[2]
+"""The checkout this code runs from: paths inside it are recorded relative to it."""
+
+
+def portable_path(path: str | Path) -> str:
+    """``path`` relative to the checkout when it lies inside it (so a committed ``meta.json``
+    names no machine's directories), else absolute."""
+    resolved = Path(path).resolve()
+    try:
+        return resolved.relative_to(REPO_ROOT).as_posix()
+    except ValueError:
+        return str(resolved)
+
+
+def package_versions(packages: Iterable[str] = PACKAGES) -> dict[str, str | None]:
+    """Installed version of each package (``None`` if not installed), plus ``python``."""
+    versions: dict[str, str | None] = {"python": platform.python_version()}
+    for name in packages:
+        try:
+            versions[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            versions[name] = None
+    return versions
+
+
+def git_commit(where: str | Path | None = None) -> str | None:
+    """``git rev-parse HEAD`` of the code's checkout (with ``-dirty`` if it has local changes), or None."""
+    where = Path(where) if where else Path(__file__).resolve().parent
+    try:
+        head = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=where, capture_output=True, text=True, timeout=10, check=True
+        ).stdout.strip()
+        status = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=where,
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        ).stdout
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return head + ("-dirty" if status.strip() else "") if head else None
+
+
+def cpu_model() -> str:
+    """The CPU's model name from ``/proc/cpuinfo``, else what :mod:`platform` knows."""
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.exists():
+        for line in cpuinfo.read_text(errors="replace").splitlines():
+            if line.lower().startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return platform.processor() or platform.machine()
+
+
+def sha256_file(path: str | Path) -> str:
+    """The sha256 of a file's bytes, hex."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def build_meta(
+    *,
+    command: list[str],
+    options: dict[str, Any],
+    map_files: dict[str, str],
+    planners: dict[str, dict[str, Any]],
+    extra: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """The ``meta.json`` object.
+
+    ``map_files`` maps a map file to its sha256; ``planners`` maps a planner to the
+    ``params`` and ``model_files`` (file -> sha256) its rows were computed with. Both come
+    from the rows' own input records, so they describe every row in the folder, resumed or not.
+    """
+    return {
+        "command": command,
+        "options": options,
+        "seed": options.get("seed"),
+        "packages": package_versions(),
+        "git_commit": git_commit(),
+        "cpu": cpu_model(),
+        "cpu_count": os.cpu_count(),
+        "platform": platform.platform(),
+        "python_executable": portable_path(sys.executable),
+        "map_files": dict(sorted(map_files.items())),
+        "planners": {name: planners[name] for name in sorted(planners)},
+        "model_files": {name: planners[name].get("model_files", {}) for name in sorted(planners)},
+        **(extra or {}),
+    }
+
+
+def write_meta(path: str | Path, meta: dict[str, Any]) -> Path:
+    """Write ``meta`` as indented, key-sorted JSON, atomically."""
+    return atomic_write_text(path, json.dumps(meta, indent=2, sort_keys=True, default=str) + "\n")

@@ -1,0 +1,282 @@
+"""Compute the benchmark's rows of one query: every pending planner on it, validated and scored.
+
+The unit of work is one query (a :class:`QueryJob`): its optimum is an exact Dijkstra over
+the whole grid, and then every pending (planner, repeat) runs on it. :func:`query_events`
+does this step by step, saying when each row starts, so that :mod:`bench.harness.isolation` (which
+runs it in a worker process) can stop a planner that overruns ``--time-limit``. A planner's
+seed comes from ``--seed`` and the row's (map, query, planner), never from worker order, so
+every way of running gives the same paths; repeats of one planner on one query share that
+seed: they are timing repeats.
+
+Every returned path goes through :func:`terrain.cost.validate_path` and is scored with
+:func:`terrain.cost.path_metrics`; anything else a planner does (raise, return something that
+is not a well-formed :class:`~planners.base.PlanResult`, return an invalid path, claim a path
+to an unreachable goal, take longer than the time limit) becomes a failure row whose
+``error`` says why.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import math
+import numbers
+import time
+import traceback
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bench.harness.records import RunRow
+from terrain.cost import CostModel, path_metrics, validate_path
+from terrain.errors import InvalidPathError, LopaBenchError
+from terrain.maps import TerrainMap
+from terrain.moves import Cell
+
+FIGURE_EXTRAS: tuple[str, ...] = ("expanded_cells", "tree")
+"""PlanResult extras the case figures draw (search area, RRT tree)."""
+
+DEFAULT_PLUGINS: tuple[str, ...] = ("planners", "lopa")
+"""Imported before any planner is looked up: the built-ins, and ``lopa``, which registers the
+learned planners (lazily: their weights and torch load only when one is built)."""
+
+
+class BenchConfigError(LopaBenchError):
+    """The benchmark cannot start: bad option, unknown plugin, results of other inputs in --out."""
+
+
+def import_plugins(modules: Sequence[str]) -> None:
+    """Import the user's modules that register planners (``--plugin``), then the built-in ones."""
+    for module in modules:
+        try:
+            importlib.import_module(module)
+        except Exception as exc:  # any failure of a user's module is a bad option, said in one line
+            raise BenchConfigError(
+                f"cannot import plugin module {module!r}: {type(exc).__name__}: {exc}"
+            ) from exc
+    for module in DEFAULT_PLUGINS:
+        importlib.import_module(module)
+
+
+def row_seed(seed: int, map_name: str, query: str, planner: str) -> int:
+    """The planner's seed for a row: a hash of ``--seed`` and the row's key, in ``[0, 2**31)``."""
+    digest = hashlib.sha256(f"{seed}\x1f{map_name}\x1f{query}\x1f{planner}".encode()).digest()
+    return int.from_bytes(digest[:4], "big") & 0x7FFFFFFF
+
+
+@dataclass(frozen=True)
+class PlannerSpec:
+    """A planner as the run asks for it: its name and the ``--param`` values given for it (text)."""
+
+    name: str
+    params: tuple[tuple[str, str], ...] = ()
+
+
+_BUILT: dict[PlannerSpec, Any] = {}
+"""Planners built in this process. The harness builds every planner once while it checks the
+options; worker processes forked from it inherit them (weights already loaded)."""
+
+
+def build_planner(spec: PlannerSpec):
+    """The planner of ``spec``, built once per process (PlannerError for a bad name or parameter)."""
+    from planners.registry import get_planner
+
+    if spec not in _BUILT:
+        _BUILT[spec] = get_planner(spec.name, dict(spec.params))
+    return _BUILT[spec]
+
+
+@dataclass(frozen=True)
+class QueryJob:
+    """One query and the (planner, repeat) pairs still to compute on it; picklable for workers.
+
+    ``optimum`` is filled in (``optimum_known``) when a job is resumed on a new worker after
+    the previous one was stopped, so the optimum is not computed twice.
+    """
+
+    set_name: str
+    terrain: TerrainMap
+    map_name: str
+    query: str
+    start: Cell
+    goal: Cell
+    tasks: tuple[tuple[str, int], ...]
+    planners: tuple[PlannerSpec, ...]
+    seed: int
+    time_limit: float
+    cost_model: CostModel
+    plugins: tuple[str, ...] = ()
+    keep_figure_data: bool = False
+    optimum: float | None = None
+    optimum_known: bool = False
+
+    def spec(self, planner: str) -> PlannerSpec:
+        return next(spec for spec in self.planners if spec.name == planner)
+
+    def failure(self, planner: str, repeat: int, optimum: float | None, error: str, **extra: Any) -> RunRow:
+        """A failure row of this query."""
+        return RunRow(
+            map=self.map_name,
+            query=self.query,
+            planner=planner,
+            repeat=repeat,
+            success=False,
+            optimum=optimum,
+            error=one_line(error),
+            **extra,
+        )
+
+
+@dataclass
+class RowResult:
+    """A computed row, and (for case figures, repeat 0) the planner's extras worth drawing."""
+
+    row: RunRow
+    set_name: str = ""
+    figure_data: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+def query_optimum(terrain: TerrainMap, start: Cell, goal: Cell, model: CostModel) -> float | None:
+    """The exact least Cost from ``start`` to ``goal``, or ``None`` when no valid path reaches it."""
+    from terrain.graph import cost_to_go
+
+    value = float(cost_to_go(terrain, goal, model)[tuple(start)])
+    return value if math.isfinite(value) else None
+
+
+def one_line(text: str) -> str:
+    """``text`` on one line (a planner's message may have several)."""
+    return " ".join(str(text).split()) or "no reason given"
+
+
+def time_limit_error(elapsed: float, limit: float, what: str) -> str:
+    """The ``error`` of a row past ``--time-limit``."""
+    return f"time limit: {what} after {elapsed:.3g} s (limit {limit:g} s)"
+
+
+def malformed(result: Any) -> str | None:
+    """Why ``result`` is not a well-formed PlanResult, or None if it is one."""
+    from planners.base import PlanResult
+
+    if not isinstance(result, PlanResult):
+        return f"planner returned {type(result).__name__}, not a PlanResult"
+    expanded = result.expanded
+    if expanded is not None and not (
+        isinstance(expanded, numbers.Integral) and not isinstance(expanded, bool) and expanded >= 0
+    ):
+        return f"malformed PlanResult: expanded is {expanded!r}, not a whole number >= 0 or None"
+    if not (isinstance(result.time_s, numbers.Real) and math.isfinite(result.time_s) and result.time_s >= 0):
+        return f"malformed PlanResult: time_s is {result.time_s!r}, not a number of seconds >= 0"
+    if not isinstance(result.error, str):
+        return f"malformed PlanResult: error is {type(result.error).__name__}, not a str"
+    if not isinstance(result.extras, Mapping):
+        return f"malformed PlanResult: extras is {type(result.extras).__name__}, not a dict"
+    return None
+
+
+def score_result(
+    job: QueryJob, planner: str, repeat: int, result: Any, optimum: float | None, elapsed: float = 0.0
+) -> RowResult:
+    """Turn what a planner returned into a row: validated and scored, or a failure with its reason.
+
+    ``elapsed`` is the harness's own measure of the call; past ``job.time_limit`` the path is discarded.
+    """
+    problem = malformed(result)
+    if problem:
+        return RowResult(job.failure(planner, repeat, optimum, problem), job.set_name)
+    timing = {
+        "time_s": float(result.time_s),
+        "expanded": None if result.expanded is None else int(result.expanded),
+    }
+    spent = max(elapsed, timing["time_s"])
+    if spent > job.time_limit:
+        error = time_limit_error(spent, job.time_limit, "returned")
+        return RowResult(job.failure(planner, repeat, optimum, error, **timing), job.set_name)
+    if result.path is None:
+        return RowResult(
+            job.failure(planner, repeat, optimum, result.error or "no path found", **timing), job.set_name
+        )
+    try:
+        validate_path(job.terrain, result.path, job.start, job.goal, job.cost_model)
+        path = [[int(r), int(c)] for r, c in np.asarray(result.path, dtype=np.int64)]
+    except (InvalidPathError, TypeError, ValueError, IndexError) as exc:  # a non-path is invalid too
+        return RowResult(
+            job.failure(planner, repeat, optimum, f"invalid path: {exc}", **timing), job.set_name
+        )
+    if optimum is None:
+        error = "planner claims a path to a goal that no valid path reaches (bug in the planner or validator)"
+        return RowResult(job.failure(planner, repeat, optimum, error, **timing), job.set_name)
+    metrics = path_metrics(job.terrain, path, job.cost_model)
+    row = RunRow(
+        map=job.map_name,
+        query=job.query,
+        planner=planner,
+        repeat=repeat,
+        success=True,
+        energy_kj=metrics.energy_kj,
+        distance_m=metrics.distance_m,
+        sum=metrics.sum,
+        cost=metrics.cost,
+        optimum=optimum,
+        ratio=metrics.cost / optimum if optimum > 0 else None,
+        steps=metrics.steps,
+        path=path,
+        **timing,
+    )
+    return RowResult(row, job.set_name, _figure_data(job, repeat, result.extras))
+
+
+def _figure_data(job: QueryJob, repeat: int, extras: Mapping[str, Any]) -> dict[str, np.ndarray]:
+    """The extras a case figure draws; an extra that is not a numeric array is left out of the figure."""
+    if not job.keep_figure_data or repeat != 0:
+        return {}
+    data = {}
+    for name in FIGURE_EXTRAS:
+        value = extras.get(name)
+        if value is None:
+            continue
+        array = np.asarray(value)
+        if array.dtype.kind in "iuf":
+            data[name] = array
+    return data
+
+
+def run_task(job: QueryJob, planner: str, repeat: int, optimum: float | None) -> RowResult:
+    """One row: build (once per process) and run the planner, then score what it returned.
+
+    The planner prices the map's moves itself, inside its timed call: a planner's time is all the
+    work it needs for a query, as it would be outside the harness.
+    """
+    from planners.base import PlanOptions
+
+    options = PlanOptions(
+        seed=row_seed(job.seed, job.map_name, job.query, planner),
+        time_limit=job.time_limit,
+        cost_model=job.cost_model,
+    )
+    t0 = time.perf_counter()
+    try:
+        result = build_planner(job.spec(planner)).run(job.terrain, job.start, job.goal, options)
+        elapsed = time.perf_counter() - t0
+        return score_result(job, planner, repeat, result, optimum, elapsed)
+    except Exception as exc:  # a planner's bug (or a result too odd to score) is a failure row
+        where = traceback.extract_tb(exc.__traceback__)[-1]
+        reason = f"planner raised {type(exc).__name__}: {exc} (at {Path(where.filename).name}:{where.lineno})"
+        elapsed = time.perf_counter() - t0
+        return RowResult(job.failure(planner, repeat, optimum, reason, time_s=elapsed), job.set_name)
+
+
+def query_events(job: QueryJob) -> Iterator[tuple]:
+    """Compute a job step by step: ``("optimum", value)``, then per task ``("start", i)`` and
+    ``("row", i, RowResult)``. The steps let a supervisor time each row."""
+    import_plugins(job.plugins)
+    optimum = (
+        job.optimum if job.optimum_known else query_optimum(job.terrain, job.start, job.goal, job.cost_model)
+    )
+    yield ("optimum", optimum)
+    for index, (planner, repeat) in enumerate(job.tasks):
+        yield ("start", index)
+        yield ("row", index, run_task(job, planner, repeat, optimum))

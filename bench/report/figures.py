@@ -1,0 +1,278 @@
+"""The paper's figures from the stored results: paths in 3-D and 2-D, search areas, profiles, ratios.
+
+Everything is drawn from ``runs.csv`` / ``paths.jsonl`` plus small sidecars, so a resumed run
+redraws what an earlier run computed. A planner's extras (the cells A*/H3DM expanded, the tree
+RRT grew) exist only in memory while it runs, so the harness keeps them for the case queries
+(repeat 0) in ``figures_data/<map>_<query>_<planner>.npz`` (:func:`save_figure_data`).
+
+Per case query: ``paths_<case>.png`` (a: 3-D surface, b: hillshade with contours; one colour per
+planner), ``search_<case>.png`` (the paper's sub-figures e and f) and ``profile_<case>.png``
+(energy and distance accumulated along each path, the paper's c and d). Over all queries:
+``ratio_to_optimum.png``. PNGs at 110 dpi, well under 1 MB each.
+"""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
+from matplotlib.colors import LightSource  # noqa: E402
+
+from bench.harness.records import RunRow, atomic_write_bytes  # noqa: E402
+from bench.report.tables import case_queries, display_name, table_stem  # noqa: E402
+from terrain.cost import CostModel  # noqa: E402
+from terrain.maps import TerrainMap  # noqa: E402
+
+DPI = 110
+FIGURE_DATA_DIR = "figures_data"
+
+
+def _safe(text: str) -> str:
+    return "".join(ch if ch.isalnum() or ch in "-." else "_" for ch in text)
+
+
+def figure_data_path(out: str | Path, map_name: str, query: str, planner: str) -> Path:
+    """Where the sidecar of one (map, query, planner) lives."""
+    return Path(out) / FIGURE_DATA_DIR / f"{_safe(map_name)}_{_safe(query)}_{_safe(planner)}.npz"
+
+
+def save_figure_data(out: str | Path, row: RunRow, data: dict[str, np.ndarray]) -> Path | None:
+    """Store a row's figure extras compressed and atomically; nothing is written for no extras."""
+    if not data:
+        return None
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, **data)
+    return atomic_write_bytes(figure_data_path(out, row.map, row.query, row.planner), buffer.getvalue())
+
+
+def load_figure_data(out: str | Path, map_name: str, query: str, planner: str) -> dict[str, np.ndarray]:
+    """The stored extras of one (map, query, planner); empty when there are none."""
+    path = figure_data_path(out, map_name, query, planner)
+    if not path.exists():
+        return {}
+    with np.load(path, allow_pickle=False) as data:
+        return {key: data[key] for key in data.files}
+
+
+def planner_colours(planners: list[str]) -> dict[str, tuple]:
+    """One fixed colour per planner, by its position in the run's planner list."""
+    cmap = plt.get_cmap("tab10")
+    return {name: cmap(i % 10) for i, name in enumerate(planners)}
+
+
+def _hillshade(ax: plt.Axes, terrain: TerrainMap, colour: bool = True) -> None:
+    """The map under paths: a coloured hillshade with contour lines, or (``colour=False``, under
+    search areas) flat grey elevation bands, which keep a many-panel PNG far under 1 MB."""
+    z = terrain.elevation
+    extent = (-0.5, terrain.cols - 0.5, terrain.rows - 0.5, -0.5)
+    grid = (np.arange(terrain.cols), np.arange(terrain.rows), z)
+    if colour:
+        shade = LightSource(azdeg=315, altdeg=45).shade(
+            z, cmap=plt.get_cmap("gist_earth"), vert_exag=5, dx=terrain.cell_size, dy=terrain.cell_size,
+            blend_mode="soft",
+        )  # fmt: skip
+        ax.imshow(shade, extent=extent, interpolation="bilinear")
+        if np.ptp(z) > 0:
+            ax.contour(
+                *grid, levels=np.linspace(z.min(), z.max(), 12)[1:-1], colors="k", linewidths=0.4, alpha=0.5
+            )
+    else:
+        ax.contourf(*grid, levels=10, cmap="Greys", alpha=0.35)
+    ax.set_xlim(extent[0], extent[1])
+    ax.set_ylim(extent[2], extent[3])
+    ax.set_xlabel("col")
+    ax.set_ylabel("row")
+    ax.set_aspect("equal")
+
+
+def _endpoints(ax: plt.Axes, path: np.ndarray) -> None:
+    ax.plot(path[0, 1], path[0, 0], "o", color="white", markeredgecolor="k", markersize=7, zorder=5)
+    ax.plot(path[-1, 1], path[-1, 0], "*", color="yellow", markeredgecolor="k", markersize=12, zorder=5)
+
+
+def _line_widths(paths: dict[str, np.ndarray]) -> dict[str, float]:
+    """Thinner lines for later planners, so a path another one repeats (A* and Dijkstra) stays visible."""
+    return {name: max(1.2, 4.0 - 0.7 * i) for i, name in enumerate(paths)}
+
+
+def draw_paths(
+    terrain: TerrainMap, paths: dict[str, np.ndarray], colours: dict[str, tuple], title: str
+) -> plt.Figure:
+    """(a) the paths over the 3-D surface, (b) over the hillshade with contours; one legend."""
+    fig = plt.figure(figsize=(12, 5.2))
+    ax3 = fig.add_subplot(1, 2, 1, projection="3d", computed_zorder=False)  # paths stay above the surface
+    z = terrain.elevation
+    rr, cc = np.mgrid[0 : terrain.rows, 0 : terrain.cols]
+    ax3.plot_surface(cc, rr, z, cmap="gist_earth", rcount=60, ccount=60, linewidth=0, alpha=0.85, zorder=1)
+    lift = 0.02 * (np.ptp(z) or 1.0)
+    widths = _line_widths(paths)
+    for name, path in paths.items():
+        height = z[path[:, 0], path[:, 1]] + lift
+        ax3.plot(path[:, 1], path[:, 0], height, color=colours[name], linewidth=widths[name], zorder=10)
+    ax3.set_xlabel("col")
+    ax3.set_ylabel("row")
+    ax3.set_zlabel("elevation (m)")
+    ax3.invert_yaxis()
+    ax3.set_title("(a) 3-D view")
+    ax2 = fig.add_subplot(1, 2, 2)
+    _hillshade(ax2, terrain)
+    for name, path in paths.items():
+        ax2.plot(
+            path[:, 1], path[:, 0], color=colours[name], linewidth=widths[name], label=display_name(name)
+        )
+    if paths:
+        _endpoints(ax2, next(iter(paths.values())))
+        ax2.legend(loc="best", fontsize=8, framealpha=0.8)
+    ax2.set_title("(b) 2-D view")
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def draw_search(
+    terrain: TerrainMap,
+    extras: dict[str, dict[str, np.ndarray]],
+    paths: dict[str, np.ndarray],
+    colours: dict[str, tuple],
+    title: str,
+) -> plt.Figure | None:
+    """The area each search expanded and the tree each sampler grew (paper's e, f); None if no data."""
+    shown = [name for name, data in extras.items() if "expanded_cells" in data or "tree" in data]
+    if not shown:
+        return None
+    ncols = min(len(shown), 2)
+    nrows = -(-len(shown) // ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(4.6 * ncols, 4.6 * nrows), squeeze=False)
+    for ax in axes.flat[len(shown) :]:
+        ax.set_visible(False)
+    for ax, name in zip(axes.flat, shown, strict=False):
+        _hillshade(ax, terrain, colour=False)
+        data = extras[name]
+        what = []
+        if "expanded_cells" in data and len(data["expanded_cells"]):
+            cells = np.asarray(data["expanded_cells"], dtype=np.int64).reshape(-1, 2)
+            mask = np.zeros(terrain.shape, dtype=bool)
+            mask[cells[:, 0], cells[:, 1]] = True
+            area = np.zeros((*terrain.shape, 4))
+            area[mask] = (*colours[name][:3], 0.55)
+            ax.imshow(
+                area, extent=(-0.5, terrain.cols - 0.5, terrain.rows - 0.5, -0.5), interpolation="nearest"
+            )
+            what.append(f"{len(cells)} cells expanded")
+        if "tree" in data and len(data["tree"]):
+            # (row, col) -> (x, y) = (col, row)
+            edges = np.asarray(data["tree"], dtype=float).reshape(-1, 2, 2)[:, :, ::-1]
+            ax.add_collection(LineCollection(edges, colors=[colours[name]], linewidths=0.6, alpha=0.7))
+            what.append(f"{len(edges)} tree edges")
+        if name in paths:
+            ax.plot(paths[name][:, 1], paths[name][:, 0], color="k", linewidth=1.5)
+            _endpoints(ax, paths[name])
+        ax.set_title(f"{display_name(name)}: {', '.join(what)}", fontsize=9)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def accumulated(terrain: TerrainMap, path: np.ndarray, model: CostModel) -> tuple[np.ndarray, np.ndarray]:
+    """Energy (kJ) and distance (m) accumulated along a path, one value per cell (0 at the start)."""
+    steps = np.diff(path, axis=0)
+    d_xy = terrain.cell_size * np.hypot(steps[:, 0], steps[:, 1])
+    dz = np.diff(terrain.elevation[path[:, 0], path[:, 1]])
+    energy, distance, _, _ = model.move_terms(d_xy, dz)
+    return np.concatenate([[0.0], np.cumsum(energy)]), np.concatenate([[0.0], np.cumsum(distance)])
+
+
+def draw_profiles(
+    terrain: TerrainMap, paths: dict[str, np.ndarray], colours: dict[str, tuple], model: CostModel, title: str
+) -> plt.Figure:
+    """(c) energy and (d) distance accumulated along each path, against the step number."""
+    fig, (ax_e, ax_d) = plt.subplots(1, 2, figsize=(11, 4.2))
+    for name, path in paths.items():
+        energy, distance = accumulated(terrain, path, model)
+        ax_e.plot(energy, color=colours[name], label=display_name(name))
+        ax_d.plot(distance, color=colours[name], label=display_name(name))
+    ax_e.set(xlabel="step", ylabel="energy (kJ)", title="(c) energy along the path")
+    ax_d.set(xlabel="step", ylabel="distance (m)", title="(d) distance along the path")
+    for ax in (ax_e, ax_d):
+        ax.grid(alpha=0.3)
+        if paths:
+            ax.legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def draw_ratios(runs: pd.DataFrame, planners: list[str], colours: dict[str, tuple]) -> plt.Figure:
+    """Ratio to the optimum per planner over all queries (repeat 0, successes): box plus points."""
+    ok = runs[runs["success"] & (runs["repeat"] == 0) & runs["ratio"].notna()]
+    shown = [p for p in planners if (ok["planner"] == p).any()]
+    fig, ax = plt.subplots(figsize=(max(4.0, 1.3 * len(shown) + 2), 4.2))
+    data = [ok.loc[ok["planner"] == p, "ratio"].to_numpy() for p in shown]
+    if shown:
+        ax.boxplot(data, showfliers=False)
+        ax.set_xticks(range(1, len(shown) + 1), [display_name(p) for p in shown])
+        jitter = np.random.default_rng(0)
+        for i, (name, values) in enumerate(zip(shown, data, strict=True), start=1):
+            x = i + jitter.uniform(-0.15, 0.15, size=len(values))
+            ax.scatter(x, values, s=10, color=colours[name], alpha=0.7, zorder=3)
+    ax.axhline(1.0, color="k", linewidth=0.8, linestyle="--")
+    ax.set_ylabel("Cost / optimum")
+    ax.set_title(f"Ratio to the optimum over {ok[['map', 'query']].drop_duplicates().shape[0]} queries")
+    ax.grid(axis="y", alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def save_png(fig: plt.Figure, path: str | Path, dpi: int = DPI) -> Path:
+    """Write ``fig`` as a PNG atomically and close it: the one figure saver of the harness."""
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=dpi)
+    plt.close(fig)
+    return atomic_write_bytes(Path(path), buffer.getvalue())
+
+
+def write_figures(
+    out: str | Path,
+    runs: pd.DataFrame,
+    rows: dict[tuple[str, str, str, int], RunRow],
+    planners: list[str],
+    load_terrain,
+    model: CostModel | None = None,
+) -> list[Path]:
+    """Draw every figure into ``out/figures``; ``load_terrain(map_name)`` gives a case's map."""
+    out = Path(out)
+    model = model or CostModel()
+    colours = planner_colours(planners)
+    written = []
+    pairs = case_queries(runs)
+    for map_name, query in pairs:
+        terrain = load_terrain(map_name)
+        paths = {}
+        for name in planners:
+            row = rows.get((map_name, query, name, 0))
+            if row is not None and row.success and row.path:
+                paths[name] = np.asarray(row.path, dtype=np.int64).reshape(-1, 2)
+        extras = {name: load_figure_data(out, map_name, query, name) for name in planners}
+        stem = table_stem(map_name, query, pairs)
+        title = f"{query} on map {map_name}"
+        written.append(
+            save_png(draw_paths(terrain, paths, colours, title), out / "figures" / f"paths_{stem}.png")
+        )
+        search = draw_search(terrain, extras, paths, colours, title)
+        if search is not None:
+            written.append(save_png(search, out / "figures" / f"search_{stem}.png"))
+        profile = draw_profiles(terrain, paths, colours, model, title)
+        written.append(save_png(profile, out / "figures" / f"profile_{stem}.png"))
+    if not runs.empty:
+        written.append(
+            save_png(draw_ratios(runs, planners, colours), out / "figures" / "ratio_to_optimum.png")
+        )
+    return written

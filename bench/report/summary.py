@@ -1,0 +1,172 @@
+"""Per-planner summary over queries: success, ratio to the optimum (mean with a bootstrap CI, p90,
+share optimal), times.
+
+Why over queries: repeats of a planner on one query are timing repeats (same seed, same path),
+so the unit of evidence is the query. Success is counted over the queries whose goal can be
+reached at all (a finite optimum): a query no planner could solve says nothing about one; a
+query is solved when every repeat solved it.
+Ratios are over the successful queries only (a failure has no Cost); a query's ratio is the mean
+over its successful repeats. The mean ratio's 95% interval is a percentile bootstrap that
+resamples queries with a seeded generator, so the same ``runs.csv`` always gives the same
+interval. A path is optimal when its ratio is at most 1 + 1e-9 (float rounding of equal Costs).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from bench.report.tables import Table, best_mask, display_name, write_table
+
+BOOTSTRAP_RESAMPLES = 2000
+OPTIMAL_TOLERANCE = 1e-9
+"""A ratio <= 1 + this counts as optimal."""
+
+READING = (
+    "Success is over the queries with a reachable goal; ratios (mean with its 95% bootstrap "
+    "interval, p90, share optimal: ratio <= 1 + 1e-9) are over the successful queries."
+)
+
+
+@dataclass(frozen=True)
+class PlannerSummary:
+    """One planner's line. Ratio fields are NaN when no query succeeded."""
+
+    planner: str
+    method: str
+    n_reachable: int
+    n_success: int
+    success_rate: float
+    mean_ratio: float
+    ratio_ci_low: float
+    ratio_ci_high: float
+    p90_ratio: float
+    share_optimal: float
+    median_time_s: float
+    median_expanded: float
+
+
+SUMMARY_COLUMNS: tuple[str, ...] = tuple(f.name for f in fields(PlannerSummary))
+
+
+def bootstrap_mean_ci(
+    values: np.ndarray, seed: int, resamples: int = BOOTSTRAP_RESAMPLES, level: float = 0.95
+) -> tuple[float, float]:
+    """Percentile bootstrap interval of the mean of ``values``; ``(nan, nan)`` for no values."""
+    values = np.asarray(values, dtype=np.float64)
+    if len(values) == 0:
+        return (float("nan"), float("nan"))
+    rng = np.random.default_rng(seed)
+    means = values[rng.integers(0, len(values), size=(resamples, len(values)))].mean(axis=1)
+    tail = (1.0 - level) / 2.0
+    low, high = np.quantile(means, [tail, 1.0 - tail])
+    return (float(low), float(high))
+
+
+def paired_differences(minuend: pd.Series, subtrahend: pd.Series) -> pd.Series:
+    """``minuend - subtrahend`` on the keys (index labels) where both have a value, in
+    ``minuend``'s order: the per-query differences of a paired comparison, where a failed query
+    has no ratio (NaN) and so drops out."""
+    both = pd.concat({"minuend": minuend, "subtrahend": subtrahend}, axis=1, join="inner").dropna()
+    return both["minuend"] - both["subtrahend"]
+
+
+def summarize_planner(runs: pd.DataFrame, planner: str, seed: int = 0) -> PlannerSummary | None:
+    """The summary of ``planner``'s rows in ``runs``; None when it has none."""
+    mine = runs[runs["planner"] == planner]
+    if mine.empty:
+        return None
+    reachable = mine[mine["optimum"].notna()]
+    per_query = reachable.groupby(["map", "query"])["success"].all()
+    ratios = mine[mine["success"]].groupby(["map", "query"])["ratio"].mean().dropna().to_numpy()
+    low, high = bootstrap_mean_ci(ratios, seed)
+    some = len(ratios) > 0
+    return PlannerSummary(
+        planner=planner,
+        method=display_name(planner),
+        n_reachable=len(per_query),
+        n_success=int(per_query.sum()),
+        success_rate=float(per_query.mean()) if len(per_query) else float("nan"),
+        mean_ratio=float(ratios.mean()) if some else float("nan"),
+        ratio_ci_low=low,
+        ratio_ci_high=high,
+        p90_ratio=float(np.quantile(ratios, 0.9)) if some else float("nan"),
+        share_optimal=float(np.mean(ratios <= 1.0 + OPTIMAL_TOLERANCE)) if some else float("nan"),
+        median_time_s=float(mine["time_s"].median()),
+        median_expanded=float(mine["expanded"].median()),
+    )
+
+
+def summarize(runs: pd.DataFrame, planners: list[str], seed: int = 0) -> list[PlannerSummary]:
+    """One :class:`PlannerSummary` per planner that has rows, in ``planners`` order."""
+    return [line for line in (summarize_planner(runs, p, seed) for p in planners) if line is not None]
+
+
+def fmt(value: float, digits: int) -> str:
+    """``value`` with ``digits`` decimals; empty for NaN."""
+    return "" if not np.isfinite(value) else f"{value:.{digits}f}"
+
+
+def percent(value: float) -> str:
+    return "" if not np.isfinite(value) else f"{100 * value:.1f}%"
+
+
+def interval(line: PlannerSummary) -> str:
+    if not np.isfinite(line.ratio_ci_low):
+        return ""
+    return f"[{fmt(line.ratio_ci_low, 4)}, {fmt(line.ratio_ci_high, 4)}]"
+
+
+DISPLAY_COLUMNS: tuple[str, ...] = (
+    "Method", "Success", "Mean ratio", "95% CI", "p90 ratio", "Optimal", "Median time (s)", "Median expanded",
+)  # fmt: skip
+
+
+def display_cells(line: PlannerSummary) -> list[str]:
+    """A summary line as displayed (success as ``k/n (p%)``)."""
+    return [
+        line.method,
+        f"{line.n_success}/{line.n_reachable} ({percent(line.success_rate)})",
+        fmt(line.mean_ratio, 4),
+        interval(line),
+        fmt(line.p90_ratio, 4),
+        percent(line.share_optimal),
+        fmt(line.median_time_s, 4),
+        fmt(line.median_expanded, 0),
+    ]
+
+
+def bold_best(lines: list[PlannerSummary], columns: dict[str, int]) -> set[tuple[int, int]]:
+    """Cells to bold: the highest success and share optimal, the lowest mean/p90 ratio and median time."""
+    bold = set()
+    for attr, column in columns.items():
+        highest = attr in ("success_rate", "share_optimal")
+        for i, best in enumerate(best_mask([getattr(line, attr) for line in lines], highest=highest)):
+            if best:
+                bold.add((i, column))
+    return bold
+
+
+def summary_table(lines: list[PlannerSummary]) -> Table:
+    """The summary as a :class:`Table` (best of each measure in bold)."""
+    bold = bold_best(
+        lines, {"success_rate": 1, "mean_ratio": 2, "p90_ratio": 4, "share_optimal": 5, "median_time_s": 6}
+    )
+    return Table(
+        columns=DISPLAY_COLUMNS,
+        cells=[display_cells(line) for line in lines],
+        csv_columns=SUMMARY_COLUMNS,
+        csv_rows=[list(asdict(line).values()) for line in lines],
+        align="lrrlrrrr",
+        bold=frozenset(bold),
+        title="Summary over all queries",
+        note=READING,
+    )
+
+
+def write_summary(runs: pd.DataFrame, planners: list[str], folder: str | Path, seed: int = 0) -> list[Path]:
+    """Write ``summary.csv``, ``summary.tex`` (booktabs) and ``summary.md`` into ``folder``."""
+    return write_table(folder, "summary", summary_table(summarize(runs, planners, seed)))

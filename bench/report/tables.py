@@ -1,0 +1,235 @@
+"""Every table the harness writes, rendered once (:class:`Table`, :func:`write_table`), and the
+paper's per-case tables (Tables III-VI) from ``runs.csv`` rows.
+
+A case table has one row per planner: Method, Energy (kJ), Distance (m), Sum, Time (s). With timing
+repeats the time is the median over the repeats, and the path metrics are those of the first
+successful repeat (repeats of a planner use one seed, so their paths agree). The best Sum and
+the best Time are bold in ``.tex`` and ``.md`` (ties are all bold); ``.csv`` keeps plain numbers
+for machines to read. A planner that failed on the query shows "failed" and takes no bold.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from bench.harness.records import atomic_write_text, csv_text
+
+CASE_QUERIES: tuple[str, ...] = ("case1", "case2", "case3", "case4")
+"""Query ids that reproduce the paper's Tables III-VI."""
+
+DISPLAY_NAMES: dict[str, str] = {
+    "lopa": "LOPA",
+    "lopa-wide": "LOPA-wide",
+    "astar": "A*",
+    "h3dm": "H3DM",
+    "rrt": "RRT",
+    "rrtstar": "RRT*",
+    "dijkstra": "Dijkstra",
+    "wastar": "WA*",
+    "dqn": "DQN",
+    "ldqn": "LDQN",
+}
+
+TABLE_COLUMNS: tuple[str, ...] = ("Method", "Energy (kJ)", "Distance (m)", "Sum", "Time (s)")
+
+_TEX_SPECIALS = {"&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#", "_": r"\_", "{": r"\{", "}": r"\}"}
+
+
+def display_name(planner: str) -> str:
+    """The paper's name of a planner (``astar`` -> ``A*``); unknown names are shown as they are."""
+    return DISPLAY_NAMES.get(planner, planner)
+
+
+@dataclass(frozen=True)
+class CaseRow:
+    """One method's line of a case table; metrics are ``None`` when the planner failed."""
+
+    planner: str
+    energy_kj: float | None
+    distance_m: float | None
+    sum: float | None
+    time_s: float | None
+
+    @property
+    def method(self) -> str:
+        return display_name(self.planner)
+
+
+def case_rows(runs: pd.DataFrame, map_name: str, query: str, planners: list[str]) -> list[CaseRow]:
+    """The lines of the table for ``(map_name, query)``, one per planner with rows, in ``planners`` order."""
+    rows = runs[(runs["map"] == map_name) & (runs["query"] == query)]
+    lines = []
+    for planner in planners:
+        mine = rows[rows["planner"] == planner].sort_values("repeat")
+        if mine.empty:
+            continue
+        ok = mine[mine["success"]]
+        times = mine["time_s"].dropna()
+        time_s = float(times.median()) if len(times) else None
+        if ok.empty:
+            lines.append(CaseRow(planner, None, None, None, time_s))
+            continue
+        first = ok.iloc[0]
+        lines.append(CaseRow(planner, first["energy_kj"], first["distance_m"], first["sum"], time_s))
+    return lines
+
+
+def best_mask(values: list[float | None], highest: bool = False) -> list[bool]:
+    """Which entries equal the smallest (``highest``: largest) finite value; ties within a relative
+    1e-9 are all best."""
+    finite = [v for v in values if v is not None and math.isfinite(v)]
+    if not finite:
+        return [False] * len(values)
+    target = max(finite) if highest else min(finite)
+    return [v is not None and bool(np.isclose(v, target, rtol=1e-9, atol=0.0)) for v in values]
+
+
+def tex_escape(text: str) -> str:
+    """Escape LaTeX's special characters; ``A*`` style names become math (``$A^*$``)."""
+    if text.endswith("*") and text[:-1].isalpha():
+        return f"${text[:-1]}^*$"
+    return "".join(_TEX_SPECIALS.get(ch, ch) for ch in text)
+
+
+@dataclass(frozen=True)
+class Table:
+    """A table once, for all three formats: every table the harness writes goes through here.
+
+    Arguments:
+        columns: the displayed header (``.md`` and ``.tex``).
+        cells: the displayed rows, already formatted.
+        csv_columns, csv_rows: the ``.csv`` version: plain, full-precision numbers for machines.
+        align: one ``l``/``r``/``c`` per column (markdown and booktabs alignment).
+        bold: ``(row, column)`` cells shown in bold in ``.md`` and ``.tex``.
+        title: the Markdown title line and the LaTeX caption (none: a bare tabular).
+        note: a sentence under the title saying how to read the numbers.
+    """
+
+    columns: tuple[str, ...]
+    cells: list[list[str]]
+    csv_columns: tuple[str, ...]
+    csv_rows: list[list[Any]]
+    align: str
+    bold: frozenset[tuple[int, int]] = frozenset()
+    title: str = ""
+    note: str = ""
+
+
+def render_markdown(table: Table) -> str:
+    """The table as GitHub Markdown: title, note, header, rows (bold as ``**x**``)."""
+    out = [f"**{table.title}**", ""] if table.title else []
+    out += [table.note, ""] if table.note else []
+    rule = {"l": "---", "r": "---:", "c": ":---:"}
+    out.append("| " + " | ".join(table.columns) + " |")
+    out.append("|" + "|".join(rule[a] for a in table.align) + "|")
+    for i, row in enumerate(table.cells):
+        cells = [f"**{c}**" if (i, j) in table.bold and c else c for j, c in enumerate(row)]
+        out.append("| " + " | ".join(cells) + " |")
+    return "\n".join(out) + "\n"
+
+
+def render_tex(table: Table) -> str:
+    """The table as booktabs LaTeX; with a title, inside a ``table`` float with that caption."""
+    caption = table.title + (f" {table.note}" if table.note else "")
+    out = [r"% requires \usepackage{booktabs}"]
+    if table.title:
+        out += [r"\begin{table}[htp]", r"\centering", rf"\caption{{{tex_escape(caption)}}}"]
+    elif table.note:
+        out.append(f"% {table.note}")
+    out += [rf"\begin{{tabular}}{{{table.align}}}", r"\toprule"]
+    out.append(" & ".join(rf"\textbf{{{tex_escape(c)}}}" for c in table.columns) + r" \\")
+    out.append(r"\midrule")
+    for i, row in enumerate(table.cells):
+        cells = [tex_escape(c) for c in row]
+        cells = [rf"\textbf{{{c}}}" if (i, j) in table.bold and c else c for j, c in enumerate(cells)]
+        out.append(" & ".join(cells) + r" \\")
+    out += [r"\bottomrule", r"\end{tabular}"]
+    if table.title:
+        out.append(r"\end{table}")
+    return "\n".join(out) + "\n"
+
+
+def csv_cell(value: Any) -> str:
+    """A raw ``.csv`` cell: floats in full (``repr``), NaN/NA/None empty."""
+    if value is None or value is pd.NA:
+        return ""
+    if isinstance(value, float | np.floating):
+        return repr(float(value)) if math.isfinite(value) else ""
+    return str(value)
+
+
+def frame_table(frame: pd.DataFrame, title: str = "", note: str = "", digits: int = 3) -> Table:
+    """A data frame as a :class:`Table`: floats shown to ``digits`` places (NaN empty), numbers
+    right-aligned, the ``.csv`` in full precision."""
+
+    def shown(value: Any) -> str:
+        if value is None or value is pd.NA:
+            return ""
+        if isinstance(value, float | np.floating):
+            return f"{value:.{digits}f}" if math.isfinite(value) else ""
+        return str(value)
+
+    rows = frame.astype(object).values.tolist()  # object: integer columns keep their integers
+    align = "".join("r" if pd.api.types.is_numeric_dtype(kind) else "l" for kind in frame.dtypes)
+    columns = tuple(str(c) for c in frame.columns)
+    return Table(
+        columns, [[shown(v) for v in row] for row in rows], columns, rows, align, title=title, note=note
+    )
+
+
+def write_table(folder: str | Path, stem: str, table: Table) -> list[Path]:
+    """Write ``<stem>.csv``, ``<stem>.tex`` and ``<stem>.md`` into ``folder``; returns the files."""
+    folder = Path(folder)
+    rows = [[csv_cell(v) for v in row] for row in table.csv_rows]
+    return [
+        atomic_write_text(folder / f"{stem}.csv", csv_text(table.csv_columns, rows)),
+        atomic_write_text(folder / f"{stem}.tex", render_tex(table)),
+        atomic_write_text(folder / f"{stem}.md", render_markdown(table)),
+    ]
+
+
+def case_table(lines: list[CaseRow], title: str) -> Table:
+    """A case's table: best Sum and best Time (of planners that succeeded) in bold."""
+    best_sum = best_mask([line.sum for line in lines])
+    best_time = best_mask([line.time_s if line.sum is not None else None for line in lines])
+    cells, bold = [], set()
+    for i, line in enumerate(lines):
+        if line.sum is None:
+            metrics = ["failed", "failed", "failed"]
+        else:
+            metrics = [f"{line.energy_kj:.2f}", f"{line.distance_m:.2f}", f"{line.sum:.2f}"]
+        cells.append([line.method, *metrics, "" if line.time_s is None else f"{line.time_s:.3f}"])
+        bold |= {(i, 3)} if best_sum[i] else set()
+        bold |= {(i, 4)} if best_time[i] else set()
+    raw = [[line.method, line.energy_kj, line.distance_m, line.sum, line.time_s] for line in lines]
+    raw = [[row[0], *(None if v is None else float(v) for v in row[1:])] for row in raw]
+    return Table(TABLE_COLUMNS, cells, TABLE_COLUMNS, raw, "lrrrr", frozenset(bold), title)
+
+
+def case_queries(runs: pd.DataFrame) -> list[tuple[str, str]]:
+    """The ``(map, query)`` pairs whose query id is ``case1``..``case4``, in case order."""
+    pairs = runs.loc[runs["query"].isin(CASE_QUERIES), ["map", "query"]].drop_duplicates()
+    return sorted(((m, q) for m, q in pairs.itertuples(index=False)), key=lambda p: (p[1], p[0]))
+
+
+def table_stem(map_name: str, query: str, pairs: list[tuple[str, str]]) -> str:
+    """``case1``, or ``<map>_case1`` when several maps have a query named ``case1``."""
+    return query if sum(1 for _, q in pairs if q == query) == 1 else f"{map_name}_{query}"
+
+
+def write_case_tables(runs: pd.DataFrame, planners: list[str], folder: str | Path) -> list[Path]:
+    """Write ``<case>.csv/.tex/.md`` for every case query in ``runs``; returns the files written."""
+    folder = Path(folder)
+    pairs = case_queries(runs)
+    written = []
+    for map_name, query in pairs:
+        title = f"Quantitative result of {query.replace('case', 'Case ')} (map {map_name})"
+        table = case_table(case_rows(runs, map_name, query, planners), title)
+        written += write_table(folder, table_stem(map_name, query, pairs), table)
+    return written

@@ -1,0 +1,234 @@
+"""The exploration ablation: LOPA trained by DQN with the paper's greedy heuristic or the expert one.
+
+``python -m bench.studies.experiments ablation --episodes 5000 --seeds 0,1 --out runs/ablation``
+
+The paper's hybrid exploration takes some actions from a heuristic. The paper's heuristic is
+greedy (the move that most reduces the straight-line distance to the target); this suite's
+``cpu`` preset uses an expert one (the best move under the exact cost-to-go). Both variants
+here are the ``cpu`` preset on the paper family (``train``, best weights chosen on ``val``),
+differing **only** in ``heuristic``, so a difference between them is the heuristic's.
+
+Every run lives in ``OUT/runs/<variant>_seed<k>/`` (the :class:`lopa.train.dqn.Trainer`'s files)
+and resumes from its checkpoint. The report, ``OUT/ablation.{csv,tex,md}``, evaluates each run's
+best-on-val weights with the ``lopa`` planner's rollout on every query of ``val`` and of
+``test`` (the test set is read here, after training, and never to choose anything), and
+``OUT/ablation_training.png`` draws the training curves of both variants.
+``--report-only`` makes the report from the runs as they are.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from bench.harness.records import atomic_write_text
+from bench.report.summary import bootstrap_mean_ci, paired_differences
+from bench.report.tables import frame_table, write_table
+from bench.studies.figures import draw_training_curves, draw_val_curves, save_png
+from lopa.train.runlog import episodes_done, sustained_success_episode
+from terrain.errors import LopaBenchError
+from terrain.mapsets import load_map_set
+
+ABLATION_VARIANTS: dict[str, dict[str, str]] = {
+    "greedy": {"heuristic": "greedy"},
+    "expert": {"heuristic": "expert"},
+}
+"""The two variants: the ``cpu`` preset with the paper's greedy heuristic, or the expert one."""
+PAPER_SETS = ("train", "val", "test")
+"""The paper family's train, val and test sets: what the ablation runs on unless told otherwise."""
+
+
+class AblationError(LopaBenchError):
+    """A bad ablation option, or nothing to report."""
+
+
+def run_ablation(
+    out: Path,
+    episodes: int,
+    seeds: Sequence[int],
+    variants: Sequence[str] = tuple(ABLATION_VARIANTS),
+    overrides: dict[str, str] | None = None,
+    command: str = "",
+    train: bool = True,
+    sets: Sequence[str] = PAPER_SETS,
+) -> list[Path]:
+    """Train (or resume) every (variant, seed) run, then write the report; returns its files.
+
+    ``sets`` are the (train, val, test) map sets; ``train=False`` only writes the report."""
+    from lopa.train.config import get_config
+    from lopa.train.dqn import Trainer
+
+    unknown = [v for v in variants if v not in ABLATION_VARIANTS]
+    if unknown or not variants:
+        raise AblationError(
+            f"ablation: --variants must be of {list(ABLATION_VARIANTS)}, got {list(variants)}"
+        )
+    overrides = dict(overrides or {})
+    if {"episodes", "heuristic"} & set(overrides):
+        raise AblationError("ablation: set episodes with --episodes; the heuristic is what the variants vary")
+    if len(set(sets)) != 3:
+        raise AblationError(f"ablation: train, val and test must be three different sets, got {list(sets)}")
+    check_inputs(out, {"sets": list(sets), "episodes": episodes, "overrides": overrides}, record=train)
+    settings = {"episodes": str(episodes), **overrides}
+    for seed in seeds:
+        for variant in variants if train else ():
+            config = get_config("cpu").with_overrides({**settings, **ABLATION_VARIANTS[variant]})
+            run = out / "runs" / f"{variant}_seed{seed}"
+            Trainer(config, sets[0], sets[1], run, seed=seed, command=command).run(resume=True)
+    return write_ablation_report(out, variants, seeds, episodes, sets[1:])
+
+
+def check_inputs(out: Path, inputs: dict, record: bool = True) -> None:
+    """Refuse inputs that differ from those in ``OUT/ablation.json``, and (with ``record``) write
+    them there on first use: a resumed run, or a report, must not mix map sets, lengths or settings."""
+    path = out / "ablation.json"
+    if path.is_file():
+        saved = json.loads(path.read_text())
+        changed = sorted(k for k in inputs if saved.get(k) != inputs[k])
+        if changed:
+            raise AblationError(
+                f"{path}: this study was run with other {', '.join(changed)} "
+                f"({ {k: saved.get(k) for k in changed} }); use another --out"
+            )
+    elif record:
+        out.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(path, json.dumps(inputs, indent=2, sort_keys=True) + "\n")
+
+
+def write_ablation_report(
+    out: Path, variants: Sequence[str], seeds: Sequence[int], episodes: int, eval_sets: Sequence[str]
+) -> list[Path]:
+    """The report of the runs that exist: ``OUT/ablation.{csv,tex,md}`` (one row per run; the note
+    gives each later variant's paired difference from the first), ``OUT/ablation_queries.csv``
+    (every query's result), ``OUT/ablation_training.png`` and ``OUT/ablation_val.png`` (val success
+    and ratio at each evaluation during training)."""
+    rows, queries, logs, evals = [], [], {}, {}
+    for variant in variants:
+        logs[variant], evals[variant] = {}, {}
+        for seed in seeds:
+            run = out / "runs" / f"{variant}_seed{seed}"
+            if not (run / "episodes.csv").is_file():
+                continue
+            logs[variant][seed] = pd.read_csv(run / "episodes.csv")
+            if (run / "eval.csv").is_file():
+                evals[variant][seed] = pd.read_csv(run / "eval.csv")
+            line, per_query = _run_results(run, episodes, eval_sets, evals[variant].get(seed))
+            rows.append({"Variant": variant, "Seed": seed, **line})
+            queries.extend({"variant": variant, "seed": seed, **row} for row in per_query)
+    if not rows:
+        raise AblationError(f"{out / 'runs'}: no ablation run has started")
+    val, test = eval_sets
+    note = (
+        f"LOPA by Double DQN, cpu preset, {episodes} episodes per run, best weights on val ({val}); "
+        "the variants differ only in the exploration heuristic. Success and Cost/optimum (mean, "
+        f"median and worst over successes) with the lopa planner's rollout on every query of {val} "
+        f"and {test}; 'val >= 0.9 from' is the first evaluation from which the greedy success on "
+        f"{val} stays at or above 0.9 during training."
+    )
+    queries_frame = pd.DataFrame(queries)
+    sentences = [note, *_paired_sentences(queries_frame, variants, eval_sets)]
+    frame = pd.DataFrame(rows)
+    for column in ("Best at episode", "val >= 0.9 from"):
+        if column in frame:
+            frame[column] = frame[column].astype("Int64")
+    table = frame_table(
+        frame, title="Exploration ablation: greedy vs expert heuristic", note=" ".join(sentences)
+    )
+    written = write_table(out, "ablation", table)
+    if not queries_frame.empty:
+        written.append(atomic_write_text(out / "ablation_queries.csv", queries_frame.to_csv(index=False)))
+    title = f"Exploration ablation on the paper family ({episodes} episodes per run)"
+    figure = draw_training_curves(
+        {v: by_seed for v, by_seed in logs.items() if by_seed}, max(1, episodes // 50), title
+    )
+    val_figure = draw_val_curves(evals, f"{title}: {val} during training")
+    return [
+        *written,
+        save_png(figure, out / "ablation_training.png"),
+        save_png(val_figure, out / "ablation_val.png"),
+    ]
+
+
+def _run_results(
+    run: Path, episodes: int, eval_sets: Sequence[str], evals: pd.DataFrame | None
+) -> tuple[dict[str, object], list[dict]]:
+    """A run's report line (episodes done, the sustained-success episode from its ``eval.csv``
+    table ``evals``, the best weights' episode and their val and test results) and the per-query
+    rows of those results (none: no weights yet)."""
+    done = episodes_done(run / "episodes.csv")
+    line: dict[str, object] = {
+        "Episodes": f"{min(done, episodes)}" + ("" if done >= episodes else " (running)")
+    }
+    if evals is not None:
+        line["val >= 0.9 from"] = sustained_success_episode(evals)
+    weights = run / "lopa.safetensors"
+    if not weights.is_file():
+        return line, []
+    results, best_episode = evaluate_weights(weights, eval_sets)
+    line["Best at episode"] = best_episode
+    per_query = []
+    for role, (name, result) in zip(("val", "test"), results.items(), strict=True):
+        ratios = pd.Series([row["ratio"] for row in result.rows if row["success"]], dtype=float)
+        line[f"{role} success"] = result.success_rate
+        line[f"{role} mean ratio"] = result.mean_ratio
+        if role == "test":
+            line["test median ratio"] = ratios.median()
+            line["test worst ratio"] = ratios.max()
+        per_query.extend(
+            {
+                "set": name,
+                "map": row["map"],
+                "query": row["query"],
+                "success": row["success"],
+                "ratio": row.get("ratio"),
+            }
+            for row in result.rows
+        )
+    return line, per_query
+
+
+def _paired_sentences(queries: pd.DataFrame, variants: Sequence[str], eval_sets: Sequence[str]) -> list[str]:
+    """For each variant after the first and each set: its Cost/optimum minus the first variant's on
+    the queries both solved (same seed), mean with a 95% paired bootstrap interval."""
+    if queries.empty:
+        return []
+    solved = queries.assign(ratio=queries["ratio"].astype(float).where(queries["success"].astype(bool)))
+    ratios = {  # (variant, set) -> ratio by (seed, map, query), NaN where it failed
+        key: frame.set_index(["seed", "map", "query"])["ratio"]
+        for key, frame in solved.groupby(["variant", "set"], sort=False)
+    }
+    sentences = []
+    reference = variants[0]
+    for variant in variants[1:]:
+        for name in eval_sets:
+            if (variant, name) not in ratios or (reference, name) not in ratios:
+                continue
+            paired = paired_differences(ratios[(variant, name)], ratios[(reference, name)])
+            if paired.empty:
+                continue
+            differences = paired.to_numpy()
+            low, high = bootstrap_mean_ci(differences, seed=0)
+            seeds = ", ".join(str(seed) for seed in sorted(paired.index.get_level_values("seed").unique()))
+            sentences.append(
+                f"On {name}, {variant}'s ratio minus {reference}'s: {differences.mean():+.4f} "
+                f"[{low:+.4f}, {high:+.4f}] (95% paired bootstrap over queries, for these weights of "
+                f"seed {seeds}: training-seed variation is not in it; median "
+                f"{np.median(differences):+.4f}) over the {len(differences)} queries both solved; "
+                f"positive: {variant}'s paths cost more."
+            )
+    return sentences
+
+
+def evaluate_weights(weights: Path, sets: Sequence[str]) -> tuple[dict, int | None]:
+    """The ``lopa`` planner's rollouts of ``weights`` on every query of each set, and the episode
+    the weights were saved at (from their sidecar)."""
+    from lopa.evaluation.rollout import QueryEvaluator
+    from planners.registry import get_planner
+
+    planner = get_planner("lopa", {"weights": str(weights)})
+    results = {name: QueryEvaluator(load_map_set(name)).evaluate(planner.q_values) for name in sets}
+    return results, planner.sidecar.get("episodes")

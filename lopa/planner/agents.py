@@ -1,0 +1,87 @@
+"""The learned agents of the suite, listed once: ``lopa``, ``lopa-wide``, ``dqn`` and ``ldqn``.
+
+Everything that needs to know which learned agents exist reads :data:`LEARNED_AGENTS`: the
+planner registry (:mod:`lopa` registers each one lazily), the trainer's ``--agent`` choices,
+the experiments, and :func:`weights_path`, the one place that says where an agent's weights
+are. This module imports neither torch nor the networks, so ``import lopa`` stays cheap; the
+spec and the planner of an agent are imported when they are first asked for.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from planners.base import PlannerError
+
+if TYPE_CHECKING:
+    from lopa.model.spec import AgentSpec
+
+WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "weights"
+"""Where the shipped weights live: ``NAME.safetensors`` with its ``NAME.json`` sidecar."""
+
+
+@dataclass(frozen=True)
+class LearnedAgent:
+    """One learned agent: its planner class and spec factory (``"module:attr"``) and weights variable."""
+
+    name: str
+    planner: str
+    spec: str
+    weights_env: str
+    summary: str
+
+
+LEARNED_AGENTS: tuple[LearnedAgent, ...] = (
+    LearnedAgent(
+        "lopa", "lopa.planner.learned:LopaPlanner", "lopa.model.spec:lopa_spec", "LOPA_WEIGHTS",
+        "attention views (global 100x100x3, local 20x20) into the dual-channel dueling network",
+    ),
+    LearnedAgent(
+        "lopa-wide", "lopa.planner.learned:LopaWidePlanner", "lopa.model.spec:lopa_wide_spec",
+        "LOPA_WIDE_WEIGHTS",
+        "ablation of the view's reach: lopa with a 30-cell global-view margin instead of 10",
+    ),
+    LearnedAgent(
+        "dqn", "lopa.planner.learned:DuelingDQNPlanner", "lopa.model.baselines:dqn_spec", "DQN_WEIGHTS",
+        "dueling DQN on the whole map (paper experiment 1)",
+    ),
+    LearnedAgent(
+        "ldqn", "lopa.planner.learned:LDQNPlanner", "lopa.model.baselines:ldqn_spec", "LDQN_WEIGHTS",
+        "local 20x20 view and the target's distance and bearing (paper experiment 2)",
+    ),
+)  # fmt: skip
+LEARNED_NAMES: tuple[str, ...] = tuple(agent.name for agent in LEARNED_AGENTS)
+
+
+def learned_agent(name: str) -> LearnedAgent:
+    """The agent called ``name``; :class:`PlannerError` listing the agents if unknown."""
+    for agent in LEARNED_AGENTS:
+        if agent.name == name:
+            return agent
+    raise PlannerError(f"unknown learned agent {name!r}; known: {', '.join(LEARNED_NAMES)}")
+
+
+def weights_path(name: str, weights: str | Path | None = None) -> Path:
+    """Where agent ``name``'s weights are: ``weights`` if given, else its variable (``$LOPA_WEIGHTS``,
+    ``$LOPA_WIDE_WEIGHTS``, ...), else the shipped ``lopa/weights/<name>.safetensors``."""
+    if weights:
+        return Path(weights)
+    variable = learned_agent(name).weights_env
+    if os.environ.get(variable):
+        return Path(os.environ[variable])
+    return WEIGHTS_DIR / f"{name}.safetensors"
+
+
+def agent_spec(name: str, **network_kwargs: Any) -> AgentSpec:
+    """The :class:`~lopa.model.spec.AgentSpec` of agent ``name``, its network built with ``network_kwargs``
+    (a sidecar's ``network_kwargs``, or the defaults)."""
+    module, attr = learned_agent(name).spec.split(":")
+    factory = getattr(importlib.import_module(module), attr)
+    try:
+        return factory(**network_kwargs)
+    except TypeError as exc:
+        raise PlannerError(f"agent {name!r}: bad network arguments {network_kwargs} ({exc})") from exc

@@ -1,0 +1,374 @@
+"""Train a learned agent by Double DQN: ``python -m lopa.train.dqn --maps train --val val --out DIR``.
+
+The loop of :meth:`Trainer.run` reads top to bottom, as CleanRL's ``dqn.py`` does:
+
+1. **collect**: each of the ``n_envs`` environments takes one step; a random, a heuristic or
+   the network's action (hybrid exploration, :mod:`lopa.train.exploration`; one batched forward pass
+   serves every network action). The agent's cell, the target and the map come from the
+   environment's observation and info, never from its attributes.
+2. **store**: the compact transitions go to :class:`lopa.train.replay.TargetMixReplay` (prioritized,
+   with its small buffer of transitions that reach the target).
+3. **train**: each time ``train_every_episodes`` more episodes have finished, a round of
+   ``batches_per_training`` Double-DQN steps on replay samples; their TD errors go back to the
+   replay as priorities.
+4. **evaluate**: every ``eval_every_episodes``, greedy rollouts on the validation queries; the
+   best score (success rate, then mean Cost/optimum) is kept as ``DIR/<agent>.safetensors`` +
+   ``.json``. The test set is never read.
+
+Files in ``DIR`` (written by :mod:`lopa.train.runlog`): ``checkpoint.pt`` (networks, optimizer,
+counters, RNG states and the replay, every ``checkpoint_every_s`` and after each evaluation),
+``episodes.csv`` (one row per episode), ``eval.csv`` (one row per evaluation) and, at the end of
+a run, ``curve.png``.
+
+``--resume`` continues from ``DIR/checkpoint.pt`` when it exists (else starts afresh): the
+networks, optimizer, counters, replay and the exploration/replay generator continue; episodes
+logged after the checkpoint are dropped from the CSV and replayed; the environments are
+reseeded from the seed and the episode count, so a resumed run is a faithful continuation, not
+a bit-identical replay.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from lopa.evaluation.rollout import QueryEvaluator
+from lopa.model.spec import STATE_DIM, AgentSpec, MapTable, compact_states, lopa_spec
+from lopa.model.weights import save_weights
+from lopa.planner.agents import LEARNED_NAMES, agent_spec
+from lopa.train.config import (
+    RESUMABLE_CHANGES,
+    ConfigError,
+    TrainConfig,
+    add_run_options,
+    get_config,
+    parse_set_options,
+)
+from lopa.train.dqn_agent import DQNAgent
+from lopa.train.exploration import NETWORK, expert_action, exploration_probs, greedy_action, hybrid_actions
+from lopa.train.replay import TargetMixReplay
+from lopa.train.runlog import CsvLog, load_checkpoint, plot_episode_curve, save_checkpoint
+from terrain.cost import CostModel
+from terrain.env import TerrainEnv
+from terrain.errors import LopaBenchError
+from terrain.graph import best_moves, cost_to_go
+from terrain.mapsets import load_map_set
+
+EPISODE_FIELDS = [
+    "episode", "map", "return", "steps", "success", "path_cost", "optimum", "ratio",
+    "p_random", "p_heuristic", "p_network", "network_share", "loss", "updates", "wall_s",
+]  # fmt: skip
+EVAL_FIELDS = [
+    "episode",
+    "updates",
+    "wall_s",
+    "n_queries",
+    "success_rate",
+    "mean_ratio",
+    "worst_ratio",
+    "best",
+]
+
+
+@dataclass
+class Episode:
+    """One environment's running episode: where it is (from the env's observation and info) and its tally."""
+
+    map_index: int
+    agent: tuple[int, int]
+    target: tuple[int, int]
+    optimum: float
+    best: np.ndarray | None
+    steps: int = 0
+    ret: float = 0.0
+    network_steps: int = 0
+
+    def state(self) -> np.ndarray:
+        return compact_states(np.array([self.map_index]), np.array([self.agent]), np.array([self.target]))[0]
+
+
+@dataclass
+class Progress:
+    """Counters that a checkpoint saves."""
+
+    episode: int = 0
+    env_steps: int = 0
+    wall_s: float = 0.0
+    best_score: list[float] = field(default_factory=lambda: [-1.0, -np.inf])
+    best_val: dict[str, float] = field(default_factory=dict)
+
+
+class Trainer:
+    """One training run into ``out``; see the module docstring."""
+
+    def __init__(
+        self,
+        config: TrainConfig,
+        train_maps: str,
+        val_maps: str,
+        out: str | Path,
+        seed: int = 0,
+        spec: AgentSpec | None = None,
+        command: str = "",
+    ) -> None:
+        self.config, self.out, self.seed, self.command = config, Path(out), seed, command
+        self.spec = spec or lopa_spec()
+        torch.set_num_threads(config.num_threads)
+        torch.manual_seed(seed)
+        self.rng = np.random.default_rng(seed)
+        self.model = CostModel()
+        train_set = load_map_set(train_maps)
+        self.train_manifest = train_set.manifest_sha256()
+        self.maps = [train_set.load(name) for name in train_set.map_names()]
+        self.table = MapTable.from_maps(self.maps)
+        self.edges = [self.model.edge_costs(m) for m in self.maps]
+        self.evaluator = QueryEvaluator(load_map_set(val_maps), config.eval_max_queries, self.model)
+        self.agent = DQNAgent(self.spec, config)
+        self.replay = TargetMixReplay(
+            config.replay_capacity, config.target_replay_capacity, STATE_DIM, alpha=config.per_alpha
+        )
+        self.envs = [
+            TerrainEnv(self.maps, max_steps=config.max_steps, cost_model=self.model)
+            for _ in range(config.n_envs)
+        ]
+        self.progress = Progress()
+        self.episodes_log = CsvLog(self.out / "episodes.csv", EPISODE_FIELDS)
+        self.eval_log = CsvLog(self.out / "eval.csv", EVAL_FIELDS)
+
+    @property
+    def checkpoint_path(self) -> Path:
+        return self.out / "checkpoint.pt"
+
+    def run(self, resume: bool = False) -> Progress:
+        """Train to ``config.episodes`` (continuing a checkpoint if ``resume``); returns the counters."""
+        cfg, progress = self.config, self.progress
+        self.out.mkdir(parents=True, exist_ok=True)
+        if resume and self.checkpoint_path.exists():
+            progress = self.load()
+        else:
+            self.episodes_log.remove()
+            self.eval_log.remove()
+        base_seed = self.seed * 1_000_003 + progress.episode
+        running = [self.reset(i, seed=base_seed + i) for i in range(len(self.envs))]
+        start_wall = time.perf_counter() - progress.wall_s
+        last_checkpoint = time.perf_counter()
+        next_train = progress.episode + cfg.train_every_episodes
+        next_eval = (progress.episode // cfg.eval_every_episodes + 1) * cfg.eval_every_episodes
+        losses: list[float] = []
+        while progress.episode < cfg.episodes:
+            # 1. collect: one step of every environment
+            probs = exploration_probs(cfg, progress.episode)
+            states = np.stack([ep.state() for ep in running])
+            passable = np.stack(
+                [self.edges[ep.map_index].passable[:, ep.agent[0], ep.agent[1]] for ep in running]
+            )
+            heuristic = np.array([self.heuristic_action(ep) for ep in running], dtype=np.int64)
+            actions, sources = hybrid_actions(
+                probs,
+                self.rng,
+                passable,
+                heuristic,
+                lambda idx, s=states: self.agent.greedy_actions(self.table, s[idx]),
+            )
+            finished = 0
+            for i, env in enumerate(self.envs):
+                obs, reward, terminated, truncated, info = env.step(int(actions[i]))
+                ep = running[i]
+                ep.agent, ep.steps = (int(obs["agent"][0]), int(obs["agent"][1])), ep.steps + 1
+                ep.ret += float(reward)
+                ep.network_steps += int(sources[i] == NETWORK)
+                # 2. store
+                self.replay.add(states[i], int(actions[i]), float(reward), ep.state(), bool(terminated))
+                progress.env_steps += 1
+                if terminated or truncated:
+                    self.log_episode(ep, info, probs, losses, time.perf_counter() - start_wall)
+                    losses.clear()
+                    progress.episode += 1
+                    finished += 1
+                    running[i] = self.reset(i)
+            if not finished:
+                continue
+            # 3. train
+            if progress.episode >= next_train:
+                if len(self.replay) >= max(cfg.learning_starts, cfg.batch_size):
+                    fraction = progress.episode / cfg.episodes
+                    beta = cfg.per_beta_start + (1.0 - cfg.per_beta_start) * min(1.0, fraction)
+                    self.agent.set_learning_rate(cfg.learning_rate_at(fraction))
+                    for _ in range(cfg.batches_per_training):
+                        batch = self.replay.sample(cfg.batch_size, cfg.target_batch_size, beta, self.rng)
+                        stats = self.agent.update(self.table, batch)
+                        self.replay.update_priorities(batch, stats.td_errors)
+                        losses.append(stats.loss)
+                next_train = progress.episode + cfg.train_every_episodes
+            # 4. evaluate, checkpoint
+            progress.wall_s = time.perf_counter() - start_wall
+            if progress.episode >= next_eval or progress.episode >= cfg.episodes:
+                self.evaluate()
+                next_eval += cfg.eval_every_episodes
+            if time.perf_counter() - last_checkpoint >= cfg.checkpoint_every_s:
+                self.save()
+                last_checkpoint = time.perf_counter()
+        progress.wall_s = time.perf_counter() - start_wall
+        self.save()
+        plot_episode_curve(self.out, f"{self.spec.name} training ({self.out.name})")
+        return progress
+
+    # ------------------------------------------------------------------ the loop's parts
+
+    def reset(self, i: int, seed: int | None = None) -> Episode:
+        """Start a new episode in environment ``i``; the expert's moves are computed once per episode."""
+        obs, info = self.envs[i].reset(seed=seed)
+        m = int(info["map_index"])
+        agent, target = tuple(int(x) for x in obs["agent"]), tuple(int(x) for x in obs["target"])
+        to_go = cost_to_go(self.maps[m], target, self.model, self.edges[m])
+        best = (
+            best_moves(self.maps[m], to_go, self.model, self.edges[m])
+            if self.config.heuristic == "expert"
+            else None
+        )
+        return Episode(m, agent, target, float(to_go[agent]), best)
+
+    def heuristic_action(self, ep: Episode) -> int:
+        if ep.best is not None:
+            return expert_action(ep.best, ep.agent)
+        edges = self.edges[ep.map_index]
+        r, c = ep.agent
+        return greedy_action(edges.passable[:, r, c], edges.cost[:, r, c], ep.agent, ep.target)
+
+    def log_episode(
+        self, ep: Episode, info: dict[str, Any], probs, losses: list[float], wall_s: float
+    ) -> None:
+        success = bool(info["is_success"])
+        ratio = info["path_cost"] / ep.optimum if success and ep.optimum > 0 else ""
+        loss = float(np.mean(losses)) if losses else ""
+        self.episodes_log.append(
+            {
+                "episode": self.progress.episode, "map": info["map_name"], "return": ep.ret,
+                "steps": ep.steps, "success": success, "path_cost": info["path_cost"] if success else "",
+                "optimum": ep.optimum, "ratio": ratio,
+                "p_random": probs.random, "p_heuristic": probs.heuristic, "p_network": probs.network,
+                "network_share": ep.network_steps / max(1, ep.steps),
+                "loss": loss, "updates": self.agent.updates, "wall_s": wall_s,
+            }
+        )  # fmt: skip
+
+    def evaluate(self) -> None:
+        """Greedy rollouts on val; keeps the weights when they beat the best so far."""
+        result = self.evaluator.evaluate(self.agent.q_values)
+        best = list(result.score()) > self.progress.best_score
+        if best:
+            self.progress.best_score = list(result.score())
+            self.progress.best_val = result.summary()
+            self.save_best_weights()
+        p = self.progress
+        self.eval_log.append(
+            {
+                "episode": p.episode,
+                "updates": self.agent.updates,
+                "wall_s": p.wall_s,
+                **result.summary(),
+                "best": best,
+            }
+        )
+        self.save()
+
+    def save_best_weights(self) -> None:
+        p = self.progress
+        sidecar = {
+            "planner": self.spec.name,
+            "network_class": self.spec.network_class.__name__,
+            "network_kwargs": self.spec.network_kwargs,
+            "method": "Double DQN with prioritized replay and hybrid exploration (lopa.train.dqn)",
+            "config": self.config.to_dict(),
+            "seed": self.seed,
+            "train_manifest_sha256": self.train_manifest,
+            "episodes": p.episode,
+            "updates": self.agent.updates,
+            "env_steps": p.env_steps,
+            "wall_time_s": round(p.wall_s, 1),
+            "device": str(self.agent.device),
+            "torch_version": torch.__version__,
+            "val": p.best_val,
+            "command": self.command,
+        }
+        save_weights(self.out / f"{self.spec.name}.safetensors", self.agent.online.state_dict(), sidecar)
+
+    # ------------------------------------------------------------------ checkpoints
+
+    def save(self) -> None:
+        p = self.progress
+        save_checkpoint(
+            self.checkpoint_path,
+            {
+                "agent": self.agent.state_dict(),
+                "episode": p.episode, "env_steps": p.env_steps, "wall_s": p.wall_s,
+                "best_score": list(p.best_score), "best_val": dict(p.best_val),
+                "rng": self.rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
+                "config": self.config.to_dict(), "seed": self.seed, "replay": self.replay.state_dict(),
+            },
+        )  # fmt: skip
+
+    def load(self) -> Progress:
+        state = load_checkpoint(self.checkpoint_path)
+        current = {k: v for k, v in self.config.to_dict().items() if k not in RESUMABLE_CHANGES}
+        changed = sorted(k for k in current if state["config"].get(k) != current[k])
+        if changed:
+            raise ConfigError(f"{self.checkpoint_path}: config differs from the checkpoint's in {changed}")
+        self.agent.load_state_dict(state["agent"])
+        self.replay.load_state_dict(state["replay"])
+        self.rng.bit_generator.state = state["rng"]
+        torch.set_rng_state(state["torch_rng"])
+        self.progress = Progress(
+            episode=int(state["episode"]),
+            env_steps=int(state["env_steps"]),
+            wall_s=float(state["wall_s"]),
+            best_score=[float(x) for x in state["best_score"]],
+            best_val=dict(state["best_val"]),
+        )
+        # episodes.csv numbers episodes from 0, eval.csv by the episodes done before it
+        self.episodes_log.keep_until("episode", self.progress.episode - 1)
+        self.eval_log.keep_until("episode", self.progress.episode)
+        return self.progress
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m lopa.train.dqn", description=__doc__.splitlines()[0])
+    parser.add_argument("--maps", default="train", help="training map set (name or folder)")
+    parser.add_argument("--val", default="val", help="validation map set, for picking the best weights")
+    parser.add_argument("--config", default="cpu", help="preset: paper or cpu")
+    parser.add_argument(
+        "--agent", default="lopa", choices=LEARNED_NAMES, help="agent to train (default lopa)"
+    )
+    add_run_options(parser, set_example="episodes=500")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    args = build_parser().parse_args(argv)
+    try:
+        config = get_config(args.config).with_overrides(parse_set_options(args.set))
+        command = shlex.join(["python", "-m", "lopa.train.dqn", *(a for a in argv if a != "--resume")])
+        spec = agent_spec(args.agent)
+        trainer = Trainer(config, args.maps, args.val, args.out, seed=args.seed, spec=spec, command=command)
+        progress = trainer.run(resume=args.resume)
+    except LopaBenchError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(
+        json.dumps({"episodes": progress.episode, "wall_s": round(progress.wall_s, 1), **progress.best_val})
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
