@@ -1,1 +1,1 @@
-"""What a run writes for readers: tables (csv/tex/md), summary, families table, figures, the paper's numbers."""
+"""What a run writes for readers: tables (csv/tex/md), the summary, the families table, figures."""
