@@ -10,6 +10,11 @@ VAL_SETS := val,rugged-val,canyon-val
 CLONE := $(BIN)/python -m lopa.train.clone --maps $(TRAIN_SETS) --val $(VAL_SETS) --set num_threads=1 --resume
 SELECT := $(BIN)/python -m lopa.train.select --val $(VAL_SETS)
 
+# The canonical targets refuse to run while the code differs from its commit, so that the commit their
+# meta.json records names the code that made them (changes under results/ are outputs and do not count).
+CLEAN_CODE = @git diff --quiet HEAD -- . ':(exclude)results' || { \
+	echo "error: uncommitted code changes (git diff HEAD); commit them first, so meta.json names the code"; exit 2; }
+
 .PHONY: bench results test_all families scaling test benchmark maps train train_wide train_ldqn train_dqn lint clean
 
 $(STAMP): pyproject.toml constraints.txt
@@ -30,6 +35,7 @@ results: families test_all scaling
 
 ## Every registered planner on the paper test set, with the calibration baseline straight.
 test_all: $(STAMP)
+	$(CLEAN_CODE)
 	rm -rf results/test_all
 	$(BIN)/python -m bench.run --maps test --out results/test_all \
 		--planners dijkstra,astar,wastar,h3dm,rrt,rrtstar,straight,lopa,lopa-wide,ldqn,dqn
@@ -37,6 +43,7 @@ test_all: $(STAMP)
 ## Regenerate the committed cross-family run in results/families/ from scratch (paper, rugged,
 ## canyon and real test sets; one subfolder per set, families.{csv,tex,md} and figures/ at the top).
 families: $(STAMP)
+	$(CLEAN_CODE)
 	rm -rf results/families
 	$(BIN)/python -m bench.run --maps $(FAMILY_TESTS) \
 		--planners lopa,lopa-wide,astar,h3dm,rrt,ldqn,dqn,straight --workers 2 --out results/families
@@ -44,6 +51,7 @@ families: $(STAMP)
 ## Regenerate the committed scaling study in results/scaling/ (large-test; its maps are generated
 ## on first use; the rows are kept under runs/scaling/, so a rerun resumes).
 scaling: $(STAMP)
+	$(CLEAN_CODE)
 	$(BIN)/python -m bench.studies.scaling --out results/scaling
 
 ## The tests (fast ones; `$(BIN)/pytest -m slow` runs the slow ones) and the linter.

@@ -48,14 +48,17 @@ def package_versions(packages: Iterable[str] = PACKAGES) -> dict[str, str | None
 
 
 def git_commit(where: str | Path | None = None) -> str | None:
-    """``git rev-parse HEAD`` of the code's checkout (with ``-dirty`` if it has local changes), or None."""
+    """``git rev-parse HEAD`` of the code's checkout (with ``-dirty`` if it has local changes), or None.
+
+    Changes under ``results/`` do not count: they are the outputs a canonical run rewrites
+    (``make families`` deletes and refills ``results/families/``), not the code that made them."""
     where = Path(where) if where else Path(__file__).resolve().parent
     try:
         head = subprocess.run(
             ["git", "rev-parse", "HEAD"], cwd=where, capture_output=True, text=True, timeout=10, check=True
         ).stdout.strip()
         status = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
+            ["git", "status", "--porcelain", "--untracked-files=no", "--", ":(top)", ":(top,exclude)results"],
             cwd=where,
             capture_output=True,
             text=True,
