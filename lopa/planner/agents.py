@@ -53,6 +53,15 @@ LEARNED_AGENTS: tuple[LearnedAgent, ...] = (
         "ldqn", "lopa.planner.learned:LDQNPlanner", "lopa.model.baselines:ldqn_spec", "LDQN_WEIGHTS",
         "local 20x20 view and the target's distance and bearing (paper experiment 2)",
     ),
+    LearnedAgent(
+        "lopa-drl", "lopa.planner.learned:LopaDrlPlanner", "lopa.model.spec:lopa_spec", "LOPA_DRL_WEIGHTS",
+        "lopa's network trained the paper's way: Double DQN, prioritized replay, greedy hybrid exploration",
+    ),
+    LearnedAgent(
+        "ldqn-drl", "lopa.planner.learned:LDQNDrlPlanner", "lopa.model.baselines:ldqn_spec",
+        "LDQN_DRL_WEIGHTS",
+        "ldqn's network trained the paper's way, on equal terms with lopa-drl",
+    ),
 )  # fmt: skip
 LEARNED_NAMES: tuple[str, ...] = tuple(agent.name for agent in LEARNED_AGENTS)
 
@@ -63,6 +72,12 @@ def learned_agent(name: str) -> LearnedAgent:
         if agent.name == name:
             return agent
     raise PlannerError(f"unknown learned agent {name!r}; known: {', '.join(LEARNED_NAMES)}")
+
+
+def same_network(name: str, other: str) -> bool:
+    """Whether agents ``name`` and ``other`` share a network (``lopa`` and ``lopa-drl`` do: they differ
+    only in how they were trained), so that weights trained as one load as the other."""
+    return learned_agent(name).spec == learned_agent(other).spec
 
 
 def weights_path(name: str, weights: str | Path | None = None) -> Path:

@@ -24,7 +24,7 @@ from lopa.evaluation.rollout import greedy_rollouts
 from lopa.model.inference import q_function
 from lopa.model.spec import MapTable
 from lopa.model.weights import load_tensors, load_weights
-from lopa.planner.agents import agent_spec, weights_path
+from lopa.planner.agents import LEARNED_NAMES, agent_spec, same_network, weights_path
 from planners.base import Param, Planner, PlannerError, PlanningProblem, PlanResult
 
 INFERENCE_THREADS = 1
@@ -50,8 +50,9 @@ class LearnedPlanner(Planner):
         self.weights = weights_path(self.agent, self.params["weights"])
         state, self.sidecar = load_weights(self.weights)
         trained_for = self.sidecar.get("planner", self.agent)
-        if trained_for != self.agent:
-            raise PlannerError(f"{self.weights}: weights are for planner {trained_for!r}, not {self.agent!r}")
+        if trained_for not in LEARNED_NAMES or not same_network(trained_for, self.agent):
+            network = f"whose network is not {self.agent!r}'s"
+            raise PlannerError(f"{self.weights}: weights are for planner {trained_for!r}, {network}")
         self.spec = agent_spec(self.agent, **self.sidecar.get("network_kwargs", {}))
         self.network = self.spec.build_network()
         load_tensors(self.network, state, self.weights)
@@ -101,3 +102,16 @@ class LDQNPlanner(LearnedPlanner):
     """``ldqn``: greedy rollout of the local-view DQN."""
 
     agent = "ldqn"
+
+
+class LopaDrlPlanner(LearnedPlanner):
+    """``lopa-drl``: LOPA's network and rollout, with weights trained the paper's way (Double DQN with
+    prioritized replay and the greedy hybrid exploration, ``lopa.train.dqn``) instead of by cloning."""
+
+    agent = "lopa-drl"
+
+
+class LDQNDrlPlanner(LearnedPlanner):
+    """``ldqn-drl``: LDQN's network and rollout, trained the paper's way on equal terms with ``lopa-drl``."""
+
+    agent = "ldqn-drl"
