@@ -1,0 +1,265 @@
+"""Learned planners over training seeds: ``python -m bench.studies.seeds --out results/seeds``.
+
+A trained network is one draw from its training recipe; an interval that resamples only queries
+says how sure we are about *that* network, not about the recipe. This study evaluates every
+training seed of each learned planner on the test families and judges claim C2 (LOPA's paths are
+more global than LDQN's) with intervals that resample both.
+
+Seeds. Seed 0 of a planner is its shipped weights (``lopa/weights/<planner>.safetensors``); seed
+``k >= 1`` is ``SEEDS/<planner>/seed<k>/*.safetensors`` (one weights file with its ``.json``
+sidecar, trained with the shipped weights' command and another ``--seed``, chosen on val the same
+way). ``SEEDS`` defaults to ``results/seeds``.
+
+Runs. Each (planner, seed) is one harness run (:func:`bench.run.run_benchmark`, ``--param
+PLANNER.weights=FILE``) into ``OUT/runs/<planner>/seed<k>/``; a rerun resumes them.
+
+The value compared is a query's penalised ratio: Cost/optimum, capped at :data:`FAIL_RATIO`, and
+:data:`FAIL_RATIO` for a failure, over the queries whose goal is reachable.
+
+Outputs in ``OUT``:
+
+- ``seeds.{csv,tex,md}``: per planner and family, the number of seeds, the mean over seeds of the
+  success rate, of the mean ratio on solved queries and of the penalised ratio, and each one's
+  spread across seeds (lowest and highest seed);
+- ``c2.{csv,tex,md}``: LOPA minus LDQN (the cloned pair and the DRL pair) per family and over all
+  families, with a hierarchical bootstrap interval: each resample draws each planner's seeds with
+  replacement (independently: seed ``k`` of one planner has nothing to do with seed ``k`` of the
+  other), then the queries with replacement (the same draw for both planners, which keeps the
+  pairing by query); and the verdict the interval supports.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from bench.report.tables import Table, write_table
+from bench.run import BenchConfig, run_benchmark
+from lopa.planner.agents import weights_path
+from terrain.errors import LopaBenchError
+
+FAMILY_TESTS = ("test", "rugged-test", "canyon-test", "real-test")
+PAIRS = (("lopa", "ldqn"), ("lopa-drl", "ldqn-drl"))
+"""C2's comparisons: LOPA against LDQN, cloned and trained the paper's way."""
+FAIL_RATIO = 3.0
+"""A failed query's penalised ratio (and the cap of a solved one's)."""
+RESAMPLES = 4000
+
+
+class SeedsError(LopaBenchError):
+    """The seeds study cannot run (missing weights, bad options)."""
+
+
+@dataclass(frozen=True)
+class SeedRun:
+    """One planner's seed: the weights it is evaluated with."""
+
+    planner: str
+    seed: int
+    weights: Path
+
+
+def find_seeds(planner: str, seeds_dir: Path) -> list[SeedRun]:
+    """Seed 0 (the shipped weights) and every ``seeds_dir/<planner>/seed<k>/`` with one weights file."""
+    found = [SeedRun(planner, 0, weights_path(planner))]
+    for folder in sorted((seeds_dir / planner).glob("seed*")):
+        suffix = folder.name.removeprefix("seed")
+        if not suffix.isdigit() or int(suffix) == 0:
+            continue
+        files = sorted(folder.glob("*.safetensors"))
+        if len(files) != 1:
+            raise SeedsError(f"{folder}: expected one .safetensors file, found {len(files)}")
+        found.append(SeedRun(planner, int(suffix), files[0]))
+    missing = [run.weights for run in found if not run.weights.is_file()]
+    if missing:
+        raise SeedsError(f"{missing[0]}: weights file not found")
+    return found
+
+
+def evaluate(runs: list[SeedRun], maps: str, out: Path, workers: int, queries: str = "all") -> pd.DataFrame:
+    """Run (or resume) each seed on ``maps``; one row per (planner, seed, family, map, query)."""
+    frames = []
+    for run in runs:
+        folder = out / "runs" / run.planner / f"seed{run.seed}"
+        config = BenchConfig(
+            maps=maps,
+            planners=(run.planner,),
+            queries=queries,
+            out=folder,
+            workers=workers,
+            params=((run.planner, "weights", str(run.weights)),),
+            figures=False,
+            progress=False,
+        )
+        run_benchmark(config)
+        for family in maps.split(","):
+            where = folder / family if "," in maps else folder  # one set: its runs.csv is at the top
+            frames.append(pd.read_csv(where / "runs.csv").assign(family=family, seed=run.seed))
+    return pd.concat(frames, ignore_index=True)
+
+
+def penalised_ratio(rows: pd.DataFrame) -> pd.Series:
+    """Cost/optimum capped at :data:`FAIL_RATIO`, and :data:`FAIL_RATIO` for a failed query."""
+    success = rows["success"].astype(str).str.lower() == "true"
+    return pd.to_numeric(rows["ratio"], errors="coerce").clip(upper=FAIL_RATIO).where(success, FAIL_RATIO)
+
+
+def query_values(rows: pd.DataFrame) -> pd.DataFrame:
+    """Per (planner, seed, family, map, query): success and penalised ratio, reachable queries only.
+
+    Timing repeats of one query share a path, so the first repeat stands for the query."""
+    rows = rows[np.isfinite(pd.to_numeric(rows["optimum"], errors="coerce"))]
+    rows = rows.sort_values("repeat").drop_duplicates(["planner", "seed", "family", "map", "query"])
+    success = rows["success"].astype(str).str.lower() == "true"
+    return rows.assign(solved=success, value=penalised_ratio(rows), ratio=rows["ratio"].where(success))
+
+
+def seed_table(values: pd.DataFrame) -> pd.DataFrame:
+    """Per planner and family: the mean over seeds of each seed's success, ratio and penalised ratio,
+    and the lowest and highest seed."""
+    per_seed = values.groupby(["planner", "family", "seed"], sort=False).agg(
+        success=("solved", "mean"), ratio=("ratio", "mean"), penalised=("value", "mean")
+    )
+    rows = []
+    for (planner, family), seeds in per_seed.groupby(level=[0, 1], sort=False):
+        row = {"planner": planner, "family": family, "seeds": len(seeds)}
+        for column in ("success", "ratio", "penalised"):
+            row[column] = seeds[column].mean()
+            row[f"{column}_low"], row[f"{column}_high"] = seeds[column].min(), seeds[column].max()
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def hierarchical_difference(a: np.ndarray, b: np.ndarray, seed: int = 0) -> tuple[float, float, float]:
+    """Mean of ``a`` minus mean of ``b`` (arrays ``(seeds, queries)``, queries in the same order) with
+    a 95% hierarchical bootstrap interval: seeds resampled per planner, then queries, shared."""
+    rng = np.random.default_rng(seed)
+    n_queries = a.shape[1]
+    seeds_a = rng.integers(0, len(a), size=(RESAMPLES, len(a)))
+    seeds_b = rng.integers(0, len(b), size=(RESAMPLES, len(b)))
+    queries = rng.integers(0, n_queries, size=(RESAMPLES, n_queries))
+    # the mean over resampled seeds of each query, then over the resampled queries
+    mean_a = np.take_along_axis(a[seeds_a].mean(axis=1), queries, axis=1).mean(axis=1)
+    mean_b = np.take_along_axis(b[seeds_b].mean(axis=1), queries, axis=1).mean(axis=1)
+    low, high = np.percentile(mean_a - mean_b, [2.5, 97.5])
+    return float(a.mean() - b.mean()), float(low), float(high)
+
+
+def verdict(low: float, high: float, first: str, second: str) -> str:
+    """What the interval of ``first`` minus ``second`` (lower is better) supports."""
+    if high < 0:
+        return f"{first} better"
+    if low > 0:
+        return f"{second} better"
+    return "no difference resolved"
+
+
+def c2_table(values: pd.DataFrame) -> pd.DataFrame:
+    """LOPA minus LDQN per pair of :data:`PAIRS` and family (and ``all``), with the hierarchical interval."""
+    rows = []
+    for first, second in PAIRS:
+        if not {first, second} <= set(values["planner"]):
+            continue
+        families = [*dict.fromkeys(values["family"]), "all"]
+        for family in families:
+            part = values if family == "all" else values[values["family"] == family]
+            grid = part.pivot_table(
+                index=["planner", "seed"], columns=["family", "map", "query"], values="value"
+            )
+            a, b = grid.loc[first].to_numpy(), grid.loc[second].to_numpy()
+            if np.isnan(a).any() or np.isnan(b).any():
+                raise SeedsError(f"c2: {first} and {second} were not run on the same queries of {family}")
+            difference, low, high = hierarchical_difference(a, b)
+            rows.append(
+                {
+                    "pair": f"{first} - {second}", "family": family, "seeds": f"{len(a)} / {len(b)}",
+                    "queries": a.shape[1], "difference": difference, "ci_low": low, "ci_high": high,
+                    "verdict": verdict(low, high, first, second),
+                }
+            )  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def _spread(mean: float, low: float, high: float, digits: int) -> str:
+    return f"{mean:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"
+
+
+def seeds_report(table: pd.DataFrame) -> Table:
+    rows = [
+        [
+            row.planner, row.family, str(row.seeds),
+            _spread(100 * row.success, 100 * row.success_low, 100 * row.success_high, 1),
+            _spread(row.ratio, row.ratio_low, row.ratio_high, 4),
+            _spread(row.penalised, row.penalised_low, row.penalised_high, 4),
+        ]
+        for row in table.itertuples()
+    ]  # fmt: skip
+    columns = ("Planner", "Family", "Seeds", "Success % [seeds]", "Mean ratio [seeds]", "Penalised [seeds]")
+    return Table(
+        columns, rows, tuple(table.columns), table.values.tolist(), "lllrrr",
+        title="Learned planners over training seeds",
+        note=(
+            "Each value is the mean over seeds of the seed's value on the family's test queries, with the "
+            f"lowest and highest seed in brackets. Mean ratio is over solved queries; penalised counts a "
+            f"failure as {FAIL_RATIO:g} (and caps a ratio there)."
+        ),
+    )
+
+
+def c2_report(table: pd.DataFrame) -> Table:
+    rows = [
+        [row.pair, row.family, row.seeds, str(row.queries), f"{row.difference:+.4f}",
+         f"[{row.ci_low:+.4f}, {row.ci_high:+.4f}]", row.verdict]
+        for row in table.itertuples()
+    ]  # fmt: skip
+    columns = ("Pair", "Family", "Seeds", "Queries", "Difference", "95% interval", "Verdict")
+    return Table(
+        columns, rows, tuple(table.columns), table.values.tolist(), "lllrrrl",
+        title="Claim C2 with the seed variance: LOPA minus LDQN, penalised ratio",
+        note=(
+            "Negative means LOPA's paths are cheaper. The interval is a hierarchical bootstrap: each "
+            "planner's seeds resampled, then the queries (shared by both planners)."
+        ),
+    )
+
+
+def run_study(
+    out: Path, seeds_dir: Path, maps: str, planners: list[str], workers: int = 1, queries: str = "all"
+) -> list[Path]:
+    """Evaluate every seed of ``planners`` on ``maps`` and write the two tables; returns their files."""
+    runs = [run for planner in planners for run in find_seeds(planner, seeds_dir)]
+    values = query_values(evaluate(runs, maps, out, workers, queries))
+    table, c2 = seed_table(values), c2_table(values)
+    table.to_csv(out / "seeds_values.csv", index=False)
+    return write_table(out, "seeds", seeds_report(table)) + write_table(out, "c2", c2_report(c2))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m bench.studies.seeds", description=__doc__.splitlines()[0]
+    )
+    parser.add_argument("--out", type=Path, required=True, help="output folder (runs are kept there)")
+    parser.add_argument("--seeds", type=Path, default=Path("results/seeds"), help="folder of seeds k >= 1")
+    parser.add_argument("--maps", default=",".join(FAMILY_TESTS), help="test sets, comma-separated")
+    parser.add_argument("--planners", default="lopa,ldqn,lopa-drl,ldqn-drl", help="learned planners")
+    parser.add_argument("--queries", default="all", help="query ids, as bench.run's --queries")
+    parser.add_argument("--workers", type=int, default=1)
+    args = parser.parse_args(argv)
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+        planners = [name.strip() for name in args.planners.split(",") if name.strip()]
+        for path in run_study(args.out, args.seeds, args.maps, planners, args.workers, args.queries):
+            print(path)
+    except LopaBenchError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,69 @@
+"""bench.studies.seeds: seeds found on disk, the hierarchical bootstrap, and the two tables."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from bench.studies.seeds import SeedsError, find_seeds, hierarchical_difference, run_study, verdict
+from lopa.planner.agents import WEIGHTS_DIR
+
+
+def test_a_constant_shift_is_recovered_exactly() -> None:
+    rng = np.random.default_rng(1)
+    b = np.tile(rng.uniform(1.0, 1.5, size=40), (3, 1))  # seeds that agree: only queries vary
+    difference, low, high = hierarchical_difference(b - 0.1, b)
+    assert difference == pytest.approx(-0.1)
+    assert low == pytest.approx(-0.1) and high == pytest.approx(-0.1)
+
+
+def test_seed_variance_widens_the_interval() -> None:
+    rng = np.random.default_rng(2)
+    queries = rng.uniform(1.0, 1.2, size=40)
+    b = np.tile(queries, (3, 1))
+    steady = np.tile(queries - 0.02, (3, 1))
+    # the same mean shift, but one of three seeds is much worse and two are better
+    unsteady = np.stack([queries - 0.12, queries - 0.12, queries + 0.18])
+    _, low_steady, high_steady = hierarchical_difference(steady, b)
+    _, low, high = hierarchical_difference(unsteady, b)
+    assert high_steady < 0  # resolved when the seeds agree
+    assert low < low_steady and high > high_steady and low < 0 < high  # unresolved when they do not
+
+
+def test_verdict_reads_the_interval() -> None:
+    assert verdict(-0.2, -0.1, "lopa", "ldqn") == "lopa better"
+    assert verdict(0.1, 0.2, "lopa", "ldqn") == "ldqn better"
+    assert verdict(-0.1, 0.2, "lopa", "ldqn") == "no difference resolved"
+
+
+def test_seeds_are_the_shipped_weights_and_the_seed_folders(tmp_path: Path) -> None:
+    assert [run.seed for run in find_seeds("ldqn", tmp_path)] == [0]
+    (tmp_path / "ldqn" / "seed2").mkdir(parents=True)
+    with pytest.raises(SeedsError, match="seed2: expected one .safetensors file, found 0"):
+        find_seeds("ldqn", tmp_path)
+    for name in ("ldqn.safetensors", "ldqn.json"):
+        shutil.copy(WEIGHTS_DIR / name, tmp_path / "ldqn" / "seed2" / name)
+    runs = find_seeds("ldqn", tmp_path)
+    assert [(run.seed, run.weights.parent.name) for run in runs] == [(0, "weights"), (2, "seed2")]
+
+
+def test_the_study_writes_seed_and_c2_tables(tmp_path: Path) -> None:
+    seeds = tmp_path / "seeds"
+    (seeds / "ldqn" / "seed1").mkdir(parents=True)
+    for name in ("ldqn.safetensors", "ldqn.json"):  # a second seed identical to the first
+        shutil.copy(WEIGHTS_DIR / name, seeds / "ldqn" / "seed1" / name)
+    out = tmp_path / "out"
+    out.mkdir()
+    run_study(out, seeds, "test", ["lopa", "ldqn"], queries="case1,case2")
+    table = pd.read_csv(out / "seeds.csv")
+    ldqn = table[table["planner"] == "ldqn"].iloc[0]
+    assert ldqn["seeds"] == 2 and ldqn["penalised_low"] == ldqn["penalised_high"]  # identical seeds
+    c2 = pd.read_csv(out / "c2.csv")
+    assert list(c2["family"]) == ["test", "all"] and (c2["queries"] == 2).all()
+    runs = pd.read_csv(out / "runs" / "lopa" / "seed0" / "runs.csv")
+    expected = runs["ratio"].clip(upper=3.0).where(runs["success"], 3.0).mean()
+    assert table[table["planner"] == "lopa"].iloc[0]["penalised"] == pytest.approx(expected)
