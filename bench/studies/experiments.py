@@ -55,7 +55,7 @@ from bench.studies.figures import draw_training_curves, save_png
 from lopa.model.attention import MARGIN
 from lopa.planner.agents import LEARNED_NAMES, agent_spec
 from lopa.train.config import add_set_option, parse_set_options
-from lopa.train.runlog import episodes_done, sustained_success_episode
+from lopa.train.runlog import episodes_done, sustained_ratio_episode, sustained_success_episode
 from terrain.errors import LopaBenchError
 from terrain.generator import GeneratorParams, generate_map
 from terrain.maps import TerrainMap
@@ -65,6 +65,8 @@ EXP1_MAP_SEED = 5050
 """Seed of experiment 1's map; the shipped sets use 1000-1049, 2000-2009 and 3000-3019."""
 EXP1_QUERIES = 20
 EXP1_METHODS = ("lopa", "dqn")
+C1_RATIO_LIMITS = (1.25, 1.5)
+"""C1 by path quality: the greedy mean ratio a run must keep from some episode on to count as converged."""
 EXP2_PLANNERS = ("lopa", "ldqn", "dijkstra")
 EXP3_PLANNERS = ("lopa", "astar", "h3dm", "rrt")
 
@@ -179,8 +181,10 @@ def collect_experiment1_logs(
 def experiment1_progress(
     out: Path, methods: Sequence[str], seeds: Sequence[int], episodes: int
 ) -> pd.DataFrame:
-    """One row per run: episodes done, claim C1's verdict (:func:`sustained_success_episode`) and
-    the last greedy evaluation; "so far" marks the verdict of a run that has not finished."""
+    """One row per run: episodes done, claim C1's verdicts (the first episode from which the greedy
+    success stays >= 0.9, :func:`sustained_success_episode`, and from which its mean ratio stays at or
+    below each of :data:`C1_RATIO_LIMITS`) and the last greedy evaluation; "so far" marks the
+    verdicts of a run that has not finished."""
     rows = []
     for method in methods:
         for seed in seeds:
@@ -188,21 +192,32 @@ def experiment1_progress(
             log, evals = run / "episodes.csv", run / "eval.csv"
             done = episodes_done(log)
             table = pd.read_csv(evals) if evals.is_file() else pd.DataFrame()
-            verdict = sustained_success_episode(table) if len(table) else None
-            text = "not started" if not done else "never" if verdict is None else str(verdict)
-            if 0 < done < episodes:
-                text += " (so far)"
-            last = table.iloc[-1] if len(table) else None
+            found = len(table) > 0
+            last = table.iloc[-1] if found else None
             rows.append(
                 {
                     "run": run.name,
                     "episodes done": min(done, episodes),
-                    "greedy success >= 0.9 from episode": text,
+                    "greedy success >= 0.9 from episode": _from_episode(
+                        sustained_success_episode(table) if found else None, done, episodes
+                    ),
+                    **{
+                        f"mean ratio <= {limit:g} from episode": _from_episode(
+                            sustained_ratio_episode(table, limit) if found else None, done, episodes
+                        )
+                        for limit in C1_RATIO_LIMITS
+                    },
                     "last success": "" if last is None else f"{last['success_rate']:.2f}",
                     "last mean ratio": "" if last is None else f"{last['mean_ratio']:.3f}",
                 }
             )
     return pd.DataFrame(rows)
+
+
+def _from_episode(verdict: int | None, done: int, episodes: int) -> str:
+    """A C1 verdict as ``progress.md`` shows it: the episode, "never", "not started", "(so far)"."""
+    text = "not started" if not done else "never" if verdict is None else str(verdict)
+    return text + (" (so far)" if 0 < done < episodes else "")
 
 
 # ----------------------------------------------------------------------------------- exp2/exp3

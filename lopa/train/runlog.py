@@ -75,8 +75,22 @@ def sustained_success_episode(evals: pd.DataFrame, threshold: float = 0.9) -> in
     never (the last evaluation is below the threshold, or there is none). This is claim C1's
     verdict per run: "converged by episode N" in the paper's sense of a success that holds.
     """
-    below = np.flatnonzero(evals["success_rate"].to_numpy() < threshold)
-    first = 0 if below.size == 0 else int(below[-1]) + 1
+    return _holds_from(evals, evals["success_rate"].to_numpy() >= threshold)
+
+
+def sustained_ratio_episode(evals: pd.DataFrame, threshold: float) -> int | None:
+    """The first evaluated episode from which the greedy mean ratio stays at or below ``threshold``.
+
+    C1 by path quality: a success rate can hold while the paths are poor (the rollout's loop
+    protection reaches the target the long way round), so the verdict is also read off the ratio.
+    An evaluation without a ratio (nothing solved) does not hold."""
+    return _holds_from(evals, evals["mean_ratio"].to_numpy(dtype=float) <= threshold)
+
+
+def _holds_from(evals: pd.DataFrame, holds: np.ndarray) -> int | None:
+    """The episode of the first evaluation after the last one where ``holds`` is False (None: never)."""
+    failing = np.flatnonzero(~holds)
+    first = 0 if failing.size == 0 else int(failing[-1]) + 1
     return int(evals["episode"].iloc[first]) if first < len(evals) else None
 
 
