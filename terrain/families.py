@@ -20,11 +20,17 @@ from pathlib import Path
 
 import numpy as np
 
+from terrain.canyon import CANYON_PRESET, generate_canyon
+from terrain.cost import CostModel
 from terrain.errors import MapError, QueryError
 from terrain.generator import PRESETS, GeneratorParams, generate_map
+from terrain.graph import cost_to_go
 from terrain.maps import TerrainMap
-from terrain.mapsets import SHIPPED_SETS_DIR, Query, QueryFilter, sample_query, write_map_set
+from terrain.mapsets import SHIPPED_SETS_DIR, write_map_set
 from terrain.moves import Cell, line_cells
+from terrain.query import Query
+from terrain.realdem import real_test_contents
+from terrain.sampling import QueryFilter, sample_query
 
 COMMIT_LIMIT_BYTES = 2_000_000
 """Map files larger than this are generated on first use instead of committed (contract section 1)."""
@@ -114,8 +120,6 @@ def build_shipped_sets(out: str | Path = SHIPPED_SETS_DIR, names: Sequence[str] 
         if recipe.name in wanted
     ]
     if "real-test" in wanted:
-        from terrain.realdem import real_test_contents
-
         written.append(write_map_set(out / "real-test", *real_test_contents()))
     if "large-test" in wanted:
         written.append(
@@ -127,8 +131,6 @@ def build_shipped_sets(out: str | Path = SHIPPED_SETS_DIR, names: Sequence[str] 
 def _family_map(recipe: ShippedSetRecipe, seed: int, name: str) -> tuple[TerrainMap, QueryFilter | None]:
     """One map of a recipe's family, and the test a query of it must pass (None: any)."""
     if recipe.family == "canyon":
-        from terrain.canyon import CANYON_PRESET, generate_canyon
-
         canyon = generate_canyon(seed, CANYON_PRESET, name=name)
 
         def crosses(start: Cell, goal: Cell) -> bool:
@@ -182,9 +184,6 @@ def long_queries(terrain: TerrainMap, n: int, rng: np.random.Generator, min_cell
     One Dijkstra per query (from a random goal, over the whole map), so that this stays quick on
     a 2000 x 2000 map: the start is drawn among the cells that reach the goal and lie far enough.
     """
-    from terrain.cost import CostModel
-    from terrain.graph import cost_to_go
-
     edges = CostModel().edge_costs(terrain)
     rows, cols = terrain.shape
     r = np.arange(rows)[:, None]

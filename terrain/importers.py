@@ -1,30 +1,172 @@
-"""Map importers: ESRI ASCII grids (``.asc``) and bare ``.npy`` arrays, as :class:`TerrainMap`.
+"""Map importers: GeoTIFF (``.tif``), SRTM ``.hgt``, ESRI ASCII grids (``.asc``) and bare ``.npy``
+arrays, as :class:`TerrainMap`.
 
-Real elevation models come as ESRI ASCII grids or raw arrays; these turn them into the
-same in-memory map that the contract's ``.npz`` gives (contract section 3), so every planner and
-the evaluator work on them unchanged. :func:`import_map` picks the reader by suffix.
+Real elevation models come as GeoTIFF (SRTM, Copernicus, AW3D30, USGS 3DEP), SRTM ``.hgt`` tiles,
+ESRI ASCII grids or raw arrays; these turn them into the same in-memory map that the contract's
+``.npz`` gives (contract section 3), so every planner and the evaluator work on them unchanged.
+:func:`import_map` picks the reader by suffix. GeoTIFF needs the optional ``tifffile`` package
+(``pip install lopa-bench[geo]``); the other formats need nothing beyond numpy.
 
-An ``.asc`` file's first data row is its northernmost row, and it stays row 0: a map
-is always indexed ``[row, col]`` with row 0 at the top, as it is plotted.
+A file's first data row is its northernmost row, and it stays row 0: a map is always indexed
+``[row, col]`` with row 0 at the top, as it is plotted.
 
-Holes become no-go cells (contract section 3): an ``.asc`` file's NODATA cells, and the cells of
-a ``.npy`` importer's mask. Their elevation is filled with the nearest valid cell's (finite, so
-the map is well-formed; no move ever enters a no-go cell, so no path's cost uses it).
+Cell sizes are metres. A geographic grid (degrees: every ``.hgt``, a GeoTIFF in a geographic CRS)
+and non-square pixels become square cells as :mod:`terrain.geogrid` says (the shorter side; the
+longer axis interpolated).
+
+Holes become no-go cells (contract section 3): NODATA cells (a GeoTIFF's ``GDAL_NODATA`` value and
+non-finite values, an ``.hgt`` file's -32768 voids, an ``.asc`` file's ``NODATA_value``) and the
+cells of a ``.npy`` importer's mask. Their elevation is filled with the nearest valid cell's (finite,
+so the map is well-formed; no move ever enters a no-go cell, so no path's cost uses it).
 """
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import scipy.ndimage
 
 from terrain.errors import MapError
+from terrain.geogrid import cell_metres, square_cells
 from terrain.maps import TerrainMap, load_map
 
 _ASC_REQUIRED = ("ncols", "nrows", "cellsize")
 _ASC_KEYS = ("ncols", "nrows", "xllcorner", "xllcenter", "yllcorner", "yllcenter", "cellsize", "nodata_value")
-SUPPORTED_SUFFIXES = (".npz", ".asc", ".npy")
+SUPPORTED_SUFFIXES = (".npz", ".tif", ".tiff", ".hgt", ".asc", ".npy")
+
+HGT_VOID = -32768
+HGT_SIDES = {1201: 3, 3601: 1}
+"""Cells a side of an SRTM ``.hgt`` tile -> its arc-seconds per cell (SRTM3 and SRTM1)."""
+_HGT_NAME = re.compile(r"^([NS])(\d{2})([EW])(\d{3})", re.IGNORECASE)
+
+# GeoTIFF tags (TIFF tag codes) and GeoKeys (GeoTIFF 1.1, OGC 19-008r4) that the reader uses.
+_TAG_PIXEL_SCALE = 33550
+_TAG_TIEPOINT = 33922
+_TAG_TRANSFORMATION = 34264
+_TAG_GEOKEYS = 34735
+_TAG_GDAL_NODATA = 42113
+_KEY_MODEL_TYPE = 1024
+_KEY_ANGULAR_UNITS = 2054
+_KEY_LINEAR_UNITS = 3076
+_MODEL_PROJECTED, _MODEL_GEOGRAPHIC = 1, 2
+_DEGREE = 9102
+_METRES_PER_LINEAR_UNIT = {9001: 1.0, 9002: 0.3048, 9003: 1200.0 / 3937.0}
+"""EPSG linear units: metre, foot, US survey foot."""
+
+
+def load_geotiff(path: str | Path) -> TerrainMap:
+    """Read a single-band GeoTIFF DEM (metres of elevation); MapError naming the file on anything
+    it cannot use (no georeferencing, a rotated grid, an angular unit other than degrees, ...).
+
+    The cell size comes from ``ModelPixelScale``; a geographic CRS (``GTModelTypeGeoKey`` 2)
+    is converted to metres at the grid's middle latitude, found from ``ModelTiepoint``.
+    """
+    path = Path(path)
+    try:
+        import tifffile
+    except ImportError:
+        raise MapError(f"{path}: reading GeoTIFF needs tifffile: pip install 'lopa-bench[geo]'") from None
+    try:
+        with tifffile.TiffFile(path) as tif:
+            page = tif.pages[0]
+            tags = {tag.code: tag.value for tag in page.tags.values()}
+            values = page.asarray()
+    except Exception as exc:  # tifffile raises TiffFileError, ValueError or OSError for bad files
+        raise MapError(f"{path}: not a readable GeoTIFF ({type(exc).__name__}: {exc})") from exc
+    values = np.squeeze(values)
+    if values.ndim != 2 or values.dtype.kind not in "iuf":
+        raise MapError(f"{path}: a DEM must be one band of numbers, not {values.shape} of {values.dtype}")
+    if _TAG_TRANSFORMATION in tags or _TAG_PIXEL_SCALE not in tags or _TAG_TIEPOINT not in tags:
+        raise MapError(
+            f"{path}: needs ModelPixelScale and ModelTiepoint georeferencing "
+            "(rotated grids with ModelTransformation are not supported)"
+        )
+    scale_x, scale_y = (float(v) for v in tags[_TAG_PIXEL_SCALE][:2])
+    tie = [float(v) for v in tags[_TAG_TIEPOINT][:6]]
+    keys = _geokeys(tags.get(_TAG_GEOKEYS, ()))
+    elevation = values.astype(np.float64)
+    holes = ~np.isfinite(elevation)
+    nodata = str(tags.get(_TAG_GDAL_NODATA, "")).strip("\x00 ")
+    if nodata:
+        try:
+            holes |= elevation == float(nodata)
+        except ValueError as exc:
+            raise MapError(f"{path}: GDAL_NODATA {nodata!r} is not a number") from exc
+    metadata: dict[str, Any] = {"format": "geotiff", "source": str(path), "pixel_scale": [scale_x, scale_y]}
+    model = keys.get(_KEY_MODEL_TYPE, _MODEL_PROJECTED)
+    if model == _MODEL_GEOGRAPHIC:
+        if keys.get(_KEY_ANGULAR_UNITS, _DEGREE) != _DEGREE:
+            raise MapError(f"{path}: geographic CRS in angular unit {keys[_KEY_ANGULAR_UNITS]}, only degrees")
+        top = tie[4] + tie[1] * scale_y  # latitude of raster row 0 (the tiepoint may sit at any pixel)
+        latitude = top - scale_y * values.shape[0] / 2.0
+        size_m = cell_metres((scale_y, scale_x), latitude)
+        west = tie[3] - tie[0] * scale_x
+        metadata |= {"crs": "geographic", "latitude": round(latitude, 6), "west": west}
+    elif model == _MODEL_PROJECTED:
+        unit = keys.get(_KEY_LINEAR_UNITS, 9001)
+        if unit not in _METRES_PER_LINEAR_UNIT:
+            raise MapError(f"{path}: projected CRS in linear unit {unit}, known: metre, foot, US survey foot")
+        size_m = (scale_y * _METRES_PER_LINEAR_UNIT[unit], scale_x * _METRES_PER_LINEAR_UNIT[unit])
+        metadata |= {"crs": "projected", "origin": [tie[3], tie[4]]}
+    else:
+        raise MapError(f"{path}: GTModelTypeGeoKey {model} is neither projected (1) nor geographic (2)")
+    return _dem_map(path, elevation, holes, size_m, metadata)
+
+
+def _geokeys(directory: Any) -> dict[int, int]:
+    """The SHORT-valued GeoKeys of a GeoKeyDirectory (key id -> value); others are not needed here."""
+    entries = [int(v) for v in directory]
+    return {
+        entries[i]: entries[i + 3]
+        for i in range(4, len(entries) - 3, 4)
+        if entries[i + 1] == 0  # TIFFTagLocation 0: the value is the entry itself
+    }
+
+
+def load_hgt(path: str | Path) -> TerrainMap:
+    """Read an SRTM ``.hgt`` tile: big-endian int16 metres, 1201 or 3601 cells a side, its south-west
+    corner in the file name (``N36W084.hgt``); -32768 voids become no-go cells."""
+    path = Path(path)
+    match = _HGT_NAME.match(path.name)
+    if match is None:
+        raise MapError(f"{path}: an .hgt file's name must start with its corner, like N36W084.hgt")
+    south = int(match[2]) * (1 if match[1].upper() == "N" else -1)
+    west = int(match[4]) * (1 if match[3].upper() == "E" else -1)
+    try:
+        raw = np.fromfile(path, dtype=">i2")
+    except OSError as exc:
+        raise MapError(f"{path}: cannot read ({exc})") from exc
+    side = int(round(np.sqrt(raw.size)))
+    if side * side != raw.size or side not in HGT_SIDES:
+        raise MapError(f"{path}: {raw.size * 2} bytes is not a 1201 or 3601 square SRTM tile of int16")
+    values = raw.reshape(side, side)
+    step = HGT_SIDES[side] / 3600.0
+    size_m = cell_metres((step, step), south + 0.5)
+    metadata = {"format": "srtm-hgt", "source": str(path), "arc_seconds": HGT_SIDES[side],
+                "latitude": south + 0.5, "longitude": west + 0.5}  # fmt: skip
+    return _dem_map(path, values.astype(np.float64), values == HGT_VOID, size_m, metadata)
+
+
+def _dem_map(
+    path: Path,
+    elevation: np.ndarray,
+    holes: np.ndarray,
+    size_m: tuple[float, float],
+    metadata: dict[str, Any],
+) -> TerrainMap:
+    """A DEM's map on square cells, its holes filled and no-go; MapError if it has no valid cell."""
+    if holes.all():
+        raise MapError(f"{path}: every cell is NODATA")
+    if not all(np.isfinite(size_m)) or min(size_m) <= 0:
+        raise MapError(f"{path}: cell size {size_m} m is not positive")
+    elevation, holes, cell = square_cells(fill_holes(elevation, holes), holes, size_m)
+    metadata |= {"source_cell_m": [round(v, 4) for v in size_m]}
+    if holes.any():
+        metadata["nodata_cells"] = int(holes.sum())
+    return TerrainMap(elevation, cell, name=path.stem, metadata=metadata, source=str(path), nogo=holes)
 
 
 def load_asc(path: str | Path) -> TerrainMap:
@@ -139,10 +281,10 @@ def fill_holes(elevation: np.ndarray, holes: np.ndarray) -> np.ndarray:
 def import_map(
     path: str | Path, cell_size: float | None = None, nogo: np.ndarray | str | Path | None = None
 ) -> TerrainMap:
-    """Read a map by suffix: ``.npz`` (the contract's format), ``.asc`` or ``.npy`` (needs ``cell_size``;
-    takes an optional no-go mask ``nogo``, see :func:`load_npy`).
+    """Read a map by suffix: ``.npz`` (the contract's format), ``.tif`` / ``.tiff`` (GeoTIFF), ``.hgt``,
+    ``.asc`` or ``.npy`` (needs ``cell_size``; takes an optional no-go mask ``nogo``, see :func:`load_npy`).
 
-    ``.npz`` and ``.asc`` files carry their own cell size; a ``cell_size`` that contradicts
+    Every format but ``.npy`` carries its own cell size; a ``cell_size`` that contradicts
     it is an error rather than silently ignored.
     """
     path = Path(path)
@@ -157,6 +299,10 @@ def import_map(
         terrain = load_map(path)
     elif suffix == ".asc":
         terrain = load_asc(path)
+    elif suffix in (".tif", ".tiff"):
+        terrain = load_geotiff(path)
+    elif suffix == ".hgt":
+        terrain = load_hgt(path)
     else:
         raise MapError(f"{path}: unknown map format {suffix!r} (supported: {', '.join(SUPPORTED_SUFFIXES)})")
     if cell_size is not None and float(cell_size) != terrain.cell_size:

@@ -14,8 +14,9 @@ import numpy as np
 from terrain.errors import QueryError
 from terrain.graph import best_moves, cost_to_go
 from terrain.maps import TerrainMap
-from terrain.mapsets import MapSet, Query
+from terrain.mapsets import MapSet
 from terrain.moves import MOVES, Cell, line_cells
+from terrain.query import Query
 
 _NOGO_RGBA = (0.27, 0.47, 0.78, 1.0)
 

@@ -1,5 +1,6 @@
-"""Checks of a query (start, goal) that every planner and the environment share.
+"""A query (one planning task) and the checks of it that every planner and the environment share.
 
+:class:`Query` names a map and a start and goal cell; map sets list them (:mod:`terrain.mapsets`).
 :func:`check_query` rejects cells outside the map, no-go cells and ``start == goal``;
 :func:`isolation_error` answers the commonest unreachable query (a start or goal with
 no passable move at all) before any search runs.
@@ -7,11 +8,23 @@ no passable move at all) before any search runs.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from terrain.errors import QueryError
 from terrain.maps import TerrainMap
 from terrain.moves import Cell
+
+
+@dataclass(frozen=True)
+class Query:
+    """One planning task: from ``start`` to ``goal`` on the map named ``map``; ``query`` is its id."""
+
+    map: str
+    query: str
+    start: Cell
+    goal: Cell
 
 
 def check_query(terrain: TerrainMap, start: Cell, goal: Cell) -> None:

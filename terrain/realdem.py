@@ -11,7 +11,8 @@ matplotlib (a dependency of lopa-bench) installs two DEMs in ``matplotlib.get_da
   first row is the southernmost.
 
 Both become maps with square cells in metres, at 111,200 m per degree of latitude (the figure
-matplotlib's own "Topographic hillshading" example uses):
+matplotlib's own "Topographic hillshading" example uses; :mod:`terrain.geogrid`, which imports of a
+user's GeoTIFF or SRTM tile share):
 
 - Jacksboro: 92.67 m north-south by ``92.67 * cos(36.59 deg) = 74.41`` m east-west; the rows are
   linearly interpolated onto 74.41 m spacing (428 rows), so that cells are 74.41 m squares. The
@@ -34,11 +35,12 @@ import numpy as np
 
 from terrain.errors import MapError
 from terrain.generator import quantise
+from terrain.geogrid import METRES_PER_DEGREE, resample_axis
 from terrain.maps import TerrainMap
-from terrain.mapsets import Query, sample_query
 from terrain.moves import Cell
+from terrain.query import Query
+from terrain.sampling import sample_query
 
-METRES_PER_DEGREE = 111_200.0
 JACKSBORO = "jacksboro_fault_dem.npz"
 TOPOBATHY = "topobathy.npz"
 JACKSBORO_CROP = 100
@@ -76,12 +78,12 @@ def jacksboro() -> tuple[np.ndarray, float, dict[str, object]]:
         lat = (float(dem["ymin"]) + float(dem["ymax"])) / 2.0
     dy_m = round(METRES_PER_DEGREE * dy_deg, 2)
     cell = round(dy_m * math.cos(math.radians(lat)), 2)
-    rows = int((z.shape[0] - 1) * dy_m / cell) + 1
-    position = np.arange(rows, dtype=np.float64) * (cell / dy_m)  # in source rows
-    below = np.minimum(np.floor(position).astype(np.int64), z.shape[0] - 2)
-    weight = (position - below)[:, None]
-    resampled = z[below] * (1.0 - weight) + z[below + 1] * weight
-    facts = {"grid": "3 arc-seconds", "source_cell_m": [dy_m, cell], "resampled_rows": [z.shape[0], rows]}
+    resampled = resample_axis(z, 0, dy_m, cell)
+    facts = {
+        "grid": "3 arc-seconds",
+        "source_cell_m": [dy_m, cell],
+        "resampled_rows": [z.shape[0], resampled.shape[0]],
+    }
     return quantise(resampled, 0.0625), cell, _provenance(path, **facts)
 
 

@@ -25,7 +25,8 @@ from lopa.model.baselines import ldqn_spec
 from lopa.model.weights import save_weights
 from lopa.train.runlog import episodes_done, sustained_success_episode
 from terrain.generator import GeneratorParams, generate_map
-from terrain.mapsets import load_map_set, sample_query, write_map_set
+from terrain.mapsets import load_map_set, write_map_set
+from terrain.sampling import sample_query
 
 
 @pytest.fixture

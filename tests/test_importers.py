@@ -175,5 +175,5 @@ def test_import_map_errors(tmp_path, small_map):
         import_map(npy)
     with pytest.raises(MapError, match="m.npz: file says cell size 100"):
         import_map(npz, cell_size=30.0)
-    with pytest.raises(MapError, match=r"m.tif: unknown map format '.tif'"):
-        import_map(tmp_path / "m.tif")
+    with pytest.raises(MapError, match=r"m.png: unknown map format '.png' \(supported: .npz, .tif"):
+        import_map(tmp_path / "m.png")

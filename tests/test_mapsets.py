@@ -18,10 +18,10 @@ from terrain.mapsets import (
     MapSet,
     Query,
     load_map_set,
-    main,
     shipped_sets,
     write_map_set,
 )
+from terrain.mapsets.__main__ import main
 
 CASES = ["case1", "case2", "case3", "case4"]
 

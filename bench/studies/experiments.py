@@ -59,7 +59,8 @@ from lopa.train.runlog import episodes_done, sustained_success_episode
 from terrain.errors import LopaBenchError
 from terrain.generator import GeneratorParams, generate_map
 from terrain.maps import TerrainMap
-from terrain.mapsets import sample_query, write_map_set
+from terrain.mapsets import write_map_set
+from terrain.sampling import sample_query
 
 EXP1_MAP_SEED = 5050
 """Seed of experiment 1's map; the shipped sets use 1000-1049, 2000-2009 and 3000-3019."""

@@ -10,36 +10,41 @@ generator parameters): files over 2 MB, which are not committed. :meth:`MapSet.l
 file on first use in the cache folder (:func:`cache_dir`) and checks it against the manifest's
 sha256 like any other.
 
-Command line::
-
-    python -m terrain.mapsets build [--out DIR] [--sets A,B]     rebuild the shipped sets
-    python -m terrain.mapsets summary [--sets A,B] [SET ...]     how hard each set is
-    python -m terrain.mapsets picture SET MAP OUT.png            a hillshaded picture of a map
+This package is the set format only: a query is :class:`terrain.query.Query` (re-exported here),
+random queries come from :mod:`terrain.sampling`, a set made from a user's DEM files from
+:mod:`terrain.mapsets.imported`, and the command line is :mod:`terrain.mapsets.__main__`
+(``python -m terrain.mapsets build | summary | picture | import``).
 """
 
 from __future__ import annotations
 
-import argparse
 import csv
 import hashlib
 import io
 import json
 import os
-import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from terrain.errors import LopaBenchError, ManifestError, MapError, QueryError
+from terrain.errors import ManifestError, MapError, QueryError
+from terrain.generator import GeneratorParams, generate_map
 from terrain.maps import TerrainMap, load_map, save_map
-from terrain.moves import Cell
-from terrain.query import check_query
+from terrain.query import Query, check_query
 
-SHIPPED_SETS_DIR = Path(__file__).parent / "maps"
-"""Where the shipped sets live: every family's sets (:func:`terrain.families.set_names`)."""
+__all__ = [
+    "SHIPPED_SETS_DIR",
+    "MapSet",
+    "Query",
+    "cache_dir",
+    "load_map_set",
+    "shipped_sets",
+    "write_map_set",
+]
+
+SHIPPED_SETS_DIR = Path(__file__).parent.parent / "maps"
+"""Where the shipped sets live, ``terrain/maps/``: the sets of :func:`terrain.families.set_names`."""
 
 MANIFEST_FILE = "manifest.csv"
 QUERIES_FILE = "queries.csv"
@@ -47,16 +52,6 @@ GENERATED_FILE = "generated.json"
 CACHE_ENV = "LOPA_BENCH_CACHE"
 MANIFEST_COLUMNS = ("map", "file", "rows", "cols", "cell_size", "sha256")
 QUERY_COLUMNS = ("map", "query", "start_row", "start_col", "goal_row", "goal_col")
-
-
-@dataclass(frozen=True)
-class Query:
-    """One planning task: from ``start`` to ``goal`` on the map named ``map``; ``query`` is its id."""
-
-    map: str
-    query: str
-    start: Cell
-    goal: Cell
 
 
 @dataclass(frozen=True)
@@ -255,8 +250,6 @@ def _read_generated(path: Path) -> dict[str, dict[str, Any]]:
 
 def _materialise(where: Path, recipe: dict[str, Any], row: _ManifestRow) -> Path:
     """The cached file of a generated map, made from its seed first if it is not there yet."""
-    from terrain.generator import GeneratorParams, generate_map
-
     path = _cache_path(row.file, row.sha256)
     if path.is_file() and hashlib.sha256(path.read_bytes()).hexdigest() == row.sha256:
         return path
@@ -356,117 +349,3 @@ def _read_queries(path: Path, manifest: dict[str, _ManifestRow]) -> list[Query]:
         seen.add(key)
         queries.append(Query(row["map"], row["query"], start, goal))
     return queries
-
-
-_MAX_DRAWS = 100_000
-
-QueryFilter = Callable[[Cell, Cell], bool]
-"""``accept(start, goal)``: whether :func:`sample_query` may return that query."""
-
-
-def sample_query(
-    terrain: TerrainMap,
-    query_id: str,
-    rng: np.random.Generator,
-    min_distance_m: float,
-    max_distance_m: float = float("inf"),
-    candidates: int = 1,
-    taken: set[tuple[Cell, Cell]] | None = None,
-    accept: QueryFilter | None = None,
-) -> Query:
-    """A random query whose goal is reachable and whose start-goal distance is in range.
-
-    Start and goal are never no-go cells, and ``accept(start, goal)`` must hold where given.
-    Of ``candidates`` such draws, the one with the largest ratio of optimum to
-    :func:`terrain.cost.cost_lower_bound` wins. ``taken`` (start, goal) pairs are skipped
-    and the new one is added to it.
-    """
-    from terrain.cost import CostModel, cost_lower_bound
-    from terrain.graph import cost_to_go
-
-    taken = set() if taken is None else taken
-    edges = CostModel().edge_costs(terrain)
-    best: tuple[float, Cell, Cell] | None = None
-    found = 0
-    for _ in range(_MAX_DRAWS):
-        if found == candidates:
-            break
-        start = (int(rng.integers(terrain.rows)), int(rng.integers(terrain.cols)))
-        goal = (int(rng.integers(terrain.rows)), int(rng.integers(terrain.cols)))
-        distance = terrain.cell_size * float(np.hypot(start[0] - goal[0], start[1] - goal[1]))
-        if not min_distance_m <= distance <= max_distance_m or (start, goal) in taken:
-            continue
-        if (
-            terrain.is_nogo(start)
-            or terrain.is_nogo(goal)
-            or (accept is not None and not accept(start, goal))
-        ):
-            continue
-        optimum = cost_to_go(terrain, goal, edges=edges)[start]
-        if not np.isfinite(optimum):
-            continue
-        found += 1
-        ratio = float(optimum / cost_lower_bound(terrain, goal)[start])
-        if best is None or ratio > best[0]:
-            best = (ratio, start, goal)
-    if best is None:
-        raise QueryError(
-            f"map {terrain.name!r}: no reachable start/goal {min_distance_m:g}..{max_distance_m:g} m apart "
-            f"in {_MAX_DRAWS} draws"
-        )
-    taken.add((best[1], best[2]))
-    return Query(terrain.name, query_id, best[1], best[2])
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``build``, ``summary`` or ``picture``; bad input prints one ``error:`` line and returns 2."""
-    parser = argparse.ArgumentParser(prog="python -m terrain.mapsets", description=__doc__.split("\n")[0])
-    commands = parser.add_subparsers(dest="command", required=True)
-    build = commands.add_parser("build", help="rebuild the shipped sets of every family, byte for byte")
-    build.add_argument("--out", type=Path, default=SHIPPED_SETS_DIR, help="folder for the sets")
-    build.add_argument("--sets", help="comma-separated set names (default: all)")
-    summary = commands.add_parser("summary", help="how hard each map set is (a Markdown table)")
-    summary.add_argument("sets", nargs="*", help="set names or folders (default: the shipped sets)")
-    summary.add_argument("--sets", dest="set_list", help="comma-separated set names or folders")
-    picture = commands.add_parser("picture", help="a hillshaded PNG of one map with a query's paths")
-    picture.add_argument("set", help="set name or folder")
-    picture.add_argument("map", help="map name")
-    picture.add_argument("out", type=Path, help="PNG file to write")
-    picture.add_argument("--query", help="query id (default: the map's first)")
-    args = parser.parse_args(argv)
-    try:
-        if args.command == "build":
-            from terrain.families import build_shipped_sets
-
-            for root in build_shipped_sets(args.out, _split(args.sets)):
-                print(f"wrote {root}")
-        elif args.command == "picture":
-            from terrain.pictures import draw_map
-
-            print(f"wrote {draw_map(load_map_set(args.set), args.map, args.out, args.query)}")
-        else:
-            from terrain.summary import markdown_table, summarize
-
-            names = list(args.sets) + (_split(args.set_list) or [])
-            rows = [summarize(load_map_set(name)).row() for name in (names or _family_order())]
-            print(markdown_table(rows), end="")
-    except LopaBenchError as exc:
-        print(f"error: {exc}".replace("\n", " "), file=sys.stderr)
-        return 2
-    return 0
-
-
-def _family_order() -> list[str]:
-    """The shipped sets, family by family (paper, rugged, canyon, real, large), then any others."""
-    from terrain.families import set_names
-
-    shipped = shipped_sets()
-    return [n for n in set_names() if n in shipped] + [n for n in shipped if n not in set_names()]
-
-
-def _split(names: str | None) -> list[str] | None:
-    return [n.strip() for n in names.split(",") if n.strip()] if names else None
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,0 +1,115 @@
+"""A map set made from a user's DEM files: ``python -m terrain.mapsets import`` and ``bench.run --maps FILE``.
+
+Every file is read by :func:`terrain.importers.import_map` (GeoTIFF, SRTM ``.hgt``, ESRI ``.asc``,
+``.npz``), optionally cut into square crops, and given random queries by the rule the shipped
+``real-test`` set follows (:mod:`terrain.realdem`): ``q0..q{n-1}`` per map, start and goal not
+no-go cells, the goal reachable, at least ``min_distance_m`` apart (default half the map's shorter
+side), drawn from ``numpy.random.default_rng([seed, k])`` for the ``k``-th map. The set is written
+with :func:`terrain.mapsets.write_map_set` (manifest with sha256, queries) and a picture of each
+map with its first query goes to ``pictures/NAME.png``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Sequence
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from terrain.errors import MapError
+from terrain.importers import import_map
+from terrain.maps import TerrainMap
+from terrain.mapsets import MapSet, write_map_set
+from terrain.moves import Cell
+from terrain.pictures import draw_map
+from terrain.query import Query
+from terrain.sampling import sample_query
+
+DEFAULT_QUERIES = 5
+"""Queries per map when none is given (as on every shipped set)."""
+
+PICTURES_DIR = "pictures"
+
+
+def import_map_set(
+    dems: Sequence[str | Path],
+    out: str | Path,
+    queries: int = DEFAULT_QUERIES,
+    *,
+    names: Sequence[str] | None = None,
+    crop: int | None = None,
+    min_distance_m: float | None = None,
+    seed: int = 0,
+    pictures: bool = True,
+) -> MapSet:
+    """Write the map set of ``dems`` into ``out`` and open it.
+
+    ``names`` replaces the file stems as map names (one per file); ``crop`` cuts every map into
+    ``crop x crop`` maps named ``NAME_r{i}c{j}`` (the remainder at the right and bottom edges is
+    dropped, and so is a crop with no cell outside the no-go mask).
+    """
+    if not dems:
+        raise MapError(f"{out}: no DEM files to import")
+    if names is not None and len(names) != len(dems):
+        raise MapError(f"{out}: {len(names)} names for {len(dems)} DEM files; give one name per file")
+    if queries < 1:
+        raise MapError(f"{out}: --queries must be at least 1, got {queries}")
+    maps: list[TerrainMap] = []
+    for i, dem in enumerate(dems):
+        terrain = _read(Path(dem), names[i] if names is not None else None)
+        maps += _crops(terrain, crop, Path(dem)) if crop else [terrain]
+    query_list: list[Query] = []
+    for k, terrain in enumerate(maps):
+        rng = np.random.default_rng([seed, k])
+        minimum = 0.5 * min(terrain.shape) * terrain.cell_size if min_distance_m is None else min_distance_m
+        taken: set[tuple[Cell, Cell]] = set()
+        query_list += [sample_query(terrain, f"q{q}", rng, minimum, taken=taken) for q in range(queries)]
+    root = write_map_set(out, maps, query_list)
+    map_set = MapSet(root)
+    if pictures:
+        for terrain in maps:
+            draw_map(map_set, terrain.name, root / PICTURES_DIR / f"{terrain.name}.png")
+    return map_set
+
+
+def _read(path: Path, name: str | None) -> TerrainMap:
+    """One DEM file as a map named ``name`` (default: the file stem).
+
+    What the reader found (format, cell sizes, NODATA count) goes into the map file's ``generator``
+    record with the source file's name (not its folder, so the map's bytes do not depend on where
+    the file lies) and sha256.
+    """
+    if not path.is_file():
+        raise MapError(f"{path}: no such DEM file")
+    terrain = import_map(path)
+    provenance = {key: value for key, value in terrain.metadata.items() if key != "source"}
+    provenance |= {"source": path.name, "source_sha256": hashlib.sha256(path.read_bytes()).hexdigest()}
+    return replace(terrain, name=name or terrain.name, metadata={"generator": provenance})
+
+
+def _crops(terrain: TerrainMap, side: int, path: Path) -> list[TerrainMap]:
+    """``terrain`` cut into ``side x side`` maps, leaving out those with every cell no-go."""
+    if side < 2 or side > min(terrain.shape):
+        raise MapError(
+            f"{path}: --crop {side} must be from 2 to the map's shorter side ({terrain.rows}x{terrain.cols})"
+        )
+    out = []
+    for i in range(terrain.rows // side):
+        for j in range(terrain.cols // side):
+            window = (slice(i * side, (i + 1) * side), slice(j * side, (j + 1) * side))
+            nogo = terrain.nogo_mask[window]
+            if nogo.all():
+                continue
+            crop = [i * side, j * side, side, side]
+            metadata = {"generator": {**terrain.metadata["generator"], "crop": crop}}
+            out.append(
+                TerrainMap(
+                    terrain.elevation[window], terrain.cell_size, name=f"{terrain.name}_r{i}c{j}",
+                    metadata=metadata, source=terrain.source, nogo=nogo.copy(),
+                )  # fmt: skip
+            )
+    if not out:
+        raise MapError(f"{path}: every {side} x {side} crop is entirely NODATA")
+    return out
