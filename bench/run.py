@@ -21,7 +21,10 @@ under ``results/`` are written only by the Makefile's explicit targets.
 
 from __future__ import annotations
 
+import atexit
+import shutil
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
@@ -40,6 +43,7 @@ from bench.report.tables import CASE_QUERIES
 from terrain.cost import CostModel
 from terrain.errors import LopaBenchError
 from terrain.mapsets import SHIPPED_SETS_DIR, MapSet, load_map_set
+from terrain.mapsets.imported import import_map_set
 
 DEFAULT_RUNS = Path("runs")
 SET_SEPARATOR = "+"
@@ -205,7 +209,7 @@ def _load_sets(config: BenchConfig) -> list[MapSet]:
     names = config.set_names()
     if not names:
         raise BenchConfigError("--maps is empty")
-    sets = [load_map_set(name) for name in names]
+    sets = [_open_set(name, config.seed) for name in names]
     seen: dict[str, str] = {}
     for name, map_set in zip(names, sets, strict=True):
         if map_set.name in seen:
@@ -214,6 +218,22 @@ def _load_sets(config: BenchConfig) -> list[MapSet]:
             )
         seen[map_set.name] = name
     return sets
+
+
+def _open_set(name: str, seed: int) -> MapSet:
+    """A map set by folder or shipped name, or one DEM file made into a temporary set (said in one line)."""
+    path = Path(name)
+    if not path.is_file():
+        return load_map_set(name)
+    root = Path(tempfile.mkdtemp(prefix="lopa-bench-")) / path.stem
+    atexit.register(shutil.rmtree, root.parent, ignore_errors=True)
+    map_set = import_map_set([path], root, seed=seed, pictures=False)
+    print(
+        f"{path}: a file, not a set; made a temporary map set of it ({len(map_set.queries)} queries, "
+        f"seed {seed}; python -m terrain.mapsets import keeps one)",
+        file=sys.stderr,
+    )
+    return map_set
 
 
 def _check_stored(run: SetRun, planners: dict[str, PlannedPlanner], config: BenchConfig) -> None:

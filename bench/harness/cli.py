@@ -36,7 +36,9 @@ def build_parser() -> argparse.ArgumentParser:
         "resumes, where every input of the stored rows is unchanged.",
     )
     parser.add_argument(
-        "--maps", help="map-set folder or shipped set (train, val, test, ...); several: comma-separated"
+        "--maps",
+        help="map-set folder, shipped set (train, val, test, ...) or one DEM file (.tif, .hgt, .asc: "
+        "made into a temporary set of 5 queries a map); several: comma-separated",
     )
     parser.add_argument("--planners", help="comma-separated planner names, e.g. lopa,astar,h3dm,rrt")
     parser.add_argument("--queries", default="all", help="'all' or comma-separated query ids (default: all)")
