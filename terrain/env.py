@@ -3,7 +3,10 @@
 An agent (Mario) walks the 8-connected grid of a :class:`~terrain.maps.TerrainMap` from a
 start cell to a target cell (the mushroom). Every move is priced by the shared cost model
 (:mod:`terrain.cost`), so the reward an agent maximises is the objective every planner of
-the suite minimises. Registered as ``"lopa_bench/MarioTerrain-v0"`` in :mod:`terrain`.
+the suite minimises. Registered as ``"lopa_bench/MarioTerrain-v0"`` in :mod:`terrain`, with the
+paper's 150-step limit as the spec's ``max_episode_steps``, so that
+``gymnasium.make("terrain:lopa_bench/MarioTerrain-v0")`` (the module prefix imports the registration)
+truncates episodes through Gymnasium's ``TimeLimit`` as every Gymnasium environment does.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ from gymnasium import spaces
 from terrain.cost import CostModel, EdgeCosts, cost_lower_bound
 from terrain.errors import EnvError, MapError, QueryError
 from terrain.graph import grid_graph
+from terrain.hillshade import NOGO_RGB, hillshade
 from terrain.maps import TerrainMap
 from terrain.moves import MOVES, N_ACTIONS, Cell
 
@@ -28,14 +32,12 @@ _PIXELS_PER_CELL = 4
 _MAX_DRAWS = 1000
 _RESET_OPTIONS = frozenset({"map", "start", "goal"})
 
-# Render colours (RGB): a green-brown-white terrain ramp, and the markers drawn on top of it.
-_RAMP_STOPS = np.array([0.0, 0.35, 0.7, 1.0])
-_RAMP_COLOURS = np.array([[40, 110, 60], [150, 185, 95], [175, 140, 95], [245, 245, 240]], dtype=np.float64)
+# Render colours (RGB) of the markers drawn on the hillshade.
 _PATH_COLOUR = (220, 30, 30)
 _START_COLOUR = (30, 80, 230)
 _TARGET_COLOUR = (255, 210, 0)
 _AGENT_COLOUR = (0, 0, 0)
-_NOGO_COLOUR = (70, 120, 200)
+_NOGO_COLOUR = tuple(round(255 * v) for v in NOGO_RGB)
 
 
 @dataclass(frozen=True)
@@ -50,9 +52,6 @@ class RewardConfig:
         invalid_move_penalty: subtracted (in reward units) for a move that leaves the map or is
             impassable; the agent stays where it is.
         goal_bonus: added on the step that reaches the target.
-        truncation_penalty: subtracted on the step that ends the episode by the step limit without
-            reaching the target. The shaping already charges the remaining lower bound ``h(final)``,
-            so 0 (default) keeps a truncated return comparable with a finished one.
         shaping_gamma: the ``gamma`` of the potential-based shaping. 1 (default) makes every step
             reward <= 0 and the return formula exact; set it to the agent's discount to keep the
             discounted optimal policy unchanged in Ng et al.'s strict sense.
@@ -61,13 +60,12 @@ class RewardConfig:
     scale: float | None = None
     invalid_move_penalty: float = 1.0
     goal_bonus: float = 10.0
-    truncation_penalty: float = 0.0
     shaping_gamma: float = 1.0
 
     def __post_init__(self) -> None:
         if self.scale is not None and not (math.isfinite(self.scale) and self.scale > 0):
             raise EnvError(f"RewardConfig: scale must be a finite number > 0 or None, got {self.scale}")
-        for name in ("invalid_move_penalty", "goal_bonus", "truncation_penalty"):
+        for name in ("invalid_move_penalty", "goal_bonus"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise EnvError(f"RewardConfig: {name} must be a finite number >= 0, got {value}")
@@ -88,9 +86,10 @@ class _MapCache:
     edges: EdgeCosts
     component: np.ndarray  # (rows, cols) id of the strongly connected component of each cell
     component_size: np.ndarray  # (rows, cols) size of that component
-    elevation32: np.ndarray
+    elevation32: np.ndarray  # (rows, cols) of the observation space: the map, padded
+    nogo: np.ndarray  # the same, True on no-go and padding cells
     scale: float
-    image: np.ndarray  # (rows, cols, 3) uint8 shaded terrain, without markers
+    image: np.ndarray | None  # (rows, cols, 3) uint8 hillshade without markers, with a render_mode
 
 
 class TerrainEnv(gymnasium.Env):
@@ -121,7 +120,10 @@ class TerrainEnv(gymnasium.Env):
     - ``"agent"``: ``Box(0, [rows - 1, cols - 1], (2,), int64)``, the agent's cell ``(row, col)``;
     - ``"target"``: the same kind of box, the target cell.
 
-    All maps of one environment have the same shape, so the space is fixed.
+    ``rows`` and ``cols`` are the largest over the environment's maps, so the space is fixed also for
+    a set of maps of several shapes (``maps="real-test"``): a smaller map is padded at the bottom and
+    right with no-go cells that repeat its edge's elevation (as importers fill NODATA cells), so a move
+    into the padding is impassable like a move off the map. ``info["map_shape"]`` is the map's own.
 
     ## Rewards
 
@@ -131,7 +133,6 @@ class TerrainEnv(gymnasium.Env):
         r = -(cost(u, v) + shaping_gamma * h(v) - h(u)) / scale
             - invalid_move_penalty   if the move left the map or was impassable (then v = u, cost = 0)
             + goal_bonus             if v is the target
-            - truncation_penalty     if the step limit ends the episode elsewhere
 
     Why: the cost term makes the return a (negative) Cost, so a higher return means a cheaper
     path. The shaping ``gamma * h(v) - h(u)`` is potential-based (Ng, Harada and Russell, 1999), so
@@ -143,7 +144,7 @@ class TerrainEnv(gymnasium.Env):
     is exactly::
 
         (h(start) - h(final) - Cost(path)) / scale - invalid_move_penalty * n_invalid
-            + goal_bonus * reached - truncation_penalty * truncated_elsewhere
+            + goal_bonus * reached
 
     For an episode that reaches the target (``h(final) = 0``) without invalid moves this is
     ``(h(start) - Cost(path)) / scale + goal_bonus``: for one query, the return is a decreasing
@@ -165,20 +166,22 @@ class TerrainEnv(gymnasium.Env):
     ## Episode End
 
     - Termination: the agent reaches the target.
-    - Truncation: ``max_steps`` steps (150 by default, as in the paper) without reaching it.
+    - Truncation: by Gymnasium's ``TimeLimit`` wrapper, after the registered spec's
+      ``max_episode_steps`` (150, as in the paper; ``gymnasium.make(..., max_episode_steps=N)``
+      changes it). The environment itself sets no limit: ``TerrainEnv(...)`` built directly runs
+      until the target unless wrapped in ``gymnasium.wrappers.TimeLimit``.
 
     ## Arguments
 
-    - ``maps``: a sequence of :class:`~terrain.maps.TerrainMap` (all the same shape), or the name or
-      path of a map set (loaded with :func:`terrain.mapsets.load_map_set`); the shipped ``train``
-      set by default, so ``gymnasium.make("lopa_bench/MarioTerrain-v0")`` works as it is.
-    - ``max_steps``: the step limit of an episode.
+    - ``maps``: a sequence of :class:`~terrain.maps.TerrainMap`, or the name or path of a map set
+      (loaded with :func:`terrain.mapsets.load_map_set`); the shipped ``train`` set by default, so
+      ``gymnasium.make("terrain:lopa_bench/MarioTerrain-v0")`` works as it is.
     - ``cost_model``: the shared :class:`~terrain.cost.CostModel` (the contract's defaults if ``None``).
     - ``reward``: a :class:`RewardConfig` (defaults if ``None``).
     - ``min_start_goal_cells``: least Euclidean start-target distance, in cells, of a drawn query.
     - ``render_mode``: ``None`` or ``"rgb_array"`` (a shaded map with the path, 4 x 4 pixels a cell).
 
-    ``info`` of every step holds ``map_index``, ``map_name``, ``moved``, ``is_success`` (at the
+    ``info`` of every step holds ``map_index``, ``map_name``, ``map_shape``, ``moved``, ``is_success`` (at the
     target), and this step's ``energy_kj``, ``distance_m`` and ``cost`` (0 when the agent did not
     move) and the cumulative ``path_cost``.
     """
@@ -189,15 +192,12 @@ class TerrainEnv(gymnasium.Env):
         self,
         maps: Sequence[TerrainMap] | str = "train",
         *,
-        max_steps: int = 150,
         cost_model: CostModel | None = None,
         reward: RewardConfig | None = None,
         min_start_goal_cells: float = 10,
         render_mode: str | None = None,
     ) -> None:
         self.maps: list[TerrainMap] = _resolve_maps(maps)
-        if int(max_steps) != max_steps or max_steps < 1:
-            raise EnvError(f"TerrainEnv: max_steps must be a positive integer, got {max_steps!r}")
         if not (math.isfinite(min_start_goal_cells) and min_start_goal_cells >= 0):
             raise EnvError(f"TerrainEnv: min_start_goal_cells must be >= 0, got {min_start_goal_cells!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -205,13 +205,13 @@ class TerrainEnv(gymnasium.Env):
                 f"TerrainEnv: render_mode must be None or one of {self.metadata['render_modes']}, "
                 f"got {render_mode!r}"
             )
-        self.max_steps = int(max_steps)
         self.cost_model = cost_model or CostModel()
         self.reward_config = reward or RewardConfig()
         self.min_start_goal_cells = float(min_start_goal_cells)
         self.render_mode = render_mode
 
-        rows, cols = self.maps[0].shape
+        rows = max(t.rows for t in self.maps)
+        cols = max(t.cols for t in self.maps)
         cell_high = np.array([rows - 1, cols - 1], dtype=np.int64)
         low = min(float(t.elevation.astype(np.float32).min()) for t in self.maps)
         high = max(float(t.elevation.astype(np.float32).max()) for t in self.maps)
@@ -232,7 +232,6 @@ class TerrainEnv(gymnasium.Env):
         self.target: Cell = (-1, -1)
         self.path: list[Cell] = []
         self.path_cost = 0.0
-        self.steps = 0
         self._h = np.zeros((rows, cols))
 
     # ------------------------------------------------------------------ Gymnasium API
@@ -266,7 +265,6 @@ class TerrainEnv(gymnasium.Env):
         self.agent, self.target = start, goal
         self.path = [start]
         self.path_cost = 0.0
-        self.steps = 0
         self._h = cost_lower_bound(self.terrain, goal, self.cost_model)
         return self._observation(), self._info(0.0, 0.0, 0.0, moved=False)
 
@@ -296,14 +294,10 @@ class TerrainEnv(gymnasium.Env):
         if moved:
             self.path.append(nxt)
         self.path_cost += cost
-        self.steps += 1
         terminated = nxt == self.target
-        truncated = not terminated and self.steps >= self.max_steps
         if terminated:
             reward += config.goal_bonus
-        elif truncated:
-            reward -= config.truncation_penalty
-        return self._observation(), reward, terminated, truncated, self._info(energy, distance, cost, moved)
+        return self._observation(), reward, terminated, False, self._info(energy, distance, cost, moved)
 
     def render(self) -> np.ndarray | None:
         """``rgb_array``: the shaded map, path red, start blue, target yellow, agent black."""
@@ -312,7 +306,7 @@ class TerrainEnv(gymnasium.Env):
             return None
         if self.terrain is None:
             raise EnvError("TerrainEnv: call reset() before render()")
-        image = self._caches[self.map_index].image.copy()
+        image = self._canvas(self._caches[self.map_index].image, _NOGO_COLOUR)
         cells = np.asarray(self.path, dtype=np.int64)
         image[cells[:, 0], cells[:, 1]] = _PATH_COLOUR
         image[self.path[0]] = _START_COLOUR
@@ -335,7 +329,7 @@ class TerrainEnv(gymnasium.Env):
         return {
             # A fresh writable copy: consumers such as torch.from_numpy reject read-only arrays.
             "elevation": self._caches[self.map_index].elevation32.copy(),
-            "nogo": self.maps[self.map_index].nogo_mask.copy(),
+            "nogo": self._caches[self.map_index].nogo.copy(),
             "agent": np.array(self.agent, dtype=np.int64),
             "target": np.array(self.target, dtype=np.int64),
         }
@@ -344,6 +338,7 @@ class TerrainEnv(gymnasium.Env):
         return {
             "map_index": self.map_index,
             "map_name": self.terrain.name if self.terrain is not None else "",
+            "map_shape": self.terrain.shape if self.terrain is not None else (0, 0),
             "moved": moved,
             "is_success": self.agent == self.target,
             "energy_kj": energy,
@@ -364,11 +359,24 @@ class TerrainEnv(gymnasium.Env):
                 edges=edges,
                 component=labels.reshape(terrain.shape),
                 component_size=sizes[labels].reshape(terrain.shape),
-                elevation32=terrain.elevation.astype(np.float32),
+                elevation32=self._canvas(terrain.elevation.astype(np.float32)),
+                nogo=self._canvas(terrain.nogo_mask, True),
                 scale=self.reward_config.scale_for(terrain, self.cost_model),
-                image=_shaded_relief(terrain),
+                image=_render_base(terrain) if self.render_mode else None,
             )
         return self._caches[index]
+
+    def _canvas(self, grid: np.ndarray, fill: Any = None) -> np.ndarray:
+        """``grid`` (a map's rows x cols, maybe x 3) on the observation's rows x cols: padded at the
+        bottom and right with ``fill``, or with its edge's values where ``fill`` is None (a copy)."""
+        rows, cols = self.observation_space["nogo"].shape
+        pad = [(0, rows - grid.shape[0]), (0, cols - grid.shape[1])] + [(0, 0)] * (grid.ndim - 2)
+        if fill is None:
+            return np.pad(grid, pad, mode="edge")
+        out = np.empty((rows, cols, *grid.shape[2:]), dtype=grid.dtype)
+        out[...] = fill
+        out[: grid.shape[0], : grid.shape[1]] = grid
+        return out
 
     def _pick_map(self, choice: Any) -> int:
         if choice is None:
@@ -477,33 +485,9 @@ def _resolve_maps(maps: Sequence[TerrainMap] | str) -> list[TerrainMap]:
     for i, terrain in enumerate(resolved):
         if not isinstance(terrain, TerrainMap):
             raise MapError(f"{where}: item {i} is a {type(terrain).__name__}, not a TerrainMap")
-    shape = resolved[0].shape
-    for terrain in resolved[1:]:
-        if terrain.shape != shape:
-            raise MapError(
-                f"{where}: map {terrain.name or terrain.source!r} is {terrain.rows}x{terrain.cols}, "
-                f"but the first map is {shape[0]}x{shape[1]}; all maps must have one shape"
-            )
     return resolved
 
 
-def _shaded_relief(terrain: TerrainMap) -> np.ndarray:
-    """An RGB image (rows, cols, 3) of the map: terrain colours by height, lit from the north-west,
-    no-go cells blue.
-
-    Built with numpy alone, once per map, so that render() stays cheap.
-    """
-    z = terrain.elevation
-    span = float(z.max() - z.min())
-    height = (z - z.min()) / span if span > 0 else np.zeros_like(z)
-    colour = np.stack([np.interp(height, _RAMP_STOPS, _RAMP_COLOURS[:, k]) for k in range(3)], axis=-1)
-    exaggeration = 3.0  # paper maps rise 200 m over 10 km: without it the relief is invisible
-    d_row, d_col = np.gradient(z * exaggeration, terrain.cell_size)
-    # Surface normal in (east, north, up) = (col, -row, z); light from azimuth 315 deg, altitude 45 deg.
-    normal = np.stack([-d_col, d_row, np.ones_like(z)], axis=-1)
-    normal /= np.linalg.norm(normal, axis=-1, keepdims=True)
-    light = np.array([-0.5, 0.5, math.sqrt(0.5)])
-    shade = np.clip(normal @ light, 0.0, 1.0)
-    image = colour * (0.55 + 0.45 * shade[..., None])
-    image[terrain.nogo_mask] = _NOGO_COLOUR
-    return np.clip(image, 0, 255).astype(np.uint8)
+def _render_base(terrain: TerrainMap) -> np.ndarray:
+    """The map's :func:`terrain.hillshade.hillshade` as (rows, cols, 3) uint8, once per map."""
+    return np.round(255 * hillshade(terrain)).astype(np.uint8)

@@ -13,12 +13,11 @@ import numpy as np
 
 from terrain.errors import QueryError
 from terrain.graph import best_moves, cost_to_go
+from terrain.hillshade import hillshade
 from terrain.maps import TerrainMap
 from terrain.mapsets import MapSet
 from terrain.moves import MOVES, Cell, line_cells
 from terrain.query import Query
-
-_NOGO_RGBA = (0.27, 0.47, 0.78, 1.0)
 
 
 def optimal_path(terrain: TerrainMap, start: Cell, goal: Cell) -> list[Cell]:
@@ -42,7 +41,6 @@ def draw_map(
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.colors import LightSource
     from PIL import Image
 
     terrain = map_set.load(map_name)
@@ -50,17 +48,7 @@ def draw_map(
     if query is not None and not mine:
         raise QueryError(f"{map_set.root}: map {map_name!r} has no query {query!r}")
     z = terrain.elevation
-    shade = LightSource(azdeg=315, altdeg=45).shade(
-        z,
-        cmap=plt.get_cmap("gist_earth"),
-        blend_mode="overlay",
-        vert_exag=2.0,
-        dx=terrain.cell_size,
-        dy=terrain.cell_size,
-        vmin=float(z.min()) - 0.35 * float(np.ptp(z) or 1.0),
-        vmax=float(z.max()) + 0.3 * float(np.ptp(z) or 1.0),
-    )
-    shade[terrain.nogo_mask] = _NOGO_RGBA
+    shade = hillshade(terrain)
     km = terrain.cell_size / 1000.0
     extent = (0, terrain.cols * km, terrain.rows * km, 0)
     fig, ax = plt.subplots(figsize=(4.2, 4.2 * terrain.rows / terrain.cols + 0.4))

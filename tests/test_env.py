@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import subprocess
 import sys
 import types
 
@@ -76,13 +77,24 @@ def test_check_env_passes() -> None:
 
 
 def test_gymnasium_make_builds_the_registered_env() -> None:
-    made = gymnasium.make("lopa_bench/MarioTerrain-v0", maps=[hills(1)], max_steps=30)
+    assert gymnasium.spec("lopa_bench/MarioTerrain-v0").max_episode_steps == 150
+    made = gymnasium.make("lopa_bench/MarioTerrain-v0", maps=[hills(1)], max_episode_steps=30)
     obs, info = made.reset(seed=3)
     assert made.observation_space.contains(obs)
     assert isinstance(made.unwrapped, TerrainEnv)
-    assert made.unwrapped.max_steps == 30
+    assert made.spec.max_episode_steps == 30
     assert info["map_name"] == "hills1"
     made.close()
+
+
+def test_the_module_prefix_registers_the_env_in_a_fresh_interpreter() -> None:
+    code = (
+        "import gymnasium; env = gymnasium.make('terrain:lopa_bench/MarioTerrain-v0', maps='real-test'); "
+        "obs, info = env.reset(seed=0); print(env.spec.max_episode_steps, obs['elevation'].shape)"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.split() == ["150", "(100,", "120)"]  # real-test: 100 x 100 crops and a 91 x 120 map
 
 
 def test_spaces_match_the_maps(env: TerrainEnv) -> None:
@@ -98,7 +110,7 @@ def test_same_seed_and_actions_give_identical_episodes() -> None:
     actions = np.random.default_rng(7).integers(0, 8, 60).tolist()
     episodes = []
     for _ in range(2):
-        env = TerrainEnv([hills(1), hills(2), hills(3)], max_steps=60)
+        env = TerrainEnv([hills(1), hills(2), hills(3)])
         first = env.reset(seed=123)
         episodes.append((first, rollout(env, actions)))
     (obs_a, info_a), steps_a = episodes[0]
@@ -203,14 +215,30 @@ def test_reaching_the_goal_terminates_with_the_bonus(env: TerrainEnv) -> None:
     )
 
 
-def test_episode_truncates_after_max_steps() -> None:
-    env = TerrainEnv([hills(1)], max_steps=6, reward=RewardConfig(truncation_penalty=3.0))
-    env.reset(options={"start": (10, 0), "goal": (10, 19)})
-    steps = rollout(env, [W] * 20)
-    assert len(steps) == 6
+def test_the_spec_step_limit_truncates_through_time_limit() -> None:
+    made = gymnasium.make("lopa_bench/MarioTerrain-v0", maps=[hills(1)], max_episode_steps=6)
+    made.reset(options={"start": (10, 0), "goal": (10, 19)})
+    steps = [made.step(W) for _ in range(6)]
     assert [s[3] for s in steps] == [False] * 5 + [True]
     assert not any(s[2] for s in steps)
-    assert steps[-1][1] == pytest.approx(-env.reward_config.invalid_move_penalty - 3.0)
+    assert steps[-1][1] == pytest.approx(-made.unwrapped.reward_config.invalid_move_penalty)
+    bare = TerrainEnv([hills(1)])  # no wrapper, no limit: never truncated
+    bare.reset(options={"start": (10, 0), "goal": (10, 19)})
+    assert not any(s[3] for s in rollout(bare, [W] * 200))
+
+
+def test_maps_of_several_shapes_share_one_padded_space() -> None:
+    env = TerrainEnv([hills(1), hills(2, size=13)], render_mode="rgb_array")
+    assert env.observation_space["elevation"].shape == (20, 20)
+    obs, info = env.reset(seed=0, options={"map": 1, "start": (12, 12), "goal": (0, 0)})
+    assert env.observation_space.contains(obs) and info["map_shape"] == (13, 13)
+    small = hills(2, size=13)
+    np.testing.assert_allclose(obs["elevation"][:13, :13], small.elevation, rtol=1e-6)
+    np.testing.assert_allclose(obs["elevation"][13:, 12], small.elevation[12, 12], rtol=1e-6)  # edge repeated
+    assert obs["nogo"][13:, :].all() and obs["nogo"][:, 13:].all() and not obs["nogo"][:13, :13].any()
+    assert not env.step(S)[4]["moved"] and not env.step(E)[4]["moved"]  # the padding is impassable
+    assert env.render().shape == (80, 80, 3)
+    check_env(env)
 
 
 def test_reset_starts_a_fresh_episode(env: TerrainEnv) -> None:
@@ -262,12 +290,8 @@ def test_bad_reset_options_raise_query_error(options: dict, message: str) -> Non
 
 
 def test_bad_maps_and_arguments_raise_package_errors() -> None:
-    with pytest.raises(MapError, match="one shape"):
-        TerrainEnv([hills(1), hills(2, size=21)])
     with pytest.raises(MapError, match="no maps"):
         TerrainEnv([])
-    with pytest.raises(EnvError, match="max_steps"):
-        TerrainEnv([hills(1)], max_steps=0)
     with pytest.raises(EnvError, match="render_mode"):
         TerrainEnv([hills(1)], render_mode="human")
     with pytest.raises(EnvError, match="scale"):

@@ -24,11 +24,11 @@ import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
-from matplotlib.colors import LightSource  # noqa: E402
 
 from bench.harness.records import RunRow, atomic_write_bytes  # noqa: E402
 from bench.report.tables import case_queries, display_name, table_stem  # noqa: E402
 from terrain.cost import CostModel  # noqa: E402
+from terrain.hillshade import hillshade  # noqa: E402
 from terrain.maps import TerrainMap  # noqa: E402
 
 DPI = 110
@@ -75,11 +75,7 @@ def _hillshade(ax: plt.Axes, terrain: TerrainMap, colour: bool = True) -> None:
     extent = (-0.5, terrain.cols - 0.5, terrain.rows - 0.5, -0.5)
     grid = (np.arange(terrain.cols), np.arange(terrain.rows), z)
     if colour:
-        shade = LightSource(azdeg=315, altdeg=45).shade(
-            z, cmap=plt.get_cmap("gist_earth"), vert_exag=5, dx=terrain.cell_size, dy=terrain.cell_size,
-            blend_mode="soft",
-        )  # fmt: skip
-        ax.imshow(shade, extent=extent, interpolation="bilinear")
+        ax.imshow(hillshade(terrain), extent=extent, interpolation="bilinear")
         if np.ptp(z) > 0:
             ax.contour(
                 *grid, levels=np.linspace(z.min(), z.max(), 12)[1:-1], colors="k", linewidths=0.4, alpha=0.5

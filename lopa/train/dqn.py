@@ -40,6 +40,7 @@ from typing import Any
 
 import numpy as np
 import torch
+from gymnasium.wrappers import TimeLimit
 
 from lopa.evaluation.rollout import QueryEvaluator
 from lopa.model.spec import STATE_DIM, AgentSpec, MapTable, compact_states, lopa_spec
@@ -137,7 +138,7 @@ class Trainer:
             config.replay_capacity, config.target_replay_capacity, STATE_DIM, alpha=config.per_alpha
         )
         self.envs = [
-            TerrainEnv(self.maps, max_steps=config.max_steps, cost_model=self.model)
+            TimeLimit(TerrainEnv(self.maps, cost_model=self.model), config.max_steps)
             for _ in range(config.n_envs)
         ]
         self.progress = Progress()
