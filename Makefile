@@ -20,7 +20,7 @@ CLEAN_CODE = @git diff --quiet HEAD -- . ':(exclude)results' || { \
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -c constraints.txt -e ".[test]"
+	$(BIN)/pip install --quiet -c constraints.txt -e ".[test,geo]"
 	touch $(STAMP)
 
 ## The main job: the benchmark on every test family (paper, rugged, canyon, real) with the shipped
