@@ -104,7 +104,7 @@ def test_families_table_bolds_the_best_of_each_family():
     # columns: family, method, success, mean ratio, CI, p90, optimal, time
     assert (0, 3) in table.bold and (1, 3) not in table.bold  # a has the lower ratio
     assert (1, 7) in table.bold and (0, 7) not in table.bold  # b is faster
-    assert (0, 2) in table.bold and (1, 2) in table.bold  # both solved everything
+    assert (0, 2) not in table.bold and (1, 2) not in table.bold  # both solved everything: no best
 
 
 def test_one_renderer_writes_markdown_and_booktabs_with_bold_cells():

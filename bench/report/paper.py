@@ -105,7 +105,10 @@ def comparison_table(records: list[dict]) -> Table:
         for r in records
     ]
     raw = [[r[c] for c in COMPARISON_COLUMNS] for r in records]
-    return Table(DISPLAY_COLUMNS, cells, COMPARISON_COLUMNS, raw, "lll" + "r" * 8, note=UNIT_NOTE)
+    return Table(
+        DISPLAY_COLUMNS, cells, COMPARISON_COLUMNS, raw, "lll" + "r" * 8,
+        title="The paper's Tables III-VI beside this run's numbers, case by case", note=UNIT_NOTE,
+    )  # fmt: skip
 
 
 def write_comparison(runs: pd.DataFrame, planners: list[str], folder: str | Path) -> list[Path]:

@@ -4,13 +4,17 @@ paper's per-case tables (Tables III-VI) from ``runs.csv`` rows.
 A case table has one row per planner: Method, Energy (kJ), Distance (m), Sum, Time (s). With timing
 repeats the time is the median over the repeats, and the path metrics are those of the first
 successful repeat (repeats of a planner use one seed, so their paths agree). The best Sum and
-the best Time are bold in ``.tex`` and ``.md`` (ties are all bold); ``.csv`` keeps plain numbers
-for machines to read. A planner that failed on the query shows "failed" and takes no bold.
+the best Time are bold in ``.tex`` and ``.md`` (ties are all bold; none is where no planner falls
+short of the best); ``.csv`` keeps plain numbers for machines to read. A planner that failed on the
+query shows "failed" and takes no bold.
 """
 
 from __future__ import annotations
 
 import math
+import re
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -38,12 +42,67 @@ DISPLAY_NAMES: dict[str, str] = {
 
 TABLE_COLUMNS: tuple[str, ...] = ("Method", "Energy (kJ)", "Distance (m)", "Sum", "Time (s)")
 
-_TEX_SPECIALS = {"&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#", "_": r"\_", "{": r"\{", "}": r"\}"}
+_TEX_SPECIALS = {
+    "\\": r"\textbackslash{}",
+    "&": r"\&",
+    "%": r"\%",
+    "$": r"\$",
+    "#": r"\#",
+    "_": r"\_",
+    "{": r"\{",
+    "}": r"\}",
+    "~": r"\textasciitilde{}",
+    "^": r"\textasciicircum{}",
+    "<": r"\textless{}",
+    ">": r"\textgreater{}",
+    "|": r"\textbar{}",
+    "\u2264": r"$\leq$",
+    "\u2265": r"$\geq$",
+    "\u00b1": r"$\pm$",
+    "\u00d7": r"$\times$",
+    "\u2212": r"$-$",
+}
+"""Every character that plain text cannot show as itself under pdflatex with OT1 fonts: the ten
+specials, ``< > |`` (OT1 prints them as other glyphs) and the few non-ASCII signs the tables use."""
+
+_STARRED_NAME = re.compile(r"\b([A-Za-z]+)\*")
+"""``A*``, ``RRT*``: a name with a star, shown as math (``$A^*$``) wherever it stands."""
+
+
+PARAM_SYMBOLS: dict[str, str] = {"weight": "w"}
+"""Short names of parameters in a method's label (``A* (w=2)``); others are shown by their own name."""
+
+_RUN_LABELS: dict[str, str] = {}
+"""The labels of the run whose reports are being written (:func:`labelled_methods`)."""
 
 
 def display_name(planner: str) -> str:
-    """The paper's name of a planner (``astar`` -> ``A*``); unknown names are shown as they are."""
-    return DISPLAY_NAMES.get(planner, planner)
+    """The paper's name of a planner (``astar`` -> ``A*``), with the parameters the run changed
+    while :func:`labelled_methods` is in effect (``A* (w=2)``); unknown names are shown as they are."""
+    return _RUN_LABELS.get(planner) or DISPLAY_NAMES.get(planner, planner)
+
+
+def method_label(planner: str, changed: Mapping[str, Any]) -> str:
+    """``planner``'s display name with the parameters in ``changed``: ``A* (w=2)``, ``RRT (range=0.1)``."""
+    name = DISPLAY_NAMES.get(planner, planner)
+    if not changed:
+        return name
+    shown = (
+        f"{PARAM_SYMBOLS.get(key, key)}={value:g}" if isinstance(value, float) else f"{key}={value}"
+        for key, value in changed.items()
+    )
+    return f"{name} ({', '.join(shown)})"
+
+
+@contextmanager
+def labelled_methods(params: Mapping[str, Mapping[str, Any]]) -> Iterator[None]:
+    """Within the block, tables and figures name each planner with the parameters ``params``
+    (planner -> non-default values) gives it, so a weighted A* is not shown as "A*"."""
+    _RUN_LABELS.update({planner: method_label(planner, changed) for planner, changed in params.items()})
+    try:
+        yield
+    finally:
+        _RUN_LABELS.clear()
 
 
 @dataclass(frozen=True)
@@ -81,20 +140,36 @@ def case_rows(runs: pd.DataFrame, map_name: str, query: str, planners: list[str]
 
 
 def best_mask(values: list[float | None], highest: bool = False) -> list[bool]:
-    """Which entries equal the smallest (``highest``: largest) finite value; ties within a relative
-    1e-9 are all best."""
+    """Which entries equal the smallest (``highest``: largest) finite value, ties within a relative
+    1e-9 all best; none where no finite value falls short of it (one value, or all tied), since
+    bold marks a best among several, not every cell of a column."""
     finite = [v for v in values if v is not None and math.isfinite(v)]
     if not finite:
         return [False] * len(values)
     target = max(finite) if highest else min(finite)
-    return [v is not None and bool(np.isclose(v, target, rtol=1e-9, atol=0.0)) for v in values]
+    best = [v is not None and bool(np.isclose(v, target, rtol=1e-9, atol=0.0)) for v in values]
+    return best if sum(best) < len(finite) else [False] * len(values)
 
 
 def tex_escape(text: str) -> str:
-    """Escape LaTeX's special characters; ``A*`` style names become math (``$A^*$``)."""
-    if text.endswith("*") and text[:-1].isalpha():
-        return f"${text[:-1]}^*$"
-    return "".join(_TEX_SPECIALS.get(ch, ch) for ch in text)
+    """``text`` as LaTeX that prints it: every special character escaped, and starred names
+    (``A*``, ``RRT* (range=5)``) in math (``$A^*$``)."""
+    parts = _STARRED_NAME.split(text)  # plain, name, plain, name, ..., plain
+    return "".join(
+        f"${part}^*$" if i % 2 else "".join(_TEX_SPECIALS.get(ch, ch) for ch in part)
+        for i, part in enumerate(parts)
+    )
+
+
+def sentence(text: str) -> str:
+    """``text`` ending with a full stop (or its own ``.``, ``?``, ``!``): a caption's first sentence."""
+    text = text.strip()
+    return text if not text or text[-1] in ".?!" else text + "."
+
+
+def tex_label(stem: str) -> str:
+    """The ``\\label`` key of a table written as ``<stem>.tex``: ``tab:<stem>``, letters, digits and ``-``."""
+    return "tab:" + re.sub(r"[^A-Za-z0-9-]+", "-", stem).strip("-")
 
 
 @dataclass(frozen=True)
@@ -134,12 +209,14 @@ def render_markdown(table: Table) -> str:
     return "\n".join(out) + "\n"
 
 
-def render_tex(table: Table) -> str:
-    """The table as booktabs LaTeX; with a title, inside a ``table`` float with that caption."""
-    caption = table.title + (f" {table.note}" if table.note else "")
+def render_tex(table: Table, label: str = "") -> str:
+    """The table as booktabs LaTeX. With a title, inside a ``table`` float whose caption is the
+    title and the note as sentences, with ``\\label{label}`` where one is given."""
+    caption = " ".join(sentence(text) for text in (table.title, table.note) if text)
     out = [r"% requires \usepackage{booktabs}"]
     if table.title:
         out += [r"\begin{table}[htp]", r"\centering", rf"\caption{{{tex_escape(caption)}}}"]
+        out += [rf"\label{{{label}}}"] if label else []
     elif table.note:
         out.append(f"% {table.note}")
     out += [rf"\begin{{tabular}}{{{table.align}}}", r"\toprule"]
@@ -184,12 +261,13 @@ def frame_table(frame: pd.DataFrame, title: str = "", note: str = "", digits: in
 
 
 def write_table(folder: str | Path, stem: str, table: Table) -> list[Path]:
-    """Write ``<stem>.csv``, ``<stem>.tex`` and ``<stem>.md`` into ``folder``; returns the files."""
+    """Write ``<stem>.csv``, ``<stem>.tex`` (labelled ``tab:<stem>``) and ``<stem>.md`` into
+    ``folder``; returns the files."""
     folder = Path(folder)
     rows = [[csv_cell(v) for v in row] for row in table.csv_rows]
     return [
         atomic_write_text(folder / f"{stem}.csv", csv_text(table.csv_columns, rows)),
-        atomic_write_text(folder / f"{stem}.tex", render_tex(table)),
+        atomic_write_text(folder / f"{stem}.tex", render_tex(table, tex_label(stem))),
         atomic_write_text(folder / f"{stem}.md", render_markdown(table)),
     ]
 

@@ -1,0 +1,84 @@
+"""The LaTeX side of the tables: a complete escaper, sentence captions with labels, bold only for a
+best among several, and planners named with the parameters a run changed."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+
+from bench.report.paper import comparison_table
+from bench.report.tables import (
+    CaseRow,
+    Table,
+    best_mask,
+    case_table,
+    display_name,
+    labelled_methods,
+    method_label,
+    render_tex,
+    tex_escape,
+    write_table,
+)
+from bench.run import main
+from terrain.maps import TerrainMap
+from terrain.mapsets import Query, write_map_set
+
+
+def test_escaper_leaves_no_character_that_pdflatex_misreads():
+    text = r"time ~ side^k, ratio <= 1 + 1e-9 | 50% of {a_b} & #1 costs $2 \ x"
+    escaped = tex_escape(text)
+    outside_commands = re.sub(r"\\[a-z]+\{\}|\\[&%$#_{}]", "", escaped)
+    assert not set(outside_commands) & set("~^<>|&%$#_{}\\")
+    assert r"\textasciitilde{}" in escaped and r"\textasciicircum{}" in escaped
+    assert r"\textless{}=" in escaped and r"\textbackslash{}" in escaped
+
+
+def test_starred_names_become_math_wherever_they_stand():
+    assert tex_escape("A*") == "$A^*$"
+    assert tex_escape("A* (w=2)") == "$A^*$ (w=2)"
+    assert tex_escape("RRT* beats A*") == "$RRT^*$ beats $A^*$"
+
+
+def test_caption_is_title_and_note_as_sentences_with_a_label(tmp_path):
+    table = Table(("A",), [["1"]], ("a",), [[1]], "r", title="Time against map side", note="Read it so")
+    tex = render_tex(table, "tab:x")
+    assert r"\caption{Time against map side. Read it so.}" in tex
+    assert r"\label{tab:x}" in tex
+    (_, tex_path, _) = write_table(tmp_path, "scaling_fit", table)
+    assert r"\label{tab:scaling_fit}" not in tex_path.read_text()  # '_' is not a label character
+    assert r"\label{tab:scaling-fit}" in tex_path.read_text()
+
+
+def test_bold_marks_only_a_best_among_several():
+    assert best_mask([2.0]) == [False]  # one value: nothing to be best among
+    assert best_mask([1.0, 1.0]) == [False, False]  # all tied: nothing stands out
+    assert best_mask([1.0, 1.0, 2.0]) == [True, True, False]
+    assert best_mask([None, 3.0]) == [False, False]
+    assert not case_table([CaseRow("astar", 1.0, 2.0, 3.0, 0.1)], "one row").bold
+
+
+def test_paper_comparison_is_a_captioned_float():
+    record = dict.fromkeys(
+        ("paper_energy_u", "ours_energy_kj", "paper_distance_m", "ours_distance_m", "paper_sum", "ours_sum",
+         "paper_time_s", "ours_time_s"), 1.0,
+    )  # fmt: skip
+    tex = render_tex(comparison_table([{"case": "case1", "map": "test_000", "method": "A*", **record}]), "t")
+    assert r"\begin{table}" in tex and r"\caption{" in tex and r"\end{table}" in tex
+
+
+def test_planners_are_named_with_the_parameters_a_run_changed():
+    assert method_label("astar", {"weight": 2.0}) == "A* (w=2)"
+    assert method_label("rrt", {"range": 0.1, "fallback": False}) == "RRT (range=0.1, fallback=False)"
+    with labelled_methods({"astar": {"weight": 2.0}, "h3dm": {}}):
+        assert display_name("astar") == "A* (w=2)" and display_name("h3dm") == "H3DM"
+    assert display_name("astar") == "A*"
+
+
+def test_a_run_with_a_weight_names_its_astar_with_it(tmp_path):
+    terrain = TerrainMap(np.random.default_rng(0).uniform(0, 20, (12, 12)), 100.0, name="m")
+    maps = write_map_set(tmp_path / "s", [terrain], [Query("m", "q", (0, 0), (11, 11))])
+    argv = ["--maps", str(maps), "--planners", "astar,h3dm", "--param", "astar.weight=2", "--no-figures"]
+    assert main([*argv, "--out", str(tmp_path / "out"), "--no-progress"]) == 0
+    summary = (tmp_path / "out" / "tables" / "summary.md").read_text()
+    assert "| A* (w=2) |" in summary and "| H3DM |" in summary
