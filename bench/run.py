@@ -486,23 +486,13 @@ def is_paper_set(map_set: MapSet) -> bool:
     return Path(map_set.root).resolve() == (SHIPPED_SETS_DIR / "test").resolve()
 
 
-def changed_params(planners: dict[str, PlannedPlanner]) -> dict[str, dict[str, Any]]:
-    """Per planner, the ``--param`` values that differ from its defaults (what its label shows)."""
-    from planners.registry import planner_parameters
-
-    changed = {}
-    for name, planned in planners.items():
-        defaults = {param.name: param.default for param in planner_parameters(name)}
-        given = dict(planned.spec.params)
-        changed[name] = {k: v for k, v in planned.params.items() if k in given and v != defaults.get(k)}
-    return changed
-
-
 def finalize(run_plan: RunPlan) -> RunReport:
     """Stage 3: canonical row files, every report, ``meta.json``; the families table for several sets."""
     from bench.report.tables import labelled_methods
+    from planners.registry import changed_params
 
-    with labelled_methods(changed_params(run_plan.planners)):
+    changed = {name: changed_params(name, planned.params) for name, planned in run_plan.planners.items()}
+    with labelled_methods(changed):
         return _finalize(run_plan)
 
 

@@ -31,6 +31,7 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import inspect
+import re
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -130,6 +131,13 @@ def planner_parameters(name: str) -> tuple[Param, ...]:
     return tuple(getattr(_factory(name), "parameters", ()))
 
 
+def changed_params(name: str, params: Mapping[str, Any]) -> dict[str, Any]:
+    """The entries of ``params`` that differ from the defaults of the planner registered as ``name``
+    (what its label in tables shows: ``A* (w=2)``); names it does not declare are kept."""
+    defaults = {param.name: param.default for param in planner_parameters(name)}
+    return {key: value for key, value in params.items() if key not in defaults or value != defaults[key]}
+
+
 def get_planner(name: str, params: Mapping[str, Any] | None = None) -> Planner:
     """Build the planner registered as ``name`` with ``params`` (strings are parsed by each parameter's kind).
 
@@ -141,10 +149,20 @@ def get_planner(name: str, params: Mapping[str, Any] | None = None) -> Planner:
     return planner
 
 
+_RST_ROLE = re.compile(r":[a-z:]+:`(~?)([^`]+)`")
+_RST_LITERAL = re.compile(r"``([^`]+)``")
+
+
+def plain_text(text: str) -> str:
+    """reStructuredText as a terminal shows it: ``x`` -> x, :class:`a.B` -> a.B (``~a.B`` -> B)."""
+    text = _RST_ROLE.sub(lambda m: m.group(2).rsplit(".", 1)[-1] if m.group(1) else m.group(2), text)
+    return _RST_LITERAL.sub(r"\1", text)
+
+
 def _summary(obj: object) -> str:
-    """The first paragraph of ``obj``'s docstring, on one line."""
+    """The first paragraph of ``obj``'s docstring, on one line, as plain text."""
     doc = inspect.getdoc(obj) or ""
-    return " ".join(doc.split("\n\n")[0].split())
+    return plain_text(" ".join(doc.split("\n\n")[0].split()))
 
 
 def describe_planner(name: str) -> str:
@@ -157,6 +175,7 @@ def describe_planner(name: str) -> str:
     width = max((len(param.name) for param in parameters), default=0)
     for param in parameters:
         lines.append(
-            f"  {param.name:<{width}}  {param.kind.__name__:<5}  default {param.default!r:<8}  {param.doc}"
+            f"  {param.name:<{width}}  {param.kind.__name__:<5}  default {param.default!r:<8}  "
+            f"{plain_text(param.doc)}"
         )
     return "\n".join(lines)
