@@ -220,6 +220,9 @@ def test_tables_summary_comparison_figures_and_meta_are_written(full_run, map_se
     assert by_planner["test_raises"]["p90_ratio"] == "" and by_planner["test_raises"]["share_optimal"] == ""
     assert "reachable goal" in (tables / "summary.md").read_text()
     figures = sorted(p.name for p in (full_run / "figures").glob("*.png"))
+    assert {p.with_suffix(".pdf").name for p in (full_run / "figures").glob("*.png")} == {
+        p.name for p in (full_run / "figures").glob("*.pdf")
+    }  # every figure also as a vector PDF
     assert {"paths_case1.png", "profile_case2.png", "search_case1.png", "ratio_to_optimum.png"} <= set(
         figures
     )

@@ -50,7 +50,9 @@ def test_several_sets_write_one_folder_each_and_the_families_table(two_sets, tmp
     assert all(float(r["mean_ratio"]) == pytest.approx(1.0) for r in families if r["planner"] == "astar")
     for ext in ("md", "tex"):
         assert (out / f"families.{ext}").stat().st_size > 0
-    assert {p.name for p in (out / "figures").iterdir()} == {"families_ratio.png", "families_success.png"}
+    assert {p.name for p in (out / "figures").iterdir()} == {
+        f"families_{kind}.{suffix}" for kind in ("ratio", "success") for suffix in ("png", "pdf")
+    }
     printed = capsys.readouterr().out
     assert "families:" in printed and "flat: 8 rows (0 resumed, 8 computed)" in printed
     # a rerun resumes every row of both sets and says so

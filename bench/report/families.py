@@ -4,7 +4,9 @@
 :mod:`bench.report.summary` (success over reachable queries; mean ratio with its 95% interval, p90
 ratio and share optimal over successes; median time), the best of each measure within a
 family in bold. ``figures/families_ratio.png``: a heatmap of the mean ratio (planner x
-family); ``figures/families_success.png``: success per family, one bar per planner.
+family) over each planner's own successes, each cell with its success count;
+``figures/families_success.png``: success per family, one bar per planner with its 95% Wilson
+interval (a 0% bar shows as its interval and a mark at zero). Both also as PDF.
 """
 
 from __future__ import annotations
@@ -71,48 +73,74 @@ def _matrix(lines, planners: list[str], attr: str) -> np.ndarray:
     return values
 
 
+WILSON_Z = 1.959963984540054
+"""The normal quantile of a two-sided 95% interval."""
+
+
+def wilson_interval(successes: np.ndarray, trials: np.ndarray, z: float = WILSON_Z) -> tuple:
+    """The Wilson score interval ``(low, high)`` of a binomial proportion, elementwise; NaN for no trials."""
+    n = np.asarray(trials, dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        p = np.asarray(successes, dtype=float) / n
+        centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+        half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return np.clip(centre - half, 0.0, 1.0), np.clip(centre + half, 0.0, 1.0)
+
+
 def draw_ratio_heatmap(lines, planners: list[str]):
-    """Mean ratio to the optimum, planner (rows) x family (columns), each cell labelled."""
+    """Mean ratio to the optimum over each planner's own successes, planner (rows) x family
+    (columns); each cell shows the mean and ``successes/reachable`` under it."""
     import matplotlib.pyplot as plt
 
     values = _matrix(lines, planners, "mean_ratio")
-    fig, ax = plt.subplots(figsize=(1.6 * len(lines) + 2.5, 0.55 * len(planners) + 1.8))
+    solved, reachable = _matrix(lines, planners, "n_success"), _matrix(lines, planners, "n_reachable")
+    fig, ax = plt.subplots(figsize=(1.8 * len(lines) + 3.0, 0.7 * len(planners) + 1.8))
     image = ax.imshow(values, cmap="viridis_r", aspect="auto")
     ax.set_xticks(range(len(lines)), [family for family, _ in lines])
     ax.set_yticks(range(len(planners)), [display_name(p) for p in planners])
     for (i, j), value in np.ndenumerate(values):
+        count = "" if np.isnan(reachable[i, j]) else f"\n{solved[i, j]:.0f}/{reachable[i, j]:.0f}"
         if np.isnan(value):
-            ax.text(j, i, "no success", ha="center", va="center", fontsize=8, color="0.4")
+            ax.text(j, i, f"no success{count}", ha="center", va="center", fontsize=9, color="0.4")
             continue
         light = image.norm(value) < 0.5  # viridis_r is light for low values
-        ax.text(j, i, f"{value:.3f}", ha="center", va="center", fontsize=8, color="k" if light else "w")
-    fig.colorbar(image, ax=ax, label="mean Cost / optimum (successes)")
-    ax.set_title("Mean ratio to the optimum per family")
+        colour = "k" if light else "w"
+        ax.text(j, i, f"{value:.3f}{count}", ha="center", va="center", fontsize=9, color=colour)
+    fig.colorbar(image, ax=ax, label="mean Cost / optimum")
+    ax.set_title("Mean ratio to the optimum over each planner's successes\n(solved/reachable in each cell)")
     fig.tight_layout()
     return fig
 
 
 def draw_success_bars(lines, planners: list[str]):
-    """Success rate (over reachable queries) per family, one bar per planner."""
+    """Success rate (over reachable queries) per family, one bar per planner with its 95% Wilson
+    interval; a bar of 0% still shows, as its interval and a mark on the axis."""
     import matplotlib.pyplot as plt
 
+    from bench.report.figures import planner_colours
+
     values = _matrix(lines, planners, "success_rate")
-    fig, ax = plt.subplots(figsize=(1.8 * len(lines) + 3.5, 4.0))
+    low, high = wilson_interval(
+        _matrix(lines, planners, "n_success"), _matrix(lines, planners, "n_reachable")
+    )
+    colours = planner_colours(planners)
+    fig, ax = plt.subplots(figsize=(1.9 * len(lines) + 3.8, 4.4))
     width = 0.8 / max(1, len(planners))
     x = np.arange(len(lines))
     for i, planner in enumerate(planners):
-        ax.bar(
-            x + (i - (len(planners) - 1) / 2) * width,
-            100 * np.nan_to_num(values[i]),
-            width,
-            label=display_name(planner),
-        )
+        where = x + (i - (len(planners) - 1) / 2) * width
+        shown = 100 * np.nan_to_num(values[i])
+        ax.bar(where, shown, width, color=colours[planner], label=display_name(planner))
+        errors = np.clip(np.nan_to_num(100 * np.vstack([values[i] - low[i], high[i] - values[i]])), 0, None)
+        ax.errorbar(where, shown, yerr=errors, fmt="none", ecolor="k", elinewidth=0.8, capsize=2)
+        zero = shown == 0
+        ax.plot(where[zero], shown[zero], "_", color=colours[planner], markersize=10, markeredgewidth=2)
     ax.set_xticks(x, [family for family, _ in lines])
     ax.set_ylabel("success (% of reachable queries)")
-    ax.set_ylim(0, 105)
-    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    ax.set_ylim(-2, 105)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.grid(axis="y", alpha=0.3)
-    ax.set_title("Success per family")
+    ax.set_title("Success per family (95% Wilson intervals)")
     fig.tight_layout()
     return fig
 
@@ -131,8 +159,8 @@ def write_families(
     lines = family_lines(sets, planners, seed)
     written = write_table(out, FAMILIES_STEM, families_table(lines))
     if figures and planners:
-        from bench.report.figures import save_png
+        from bench.report.figures import save_figure
 
-        written.append(save_png(draw_ratio_heatmap(lines, planners), out / "figures" / "families_ratio.png"))
-        written.append(save_png(draw_success_bars(lines, planners), out / "figures" / "families_success.png"))
+        written += save_figure(draw_ratio_heatmap(lines, planners), out / "figures" / "families_ratio.png")
+        written += save_figure(draw_success_bars(lines, planners), out / "figures" / "families_success.png")
     return written

@@ -8,7 +8,10 @@ RRT grew) exist only in memory while it runs, so the harness keeps them for the 
 Per case query: ``paths_<case>.png`` (a: 3-D surface, b: hillshade with contours; one colour per
 planner), ``search_<case>.png`` (the paper's sub-figures e and f) and ``profile_<case>.png``
 (energy and distance accumulated along each path, the paper's c and d). Over all queries:
-``ratio_to_optimum.png``. PNGs at 110 dpi, well under 1 MB each.
+``ratio_to_optimum.png``. Every figure is written twice (:func:`save_figure`): a PNG at 110 dpi,
+well under 1 MB, to look at, and a vector PDF beside it for a paper, both in :data:`PAPER_STYLE`'s
+font sizes. Each planner keeps one colour, line style and marker in every figure, so paths that
+overlap (LOPA's under LDQN's) stay visible; map axes are in km with an elevation colourbar.
 """
 
 from __future__ import annotations
@@ -23,8 +26,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+from matplotlib.cm import ScalarMappable  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
-from matplotlib.colors import LightSource  # noqa: E402
+from matplotlib.colors import LightSource, Normalize  # noqa: E402
+from matplotlib.ticker import FuncFormatter  # noqa: E402
 
 from bench.harness.records import RunRow, atomic_write_bytes  # noqa: E402
 from bench.report.tables import case_queries, display_name, table_stem  # noqa: E402
@@ -33,6 +38,15 @@ from terrain.maps import TerrainMap  # noqa: E402
 
 DPI = 110
 FIGURE_DATA_DIR = "figures_data"
+PAPER_STYLE = {
+    "font.size": 11, "axes.titlesize": 12, "axes.labelsize": 11, "xtick.labelsize": 10,
+    "ytick.labelsize": 10, "legend.fontsize": 9, "figure.titlesize": 13, "pdf.fonttype": 42,
+}  # fmt: skip
+"""Font sizes that stay readable when a figure is scaled to a paper's column; TrueType in PDFs."""
+LINE_STYLES = ("-", "--", "-.", ":")
+MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*", "<", ">")
+
+plt.rcParams.update(PAPER_STYLE)
 
 
 def _safe(text: str) -> str:
@@ -66,6 +80,30 @@ def planner_colours(planners: list[str]) -> dict[str, tuple]:
     """One fixed colour per planner, by its position in the run's planner list."""
     cmap = plt.get_cmap("tab10")
     return {name: cmap(i % 10) for i, name in enumerate(planners)}
+
+
+def planner_styles(planners: list[str]) -> dict[str, dict]:
+    """One line style and marker per planner (by position, as its colour), for ``plot(**style)``."""
+    return {
+        name: {"linestyle": LINE_STYLES[i % len(LINE_STYLES)], "marker": MARKERS[i % len(MARKERS)]}
+        for i, name in enumerate(planners)
+    }
+
+
+def _markevery(length: int, index: int) -> tuple[int, int]:
+    """About eight markers along a line of ``length`` points, staggered per planner so they do not
+    sit on each other where paths overlap."""
+    step = max(1, length // 8)
+    return (index * step // 4 % step, step)
+
+
+def km_axes(ax: plt.Axes, cell_size: float) -> None:
+    """Label an axes drawn in cell coordinates in km (``cell_size`` metres per cell)."""
+    in_km = FuncFormatter(lambda value, _: f"{value * cell_size / 1000:g}")
+    ax.xaxis.set_major_formatter(in_km)
+    ax.yaxis.set_major_formatter(in_km)
+    ax.set_xlabel("x (km)")
+    ax.set_ylabel("y (km)")
 
 
 def _hillshade(ax: plt.Axes, terrain: TerrainMap, colour: bool = True) -> None:
@@ -106,8 +144,10 @@ def _line_widths(paths: dict[str, np.ndarray]) -> dict[str, float]:
 def draw_paths(
     terrain: TerrainMap, paths: dict[str, np.ndarray], colours: dict[str, tuple], title: str
 ) -> plt.Figure:
-    """(a) the paths over the 3-D surface, (b) over the hillshade with contours; one legend."""
-    fig = plt.figure(figsize=(12, 5.2))
+    """(a) the paths over the 3-D surface, (b) over the hillshade with contours, in km, with an
+    elevation colourbar; one legend. Each planner has its own line style and markers."""
+    styles = planner_styles(list(colours))
+    fig = plt.figure(figsize=(13, 5.4))
     ax3 = fig.add_subplot(1, 2, 1, projection="3d", computed_zorder=False)  # paths stay above the surface
     z = terrain.elevation
     rr, cc = np.mgrid[0 : terrain.rows, 0 : terrain.cols]
@@ -117,23 +157,29 @@ def draw_paths(
     for name, path in paths.items():
         height = z[path[:, 0], path[:, 1]] + lift
         ax3.plot(path[:, 1], path[:, 0], height, color=colours[name], linewidth=widths[name], zorder=10)
-    ax3.set_xlabel("col")
-    ax3.set_ylabel("row")
+    km_axes(ax3, terrain.cell_size)
     ax3.set_zlabel("elevation (m)")
     ax3.invert_yaxis()
     ax3.set_title("(a) 3-D view")
     ax2 = fig.add_subplot(1, 2, 2)
     _hillshade(ax2, terrain)
-    for name, path in paths.items():
+    for i, (name, path) in enumerate(paths.items()):
         ax2.plot(
-            path[:, 1], path[:, 0], color=colours[name], linewidth=widths[name], label=display_name(name)
-        )
+            path[:, 1], path[:, 0], color=colours[name], linewidth=widths[name], label=display_name(name),
+            markevery=_markevery(len(path), i), markersize=6, markeredgecolor="k", markeredgewidth=0.5,
+            **styles[name],
+        )  # fmt: skip
     if paths:
         _endpoints(ax2, next(iter(paths.values())))
-        ax2.legend(loc="best", fontsize=8, framealpha=0.8)
+        ax2.legend(loc="best", framealpha=0.8)
+    km_axes(ax2, terrain.cell_size)
+    z = terrain.elevation
+    elevation = ScalarMappable(Normalize(float(z.min()), float(z.max())), plt.get_cmap("gist_earth"))
+    fig.colorbar(elevation, ax=ax2, label="elevation (m)", shrink=0.85)
     ax2.set_title("(b) 2-D view")
     fig.suptitle(title)
     fig.tight_layout()
+    fig.subplots_adjust(bottom=0.12)  # tight_layout leaves no room for the 2-D x label beside 3-D axes
     return fig
 
 
@@ -148,7 +194,7 @@ def draw_search(
     shown = [name for name, data in extras.items() if "expanded_cells" in data or "tree" in data]
     if not shown:
         return None
-    ncols = min(len(shown), 2)
+    ncols = len(shown) if len(shown) <= 3 else (2 if len(shown) == 4 else 3)  # no blank panel up to 4
     nrows = -(-len(shown) // ncols)
     fig, axes = plt.subplots(nrows, ncols, figsize=(4.6 * ncols, 4.6 * nrows), squeeze=False)
     for ax in axes.flat[len(shown) :]:
@@ -175,7 +221,8 @@ def draw_search(
         if name in paths:
             ax.plot(paths[name][:, 1], paths[name][:, 0], color="k", linewidth=1.5)
             _endpoints(ax, paths[name])
-        ax.set_title(f"{display_name(name)}: {', '.join(what)}", fontsize=9)
+        km_axes(ax, terrain.cell_size)
+        ax.set_title(f"{display_name(name)}: {', '.join(what)}", fontsize=10)
     fig.suptitle(title)
     fig.tight_layout()
     return fig
@@ -194,17 +241,19 @@ def draw_profiles(
     terrain: TerrainMap, paths: dict[str, np.ndarray], colours: dict[str, tuple], model: CostModel, title: str
 ) -> plt.Figure:
     """(c) energy and (d) distance accumulated along each path, against the step number."""
-    fig, (ax_e, ax_d) = plt.subplots(1, 2, figsize=(11, 4.2))
-    for name, path in paths.items():
+    styles = planner_styles(list(colours))
+    fig, (ax_e, ax_d) = plt.subplots(1, 2, figsize=(11, 4.4))
+    for i, (name, path) in enumerate(paths.items()):
         energy, distance = accumulated(terrain, path, model)
-        ax_e.plot(energy, color=colours[name], label=display_name(name))
-        ax_d.plot(distance, color=colours[name], label=display_name(name))
+        style = {"color": colours[name], "label": display_name(name), "markevery": _markevery(len(path), i)}
+        ax_e.plot(energy, **style, **styles[name])
+        ax_d.plot(distance, **style, **styles[name])
     ax_e.set(xlabel="step", ylabel="energy (kJ)", title="(c) energy along the path")
     ax_d.set(xlabel="step", ylabel="distance (m)", title="(d) distance along the path")
     for ax in (ax_e, ax_d):
         ax.grid(alpha=0.3)
         if paths:
-            ax.legend(fontsize=8)
+            ax.legend()
     fig.suptitle(title)
     fig.tight_layout()
     return fig
@@ -231,12 +280,16 @@ def draw_ratios(runs: pd.DataFrame, planners: list[str], colours: dict[str, tupl
     return fig
 
 
-def save_png(fig: plt.Figure, path: str | Path, dpi: int = DPI) -> Path:
-    """Write ``fig`` as a PNG atomically and close it: the one figure saver of the harness."""
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=dpi)
+def save_figure(fig: plt.Figure, path: str | Path, dpi: int = DPI) -> list[Path]:
+    """Write ``fig`` as ``path`` (a PNG) and as a vector PDF beside it, atomically, and close it:
+    the one figure saver of the harness; returns both files."""
+    written = []
+    for suffix, options in ((".png", {"dpi": dpi}), (".pdf", {})):
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format=suffix[1:], **options)
+        written.append(atomic_write_bytes(Path(path).with_suffix(suffix), buffer.getvalue()))
     plt.close(fig)
-    return atomic_write_bytes(Path(path), buffer.getvalue())
+    return written
 
 
 def write_figures(
@@ -263,16 +316,14 @@ def write_figures(
         extras = {name: load_figure_data(out, map_name, query, name) for name in planners}
         stem = table_stem(map_name, query, pairs)
         title = f"{query} on map {map_name}"
-        written.append(
-            save_png(draw_paths(terrain, paths, colours, title), out / "figures" / f"paths_{stem}.png")
+        written += save_figure(
+            draw_paths(terrain, paths, colours, title), out / "figures" / f"paths_{stem}.png"
         )
         search = draw_search(terrain, extras, paths, colours, title)
         if search is not None:
-            written.append(save_png(search, out / "figures" / f"search_{stem}.png"))
+            written += save_figure(search, out / "figures" / f"search_{stem}.png")
         profile = draw_profiles(terrain, paths, colours, model, title)
-        written.append(save_png(profile, out / "figures" / f"profile_{stem}.png"))
+        written += save_figure(profile, out / "figures" / f"profile_{stem}.png")
     if not runs.empty:
-        written.append(
-            save_png(draw_ratios(runs, planners, colours), out / "figures" / "ratio_to_optimum.png")
-        )
+        written += save_figure(draw_ratios(runs, planners, colours), out / "figures" / "ratio_to_optimum.png")
     return written

@@ -10,8 +10,8 @@ fingerprints and resume) on a set of maps of growing side, keeping the rows in
 - ``scaling_fit.csv`` / ``.md``: per planner, the growth exponent ``k`` of ``time ~ side**k``
   (least squares on log time against log side over the successful rows), with the number of
   rows and sides it rests on, and where LOPA's fitted time crosses A*'s, if the two lines cross;
-- ``scaling.png``: time against side on log-log axes, one colour per planner, the fitted lines
-  dashed, failures marked with a cross at the time they took;
+- ``scaling.png`` (and ``.pdf``): time against side on log-log axes, one colour per planner, the
+  fitted lines dashed, failures marked with a cross at the time they took (the title counts them);
 - ``meta.json``: the harness run's own record (inputs, versions, CPU).
 """
 
@@ -134,7 +134,8 @@ def draw_scaling(table: pd.DataFrame, fits: dict[str, Growth], planners: list[st
     ax.set_xticks(measured, [f"{side:g}" for side in measured])
     ax.set_xlabel("map side (cells)")
     ax.set_ylabel("time per query (s)")
-    ax.set_title("Planning time against map size (x: failed query)")
+    failures = int((~table["success"]).sum())
+    ax.set_title("Planning time against map size" + (f" (x: {failures} failed queries)" if failures else ""))
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     fig.tight_layout()
@@ -144,7 +145,7 @@ def draw_scaling(table: pd.DataFrame, fits: dict[str, Growth], planners: list[st
 def write_scaling(run_folder: Path, out: Path, map_set, planners: list[str]) -> list[Path]:
     """``scaling.csv``, the fit table and ``scaling.png`` in ``out``, from the rows in ``run_folder``."""
     from bench.harness.records import RunStore
-    from bench.report.figures import save_png
+    from bench.report.figures import save_figure
 
     runs = RunStore(run_folder).frame()
     sides = {name: math.sqrt(np.prod(map_set.load(name).shape)) for name in runs["map"].unique()}
@@ -154,7 +155,7 @@ def write_scaling(run_folder: Path, out: Path, map_set, planners: list[str]) -> 
     fits = {p: f for p in planners if (f := fit_growth(table, p)) is not None}
     measured = (float(table["side"].min()), float(table["side"].max())) if len(table) else (0.0, 0.0)
     written += write_table(out, "scaling_fit", fit_table(list(fits.values()), measured))
-    written.append(save_png(draw_scaling(table, fits, planners), out / "scaling.png"))
+    written += save_figure(draw_scaling(table, fits, planners), out / "scaling.png")
     shutil.copyfile(run_folder / "meta.json", out / "meta.json")
     return [*written, out / "meta.json"]
 
