@@ -508,6 +508,15 @@ def is_paper_set(map_set: MapSet) -> bool:
 
 def finalize(run_plan: RunPlan) -> RunReport:
     """Stage 3: canonical row files, every report, ``meta.json``; the families table for several sets."""
+    from bench.report.tables import labelled_methods
+    from planners.registry import changed_params
+
+    changed = {name: changed_params(name, planned.params) for name, planned in run_plan.planners.items()}
+    with labelled_methods(changed):
+        return _finalize(run_plan)
+
+
+def _finalize(run_plan: RunPlan) -> RunReport:
     config = run_plan.config
     report = []
     for run in run_plan.sets:

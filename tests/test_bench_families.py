@@ -50,7 +50,9 @@ def test_several_sets_write_one_folder_each_and_the_families_table(two_sets, tmp
     assert all(float(r["mean_ratio"]) == pytest.approx(1.0) for r in families if r["planner"] == "astar")
     for ext in ("md", "tex"):
         assert (out / f"families.{ext}").stat().st_size > 0
-    assert {p.name for p in (out / "figures").iterdir()} == {"families_ratio.png", "families_success.png"}
+    assert {p.name for p in (out / "figures").iterdir()} == {
+        f"families_{kind}.{suffix}" for kind in ("ratio", "success") for suffix in ("png", "pdf")
+    }
     printed = capsys.readouterr().out
     assert "families:" in printed and "flat: 8 rows (0 resumed, 8 computed)" in printed
     # a rerun resumes every row of both sets and says so
@@ -104,7 +106,7 @@ def test_families_table_bolds_the_best_of_each_family():
     # columns: family, method, success, mean ratio, CI, p90, optimal, time
     assert (0, 3) in table.bold and (1, 3) not in table.bold  # a has the lower ratio
     assert (1, 7) in table.bold and (0, 7) not in table.bold  # b is faster
-    assert (0, 2) in table.bold and (1, 2) in table.bold  # both solved everything
+    assert (0, 2) not in table.bold and (1, 2) not in table.bold  # both solved everything: no best
 
 
 def test_one_renderer_writes_markdown_and_booktabs_with_bold_cells():
