@@ -15,7 +15,7 @@ SELECT := $(BIN)/python -m lopa.train.select --val $(VAL_SETS)
 CLEAN_CODE = @git diff --quiet HEAD -- . ':(exclude)results' || { \
 	echo "error: uncommitted code changes (git diff HEAD); commit them first, so meta.json names the code"; exit 2; }
 
-.PHONY: bench results test_all families scaling test benchmark maps train train_wide train_ldqn train_dqn lint clean
+.PHONY: bench results test_all families seeds scaling test benchmark maps train train_wide train_ldqn train_dqn train_drl lint clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -31,14 +31,14 @@ bench: $(STAMP)
 
 ## Regenerate every committed canonical run: the families, every planner on the paper test set,
 ## and the scaling study.
-results: families test_all scaling
+results: families test_all seeds scaling
 
 ## Every registered planner on the paper test set, with the calibration baseline straight.
 test_all: $(STAMP)
 	$(CLEAN_CODE)
 	rm -rf results/test_all
 	$(BIN)/python -m bench.run --maps test --out results/test_all \
-		--planners dijkstra,astar,wastar,h3dm,rrt,rrtstar,straight,lopa,lopa-wide,ldqn,dqn
+		--planners dijkstra,astar,wastar,h3dm,rrt,rrtstar,straight,lopa,lopa-wide,ldqn,dqn,lopa-drl,ldqn-drl
 
 ## Regenerate the committed cross-family run in results/families/ from scratch (paper, rugged,
 ## canyon and real test sets; one subfolder per set, families.{csv,tex,md} and figures/ at the top).
@@ -46,7 +46,13 @@ families: $(STAMP)
 	$(CLEAN_CODE)
 	rm -rf results/families
 	$(BIN)/python -m bench.run --maps $(FAMILY_TESTS) \
-		--planners lopa,lopa-wide,astar,h3dm,rrt,ldqn,dqn,straight --workers 2 --out results/families
+		--planners lopa,lopa-wide,astar,h3dm,rrt,ldqn,dqn,lopa-drl,ldqn-drl,straight --workers 2 --out results/families
+
+## Every training seed of the learned planners on the test families, and claim C2 with the seed
+## variance (seed 0 is the shipped weights; seeds k >= 1 are in results/seeds/<planner>/seed<k>/).
+seeds: $(STAMP)
+	$(CLEAN_CODE)
+	$(BIN)/python -m bench.studies.seeds --out results/seeds --workers 2
 
 ## Regenerate the committed scaling study in results/scaling/ (large-test; its maps are generated
 ## on first use; the rows are kept under runs/scaling/, so a rerun resumes).
@@ -88,6 +94,15 @@ train_ldqn: $(STAMP)
 	$(CLONE) --out runs/ldqn_clone --set agent=ldqn --set max_steps=22500 --set time_budget_s=6300
 	$(SELECT) --agent ldqn --run runs/ldqn_clone --out runs/ldqn_clone/selected.safetensors \
 		--table runs/ldqn_clone/selection.csv runs/ldqn_clone/evals/*.safetensors
+
+## LOPA or LDQN trained the paper's way for lopa-drl / ldqn-drl (Double DQN, prioritized replay, the
+## paper's greedy hybrid exploration): 5000 episodes of the cpu preset on the paper family's train set,
+## one CPU thread, resumable. `make train_drl AGENT=ldqn SEED=1` writes runs/ldqn-drl_seed1/.
+AGENT ?= lopa
+SEED ?= 0
+train_drl: $(STAMP)
+	$(BIN)/python -m lopa.train.dqn --maps train --val val --config cpu --agent $(AGENT) --seed $(SEED) \
+		--set heuristic=greedy --set num_threads=1 --set episodes=5000 --out runs/$(AGENT)-drl_seed$(SEED) --resume
 
 ## The whole-map dueling DQN on the same terms (its canvas: the train maps' 100-cell side).
 train_dqn: $(STAMP)
