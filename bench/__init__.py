@@ -1,3 +1,5 @@
-"""The benchmark harness. Importing it lists the learned planners (``import lopa`` registers them lazily)."""
+"""The benchmark harness (``python -m bench.run``), its reports and studies.
 
-import lopa  # noqa: F401 (registers the learned planners: lopa, lopa-wide, dqn, ldqn)
+Importing it imports nothing else, so a Ctrl-C while ``bench.run``'s modules load is caught
+by ``bench.run`` itself (the harness imports the planners, learned ones included, as it starts).
+"""

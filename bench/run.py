@@ -21,6 +21,11 @@ under ``results/`` are written only by the Makefile's explicit targets.
 
 from __future__ import annotations
 
+from bench.harness import startup
+
+if __name__ == "__main__":  # before the imports below, which take a second or two
+    startup.quiet_interrupt_while_starting()
+
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -29,8 +34,9 @@ from pathlib import Path
 from typing import Any
 
 from bench.harness.cli import build_parser, check_out, check_values, make_folder, parse_params
+from bench.harness.cluster import connect, run_on_cluster
 from bench.harness.fingerprint import PLANNER_FIELDS, SHARED_FIELDS, first_change, plain, row_inputs
-from bench.harness.meta import build_meta, portable_path, sha256_file, write_meta
+from bench.harness.meta import build_meta, portable_path, sha256_file, source_files, write_meta
 from bench.harness.records import FolderLock, RunRow, RunStore
 from bench.harness.runner import BenchConfigError, PlannerSpec, QueryJob, build_planner, import_plugins
 from bench.report.figures import save_figure_data, write_figures
@@ -104,6 +110,8 @@ class PlannedPlanner:
     params: dict[str, Any]
     model_files: dict[str, str]
     """model file name -> sha256."""
+    source: dict[str, str] = field(default_factory=dict)
+    """A plug-in planner's source file name -> sha256 (empty for the project's own planners)."""
 
 
 @dataclass
@@ -126,7 +134,12 @@ class SetRun:
         return self.map_set.file_of(map_name)
 
     def inputs_of(
-        self, row: RunRow, config: BenchConfig, params: dict[str, Any], model_files: dict[str, str]
+        self,
+        row: RunRow,
+        config: BenchConfig,
+        params: dict[str, Any],
+        model_files: dict[str, str],
+        source: dict[str, str] | None = None,
     ) -> dict[str, Any]:
         """The present inputs of ``row`` (its fingerprint, :func:`bench.harness.fingerprint.row_inputs`)."""
         query = self.queries[row.map, row.query]
@@ -139,12 +152,13 @@ class SetRun:
             cost_model=config.cost_model,
             params=params,
             model_files=model_files,
+            source=source,
         )
 
     def planner_inputs(self, row: RunRow, planners: dict[str, PlannedPlanner], config: BenchConfig) -> dict:
         """:meth:`inputs_of` for a row of one of this run's planners."""
         planner = planners[row.planner]
-        return self.inputs_of(row, config, planner.params, planner.model_files)
+        return self.inputs_of(row, config, planner.params, planner.model_files, planner.source)
 
 
 @dataclass
@@ -157,12 +171,16 @@ class RunPlan:
     sets: list[SetRun]
     locks: list[FolderLock]
     started: str = ""
+    client: Any = None
+    """The dask client of ``--scheduler``, connected while planning."""
 
     @property
     def pending(self) -> int:
         return sum(len(job.tasks) for s in self.sets for job in s.jobs)
 
     def release(self) -> None:
+        if self.client is not None:
+            self.client.close()
         for lock in self.locks:
             lock.release()
 
@@ -192,7 +210,7 @@ def _planners(config: BenchConfig) -> dict[str, PlannedPlanner]:
         except Exception as exc:  # a plug-in's constructor or model file: said in one line
             raise BenchConfigError(f"planner {name!r} cannot be built: {type(exc).__name__}: {exc}") from exc
         params = getattr(planner, "params", {})  # a plug-in whose __init__ skips Planner's has none
-        planned[name] = PlannedPlanner(spec, plain(params), files)
+        planned[name] = PlannedPlanner(spec, plain(params), files, source_files(type(planner)))
     return planned
 
 
@@ -327,12 +345,14 @@ def plan(config: BenchConfig) -> RunPlan:
             )
         for name in dict.fromkeys(q.map for q in queries):
             map_set.load(name)  # checks each map file against the manifest before any work
+        _check_nogo(map_set, queries)
     root = Path(config.out) if config.out is not None else default_out([m.name for m in sets])
     check_out(root)
     folders = [root] if len(sets) == 1 else [root / m.name for m in sets]
     _check_layout(root, several=len(sets) > 1)
     locks: list[FolderLock] = []
     runs: list[SetRun] = []
+    client = connect(config.scheduler) if config.scheduler is not None else None
     try:
         for folder in dict.fromkeys([root, *folders]):
             make_folder(folder)
@@ -344,39 +364,35 @@ def plan(config: BenchConfig) -> RunPlan:
             run.jobs = _jobs(run, queries, planners, config)
             runs.append(run)
     except BaseException:
-        for lock in locks:
-            lock.release()
+        RunPlan(config, root, planners, runs, locks, client=client).release()
         raise
-    return RunPlan(config, root, planners, runs, locks, time.strftime("%Y-%m-%dT%H:%M:%S%z"))
+    return RunPlan(config, root, planners, runs, locks, time.strftime("%Y-%m-%dT%H:%M:%S%z"), client)
+
+
+def _check_nogo(map_set: MapSet, queries: list) -> None:
+    """Refuse a query that starts or ends on a no-go cell (no planner could run it)."""
+    for q in queries:
+        terrain = map_set.load(q.map)
+        for label, cell in (("start", q.start), ("goal", q.goal)):
+            if terrain.is_nogo(tuple(cell)):
+                raise BenchConfigError(
+                    f"{map_set.root / 'queries.csv'}: query {q.query!r} on map {q.map!r} has its {label} "
+                    f"({cell[0]}, {cell[1]}) on a no-go cell"
+                )
 
 
 # ----------------------------------------------------------------------------------- 2. compute
 
 
-def _execute(jobs: list[QueryJob], config: BenchConfig):
+def _execute(jobs: list[QueryJob], run_plan: RunPlan):
     """Every row of ``jobs``, each as soon as it is done, computed under the time limit."""
-    from bench.harness.isolation import WorkerPool, run_isolated
+    from bench.harness.isolation import WorkerPool
 
-    if config.scheduler is None:
-        with WorkerPool(config.workers) as pool:
-            yield from pool.run(jobs)
+    if run_plan.client is not None:
+        yield from run_on_cluster(run_plan.client, jobs, run_plan.config.workers)
         return
-    import joblib
-
-    try:
-        from distributed import Client
-    except ImportError as exc:
-        raise BenchConfigError(
-            "--scheduler needs dask.distributed (pip install 'lopa-bench[cluster]')"
-        ) from exc
-    try:
-        client = Client(config.scheduler, timeout="30s")
-    except (OSError, TimeoutError) as exc:
-        raise BenchConfigError(f"cannot reach the dask scheduler at {config.scheduler!r}: {exc}") from exc
-    with client, joblib.parallel_config(backend="dask", n_jobs=config.workers):
-        parallel = joblib.Parallel(return_as="generator_unordered", batch_size=1)
-        for results in parallel(joblib.delayed(run_isolated)(job) for job in jobs):
-            yield from results
+    with WorkerPool(run_plan.config.workers) as pool:
+        yield from pool.run(jobs)
 
 
 def compute(run_plan: RunPlan) -> None:
@@ -393,9 +409,10 @@ def compute(run_plan: RunPlan) -> None:
     tqdm.monitor_interval = 0  # no monitor thread: workers are forked from this process
     try:
         with tqdm(total=total, desc="bench", unit="run", disable=not config.progress or total == 0) as bar:
-            for result in _execute([job for s in run_plan.sets for job in s.jobs], config):
+            for result in _execute([job for s in run_plan.sets for job in s.jobs], run_plan):
                 target = by_set[result.set_name]
                 row = result.row
+                row.output = result.output
                 row.inputs = target.planner_inputs(row, run_plan.planners, config)
                 if result.figure_data:
                     save_figure_data(target.out, row, result.figure_data)
@@ -450,7 +467,7 @@ def _meta(run_plan: RunPlan, run: SetRun, extra: dict) -> dict:
     files = {run.map_file(row.map): row.inputs["map_sha256"] for row in rows}
     planners: dict[str, dict[str, Any]] = {}
     for row in rows:
-        entry = planners.setdefault(row.planner, {**{k: row.inputs[k] for k in PLANNER_FIELDS}, "rows": 0})
+        entry = planners.setdefault(row.planner, {**{k: row.inputs[k] for k in PLANNER_FIELDS if k in row.inputs}, "rows": 0})
         entry["rows"] += 1
     return build_meta(
         command=list(run_plan.config.command),
@@ -588,6 +605,7 @@ def _describe(name: str, plugins: Sequence[str]) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """The command line; bad input prints one ``error: ...`` line to stderr and returns 2, Ctrl-C 130."""
+    startup.started()
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
 

@@ -32,6 +32,7 @@ To add a planner, subclass :class:`Planner` and register it (see :mod:`planners.
 from __future__ import annotations
 
 import abc
+import math
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -62,12 +63,15 @@ class Param:
         default: the value used when none is given.
         doc: what it means, one line (``bench.run --describe`` prints it).
         kind: ``int``, ``float``, ``str`` or ``bool``; given values are converted to it.
+        non_finite: a ``float`` parameter that accepts ``inf`` and ``nan`` (others refuse them:
+            they are rarely meant, and JSON, where the harness records parameters, has no such numbers).
     """
 
     name: str
     default: Any
     doc: str
     kind: type
+    non_finite: bool = False
 
     def parse(self, text: str) -> Any:
         """The value written as ``text`` (a command-line string), of this parameter's kind.
@@ -85,7 +89,7 @@ class Param:
         if self.kind is str:
             return text
         try:
-            return self.kind(cleaned)
+            return self._finite(self.kind(cleaned))
         except ValueError:
             raise PlannerError(f"parameter {self.name!r}: {text!r} is not {self.kind.__name__}") from None
 
@@ -94,12 +98,17 @@ class Param:
         if isinstance(value, str):
             return self.parse(value)
         if self.kind is float and isinstance(value, int | float) and not isinstance(value, bool):
-            return float(value)
+            return self._finite(float(value))
         if isinstance(value, self.kind) and (self.kind is bool or not isinstance(value, bool)):
             return value
         raise PlannerError(
             f"parameter {self.name!r}: {value!r} is a {type(value).__name__}, not {self.kind.__name__}"
         )
+
+    def _finite(self, value: Any) -> Any:
+        if isinstance(value, float) and not (self.non_finite or math.isfinite(value)):
+            raise PlannerError(f"parameter {self.name!r}: {value!r} is not a finite number")
+        return value
 
     def describe(self) -> str:
         """``name (default D)``, as error messages list parameters."""

@@ -1,10 +1,12 @@
 """Every input a row depends on, recorded beside the row, and what changed since.
 
 A row of ``runs.csv`` is a function of: the map file's bytes, the query's start and goal
-cells, the planner's parameter values and model files (weights), the seed, the time limit
-and the cost model. :func:`row_inputs` writes these down (``inputs.jsonl``); a resume keeps
-a stored row only where its record equals the present inputs, and :func:`first_change`
-names the first input that differs, for the one-line error that refuses the resume.
+cells, the planner's parameter values and model files (weights, their sidecars), a plug-in
+planner's source file (the project's own planners are the git commit in ``meta.json``), the
+seed, the time limit and the cost model. :func:`row_inputs` writes these down
+(``inputs.jsonl``); a resume keeps a stored row only where its record equals the present
+inputs, and :func:`first_change` names the first input that differs, for the one-line error
+that refuses the resume.
 
 Records hold plain JSON values (lists, not tuples), so a record read back from disk
 compares equal to a freshly built one.
@@ -22,7 +24,7 @@ from terrain.cost import CostModel
 SHARED_FIELDS: tuple[str, ...] = ("map_sha256", "start", "goal", "seed", "time_limit", "cost_model")
 """Inputs every planner's rows of one query share."""
 
-PLANNER_FIELDS: tuple[str, ...] = ("params", "model_files")
+PLANNER_FIELDS: tuple[str, ...] = ("params", "model_files", "source")
 """Inputs that belong to the row's planner."""
 
 
@@ -47,10 +49,13 @@ def row_inputs(
     cost_model: CostModel,
     params: Mapping[str, Any],
     model_files: Mapping[str, str],
+    source: Mapping[str, str] | None = None,
 ) -> dict[str, Any]:
-    """The fingerprint of one row (see the module docstring); ``model_files``: file name -> sha256."""
+    """The fingerprint of one row (see the module docstring); ``model_files`` and ``source``
+    (a plug-in planner's module; None for the project's own): file name -> sha256."""
     return plain(
         {
+            **({"source": dict(source)} if source else {}),
             "map_sha256": map_sha256,
             "start": [int(start[0]), int(start[1])],
             "goal": [int(goal[0]), int(goal[1])],
@@ -88,6 +93,9 @@ def first_change(
             return f"cost model's {key} is {_get(new, key)} now, {_get(old, key)} then"
         if name == "params":
             return f"planner {planner}'s parameter {key} is {_get(new, key)} now, {_get(old, key)} then"
+        if name == "source":
+            then, now = _short(_get(old, key)), _short(_get(new, key))
+            return f"planner {planner}'s source file {key} changed (sha256 {then} then, {now} now)"
         old_file, new_file = _short(_get(old, key)), _short(_get(new, key))
         return f"planner {planner}'s model file {key} changed (sha256 {old_file} then, {new_file} now)"
     return None

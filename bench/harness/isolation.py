@@ -6,11 +6,17 @@ time limit, or one that never returns, is killed with its worker and gets a fail
 (a planner's segfault, ``os._exit``) gives a failure row for the row it was on.
 
 Workers are reused from query to query (a 3 ms A* call must not pay for a process), and are
-forked from the harness where the platform can fork, so they inherit the planners the harness
-already built (LOPA's weights load once) and any planner registered at run time. A worker
-ignores Ctrl-C (the harness handles it and stops them all), and on Linux it is killed by the
-kernel the moment the harness dies, even by ``kill -9`` (``PR_SET_PDEATHSIG``); elsewhere it
-checks its parent twice a second.
+forked from the harness, so they inherit the planners the harness already built (LOPA's weights
+load once) and any planner registered at run time. A worker ignores Ctrl-C (the harness handles
+it and stops them all), and on Linux it is killed by the kernel the moment the harness dies, even
+by ``kill -9`` (``PR_SET_PDEATHSIG``); elsewhere it checks its parent twice a second.
+
+Each worker leads its own process group (``setsid``), and stopping a worker ends the whole group:
+processes a planner started (a fork, a library's helpers) die with it instead of living on with
+the run's files open. A worker's stdout and stderr (Python's and C's) go into a pipe the harness
+drains: the last :data:`OUTPUT_TAIL_BYTES` a row printed stay with the row (``RowResult.output``),
+and nothing a planner prints reaches the harness's own output. A pool can be started inside a
+daemonic process (a dask worker): the workers die with it all the same, see :func:`_allow_children`.
 
 The harness kills a row at ``time_limit + grace_s(time_limit)``: the built-in planners
 honour the budget themselves and return at the limit; the grace lets their answer arrive.
@@ -20,6 +26,7 @@ A row whose planner returned after the limit is a failure too (:func:`bench.harn
 from __future__ import annotations
 
 import collections
+import contextlib
 import multiprocessing
 import multiprocessing.connection
 import os
@@ -33,6 +40,8 @@ from dataclasses import dataclass, field, replace
 from bench.harness.runner import QueryJob, RowResult, query_events, time_limit_error
 
 _PR_SET_PDEATHSIG = 1
+OUTPUT_TAIL_BYTES = 4096
+"""How much of what a row printed is kept with it (its end, where the error usually is)."""
 
 
 def grace_s(time_limit: float) -> float:
@@ -40,9 +49,26 @@ def grace_s(time_limit: float) -> float:
     return min(2.0, 0.5 + 0.1 * time_limit)
 
 
-def _context() -> multiprocessing.context.BaseContext:
-    methods = multiprocessing.get_all_start_methods()
-    return multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+@contextlib.contextmanager
+def _allow_children() -> Iterator[None]:
+    """Let a daemonic process (a dask worker) start the pool's workers.
+
+    multiprocessing refuses children of a daemonic process because nothing would stop them
+    when it ends; here something does: every worker dies with its parent (:func:`_die_with_parent`).
+    """
+    config = multiprocessing.current_process()._config  # the only place multiprocessing keeps the flag
+    daemon = config.pop("daemon", None)
+    try:
+        yield
+    finally:
+        if daemon is not None:
+            config["daemon"] = daemon
+
+
+def kill_group(pid: int) -> None:
+    """SIGKILL the process group led by ``pid`` (a worker and whatever it started); gone already is fine."""
+    with contextlib.suppress(ProcessLookupError, PermissionError):
+        os.killpg(pid, signal.SIGKILL)
 
 
 def _die_with_parent(parent: int) -> None:
@@ -64,10 +90,17 @@ def _die_with_parent(parent: int) -> None:
     threading.Thread(target=watch, daemon=True).start()
 
 
-def _worker_main(conn: multiprocessing.connection.Connection, parent: int) -> None:
-    """A worker's life: take a job, report its steps, repeat until told to stop (``None``)."""
+def _worker_main(conn: multiprocessing.connection.Connection, parent: int, output: int) -> None:
+    """A worker's life: take a job, report its steps, repeat until told to stop (``None``).
+
+    ``output`` is the write end of the pipe that becomes the worker's stdout and stderr.
+    """
+    os.setsid()  # its own process group, so that stopping it stops what its planner started
     _die_with_parent(parent)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    os.dup2(output, 1)
+    os.dup2(output, 2)
+    os.close(output)
     if "torch" in sys.modules:  # one thread per worker: the workers are the parallelism
         sys.modules["torch"].set_num_threads(1)
     while True:
@@ -79,10 +112,17 @@ def _worker_main(conn: multiprocessing.connection.Connection, parent: int) -> No
             return
         try:
             for event in query_events(job):
+                _flush_output()  # what the row printed is in the pipe before the row is reported
                 conn.send(event)
         except Exception as exc:  # the query itself failed (its map, its optimum): say so, keep serving
             conn.send(("error", f"{type(exc).__name__}: {exc}"))
         conn.send(("done",))
+
+
+def _flush_output() -> None:
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):  # a planner may have closed or replaced them
+            stream.flush()
 
 
 @dataclass
@@ -91,12 +131,37 @@ class _Worker:
 
     process: multiprocessing.process.BaseProcess
     conn: multiprocessing.connection.Connection
+    output: int
+    """The read end of the worker's stdout/stderr pipe (non-blocking); -1 once it is closed."""
     job: QueryJob | None = None
     optimum: float | None = None
     optimum_known: bool = False
     done: set[int] = field(default_factory=set)
     current: int | None = None
     started: float = 0.0
+    printed: bytearray = field(default_factory=bytearray)
+    """The tail of what the current row printed."""
+
+    def drain(self) -> None:
+        """Read what the worker printed so far, keeping the last :data:`OUTPUT_TAIL_BYTES`."""
+        while self.output >= 0:
+            try:
+                chunk = os.read(self.output, 1 << 16)
+            except BlockingIOError:
+                return
+            if not chunk:  # every writer is gone
+                os.close(self.output)
+                self.output = -1
+                return
+            self.printed += chunk
+            del self.printed[:-OUTPUT_TAIL_BYTES]
+
+    def take_output(self) -> str:
+        """What the current row printed (its tail), and start afresh."""
+        self.drain()
+        text = self.printed.decode("utf-8", errors="replace")
+        self.printed.clear()
+        return text
 
     def deadline(self) -> float | None:
         if self.job is None or self.current is None:
@@ -121,7 +186,7 @@ class WorkerPool:
 
     def __init__(self, workers: int) -> None:
         self.size = workers
-        self._context = _context()
+        self._context = multiprocessing.get_context("fork")
         self._workers: list[_Worker] = []
 
     def __enter__(self) -> WorkerPool:
@@ -134,18 +199,29 @@ class WorkerPool:
         for stream in (sys.stdout, sys.stderr):  # a forked child must not print our buffered text again
             stream.flush()
         parent_end, child_end = self._context.Pipe()
-        process = self._context.Process(target=_worker_main, args=(child_end, os.getpid()), daemon=True)
-        process.start()
+        output_read, output_write = os.pipe()
+        process = self._context.Process(
+            target=_worker_main, args=(child_end, os.getpid(), output_write), daemon=True
+        )
+        with _allow_children():
+            process.start()
         child_end.close()
-        worker = _Worker(process, parent_end)
+        os.close(output_write)
+        os.set_blocking(output_read, False)
+        worker = _Worker(process, parent_end, output_read)
         self._workers.append(worker)
         return worker
 
     def _kill(self, worker: _Worker) -> None:
-        if worker.process.is_alive():
+        """End the worker and its whole process group (what it started outlives a dead worker)."""
+        kill_group(worker.process.pid)
+        if worker.process.is_alive():  # before its setsid, the worker leads no group yet
             os.kill(worker.process.pid, signal.SIGKILL)
         worker.process.join()
         worker.conn.close()
+        worker.drain()  # what it printed last stays readable after its death
+        if worker.output >= 0:
+            os.close(worker.output)
         self._workers.remove(worker)
 
     def close(self) -> None:
@@ -161,9 +237,12 @@ class WorkerPool:
             busy = [w for w in self._workers if w.job is not None]
             deadlines = [d for d in (w.deadline() for w in busy) if d is not None]
             timeout = max(0.0, min(deadlines) - time.monotonic()) if deadlines else None
+            printing = [w.output for w in self._workers if w.output >= 0]
             multiprocessing.connection.wait(
-                [w.conn for w in busy] + [w.process.sentinel for w in busy], timeout
+                [w.conn for w in busy] + [w.process.sentinel for w in busy] + printing, timeout
             )
+            for worker in self._workers:
+                worker.drain()
             for worker in busy:
                 yield from self._collect(worker, queue)
 
@@ -208,7 +287,8 @@ class WorkerPool:
             reason = time_limit_error(elapsed, job.time_limit, "stopped")
         else:
             reason = f"planner crashed its worker process (exit code {exitcode})"
-        yield RowResult(job.failure(planner, repeat, worker.optimum, reason, time_s=elapsed), job.set_name)
+        row = job.failure(planner, repeat, worker.optimum, reason, time_s=elapsed)
+        yield RowResult(row, job.set_name, output=worker.take_output())
         if rest is not None:
             queue.appendleft(rest)
 
@@ -218,10 +298,13 @@ class WorkerPool:
             worker.optimum, worker.optimum_known = event[1], True
         elif kind == "start":
             worker.current, worker.started = event[1], time.monotonic()
+            worker.take_output()  # what came before belongs to no row
         elif kind == "row":
             worker.done.add(event[1])
             worker.current = None
-            yield event[2]
+            result = event[2]
+            result.output = worker.take_output()
+            yield result
         elif kind == "error":
             rest = worker.remaining()
             if rest is not None:

@@ -86,6 +86,20 @@ def sha256_file(path: str | Path) -> str:
     return digest.hexdigest()
 
 
+PROJECT_PACKAGES: tuple[str, ...] = ("terrain", "planners", "lopa", "bench")
+"""The project's own packages: their code is ``git_commit``, not a per-planner source hash."""
+
+
+def source_files(planner_class: type) -> dict[str, str]:
+    """A plug-in planner's module file name -> sha256 (so a resume sees its code change); empty
+    for the project's own planners and for a class whose module has no file."""
+    module = sys.modules.get(planner_class.__module__)
+    path = getattr(module, "__file__", None)
+    if planner_class.__module__.split(".")[0] in PROJECT_PACKAGES or not path or not Path(path).is_file():
+        return {}
+    return {Path(path).name: sha256_file(path)}
+
+
 def build_meta(
     *,
     command: list[str],

@@ -11,6 +11,12 @@ such a line when it reopens the files. At the end (and on reopening) all three f
 atomically, in a canonical order, so that two runs of the same work give the same files
 whatever order the workers finished in.
 
+Each row's ``inputs.jsonl`` record also holds ``row_sha256``, the checksum of the row as written
+(its ``runs.csv`` cells, its path and its inputs): a reopened folder whose rows do not match
+their checksums (edited by hand), or whose ``runs.csv`` holds one row twice, is refused with the
+rows named. A row's ``error`` is capped at :data:`ERROR_MAX_CHARS`, so no message can make
+``runs.csv`` unreadable; what a planner printed goes, capped too, into ``output.jsonl``.
+
 Every other file the harness writes goes through :func:`atomic_write_text` /
 :func:`atomic_write_bytes`: a temporary file in the same folder, then ``os.replace``, so a
 Ctrl-C never leaves a half-written table.
@@ -19,10 +25,12 @@ Ctrl-C never leaves a half-written table.
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
 import math
 import os
+import sys
 import tempfile
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
@@ -59,6 +67,18 @@ RowKey = tuple[str, str, str, int]
 """``(map, query, planner, repeat)``: what identifies a row, and what resuming skips."""
 
 
+ERROR_MAX_CHARS = 2000
+"""The most of a failure's message a row keeps (its start, which names the failure)."""
+
+
+def capped(text: str, limit: int = ERROR_MAX_CHARS) -> str:
+    """``text`` on one line, its first ``limit`` characters and how many more there were."""
+    text = " ".join(str(text).split())
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit]}... ({len(text) - limit} more characters)"
+
+
 class RecordsError(LopaBenchError):
     """``runs.csv`` / ``paths.jsonl`` in an output folder cannot be read back."""
 
@@ -85,6 +105,11 @@ class RunRow:
     path: list[list[int]] | None = field(default=None, repr=False)
     inputs: dict[str, Any] | None = field(default=None, repr=False)
     """The row's input fingerprint (:func:`bench.harness.fingerprint.row_inputs`), in ``inputs.jsonl``."""
+    output: str = field(default="", repr=False)
+    """The tail of what the planner printed on this row, in ``output.jsonl``."""
+
+    def __post_init__(self) -> None:
+        self.error = capped(self.error)
 
     @property
     def key(self) -> RowKey:
@@ -99,8 +124,17 @@ class RunRow:
         return self._keyed("path", self.path)
 
     def inputs_record(self) -> dict[str, Any]:
-        """The row's ``inputs.jsonl`` object."""
-        return self._keyed("inputs", self.inputs)
+        """The row's ``inputs.jsonl`` object, with the row's checksum."""
+        return {**self._keyed("inputs", self.inputs), "row_sha256": self.checksum()}
+
+    def output_record(self) -> dict[str, Any]:
+        """The row's ``output.jsonl`` object."""
+        return self._keyed("output", self.output)
+
+    def checksum(self) -> str:
+        """sha256 of the row as the files hold it: its ``runs.csv`` cells, path and inputs."""
+        text = json.dumps([self.csv_values(), self.path, self.inputs], separators=(",", ":"), sort_keys=True)
+        return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
     def _keyed(self, name: str, value: Any) -> dict[str, Any]:
         return {
@@ -120,7 +154,7 @@ def _format_cell(value: Any) -> str:
     if isinstance(value, float):
         return repr(value) if math.isfinite(value) else ""
     if isinstance(value, str):
-        return " ".join(value.split())  # one line, whatever the planner's message looked like
+        return capped(value)  # one line, whatever the planner's message looked like
     return str(value)
 
 
@@ -194,6 +228,22 @@ def csv_text(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
     return buffer.getvalue()
 
 
+def _csv_records(path: Path, lines: list[str]) -> list[tuple[int, dict[str, str]]]:
+    """``runs.csv``'s rows with their line numbers; RecordsError (one line) where it is not CSV.
+
+    The field limit is lifted while reading: an over-long cell (an older harness wrote messages
+    whole) is read, and capped, rather than ending the run with ``field larger than field limit``.
+    """
+    limit = csv.field_size_limit(sys.maxsize)
+    reader = csv.DictReader(lines)
+    try:
+        return [(reader.line_num, record) for record in reader]
+    except csv.Error as exc:
+        raise RecordsError(f"{path}: line {reader.line_num} is not CSV: {exc}") from exc
+    finally:
+        csv.field_size_limit(limit)
+
+
 def _complete_lines(path: Path) -> list[str]:
     """The file's lines that end in a newline; a torn last line (a crash mid-write) is dropped."""
     if not path.exists():
@@ -204,13 +254,15 @@ def _complete_lines(path: Path) -> list[str]:
 
 
 INPUTS_FILE = "inputs.jsonl"
+OUTPUT_FILE = "output.jsonl"
 
 
 class RunStore:
     """The rows of one output folder: read what exists, append new rows, rewrite canonically.
 
     A folder whose files disagree (a successful row without its path, any row without its
-    inputs record: an older harness's folder, or a file deleted by hand) is refused with a
+    inputs record or checksum: an older harness's folder, or a file deleted by hand), whose rows
+    do not match their checksums, or whose ``runs.csv`` holds a row twice, is refused with a
     :class:`RecordsError`, since nothing could vouch for those rows.
 
     Arguments:
@@ -223,6 +275,7 @@ class RunStore:
         self.runs_path = self.out / "runs.csv"
         self.paths_path = self.out / "paths.jsonl"
         self.inputs_path = self.out / INPUTS_FILE
+        self.output_path = self.out / OUTPUT_FILE
         self.rows: dict[RowKey, RunRow] = {}
         self._read()
 
@@ -235,17 +288,31 @@ class RunStore:
                     f"{self.runs_path}: columns {header} are not runs.csv's {list(RUN_COLUMNS)}; "
                     "use another --out"
                 )
-            for record in csv.DictReader(lines):
-                row = _parse_row(record, str(self.runs_path))
+            line_of: dict[RowKey, int] = {}
+            for line, record in _csv_records(self.runs_path, lines):
+                row = _parse_row(record, f"{self.runs_path}, line {line}")
+                if row.key in line_of:
+                    raise RecordsError(
+                        f"{self.runs_path}: lines {line_of[row.key]} and {line} hold the same row "
+                        f"({_key_text(row.key)}); keep one of them, or delete {self.out} to start afresh"
+                    )
+                line_of[row.key] = line
                 self.rows[row.key] = row
         for key, record in _keyed_records(self.paths_path):
             if key in self.rows:
                 self.rows[key].path = record.get("path")
+        checksums = {}
         for key, record in _keyed_records(self.inputs_path):
             if key in self.rows:
                 self.rows[key].inputs = record.get("inputs")
+                checksums[key] = record.get("row_sha256")
+        for key, record in _keyed_records(self.output_path):
+            if key in self.rows:
+                self.rows[key].output = str(record.get("output") or "")
         self._check_complete()
-        if self.runs_path.exists() or self.paths_path.exists() or self.inputs_path.exists():
+        self._check_checksums(checksums)
+        files = (self.runs_path, self.paths_path, self.inputs_path, self.output_path)
+        if any(path.exists() for path in files):
             self.rewrite()  # drops a torn last line before anything is appended after it
 
     def _check_complete(self) -> None:
@@ -259,6 +326,24 @@ class RunStore:
                     f"(first: {_key_text(missing[0].key)}), so they cannot be resumed; "
                     f"delete {self.out} (or use another --out) to start afresh"
                 )
+
+    def _check_checksums(self, checksums: dict[RowKey, Any]) -> None:
+        """RecordsError naming the rows whose files no longer hold what the harness wrote."""
+        unsigned = [key for key in self.rows if not checksums.get(key)]
+        if unsigned:
+            raise RecordsError(
+                f"{self.out}: {len(unsigned)} of {len(self.rows)} rows have no row_sha256 in {INPUTS_FILE} "
+                f"(first: {_key_text(unsigned[0])}; an older harness's folder?), so they cannot be resumed; "
+                f"delete {self.out} (or use another --out) to start afresh"
+            )
+        edited = [key for key, row in self.rows.items() if row.checksum() != checksums[key]]
+        if edited:
+            shown = "; ".join(_key_text(key) for key in edited[:5]) + ("; ..." if len(edited) > 5 else "")
+            raise RecordsError(
+                f"{self.out}: {len(edited)} of {len(self.rows)} rows differ from what the harness wrote "
+                f"(runs.csv, paths.jsonl or inputs.jsonl edited by hand?): {shown}; restore them, "
+                f"or delete {self.out} to start afresh"
+            )
 
     def frame(self) -> pd.DataFrame:
         """The rows as a DataFrame with ``runs.csv``'s columns (empty cells as NaN / None)."""
@@ -278,6 +363,8 @@ class RunStore:
         csv_line = csv_text(RUN_COLUMNS, [row.csv_values()]).split("\n", 1)[1]
         _append_line(self.inputs_path, _json_line(row.inputs_record()))
         _append_line(self.paths_path, _json_line(row.path_record()))
+        if row.output:
+            _append_line(self.output_path, _json_line(row.output_record()))
         if not self.runs_path.exists() or self.runs_path.stat().st_size == 0:
             _append_line(self.runs_path, csv_text(RUN_COLUMNS, []))
         _append_line(self.runs_path, csv_line)
@@ -288,6 +375,9 @@ class RunStore:
         atomic_write_text(self.inputs_path, "".join(_json_line(row.inputs_record()) for row in rows))
         atomic_write_text(self.paths_path, "".join(_json_line(row.path_record()) for row in rows))
         atomic_write_text(self.runs_path, csv_text(RUN_COLUMNS, [row.csv_values() for row in rows]))
+        printed = [row for row in rows if row.output]
+        if printed or self.output_path.exists():
+            atomic_write_text(self.output_path, "".join(_json_line(row.output_record()) for row in printed))
 
 
 def _json_line(record: dict[str, Any]) -> str:
@@ -339,37 +429,107 @@ def _append_line(path: Path, text: str) -> None:
 
 
 LOCK_FILE = ".bench.lock"
+_HELD_LOCKS: set[FolderLock] = set()
+
+
+def _drop_locks_in_child() -> None:
+    """In a forked child, close the inherited lock files (closing is not unlocking: the parent keeps
+    its lock), so that nothing the run forks (a worker, a planner's helper) can hold a folder's lock."""
+    for lock in _HELD_LOCKS:
+        lock._handle.close()
+    _HELD_LOCKS.clear()
+
+
+os.register_at_fork(after_in_child=_drop_locks_in_child)
 
 
 class FolderLock:
     """An exclusive lock on an output folder for as long as a run writes there.
 
     ``fcntl.flock`` on ``<folder>/.bench.lock``: the kernel releases it when the process ends,
-    however it ends, so a killed run never leaves a stale lock. The file holds the owner's pid,
-    for the message a second run gets.
+    however it ends, so a killed run never leaves a stale lock, and no forked child inherits it.
+    The file holds the owner's pid, for the message a second run gets. Should the lock be held
+    all the same while that pid is dead (a process an older harness forked, still running), the
+    lock is taken over, with a one-line notice on stderr: the file is replaced by a fresh one.
     """
 
     def __init__(self, folder: str | Path) -> None:
-        import fcntl
-
         self.path = Path(folder) / LOCK_FILE
-        self._handle = open(self.path, "a+", encoding="utf-8")  # noqa: SIM115 (held until release)
+        handle = _try_lock(self.path)
+        if handle is None:
+            handle = self._take_over(Path(folder))
+        handle.seek(0)
+        handle.truncate()
+        handle.write(str(os.getpid()))
+        handle.flush()
+        self._handle = handle
+        _HELD_LOCKS.add(self)
+
+    def _take_over(self, folder: Path) -> io.TextIOWrapper:
+        """The lock of a dead owner, made anew; RecordsError while its owner runs.
+
+        A second lock, held for the few calls this takes, keeps two runs from taking over at once.
+        """
+        guard = _try_lock(folder / f"{LOCK_FILE}.takeover")
         try:
-            fcntl.flock(self._handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            self._handle.seek(0)
-            owner = self._handle.read().strip() or "unknown"
-            self._handle.close()
-            raise RecordsError(
-                f"{Path(folder)}: another bench.run (pid {owner}) is writing there; "
-                "wait for it to finish, or use another --out"
-            ) from None
-        self._handle.seek(0)
-        self._handle.truncate()
-        self._handle.write(str(os.getpid()))
-        self._handle.flush()
+            owner = _owner(self.path)
+            if guard is None or owner is None or _alive(owner):
+                raise RecordsError(
+                    f"{folder}: another bench.run (pid {owner or 'unknown'}) is writing there; "
+                    "wait for it to finish, or use another --out"
+                )
+            fd, tmp = tempfile.mkstemp(dir=folder, prefix=f"{LOCK_FILE}.", suffix=".tmp")
+            handle = open(fd, "a+", encoding="utf-8")  # noqa: SIM115 (held until release)
+            _flock(handle)
+            os.replace(tmp, self.path)
+            print(
+                f"note: {folder}: taking over the lock of bench.run pid {owner}, which is no longer running "
+                "(a process it started still held the lock)",
+                file=sys.stderr,
+            )
+            return handle
+        finally:
+            if guard is not None:
+                guard.close()
 
     def release(self) -> None:
         """Give the lock up (the file stays: removing it could let two runs lock different files)."""
+        _HELD_LOCKS.discard(self)
         if not self._handle.closed:
             self._handle.close()
+
+
+def _flock(handle: io.TextIOWrapper) -> None:
+    import fcntl
+
+    fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+
+
+def _try_lock(path: Path) -> io.TextIOWrapper | None:
+    """``path`` opened and exclusively locked, or None while someone else holds it."""
+    handle = open(path, "a+", encoding="utf-8")  # noqa: SIM115 (held until release)
+    try:
+        _flock(handle)
+    except OSError:
+        handle.close()
+        return None
+    return handle
+
+
+def _owner(path: Path) -> int | None:
+    """The pid a lock file names, or None."""
+    try:
+        text = path.read_text(encoding="utf-8").strip()
+    except OSError:
+        return None
+    return int(text) if text.isdigit() else None
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process
+        return True
+    return True

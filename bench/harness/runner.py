@@ -132,11 +132,13 @@ class QueryJob:
 
 @dataclass
 class RowResult:
-    """A computed row, and (for case figures, repeat 0) the planner's extras worth drawing."""
+    """A computed row, and (for case figures, repeat 0) the planner's extras worth drawing, and the
+    tail of what the planner printed (:mod:`bench.harness.isolation` captures it)."""
 
     row: RunRow
     set_name: str = ""
     figure_data: dict[str, np.ndarray] = field(default_factory=dict)
+    output: str = ""
 
 
 def query_optimum(terrain: TerrainMap, start: Cell, goal: Cell, model: CostModel) -> float | None:

@@ -23,7 +23,7 @@ import torch
 from lopa.evaluation.rollout import greedy_rollouts
 from lopa.model.inference import q_function
 from lopa.model.spec import MapTable
-from lopa.model.weights import load_tensors, load_weights
+from lopa.model.weights import load_tensors, load_weights, sidecar_path
 from lopa.planner.agents import agent_spec, weights_path
 from planners.base import Param, Planner, PlannerError, PlanningProblem, PlanResult
 
@@ -58,7 +58,7 @@ class LearnedPlanner(Planner):
         self.q_values = q_function(self.spec, self.network)
 
     def model_files(self) -> list[Path]:
-        return [self.weights]
+        return [self.weights, sidecar_path(self.weights)]
 
     def solve(self, problem: PlanningProblem) -> PlanResult:
         if torch.get_num_threads() > INFERENCE_THREADS:
