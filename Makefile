@@ -15,7 +15,7 @@ SELECT := $(BIN)/python -m lopa.train.select --val $(VAL_SETS)
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -c constraints.txt -e ".[test]"
+	$(BIN)/pip install --quiet -c constraints.txt -e ".[test,cluster]"
 	touch $(STAMP)
 
 ## The main job: the benchmark on every test family (paper, rugged, canyon, real) with the shipped

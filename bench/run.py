@@ -467,7 +467,8 @@ def _meta(run_plan: RunPlan, run: SetRun, extra: dict) -> dict:
     files = {run.map_file(row.map): row.inputs["map_sha256"] for row in rows}
     planners: dict[str, dict[str, Any]] = {}
     for row in rows:
-        entry = planners.setdefault(row.planner, {**{k: row.inputs[k] for k in PLANNER_FIELDS if k in row.inputs}, "rows": 0})
+        recorded = {k: row.inputs[k] for k in PLANNER_FIELDS if k in row.inputs}  # source: plug-ins only
+        entry = planners.setdefault(row.planner, {**recorded, "rows": 0})
         entry["rows"] += 1
     return build_meta(
         command=list(run_plan.config.command),

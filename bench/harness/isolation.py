@@ -101,6 +101,8 @@ def _worker_main(conn: multiprocessing.connection.Connection, parent: int, outpu
     os.dup2(output, 1)
     os.dup2(output, 2)
     os.close(output)
+    sys.stdout = open(1, "w", encoding="utf-8", errors="replace", closefd=False)  # noqa: SIM115
+    sys.stderr = open(2, "w", encoding="utf-8", errors="replace", closefd=False)  # noqa: SIM115
     if "torch" in sys.modules:  # one thread per worker: the workers are the parallelism
         sys.modules["torch"].set_num_threads(1)
     while True:
@@ -222,6 +224,7 @@ class WorkerPool:
         worker.drain()  # what it printed last stays readable after its death
         if worker.output >= 0:
             os.close(worker.output)
+            worker.output = -1
         self._workers.remove(worker)
 
     def close(self) -> None:

@@ -72,11 +72,15 @@ ERROR_MAX_CHARS = 2000
 
 
 def capped(text: str, limit: int = ERROR_MAX_CHARS) -> str:
-    """``text`` on one line, its first ``limit`` characters and how many more there were."""
+    """``text`` on one line and at most ``limit`` characters: its start and how much more there was.
+
+    A capped text is within the limit, so capping again (when a row is read back) changes nothing.
+    """
     text = " ".join(str(text).split())
     if len(text) <= limit:
         return text
-    return f"{text[:limit]}... ({len(text) - limit} more characters)"
+    suffix = f"... ({len(text)} characters in all)"
+    return text[: limit - len(suffix)] + suffix
 
 
 class RecordsError(LopaBenchError):
@@ -154,7 +158,7 @@ def _format_cell(value: Any) -> str:
     if isinstance(value, float):
         return repr(value) if math.isfinite(value) else ""
     if isinstance(value, str):
-        return capped(value)  # one line, whatever the planner's message looked like
+        return capped(value)  # one line and not too long, whatever the planner's message looked like
     return str(value)
 
 
