@@ -7,6 +7,7 @@ Ctrl-C back to Python's own handler, which the command then catches as it runs.
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 
@@ -15,8 +16,10 @@ STARTING_EXIT_STATUS = 130
 
 
 def _interrupted_while_starting(signum: int, frame: object) -> None:
-    print("interrupted while starting; nothing was run", file=sys.stderr)
-    raise SystemExit(STARTING_EXIT_STATUS)
+    """Exit at once: nothing is written yet, and an exception raised here could be swallowed
+    (a handler runs wherever the main thread is, a finalizer included)."""
+    print("interrupted while starting; nothing was run", file=sys.stderr, flush=True)
+    os._exit(STARTING_EXIT_STATUS)
 
 
 def quiet_interrupt_while_starting() -> None:
