@@ -19,7 +19,7 @@ def test_drl_planners_are_registered_beside_the_cloned_ones() -> None:
 
 def test_shipped_lopa_drl_weights_plan_a_valid_path() -> None:
     planner = get_planner("lopa-drl")
-    assert planner.model_files() == [WEIGHTS_DIR / "lopa-drl.safetensors"]
+    assert planner.model_files() == [WEIGHTS_DIR / "lopa-drl.safetensors", WEIGHTS_DIR / "lopa-drl.json"]
     assert planner.sidecar["method"].startswith("Double DQN")
     maps = load_map_set("test")
     query = maps.queries[0]
