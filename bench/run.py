@@ -37,7 +37,8 @@ from bench.report.figures import save_figure_data, write_figures
 from bench.report.paper import write_comparison
 from bench.report.summary import write_summary
 from bench.report.tables import CASE_QUERIES
-from terrain.cost import CostModel
+from terrain.cost import CostModel, PaperCost
+from terrain.cost_models import describe_cost_models, get_cost_model, parse_cost_params
 from terrain.errors import LopaBenchError
 from terrain.mapsets import SHIPPED_SETS_DIR, MapSet, load_map_set
 
@@ -64,7 +65,7 @@ class BenchConfig:
         params: ``(planner, name, value)`` triples, the ``--param PLANNER.NAME=VALUE`` options.
         figures: draw ``figures/`` (False: tables only).
         progress: show a tqdm progress bar on stderr.
-        cost_model: the shared cost model's parameters.
+        cost_model: the cost model every row is priced with (``--cost-model``, ``--cost``).
         command: the command line, recorded in ``meta.json``.
     """
 
@@ -81,7 +82,7 @@ class BenchConfig:
     params: tuple[tuple[str, str, str], ...] = ()
     figures: bool = True
     progress: bool = True
-    cost_model: CostModel = field(default_factory=CostModel)
+    cost_model: CostModel = field(default_factory=PaperCost)
     command: tuple[str, ...] = ()
 
     def set_names(self) -> list[str]:
@@ -544,6 +545,7 @@ def run_benchmark(config: BenchConfig) -> Path:
 def config_from_args(args, command: Sequence[str]) -> BenchConfig:
     """The :class:`BenchConfig` of parsed command-line arguments (``--param`` values checked)."""
     planners = tuple(p.strip() for p in (args.planners or "").split(",") if p.strip())
+    import_plugins(args.plugin)  # a plug-in may register the cost model named below
     return BenchConfig(
         maps=args.maps,
         planners=planners,
@@ -558,6 +560,7 @@ def config_from_args(args, command: Sequence[str]) -> BenchConfig:
         params=parse_params(args.param, planners),
         figures=not args.no_figures,
         progress=not args.no_progress,
+        cost_model=get_cost_model(args.cost_model, parse_cost_params(args.cost)),
         command=tuple(command),
     )
 
@@ -595,11 +598,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.describe:
             _describe(args.describe, args.plugin)
             return
+        if args.describe_cost:
+            import_plugins(args.plugin)
+            print(describe_cost_models())
+            return
         missing = [
             flag for flag, value in (("--maps", args.maps), ("--planners", args.planners)) if not value
         ]
         if missing:
-            raise BenchConfigError(f"{' and '.join(missing)} required (or --describe PLANNER)")
+            raise BenchConfigError(
+                f"{' and '.join(missing)} required (or --describe PLANNER, --describe-cost)"
+            )
         print_report(execute(config_from_args(args, ["python", "-m", "bench.run", *argv])))
 
     return run_command(body)

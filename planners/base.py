@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
 
-from terrain.cost import CostModel, EdgeCosts
+from terrain.cost import CostModel, EdgeCosts, PaperCost
 from terrain.errors import LopaBenchError
 from terrain.maps import TerrainMap
 from terrain.moves import Cell
@@ -119,7 +119,7 @@ class PlanOptions:
 
     seed: int = 0
     time_limit: float = 60.0
-    cost_model: CostModel = field(default_factory=CostModel)
+    cost_model: CostModel = field(default_factory=PaperCost)
 
 
 @dataclass(frozen=True)

@@ -77,8 +77,7 @@ def profile_excess(
     ]
     heights = scipy.ndimage.map_coordinates(terrain.elevation, points, order=1, mode="nearest")
     climbs = np.diff(heights.reshape(len(rr), samples + 1), axis=1)
-    energy = np.maximum(0.0, model.weight_kn * (model.mu * step + climbs))
-    lookahead = (model.w_energy * energy + model.w_distance * np.hypot(step, climbs)).sum(axis=1)
+    lookahead = model.move_terms(step, climbs)[2].sum(axis=1)
     bound = lower[rr.astype(np.int64), cc.astype(np.int64)]
     excess = np.maximum(lookahead - bound, 0.0).reshape(len(lattice_r), len(lattice_c))
     return interpolate_axis(interpolate_axis(excess, lattice_r, rows, axis=0), lattice_c, cols, axis=1)

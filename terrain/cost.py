@@ -1,6 +1,8 @@
-"""The shared 2.5D cost model (contract section 2): the one place where a move is priced.
+"""The cost model interface and the paper's model (contract section 2): where a move is priced.
 
-For a move from cell ``u`` to neighbour ``v``::
+A cost model (:class:`CostModel`) prices a move from its horizontal length and height change,
+says which moves are too steep, and bounds the Cost to a goal from below. The default is the
+paper's model (:class:`PaperCost`); for a move from cell ``u`` to neighbour ``v``::
 
     d_xy = cell_size * sqrt(dr^2 + dc^2)       horizontal length, m
     dh   = z[v] - z[u]                         height change, m
@@ -10,67 +12,93 @@ For a move from cell ``u`` to neighbour ``v``::
     cost = w_energy * e + w_distance * s
     impassable when |phi| > max_slope, or when v is a no-go cell
 
-Every planner, the environment and the evaluator use this module: the planners take
+Other models and the registry of named ones are in :mod:`terrain.cost_models`. Every planner,
+the environment and the evaluator price through the chosen model: the planners take
 :meth:`CostModel.edge_costs` (all moves of a grid at once), the evaluator takes
 :func:`path_metrics`, and every reported path goes through :func:`validate_path`.
 """
 
 from __future__ import annotations
 
+import abc
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from terrain.errors import InvalidPathError
+from terrain.errors import InvalidPathError, LopaBenchError
 from terrain.maps import TerrainMap
 from terrain.moves import MOVE_LENGTH_CELLS, MOVES, Cell
 
 
-@dataclass(frozen=True)
-class CostModel:
-    """Parameters of the cost model, with the contract's defaults.
+class CostModelError(LopaBenchError):
+    """A cost model cannot be built: unknown name, unknown parameter or a value out of range."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class CostModel(abc.ABC):
+    """The interface every cost model implements (contract section 2).
+
+    A model prices a move from its horizontal length ``d_xy`` and height change ``dh``
+    (:meth:`move_terms`), says which moves are too steep, and gives a consistent lower bound
+    of the Cost to a goal (:meth:`lower_bound`), which A* needs to stay exact and the
+    environment's reward shaping needs to never reward a move. Grids (:meth:`edge_costs`) and
+    paths (:func:`path_metrics`) are priced from :meth:`move_terms`; no-go cells and the map's
+    edge are handled here, the same for every model.
+
+    A model is a frozen dataclass: its fields other than ``name`` are its parameters (each with
+    ``metadata={"doc": ...}``, what ``bench.run --describe-cost`` prints), and ``asdict(model)``
+    is the record that ``meta.json`` and every row's fingerprint hold. Register a model with
+    :func:`terrain.cost_models.register_cost_model`.
 
     Arguments:
-        mass: vehicle mass, kg.
-        g: gravity, m/s^2.
-        mu: rolling-resistance coefficient.
+        name: the registry name it was built under (recorded with its parameters).
         max_slope_deg: moves steeper than this (up or down) are impassable, degrees.
-        w_energy: weight of energy (kJ) in the objective.
-        w_distance: weight of 3-D distance (m) in the objective.
     """
 
-    mass: float = 1000.0
-    g: float = 9.81
-    mu: float = 0.1
-    max_slope_deg: float = 30.0
-    w_energy: float = 1.0
-    w_distance: float = 1.0
+    name: str = ""
+    max_slope_deg: float = field(
+        default=30.0, metadata={"doc": "moves steeper than this are impassable, degrees"}
+    )
 
-    @property
-    def weight_kn(self) -> float:
-        """``mass * g / 1000``: the energy in kJ per metre of climb."""
-        return self.mass * self.g / 1000.0
+    def __post_init__(self) -> None:
+        if not 0.0 < self.max_slope_deg <= 90.0:
+            self.reject("max_slope_deg", "must be in (0, 90]")
+
+    def reject(self, parameter: str, requirement: str) -> None:
+        """Raise the one-line :class:`CostModelError` of a parameter value out of range."""
+        value = getattr(self, parameter)
+        raise CostModelError(f"cost model {self.name!r}: {parameter} {requirement}, got {value!r}")
 
     @property
     def max_slope_rad(self) -> float:
         return math.radians(self.max_slope_deg)
 
+    def passable_slope(self, d_xy: np.ndarray, dh: np.ndarray) -> np.ndarray:
+        """Whether each move is no steeper than ``max_slope_deg``, elementwise."""
+        return np.abs(np.arctan2(dh, d_xy)) <= self.max_slope_rad
+
+    @abc.abstractmethod
     def move_terms(
         self, d_xy: np.ndarray | float, dh: np.ndarray | float
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Energy (kJ), 3-D distance (m), cost and passability of moves, elementwise.
+        """Energy term, 3-D distance (m), cost and passability of moves, elementwise.
 
-        ``d_xy`` and ``dh`` broadcast against each other; so do the results.
+        ``d_xy`` and ``dh`` broadcast against each other; so do the results. The energy term
+        is what the metrics report as ``energy_kj`` (kJ for the paper model).
         """
-        d_xy = np.asarray(d_xy, dtype=np.float64)
-        dh = np.asarray(dh, dtype=np.float64)
-        distance = np.hypot(d_xy, dh)
-        energy = np.maximum(0.0, self.weight_kn * (self.mu * d_xy + dh))
-        cost = self.w_energy * energy + self.w_distance * distance
-        passable = np.abs(np.arctan2(dh, d_xy)) <= self.max_slope_rad
-        return energy, distance, cost, passable
+
+    @abc.abstractmethod
+    def lower_bound(self, terrain: TerrainMap, goal: Cell) -> np.ndarray:
+        """A consistent lower bound of the optimal Cost from every cell to ``goal``, shape (rows, cols).
+
+        Consistent: ``h(u) <= cost(u, v) + h(v)`` for every passable move and ``h(goal) = 0``.
+        """
+
+    def flat_move_cost(self, cell_size: float) -> float:
+        """Cost of one straight move on flat ground: the unit of the reward scale and of regret."""
+        return float(self.move_terms(cell_size, 0.0)[2])
 
     def edge_costs(self, terrain: TerrainMap) -> EdgeCosts:
         """Price every move of the grid at once.
@@ -98,6 +126,83 @@ class CostModel:
         passable &= inside
         cost = np.where(passable, cost, np.inf)
         return EdgeCosts(energy=energy, distance=distance, cost=cost, passable=passable)
+
+
+def octile_and_climb(terrain: TerrainMap, goal: Cell) -> tuple[np.ndarray, np.ndarray]:
+    """For every cell: the octile (8-connected) horizontal distance to ``goal`` in metres, and
+    the goal's height minus the cell's. The two numbers every lower bound here is built from."""
+    rows, cols = terrain.shape
+    dr = np.abs(np.arange(rows)[:, None] - goal[0]).astype(np.float64)
+    dc = np.abs(np.arange(cols)[None, :] - goal[1]).astype(np.float64)
+    octile = terrain.cell_size * (np.maximum(dr, dc) + (np.sqrt(2.0) - 1.0) * np.minimum(dr, dc))
+    return octile, terrain.elevation[goal] - terrain.elevation
+
+
+def _doc(text: str) -> dict[str, str]:
+    return {"doc": text}
+
+
+@dataclass(frozen=True, kw_only=True)
+class PaperCost(CostModel):
+    """The paper's model, the contract's default: weighted slope energy plus 3-D distance.
+
+    Arguments:
+        mass: vehicle mass, kg.
+        g: gravity, m/s^2.
+        mu: rolling-resistance coefficient.
+        w_energy: weight of energy (kJ) in the objective.
+        w_distance: weight of 3-D distance (m) in the objective.
+    """
+
+    name: str = "paper"
+    mass: float = field(default=1000.0, metadata=_doc("vehicle mass, kg"))
+    g: float = field(default=9.81, metadata=_doc("gravity, m/s^2"))
+    mu: float = field(default=0.1, metadata=_doc("rolling-resistance coefficient"))
+    w_energy: float = field(default=1.0, metadata=_doc("weight of energy (kJ) in the cost"))
+    w_distance: float = field(default=1.0, metadata=_doc("weight of 3-D distance (m) in the cost"))
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        for parameter in ("mass", "g"):
+            if not getattr(self, parameter) > 0:
+                self.reject(parameter, "must be > 0")
+        for parameter in ("mu", "w_energy", "w_distance"):
+            if not getattr(self, parameter) >= 0:
+                self.reject(parameter, "must be >= 0")
+        if self.w_energy == 0 and self.w_distance == 0:
+            self.reject("w_distance", "and w_energy must not both be 0")
+
+    @property
+    def weight_kn(self) -> float:
+        """``mass * g / 1000``: the energy in kJ per metre of climb."""
+        return self.mass * self.g / 1000.0
+
+    def move_terms(
+        self, d_xy: np.ndarray | float, dh: np.ndarray | float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Energy (kJ), 3-D distance (m), cost and passability of moves, elementwise."""
+        d_xy = np.asarray(d_xy, dtype=np.float64)
+        dh = np.asarray(dh, dtype=np.float64)
+        distance = np.hypot(d_xy, dh)
+        energy = np.maximum(0.0, self.weight_kn * (self.mu * d_xy + dh))
+        cost = self.w_energy * energy + self.w_distance * distance
+        return energy, distance, cost, self.passable_slope(d_xy, dh)
+
+    def flat_move_cost(self, cell_size: float) -> float:
+        return cell_size * (self.w_distance + self.w_energy * self.weight_kn * self.mu)
+
+    def lower_bound(self, terrain: TerrainMap, goal: Cell) -> np.ndarray:
+        """With ``L`` the octile horizontal distance to the goal and ``dz`` the goal's height
+        minus the cell's, any path to the goal has::
+
+            Distance >= sqrt(L^2 + dz^2)                  (Minkowski: sum of 2-D norms)
+            Energy   >= max(0, mass*g*(mu*L + dz)) / 1000  (sum of max(0, x) >= max(0, sum x))
+
+        Both terms satisfy the triangle inequality move by move, so the bound is consistent.
+        """
+        octile, dz = octile_and_climb(terrain, goal)
+        energy = np.maximum(0.0, self.weight_kn * (self.mu * octile + dz))
+        return self.w_energy * energy + self.w_distance * np.hypot(octile, dz)
 
 
 @dataclass(frozen=True)
@@ -131,7 +236,7 @@ def path_metrics(terrain: TerrainMap, path: Sequence[Cell], model: CostModel | N
     The path is not validated here beyond being inside the map: call
     :func:`validate_path` first for anything that is reported.
     """
-    model = model or CostModel()
+    model = model or PaperCost()
     cells = np.asarray(path, dtype=np.int64).reshape(-1, 2)
     if len(cells) < 2:
         return PathMetrics(0.0, 0.0, 0.0, 0.0, 0)
@@ -156,7 +261,7 @@ def validate_path(
     the map, every step one of the 8 moves, no move steeper than ``max_slope`` and no cell
     a no-go cell (the start included: a query with a no-go start is invalid).
     """
-    model = model or CostModel()
+    model = model or PaperCost()
     where = f"map {terrain.name!r}" if terrain.name else "map"
     try:
         raw = np.asarray(path)
@@ -206,23 +311,10 @@ def _cell(row: np.ndarray) -> Cell:
 
 
 def cost_lower_bound(terrain: TerrainMap, goal: Cell, model: CostModel | None = None) -> np.ndarray:
-    """A consistent lower bound of the optimal Cost from every cell to ``goal``, shape (rows, cols).
+    """A consistent lower bound of the optimal Cost from every cell to ``goal`` under ``model``
+    (the paper model if ``None``), shape (rows, cols): :meth:`CostModel.lower_bound`.
 
-    With ``L`` the octile (8-connected) horizontal distance to the goal and ``dz`` the
-    goal's height minus the cell's, any path to the goal has::
-
-        Distance >= sqrt(L^2 + dz^2)                  (Minkowski: sum of 2-D norms)
-        Energy   >= max(0, mass*g*(mu*L + dz)) / 1000  (sum of max(0, x) >= max(0, sum x))
-
-    Both terms satisfy the triangle inequality move by move, so the bound is consistent
-    (``h(u) <= cost(u, v) + h(v)``): A* with it expands each cell once and returns the
-    optimum, and the environment's potential-based shaping with it never rewards a move.
+    Consistent (``h(u) <= cost(u, v) + h(v)``): A* with it expands each cell once and returns
+    the optimum, and the environment's potential-based shaping with it never rewards a move.
     """
-    model = model or CostModel()
-    rows, cols = terrain.shape
-    dr = np.abs(np.arange(rows)[:, None] - goal[0]).astype(np.float64)
-    dc = np.abs(np.arange(cols)[None, :] - goal[1]).astype(np.float64)
-    octile = terrain.cell_size * (np.maximum(dr, dc) + (np.sqrt(2.0) - 1.0) * np.minimum(dr, dc))
-    dz = terrain.elevation[goal] - terrain.elevation
-    energy = np.maximum(0.0, model.weight_kn * (model.mu * octile + dz))
-    return model.w_energy * energy + model.w_distance * np.hypot(octile, dz)
+    return (model or PaperCost()).lower_bound(terrain, goal)

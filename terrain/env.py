@@ -19,6 +19,7 @@ import scipy.sparse.csgraph
 from gymnasium import spaces
 
 from terrain.cost import CostModel, EdgeCosts, cost_lower_bound
+from terrain.cost_models import resolve_cost_model
 from terrain.errors import EnvError, MapError, QueryError
 from terrain.graph import grid_graph
 from terrain.maps import TerrainMap
@@ -78,7 +79,7 @@ class RewardConfig:
         """The reward scale on ``terrain``: ``scale``, or the Cost of one flat straight move."""
         if self.scale is not None:
             return float(self.scale)
-        return terrain.cell_size * (model.w_distance + model.w_energy * model.weight_kn * model.mu)
+        return model.flat_move_cost(terrain.cell_size)
 
 
 @dataclass(frozen=True)
@@ -173,7 +174,10 @@ class TerrainEnv(gymnasium.Env):
       path of a map set (loaded with :func:`terrain.mapsets.load_map_set`); the shipped ``train``
       set by default, so ``gymnasium.make("lopa_bench/MarioTerrain-v0")`` works as it is.
     - ``max_steps``: the step limit of an episode.
-    - ``cost_model``: the shared :class:`~terrain.cost.CostModel` (the contract's defaults if ``None``).
+    - ``cost_model``: the :class:`~terrain.cost.CostModel` that prices every move, bounds the shaping
+      potential and sets the reward scale: an instance, or a name registered in
+      :mod:`terrain.cost_models` (``gymnasium.make("lopa_bench/MarioTerrain-v0", cost_model="energy")``);
+      the paper model if ``None``. An agent trained under one model can be trained under another.
     - ``reward``: a :class:`RewardConfig` (defaults if ``None``).
     - ``min_start_goal_cells``: least Euclidean start-target distance, in cells, of a drawn query.
     - ``render_mode``: ``None`` or ``"rgb_array"`` (a shaded map with the path, 4 x 4 pixels a cell).
@@ -190,7 +194,7 @@ class TerrainEnv(gymnasium.Env):
         maps: Sequence[TerrainMap] | str = "train",
         *,
         max_steps: int = 150,
-        cost_model: CostModel | None = None,
+        cost_model: CostModel | str | None = None,
         reward: RewardConfig | None = None,
         min_start_goal_cells: float = 10,
         render_mode: str | None = None,
@@ -206,7 +210,7 @@ class TerrainEnv(gymnasium.Env):
                 f"got {render_mode!r}"
             )
         self.max_steps = int(max_steps)
-        self.cost_model = cost_model or CostModel()
+        self.cost_model = resolve_cost_model(cost_model)
         self.reward_config = reward or RewardConfig()
         self.min_start_goal_cells = float(min_start_goal_cells)
         self.render_mode = render_mode

@@ -182,10 +182,10 @@ def long_queries(terrain: TerrainMap, n: int, rng: np.random.Generator, min_cell
     One Dijkstra per query (from a random goal, over the whole map), so that this stays quick on
     a 2000 x 2000 map: the start is drawn among the cells that reach the goal and lie far enough.
     """
-    from terrain.cost import CostModel
+    from terrain.cost import PaperCost
     from terrain.graph import cost_to_go
 
-    edges = CostModel().edge_costs(terrain)
+    edges = PaperCost().edge_costs(terrain)
     rows, cols = terrain.shape
     r = np.arange(rows)[:, None]
     c = np.arange(cols)[None, :]

@@ -13,7 +13,7 @@ import numpy as np
 import scipy.sparse
 import scipy.sparse.csgraph
 
-from terrain.cost import CostModel, EdgeCosts
+from terrain.cost import CostModel, EdgeCosts, PaperCost
 from terrain.maps import TerrainMap
 from terrain.moves import MOVE_ARRAY, Cell
 
@@ -26,7 +26,7 @@ def grid_graph(
     ``edges`` are the map's priced moves when the caller has them already (pricing a map is
     the costliest part of building the graph); otherwise they are computed with ``model``.
     """
-    edges = edges if edges is not None else (model or CostModel()).edge_costs(terrain)
+    edges = edges if edges is not None else (model or PaperCost()).edge_costs(terrain)
     rows, cols = terrain.shape
     action, r, c = np.nonzero(edges.passable)
     src = r * cols + c
@@ -53,7 +53,7 @@ def best_moves(
     ``to_go`` is :func:`cost_to_go`'s result; the action minimises ``cost(move) + to_go[next]``.
     ``edges`` as in :func:`grid_graph`.
     """
-    edges = edges if edges is not None else (model or CostModel()).edge_costs(terrain)
+    edges = edges if edges is not None else (model or PaperCost()).edge_costs(terrain)
     rows, cols = terrain.shape
     padded = np.pad(to_go, 1, constant_values=np.inf)
     total = np.empty_like(edges.cost)

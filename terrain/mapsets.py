@@ -381,11 +381,11 @@ def sample_query(
     :func:`terrain.cost.cost_lower_bound` wins. ``taken`` (start, goal) pairs are skipped
     and the new one is added to it.
     """
-    from terrain.cost import CostModel, cost_lower_bound
+    from terrain.cost import PaperCost, cost_lower_bound
     from terrain.graph import cost_to_go
 
     taken = set() if taken is None else taken
-    edges = CostModel().edge_costs(terrain)
+    edges = PaperCost().edge_costs(terrain)
     best: tuple[float, Cell, Cell] | None = None
     found = 0
     for _ in range(_MAX_DRAWS):

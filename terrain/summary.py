@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from terrain.cost import CostModel, path_metrics, validate_path
+from terrain.cost import PaperCost, path_metrics, validate_path
 from terrain.errors import InvalidPathError
 from terrain.graph import cost_to_go
 from terrain.maps import TerrainMap
@@ -62,9 +62,9 @@ class SetSummary:
         }
 
 
-def summarize(map_set: MapSet, model: CostModel | None = None) -> SetSummary:
+def summarize(map_set: MapSet, model: PaperCost | None = None) -> SetSummary:
     """Measure one set (every map is loaded; one Dijkstra per query)."""
-    model = model or CostModel()
+    model = model or PaperCost()
     names = map_set.map_names()
     braking = limit = moves = 0
     cells = nogo = 0

@@ -21,7 +21,7 @@ from lopa.train.exploration import (
     hybrid_actions,
 )
 from lopa.train.replay import ReplaySample
-from terrain.cost import CostModel
+from terrain.cost import PaperCost
 from terrain.graph import best_moves, cost_to_go
 from terrain.maps import TerrainMap
 
@@ -133,11 +133,11 @@ def test_greedy_heuristic_moves_toward_target_and_breaks_ties_by_cost():
     z[1, 1] = 1000.0  # a pillar: the straight move S from (0, 1) is impassable
     z[1, 0] = 5.0  # SW climbs, SE does not: equal distance, SE is cheaper
     terrain = TerrainMap(z, 100.0)
-    edges = CostModel().edge_costs(terrain)
+    edges = PaperCost().edge_costs(terrain)
     agent, target = (0, 1), (2, 1)
     assert not edges.passable[4, 0, 1]
     assert greedy_action(edges.passable[:, 0, 1], edges.cost[:, 0, 1], agent, target) == 3  # SE
-    flat = CostModel().edge_costs(flat_map())
+    flat = PaperCost().edge_costs(flat_map())
     assert greedy_action(flat.passable[:, 2, 2], flat.cost[:, 2, 2], (2, 2), (0, 4)) == 1  # NE
     assert greedy_action(np.zeros(8, bool), flat.cost[:, 2, 2], (2, 2), (0, 4)) == -1
 

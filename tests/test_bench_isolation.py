@@ -9,7 +9,7 @@ import numpy as np
 
 from bench.harness.isolation import WorkerPool, grace_s
 from bench.harness.runner import PlannerSpec, QueryJob
-from terrain.cost import CostModel
+from terrain.cost import PaperCost
 from terrain.maps import TerrainMap
 
 
@@ -18,7 +18,7 @@ def job(query: str) -> QueryJob:
     return QueryJob(
         set_name="s", terrain=terrain, map_name="m", query=query, start=(0, 0), goal=(11, 11),
         tasks=(("astar", 0), ("dijkstra", 0)), planners=(PlannerSpec("astar"), PlannerSpec("dijkstra")),
-        seed=0, time_limit=30.0, cost_model=CostModel(),
+        seed=0, time_limit=30.0, cost_model=PaperCost(),
     )  # fmt: skip
 
 

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from terrain.cost import CostModel, cost_lower_bound, path_metrics, validate_path
+from terrain.cost import PaperCost, cost_lower_bound, path_metrics, validate_path
 from terrain.errors import InvalidPathError
 from terrain.generator import GeneratorParams, generate_map
 from terrain.graph import cost_to_go
@@ -65,7 +65,7 @@ def test_downhill_past_braking_angle_is_free():
 def test_slope_limit_both_ways(sign, diagonal):
     d_xy = 100.0 * (ROOT2 if diagonal else 1.0)
     limit = d_xy * math.tan(math.radians(30.0))
-    model = CostModel()
+    model = PaperCost()
     for dh, passable in ((limit, True), (limit * 1.001, False), (limit * 0.999, True)):
         terrain, target, _ = two_cell_metrics(sign * dh, diagonal)
         edges = model.edge_costs(terrain)
@@ -80,7 +80,7 @@ def test_slope_limit_both_ways(sign, diagonal):
 
 
 def test_moves_off_the_map_are_not_passable():
-    edges = CostModel().edge_costs(TerrainMap(np.zeros((3, 4)), 100.0))
+    edges = PaperCost().edge_costs(TerrainMap(np.zeros((3, 4)), 100.0))
     north, east, south, west = 0, 2, 4, 6
     assert not edges.passable[north, 0, :].any() and np.isinf(edges.cost[north, 0, :]).all()
     assert not edges.passable[south, -1, :].any() and np.isinf(edges.cost[south, -1, :]).all()
@@ -92,7 +92,7 @@ def test_moves_off_the_map_are_not_passable():
 
 def test_weights_change_the_cost_only():
     terrain, target, _ = two_cell_metrics(20.0)
-    pm = path_metrics(terrain, [(0, 0), target], CostModel(w_energy=2.0, w_distance=0.5))
+    pm = path_metrics(terrain, [(0, 0), target], PaperCost(w_energy=2.0, w_distance=0.5))
     assert pm.cost == pytest.approx(2.0 * pm.energy_kj + 0.5 * pm.distance_m)
     assert pm.sum == pytest.approx(pm.energy_kj + pm.distance_m)
 
@@ -101,7 +101,7 @@ def test_weights_change_the_cost_only():
 def test_edge_costs_agree_with_path_metrics(seed):
     """Every move of a rough map, priced one by one, matches the vectorized arrays."""
     terrain = generate_map(seed, GeneratorParams(rows=12, cols=9, max_height=900.0))
-    model = CostModel()
+    model = PaperCost()
     edges = model.edge_costs(terrain)
     assert 0 < edges.passable.sum() < 8 * 12 * 9  # the map has both steep and gentle moves
     for a, (dr, dc) in enumerate(MOVES):
@@ -157,7 +157,7 @@ def test_validate_path_rejects_too_steep():
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_lower_bound_is_admissible_and_consistent(seed):
     terrain = generate_map(seed, GeneratorParams(rows=25, cols=20, max_height=400.0))
-    model = CostModel()
+    model = PaperCost()
     goal = (3 + seed, 17 - seed)
     bound = cost_lower_bound(terrain, goal, model)
     exact = cost_to_go(terrain, goal, model)
@@ -174,7 +174,7 @@ def test_lower_bound_is_admissible_and_consistent(seed):
 
 
 def test_moves_into_no_go_cells_are_impassable(lake_map):
-    edges = CostModel().edge_costs(lake_map)
+    edges = PaperCost().edge_costs(lake_map)
     # into the lake from its west shore: no move; along the shore and out of the lake: passable
     assert not edges.passable[MOVES.index((0, 1)), 15, 11]
     assert not edges.passable[MOVES.index((-1, 1)), 15, 11]

@@ -12,7 +12,7 @@ from lopa.train.demonstrations import (
     optimal_path,
     soft_targets,
 )
-from terrain.cost import CostModel
+from terrain.cost import PaperCost
 from terrain.graph import best_moves, cost_to_go
 from terrain.maps import TerrainMap
 
@@ -26,7 +26,7 @@ def test_soft_targets_rank_moves_by_regret_and_skip_impassable_ones():
 
 
 def test_labels_follow_the_exact_cost_to_go(small_map):
-    model = CostModel()
+    model = PaperCost()
     edges = model.edge_costs(small_map)
     goal = (25, 25)
     to_go = cost_to_go(small_map, goal, model, edges)
@@ -47,7 +47,7 @@ def test_sampler_labels_only_reachable_free_cells_and_never_the_goal(small_map):
     nogo = np.zeros(small_map.shape, dtype=bool)
     nogo[10:20, 10:20] = True
     terrain = TerrainMap(small_map.elevation, small_map.cell_size, name="lake", nogo=nogo)
-    model = CostModel()
+    model = PaperCost()
     edges = model.edge_costs(terrain)
     sampler = DemoSampler([terrain], [edges], np.ones(1), SamplerConfig(min_start_cells=10), model)
     rng = np.random.default_rng(0)

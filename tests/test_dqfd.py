@@ -11,7 +11,7 @@ from conftest import TINY_CLONE as TINY
 from lopa.planner.learned import LopaPlanner
 from lopa.train.clone import CloneConfig, CloneError, CloneTrainer
 from lopa.train.dqfd import Transitions, expert_actions, margin_loss, td_loss, transitions
-from terrain.cost import CostModel
+from terrain.cost import PaperCost
 from terrain.moves import MOVE_ARRAY
 
 INF = float("inf")
@@ -33,7 +33,7 @@ def test_the_margin_loss_is_zero_once_the_expert_leads_every_move_by_its_capped_
 
 
 def test_transitions_price_each_move_and_mark_the_goal(small_map):
-    edges = CostModel().edge_costs(small_map)
+    edges = PaperCost().edge_costs(small_map)
     states = np.array([[0, 10, 10, 10, 11], [1, 10, 10, 20, 20]])  # map 1: the same map, another unit
     east = move((0, 1))
     moves = transitions(states, np.array([east, east]), [edges, edges], [2.0, 4.0])

@@ -11,7 +11,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import terrain  # noqa: F401  (registers lopa_bench/MarioTerrain-v0)
-from terrain.cost import CostModel, cost_lower_bound, path_metrics
+from terrain.cost import PaperCost, cost_lower_bound, path_metrics
 from terrain.env import RewardConfig, TerrainEnv
 from terrain.errors import EnvError, MapError, QueryError
 from terrain.graph import best_moves, cost_to_go
@@ -166,7 +166,7 @@ def test_step_prices_the_move_with_the_shared_cost_model(env: TerrainEnv) -> Non
     env.reset(options={"map": 0, "start": (5, 5), "goal": (18, 18)})
     _, reward, _, _, info = env.step(3)  # SE
     z = env.terrain.elevation
-    energy, distance, cost, _ = CostModel().move_terms(100.0 * np.sqrt(2), z[6, 6] - z[5, 5])
+    energy, distance, cost, _ = PaperCost().move_terms(100.0 * np.sqrt(2), z[6, 6] - z[5, 5])
     assert env.agent == (6, 6) and info["moved"]
     assert (info["energy_kj"], info["distance_m"], info["cost"]) == pytest.approx((energy, distance, cost))
     h = cost_lower_bound(env.terrain, (18, 18))

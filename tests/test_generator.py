@@ -6,7 +6,7 @@ from dataclasses import asdict
 import numpy as np
 import pytest
 
-from terrain.cost import CostModel
+from terrain.cost import PaperCost
 from terrain.errors import MapError
 from terrain.generator import GeneratorParams, generate_map
 
@@ -56,7 +56,7 @@ def test_non_square_map():
 def test_terrain_matters_but_is_passable():
     """Mostly passable under 30 degrees, but many moves steeper than the braking angle."""
     terrain = generate_map(11)
-    edges = CostModel().edge_costs(terrain)
+    edges = PaperCost().edge_costs(terrain)
     dz = np.abs(np.diff(terrain.elevation, axis=0))
     assert edges.passable.sum() / (8 * 100 * 100 - 4 * 100 * 3 + 4) > 0.98
     assert (dz > 100.0 * 0.1).mean() > 0.1  # steeper than atan(mu): energy is not recovered

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from terrain.cost import CostModel
+from terrain.cost import PaperCost
 from terrain.errors import MapError
 from terrain.importers import import_map, load_asc, load_npy
 from terrain.maps import save_map
@@ -49,7 +49,7 @@ def test_asc_nodata_becomes_no_go_cells_with_finite_heights(tmp_path):
     assert np.isfinite(terrain.elevation).all()
     assert terrain.elevation[0, 1] in (1.0, 3.0, 5.0) and terrain.elevation[1, 0] in (1.0, 5.0)
     assert terrain.metadata["nodata_cells"] == 2
-    assert not CostModel().edge_costs(terrain).passable[MOVES.index((0, 1)), 0, 0]  # into a hole
+    assert not PaperCost().edge_costs(terrain).passable[MOVES.index((0, 1)), 0, 0]  # into a hole
 
 
 def test_asc_of_nodata_only_names_the_file(tmp_path):

@@ -9,7 +9,7 @@ from lopa.model.weights import save_weights
 from lopa.planner.learned import LopaPlanner
 from planners.base import PlannerError, PlanOptions
 from planners.registry import get_planner
-from terrain.cost import CostModel, validate_path
+from terrain.cost import PaperCost, validate_path
 from terrain.maps import TerrainMap
 
 
@@ -104,7 +104,7 @@ def east_first(table, states):
 
 def test_a_rollout_steps_back_out_of_a_dead_end_and_returns_a_simple_path():
     terrain = dead_end_map()
-    passable = CostModel().edge_costs(terrain).passable
+    passable = PaperCost().edge_costs(terrain).passable
     table = MapTable.from_maps([terrain])
     (strict,) = greedy_rollouts(east_first, table, [passable], [0], [(2, 0)], [(0, 6)], revisit=False)
     assert not strict.success and strict.error.startswith("stuck at (2, 6)")

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from planners import PlanOptions, get_planner
 from planners.rrt import GridSegments, allowed_cells, join_walks
-from terrain.cost import CostModel, path_metrics, validate_path
+from terrain.cost import PaperCost, path_metrics, validate_path
 from terrain.maps import TerrainMap
 from terrain.moves import line_cells
 
@@ -37,7 +37,7 @@ def test_join_walks_drops_repeats_and_cuts_loops():
 def test_impassable_diagonal_is_split_into_two_straight_steps():
     # the diagonal climbs 100 m over 141 m (35 deg), each straight half 50 m over 100 m (27 deg)
     terrain = TerrainMap(np.array([[0.0, 50.0], [50.0, 100.0]]), 100.0)
-    edges = CostModel().edge_costs(terrain)
+    edges = PaperCost().edge_costs(terrain)
     walk, cost = GridSegments(edges, np.ones((2, 2), bool)).walk((0, 0), (1, 1))
     assert walk is not None and len(walk) == 3 and walk[1] in {(0, 1), (1, 0)}
     validate_path(terrain, walk, (0, 0), (1, 1))
@@ -48,7 +48,7 @@ def test_impassable_diagonal_is_split_into_two_straight_steps():
 
 
 def test_segment_cost_is_the_shared_cost_of_its_walk():
-    segments = GridSegments(CostModel().edge_costs(TERRAIN), np.ones(TERRAIN.shape, bool))
+    segments = GridSegments(PaperCost().edge_costs(TERRAIN), np.ones(TERRAIN.shape, bool))
     walk, cost = segments.walk((3, 4), (11, 9))
     validate_path(TERRAIN, walk, (3, 4), (11, 9))
     assert cost == pytest.approx(path_metrics(TERRAIN, walk).cost, rel=1e-12)

@@ -64,12 +64,24 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--describe", metavar="PLANNER", help="print PLANNER's parameters and exit")
     parser.add_argument(
+        "--cost-model",
+        default="paper",
+        metavar="NAME",
+        help="named cost model (default paper; see --describe-cost)",
+    )
+    add_repeatable(
+        parser, "--cost", "NAME=VALUE", "a cost-model parameter, e.g. mu=0.3 (see --describe-cost)"
+    )
+    parser.add_argument(
+        "--describe-cost", action="store_true", help="print the cost models and their parameters"
+    )
+    parser.add_argument(
         "--scheduler",
         default=None,
         metavar="ADDRESS",
         help="dask scheduler address: run the jobs on that cluster",
     )
-    add_repeatable(parser, "--plugin", "MODULE", "import MODULE first (it registers planners)")
+    add_repeatable(parser, "--plugin", "MODULE", "import MODULE first (it registers planners or cost models)")
     parser.add_argument("--no-figures", action="store_true", help="write tables but no figures")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser

@@ -28,7 +28,7 @@ from matplotlib.colors import LightSource  # noqa: E402
 
 from bench.harness.records import RunRow, atomic_write_bytes  # noqa: E402
 from bench.report.tables import case_queries, display_name, table_stem  # noqa: E402
-from terrain.cost import CostModel  # noqa: E402
+from terrain.cost import CostModel, PaperCost  # noqa: E402
 from terrain.maps import TerrainMap  # noqa: E402
 
 DPI = 110
@@ -249,7 +249,7 @@ def write_figures(
 ) -> list[Path]:
     """Draw every figure into ``out/figures``; ``load_terrain(map_name)`` gives a case's map."""
     out = Path(out)
-    model = model or CostModel()
+    model = model or PaperCost()
     colours = planner_colours(planners)
     written = []
     pairs = case_queries(runs)

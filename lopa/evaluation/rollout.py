@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lopa.model.spec import MapTable, compact_states
-from terrain.cost import CostModel, path_metrics, validate_path
+from terrain.cost import CostModel, PaperCost, path_metrics, validate_path
 from terrain.errors import InvalidPathError
 from terrain.graph import cost_to_go
 from terrain.moves import MOVE_ARRAY, Cell
@@ -170,7 +170,7 @@ class QueryEvaluator:
     """
 
     def __init__(self, map_set, max_queries: int | None = None, model: CostModel | None = None) -> None:
-        self.model = model or CostModel()
+        self.model = model or PaperCost()
         names = map_set.map_names()
         self.maps = [map_set.load(name) for name in names]
         index = {name: i for i, name in enumerate(names)}

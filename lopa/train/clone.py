@@ -67,7 +67,7 @@ from lopa.train.config import add_run_options, parse_set_options
 from lopa.train.demonstrations import Demos, DemoSampler, SamplerConfig, label_cells
 from lopa.train.dqfd import expert_actions, margin_loss, td_loss, transitions
 from lopa.train.runlog import CsvLog, load_checkpoint, plot_val_curve, save_checkpoint
-from terrain.cost import CostModel
+from terrain.cost import PaperCost
 from terrain.errors import LopaBenchError
 from terrain.mapsets import load_map_set
 
@@ -257,7 +257,7 @@ class CloneTrainer:
         torch.set_num_threads(config.num_threads)
         torch.manual_seed(seed)
         self.rng = np.random.default_rng(seed)
-        self.model = CostModel()
+        self.model = PaperCost()
         maps, weights, self.manifests = [], [], {}
         for name in train_sets:
             map_set = load_map_set(name)

@@ -72,7 +72,7 @@ class SamplerConfig:
 
 def flat_move_cost(terrain: TerrainMap, model: CostModel) -> float:
     """Cost of one straight move on flat ground of ``terrain``: the unit of regret."""
-    return terrain.cell_size * (model.w_distance + model.w_energy * model.weight_kn * model.mu)
+    return model.flat_move_cost(terrain.cell_size)
 
 
 def move_values(edges: EdgeCosts, to_go: np.ndarray) -> np.ndarray:

@@ -57,7 +57,7 @@ from lopa.train.dqn_agent import DQNAgent
 from lopa.train.exploration import NETWORK, expert_action, exploration_probs, greedy_action, hybrid_actions
 from lopa.train.replay import TargetMixReplay
 from lopa.train.runlog import CsvLog, load_checkpoint, plot_episode_curve, save_checkpoint
-from terrain.cost import CostModel
+from terrain.cost import PaperCost
 from terrain.env import TerrainEnv
 from terrain.errors import LopaBenchError
 from terrain.graph import best_moves, cost_to_go
@@ -125,7 +125,7 @@ class Trainer:
         torch.set_num_threads(config.num_threads)
         torch.manual_seed(seed)
         self.rng = np.random.default_rng(seed)
-        self.model = CostModel()
+        self.model = PaperCost()
         train_set = load_map_set(train_maps)
         self.train_manifest = train_set.manifest_sha256()
         self.maps = [train_set.load(name) for name in train_set.map_names()]

@@ -31,7 +31,7 @@ import scipy.sparse.csgraph
 import planners  # noqa: F401 (importing registers the built-in planners)
 from planners.base import PlanOptions
 from planners.registry import get_planner
-from terrain.cost import CostModel, EdgeCosts, cost_lower_bound, path_metrics, validate_path
+from terrain.cost import EdgeCosts, PaperCost, cost_lower_bound, path_metrics, validate_path
 from terrain.errors import LopaBenchError
 from terrain.graph import grid_graph
 from terrain.maps import TerrainMap
@@ -70,7 +70,7 @@ def graph_of(case: str) -> Graph:
             pytest.skip(f"map set {set_name!r} unavailable: {exc}")
         (query,) = [q for q in map_set.queries if q.map == map_name and q.query == query_name]
         terrain = map_set.load(map_name)
-        edges = CostModel().edge_costs(terrain)
+        edges = PaperCost().edge_costs(terrain)
         csr = grid_graph(terrain, edges=edges)
         cols = terrain.shape[1]
         dist = scipy.sparse.csgraph.dijkstra(csr, indices=query.start[0] * cols + query.start[1])

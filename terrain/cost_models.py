@@ -1,0 +1,235 @@
+"""Named cost models (contract section 2): the presets, a registry, and how users add their own.
+
+Every verdict of the suite is made under one cost model; this registry makes the model an
+axis of the benchmark, chosen by name and parameters (``bench.run --cost-model energy --cost
+mu=0.3``), as planners are. The presets:
+
+- ``paper``: the paper's model and the default, :class:`terrain.cost.PaperCost`;
+- ``distance``: the paper model with ``w_energy = 0`` (3-D distance only, same slope limit);
+- ``energy``: the paper model with ``w_distance = 0`` (slope energy only);
+- ``passage-energy``: :class:`PassageEnergyCost`, ``s + weight * max(0, dh)``, the climb-penalised
+  distance of PASSAGE-style energy-aware planners, with no rolling resistance.
+
+A user's model (imported with ``bench.run --plugin mypackage.mycost``)::
+
+    from dataclasses import dataclass, field
+    from terrain.cost import CostModel
+    from terrain.cost_models import register_cost_model
+
+    @register_cost_model("mine")
+    @dataclass(frozen=True, kw_only=True)
+    class MyCost(CostModel):
+        \"\"\"What it prices, in one line.\"\"\"
+
+        name: str = "mine"
+        penalty: float = field(default=2.0, metadata={"doc": "what it means"})
+
+        def move_terms(self, d_xy, dh): ...   # energy, distance, cost, passable
+        def lower_bound(self, terrain, goal): ...   # consistent, or A* is no longer exact
+
+``tests/test_cost_models.py`` shows how to check that a lower bound is consistent: A* must
+equal the exact optimum on random maps.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from terrain.cost import CostModel, CostModelError, PaperCost, octile_and_climb
+from terrain.maps import TerrainMap
+from terrain.moves import Cell
+
+DEFAULT_COST_MODEL = "paper"
+
+
+@dataclass(frozen=True, kw_only=True)
+class PassageEnergyCost(CostModel):
+    """``s + weight * max(0, dh)``: 3-D distance plus a price per metre of climb, no rolling resistance.
+
+    The reported energy term is ``weight * max(0, dh)``, in the units of the cost. With
+    ``weight = mass * g / 1000`` it prices a climb as the paper model's vehicle does (9.81 for
+    1000 kg), but it never pays for flat ground; the default 1 makes a metre of climb cost a
+    metre of travel.
+    """
+
+    name: str = "passage-energy"
+    weight: float = field(default=1.0, metadata={"doc": "cost of a metre of climb, in metres of travel"})
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not self.weight >= 0:
+            self.reject("weight", "must be >= 0")
+
+    def move_terms(
+        self, d_xy: np.ndarray | float, dh: np.ndarray | float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        d_xy = np.asarray(d_xy, dtype=np.float64)
+        dh = np.asarray(dh, dtype=np.float64)
+        distance = np.hypot(d_xy, dh)
+        climb = self.weight * np.maximum(0.0, dh)
+        return climb, distance, distance + climb, self.passable_slope(d_xy, dh)
+
+    def lower_bound(self, terrain: TerrainMap, goal: Cell) -> np.ndarray:
+        """``sqrt(L^2 + dz^2) + weight * max(0, dz)``: a path's 3-D length is at least the
+        straight line's, and its climbs at least the net climb (both subadditive: consistent)."""
+        octile, dz = octile_and_climb(terrain, goal)
+        return np.hypot(octile, dz) + self.weight * np.maximum(0.0, dz)
+
+
+@dataclass(frozen=True)
+class _Entry:
+    """A registered name: the model class and the defaults it overrides under that name."""
+
+    cls: type[CostModel]
+    fixed: dict[str, Any]
+
+
+_REGISTRY: dict[str, _Entry] = {}
+
+
+def register_cost_model(name: str, **fixed: Any) -> Callable[[type[CostModel]], type[CostModel]]:
+    """Decorator: register a :class:`CostModel` dataclass as ``name``, its defaults changed by ``fixed``.
+
+    The same class may be registered under several names with other defaults (the ``distance``
+    preset is :class:`PaperCost` with ``w_energy=0``). Registering the same again is harmless.
+    """
+
+    def decorator(cls: type[CostModel]) -> type[CostModel]:
+        if not (isinstance(cls, type) and issubclass(cls, CostModel) and dataclasses.is_dataclass(cls)):
+            raise CostModelError(f"cost model {name!r}: {cls!r} is not a CostModel dataclass")
+        entry = _Entry(cls, dict(fixed))
+        if _REGISTRY.get(name, entry) != entry:
+            raise CostModelError(f"a cost model named {name!r} is already registered")
+        declared = {param.name for param in _fields(cls)}
+        unknown = [key for key in fixed if key not in declared]
+        if unknown:
+            raise CostModelError(f"cost model {name!r}: {cls.__name__} has no parameter {unknown[0]!r}")
+        _REGISTRY[name] = entry
+        return cls
+
+    return decorator
+
+
+def available_cost_models() -> list[str]:
+    """Every registered name, sorted."""
+    return sorted(_REGISTRY)
+
+
+def _entry(name: str) -> _Entry:
+    if name not in _REGISTRY:
+        raise CostModelError(f"unknown cost model {name!r}; available: {', '.join(available_cost_models())}")
+    return _REGISTRY[name]
+
+
+def _fields(cls: type[CostModel]) -> list[dataclasses.Field]:
+    return [f for f in dataclasses.fields(cls) if f.name != "name"]
+
+
+def cost_parameters(name: str) -> dict[str, tuple[Any, str]]:
+    """``parameter -> (default under this name, doc)`` of the model registered as ``name``."""
+    entry = _entry(name)
+    return {
+        f.name: (entry.fixed.get(f.name, f.default), f.metadata.get("doc", "")) for f in _fields(entry.cls)
+    }
+
+
+def get_cost_model(name: str = DEFAULT_COST_MODEL, params: Mapping[str, Any] | None = None) -> CostModel:
+    """Build the model registered as ``name`` with ``params`` (strings are parsed as the default's kind).
+
+    An unknown model or parameter, or a bad value, raises a one-line :class:`CostModelError`.
+    """
+    entry = _entry(name)
+    defaults = cost_parameters(name)
+    values = dict(entry.fixed)
+    for key, value in (params or {}).items():
+        if key not in defaults:
+            listing = ", ".join(f"{k} (default {d!r})" for k, (d, _) in defaults.items())
+            raise CostModelError(f"cost model {name!r} has no parameter {key!r}; its parameters: {listing}")
+        values[key] = _coerce(name, key, value, defaults[key][0])
+    return entry.cls(name=name, **values)
+
+
+def _coerce(model: str, key: str, value: Any, default: Any) -> Any:
+    """``value`` as the kind of ``default`` (a command-line string is parsed)."""
+    kind = type(default)
+    if isinstance(value, str) and kind is not str:
+        try:
+            return kind(value.strip())
+        except ValueError:
+            raise CostModelError(
+                f"cost model {model!r}: parameter {key} = {value!r} is not {kind.__name__}"
+            ) from None
+    if kind is float and isinstance(value, int | float) and not isinstance(value, bool):
+        return float(value)
+    return value
+
+
+def parse_cost_params(items: Sequence[str]) -> dict[str, str]:
+    """``("mu=0.3", ...)`` as ``{"mu": "0.3", ...}``: the ``--cost NAME=VALUE`` options."""
+    parsed: dict[str, str] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if not (sep and key and value.strip()):
+            raise CostModelError(f"--cost {item!r}: expected NAME=VALUE, e.g. mu=0.3 (see --describe-cost)")
+        if key in parsed:
+            raise CostModelError(f"--cost {item!r}: {key} is given twice")
+        parsed[key] = value
+    return parsed
+
+
+def resolve_cost_model(model: CostModel | str | None) -> CostModel:
+    """A model as given to the environment or a study: an instance, a registered name, or None (paper)."""
+    if model is None:
+        return PaperCost()
+    if isinstance(model, str):
+        return get_cost_model(model)
+    if not isinstance(model, CostModel):
+        raise CostModelError(
+            f"a cost model must be a CostModel or a registered name, got {type(model).__name__}"
+        )
+    return model
+
+
+def model_label(model: CostModel) -> str:
+    """``name`` and every parameter that differs from the name's defaults: ``paper mu=0.3``."""
+    defaults = cost_parameters(model.name) if model.name in _REGISTRY else {}
+    changed = [
+        f"{f.name}={_shown(getattr(model, f.name))}"
+        for f in _fields(type(model))
+        if f.name not in defaults or defaults[f.name][0] != getattr(model, f.name)
+    ]
+    return " ".join([model.name, *changed])
+
+
+def _shown(value: Any) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def describe_cost_models() -> str:
+    """What ``bench.run --describe-cost`` prints: every model's summary and parameters."""
+    lines = []
+    for name in available_cost_models():
+        entry = _entry(name)
+        doc = inspect.getdoc(entry.cls) or ""
+        summary = " ".join(doc.split("\n\n")[0].split()) or "(no description)"
+        if entry.fixed:
+            summary += " Registered with " + ", ".join(f"{k}={v!r}" for k, v in entry.fixed.items()) + "."
+        lines.append(f"{name}: {summary}")
+        params = cost_parameters(name)
+        width = max((len(key) for key in params), default=0)
+        for key, (default, text) in params.items():
+            lines.append(f"  {key:<{width}}  default {default!r:<8}  {text}")
+    return "\n".join(lines)
+
+
+register_cost_model(DEFAULT_COST_MODEL)(PaperCost)
+register_cost_model("distance", w_energy=0.0)(PaperCost)
+register_cost_model("energy", w_distance=0.0)(PaperCost)
+register_cost_model("passage-energy")(PassageEnergyCost)
