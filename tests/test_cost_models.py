@@ -61,7 +61,7 @@ def astar_misses(model: CostModel, queries_per_map: int = 6) -> list[tuple[str, 
             result = get_planner("astar").run(terrain, start, goal, PlanOptions(cost_model=model))
             validate_path(terrain, result.path, start, goal, model)
             cost = path_metrics(terrain, result.path, model).cost
-            if not cost == pytest.approx(to_go[start], rel=1e-9):
+            if cost != pytest.approx(to_go[start], rel=1e-9):
                 misses.append((terrain.name, cost, float(to_go[start])))
     return misses
 
