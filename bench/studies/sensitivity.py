@@ -1,0 +1,269 @@
+"""``python -m bench.studies.sensitivity``: do the suite's verdicts hold under other cost models?
+
+Every planner is run on the four test families under each preset of :mod:`terrain.cost_models`
+(``paper``, ``distance``, ``energy``, ``passage-energy``) and under a one-at-a-time sweep of the
+paper model's parameters (``mu``, ``mass``, ``max_slope_deg``, ``w_energy``, ``w_distance``, each
+below and above its default). The learned planners run as they were trained, on the paper
+model: under any other model their rows are a transfer test, and the tables say so.
+
+It drives the harness itself (:func:`bench.run.execute`: same workers, validation, exact optimum
+and resume), one several-set run per model in ``--runs`` (default ``runs/sensitivity/<model>/``,
+git-ignored; a rerun resumes), and writes into ``--out`` (default ``results/sensitivity/``):
+
+- ``sensitivity.csv/.tex/.md``: per family, model and planner, success (over reachable queries),
+  mean ratio to the optimum under that model, and the planner's rank (success first, then mean
+  ratio; ties share the better rank);
+- ``stability.csv/.tex/.md``: per family and model, Kendall's tau between its ranking and the
+  paper model's, whether the order is the same, and the spread of the mean ratios (worst minus 1);
+- ``rank_stability.png``: each family's ranks across the models, one line per planner;
+- ``meta.json``: the study's options, the models' records, package versions and the commit.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import scipy.stats
+
+from bench.report.tables import Table, display_name, write_table
+from terrain.cost import CostModel
+from terrain.cost_models import get_cost_model, model_label
+
+FAMILIES: tuple[str, ...] = ("test", "rugged-test", "real-test", "canyon-test")
+PLANNERS: tuple[str, ...] = ("astar", "wastar", "h3dm", "rrt", "straight", "lopa", "lopa-wide", "ldqn", "dqn")
+PRESETS: tuple[str, ...] = ("paper", "distance", "energy", "passage-energy")
+SWEEP: dict[str, tuple[float, float]] = {
+    "mu": (0.05, 0.3),
+    "mass": (500.0, 3000.0),
+    "max_slope_deg": (20.0, 40.0),
+    "w_energy": (0.5, 2.0),
+    "w_distance": (0.5, 2.0),
+}
+"""The paper model's parameters, each set below and above its default while the others keep theirs."""
+REFERENCE = "paper"
+
+
+def study_models() -> list[CostModel]:
+    """The presets, then the one-at-a-time sweep of the paper model."""
+    sweep = [get_cost_model(REFERENCE, {key: value}) for key, values in SWEEP.items() for value in values]
+    return [get_cost_model(name) for name in PRESETS] + sweep
+
+
+def folder_name(model: CostModel) -> str:
+    """The model's label as a folder name: ``paper_mu=0.3``."""
+    return model_label(model).replace(" ", "_")
+
+
+@dataclass(frozen=True)
+class Line:
+    """One planner under one model on one family."""
+
+    family: str
+    model: str
+    planner: str
+    transfer: bool
+    n_reachable: int
+    n_success: int
+    success_rate: float
+    mean_ratio: float
+
+
+def family_lines(family: str, model: str, runs: pd.DataFrame, planners: Sequence[str], learned: set[str]):
+    """A :class:`Line` per planner with rows in ``runs`` (one family's ``runs.csv`` under ``model``)."""
+    from bench.report.summary import summarize
+
+    present = [p for p in planners if p in set(runs["planner"])]
+    transfer = model != REFERENCE
+    return [
+        Line(family, model, s.planner, transfer and s.planner in learned, s.n_reachable, s.n_success,
+             s.success_rate, s.mean_ratio)
+        for s in summarize(runs, present)
+    ]  # fmt: skip
+
+
+def with_ranks(lines: pd.DataFrame) -> pd.DataFrame:
+    """``lines`` with ``rank`` within each (family, model): higher success first, then lower mean
+    ratio (a planner with no success last); equal planners share the better rank."""
+    keys = list(zip(-lines["success_rate"].round(9), lines["mean_ratio"].fillna(np.inf), strict=True))
+    ranks = pd.Series(0, index=lines.index)
+    for _, group in lines.groupby(["family", "model"], sort=False):
+        ordered = sorted(keys[i] for i in group.index)
+        for i in group.index:
+            ranks[i] = ordered.index(keys[i]) + 1
+    return lines.assign(rank=ranks)
+
+
+def stability(table: pd.DataFrame, reference: str = REFERENCE) -> pd.DataFrame:
+    """Per family and model: Kendall's tau of its ranks against ``reference``'s, the same order or
+    not, and the mean ratio of the worst planner that succeeds everywhere it can."""
+    out = []
+    for (family, model), group in table.groupby(["family", "model"], sort=False):
+        base = table[(table["family"] == family) & (table["model"] == reference)].set_index("planner")["rank"]
+        ranks = group.set_index("planner")["rank"].reindex(base.index)
+        tau = scipy.stats.kendalltau(base.values, ranks.values).statistic if len(base) > 1 else np.nan
+        full = group[group["success_rate"] >= 1.0]
+        out.append(
+            {
+                "family": family,
+                "model": model,
+                "kendall_tau": float(tau),
+                "same_order": bool((ranks == base).all()),
+                "best": ", ".join(display_name(p) for p in group.loc[group["rank"] == 1, "planner"]),
+                "worst_ratio": float(full["mean_ratio"].max()) if len(full) else np.nan,
+            }
+        )
+    return pd.DataFrame(out)
+
+
+def sensitivity_table(table: pd.DataFrame) -> Table:
+    cells = [
+        [
+            r.family, r.model, display_name(r.planner) + (" (transfer)" if r.transfer else ""),
+            f"{r.n_success}/{r.n_reachable}", f"{100 * r.success_rate:.0f}%",
+            "" if np.isnan(r.mean_ratio) else f"{r.mean_ratio:.4f}", str(r.rank),
+        ]
+        for r in table.itertuples(index=False)
+    ]  # fmt: skip
+    columns = ("Family", "Model", "Method", "Success", "Rate", "Mean ratio", "Rank")
+    return Table(
+        columns, cells, tuple(table.columns), table.values.tolist(), "lllrrrr",
+        title="Planners under other cost models",
+        note="Ratios are to the exact optimum under each model; rank: higher success first, then lower mean "
+        "ratio. '(transfer)': a learned planner trained on the paper model, run under another.",
+    )  # fmt: skip
+
+
+def stability_table(frame: pd.DataFrame) -> Table:
+    cells = [
+        [r.family, r.model, f"{r.kendall_tau:.2f}", "yes" if r.same_order else "no", r.best,
+         "" if np.isnan(r.worst_ratio) else f"{r.worst_ratio:.4f}"]
+        for r in frame.itertuples(index=False)
+    ]  # fmt: skip
+    columns = ("Family", "Model", "Kendall tau vs paper", "Same order", "Best", "Worst full-success ratio")
+    return Table(
+        columns, cells, tuple(frame.columns), frame.values.tolist(), "llrlll",
+        title="Rank stability across cost models",
+        note="Kendall's tau between each model's ranking and the paper model's (1: the same order); "
+        "the worst mean ratio among planners that reach every reachable goal shows how far the field "
+        "spreads.",
+    )  # fmt: skip
+
+
+def draw_rank_stability(table: pd.DataFrame, families: Sequence[str], models: Sequence[str]):
+    """One panel per family: rank (1 at the top) against the model, one line per planner."""
+    import matplotlib.pyplot as plt
+
+    from bench.report.figures import planner_colours
+
+    planners = list(dict.fromkeys(table["planner"]))
+    colours = planner_colours(planners)
+    fig, axes = plt.subplots(len(families), 1, figsize=(12, 3.2 * len(families)), sharex=True, squeeze=False)
+    x = np.arange(len(models))
+    for ax, family in zip(axes[:, 0], families, strict=True):
+        rows = table[table["family"] == family]
+        for planner in planners:
+            ranks = rows[rows["planner"] == planner].set_index("model")["rank"].reindex(models)
+            ax.plot(x, ranks.values, marker="o", color=colours[planner], label=display_name(planner))
+        ax.set_ylim(len(planners) + 0.5, 0.5)
+        ax.set_ylabel(f"{family}\nrank")
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(ncol=len(planners), fontsize=8, loc="lower left", bbox_to_anchor=(0, 1.02))
+    axes[-1, 0].set_xticks(x, models, rotation=35, ha="right")
+    fig.tight_layout()
+    return fig
+
+
+def write_sensitivity(
+    folders: Sequence[tuple[CostModel, str, Path]], out: Path, planners: Sequence[str], meta: dict
+) -> list[Path]:
+    """The tables, the figure and ``meta.json`` in ``out``, from the rows of each ``(model, family,
+    folder)`` the harness wrote."""
+    from bench.harness.meta import git_commit, package_versions, write_meta
+    from bench.harness.records import RunStore
+    from bench.report.figures import save_png
+    from planners.registry import get_planner
+
+    learned = {p for p in planners if get_planner(p).model_files()}
+    lines = []
+    for model, family, folder in folders:
+        lines += family_lines(family, model_label(model), RunStore(folder).frame(), planners, learned)
+    table = with_ranks(pd.DataFrame([asdict(line) for line in lines]))
+    written = write_table(out, "sensitivity", sensitivity_table(table))
+    written += write_table(out, "stability", stability_table(stability(table)))
+    models = list({model_label(m): m for m, _, _ in folders}.items())
+    families = list(dict.fromkeys(family for _, family, _ in folders))
+    figure = draw_rank_stability(table, families, [label for label, _ in models])
+    written.append(save_png(figure, out / "rank_stability.png"))
+    record = {**meta, "models": [asdict(m) for _, m in models], "packages": package_versions(),
+              "git_commit": git_commit()}  # fmt: skip
+    written.append(write_meta(out / "meta.json", record))
+    return written
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from bench.harness.cli import OneLineParser
+    from bench.studies.cli import add_harness_options
+
+    parser = OneLineParser(prog="python -m bench.studies.sensitivity", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--planners", default=",".join(PLANNERS), help=f"default {','.join(PLANNERS)}")
+    parser.add_argument(
+        "--families", default=",".join(FAMILIES), help=f"map sets, default {','.join(FAMILIES)}"
+    )
+    parser.add_argument(
+        "--queries", default="q0,q1", help="query ids run in every family (default q0,q1: two per map)"
+    )
+    parser.add_argument(
+        "--out", type=Path, default=Path("results/sensitivity"), help="default results/sensitivity"
+    )
+    parser.add_argument(
+        "--runs",
+        type=Path,
+        default=Path("runs/sensitivity"),
+        help="the harness's rows (default runs/sensitivity)",
+    )
+    parser.add_argument(
+        "--time-limit", type=float, default=60.0, help="seconds per planner and query (default 60)"
+    )
+    add_harness_options(parser)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the study (resuming its rows) and write its outputs; one-line errors exit 2."""
+    from bench.run import BenchConfig, execute, run_command
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser().parse_args(argv)
+    planners = tuple(p.strip() for p in args.planners.split(",") if p.strip())
+    queries = tuple(q.strip() for q in args.queries.split(",") if q.strip())
+    families = [f.strip() for f in args.families.split(",") if f.strip()]
+    command = ("python", "-m", "bench.studies.sensitivity", *argv)
+
+    def body() -> None:
+        folders = []
+        for model in study_models():
+            print(f"cost model {model_label(model)}", file=sys.stderr)
+            config = BenchConfig(
+                maps=",".join(families), planners=planners, queries=queries,
+                out=args.runs / folder_name(model), seed=args.seed, time_limit=args.time_limit,
+                workers=args.workers, figures=False, progress=not args.no_progress, cost_model=model,
+                command=command,
+            )  # fmt: skip
+            folders += [(model, name, folder) for name, folder, _, _ in execute(config).sets]
+        meta = {"command": list(command), "families": families, "planners": list(planners),
+                "queries": list(queries), "seed": args.seed, "time_limit": args.time_limit}  # fmt: skip
+        written = write_sensitivity(folders, args.out, planners, meta)
+        print((args.out / "stability.md").read_text(encoding="utf-8").rstrip())
+        print(f"\nwrote {', '.join(p.name for p in written)} to {args.out}/ (rows in {args.runs}/)")
+
+    return run_command(body)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

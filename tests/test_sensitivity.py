@@ -1,0 +1,67 @@
+"""The cost-model sensitivity study: ranks, their stability, and a whole run on a tiny set."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from bench.studies.sensitivity import main, stability, study_models, with_ranks
+from terrain.cost_models import model_label
+from terrain.maps import TerrainMap
+from terrain.mapsets import Query, write_map_set
+
+
+def lines(model: str, success: list[float], ratio: list[float]) -> pd.DataFrame:
+    return pd.DataFrame(
+        {
+            "family": "f",
+            "model": model,
+            "planner": ["a", "b", "c"],
+            "success_rate": success,
+            "mean_ratio": ratio,
+        }
+    )
+
+
+def test_ranks_put_success_first_then_the_mean_ratio_and_ties_share_a_rank():
+    ranked = with_ranks(lines("paper", [1.0, 0.5, 1.0], [1.2, 1.0, 1.2]))
+    assert ranked["rank"].tolist() == [1, 3, 1]
+    ranked = with_ranks(lines("paper", [1.0, 0.0, 1.0], [1.3, np.nan, 1.1]))
+    assert ranked["rank"].tolist() == [2, 3, 1]
+
+
+def test_stability_compares_each_model_with_the_paper_ranking():
+    table = with_ranks(
+        pd.concat(
+            [
+                lines("paper", [1, 1, 1], [1.0, 1.1, 1.2]),
+                lines("x", [1, 1, 1], [1.0, 1.1, 1.2]),
+                lines("y", [1, 1, 1], [1.2, 1.1, 1.0]),
+            ],
+            ignore_index=True,
+        )  # fmt: skip
+    )
+    frame = stability(table).set_index("model")
+    assert frame.loc["x", "kendall_tau"] == 1.0 and frame.loc["x", "same_order"]
+    assert frame.loc["y", "kendall_tau"] == -1.0 and not frame.loc["y", "same_order"]
+    assert frame.loc["y", "best"] == "c" and frame.loc["y", "worst_ratio"] == 1.2
+
+
+def test_the_study_sweeps_each_paper_parameter_once_each_way():
+    labels = [model_label(m) for m in study_models()]
+    assert labels[:4] == ["paper", "distance", "energy", "passage-energy"]
+    assert "paper mu=0.3" in labels and "paper max_slope_deg=20" in labels and len(set(labels)) == len(labels)
+
+
+def test_a_run_on_a_tiny_set_writes_its_tables_and_figure(tmp_path):
+    rng = np.random.default_rng(5)
+    terrain = TerrainMap(rng.uniform(0.0, 30.0, size=(12, 12)), 100.0, name="m")
+    sets = write_map_set(tmp_path / "tiny", [terrain], [Query("m", "q0", (1, 1), (10, 9))])
+    out = tmp_path / "out"
+    argv = ["--families", str(sets), "--planners", "astar,straight", "--queries", "q0"]
+    assert main([*argv, "--out", str(out), "--runs", str(tmp_path / "runs"), "--no-progress"]) == 0
+    table = pd.read_csv(out / "sensitivity.csv")
+    assert len(table) == 2 * len(study_models())
+    assert (table[table["planner"] == "astar"]["rank"] == 1).all()  # exact under every model
+    assert np.allclose(table[table["planner"] == "astar"]["mean_ratio"], 1.0, rtol=1e-9)
+    assert {"stability.md", "rank_stability.png", "meta.json"} <= {p.name for p in out.iterdir()}
