@@ -36,7 +36,9 @@ from terrain.cost import CostModel
 from terrain.cost_models import get_cost_model, model_label
 
 FAMILIES: tuple[str, ...] = ("test", "rugged-test", "real-test", "canyon-test")
-PLANNERS: tuple[str, ...] = ("astar", "wastar", "h3dm", "rrt", "straight", "lopa", "lopa-wide", "ldqn", "dqn")
+PLANNERS: tuple[str, ...] = ("astar", "h3dm", "rrt", "straight", "lopa", "ldqn")
+"""The default field: the exact search, the heuristic and sampling planners, the straight line and
+the two best learned planners (any registered planner can be added with ``--planners``)."""
 PRESETS: tuple[str, ...] = ("paper", "distance", "energy", "passage-energy")
 SWEEP: dict[str, tuple[float, float]] = {
     "mu": (0.05, 0.3),
@@ -216,7 +218,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--families", default=",".join(FAMILIES), help=f"map sets, default {','.join(FAMILIES)}"
     )
     parser.add_argument(
-        "--queries", default="q0,q1", help="query ids run in every family (default q0,q1: two per map)"
+        "--queries", default="q0", help="query ids run in every family (default q0: one per map)"
     )
     parser.add_argument(
         "--out", type=Path, default=Path("results/sensitivity"), help="default results/sensitivity"
