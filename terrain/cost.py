@@ -40,10 +40,10 @@ class CostModelError(LopaBenchError):
 class CostModel(abc.ABC):
     """The interface every cost model implements (contract section 2).
 
-    A model prices a move from its horizontal length ``d_xy`` and height change ``dh``
-    (:meth:`move_terms`), says which moves are too steep, and gives a consistent lower bound
-    of the Cost to a goal (:meth:`lower_bound`), which A* needs to stay exact and the
-    environment's reward shaping needs to never reward a move. Grids (:meth:`edge_costs`) and
+    A model prices a move from its horizontal length ``d_xy``, height change ``dh`` and 3-D
+    length (:meth:`price`, behind :meth:`move_terms`), says which moves are too steep, and gives
+    a consistent lower bound of the Cost to a goal (:meth:`lower_bound`), which A* needs to stay
+    exact and the environment's reward shaping needs to never reward a move. Grids (:meth:`edge_costs`) and
     paths (:func:`path_metrics`) are priced from :meth:`move_terms`; no-go cells and the map's
     edge are handled here, the same for every model.
 
@@ -79,7 +79,6 @@ class CostModel(abc.ABC):
         """Whether each move is no steeper than ``max_slope_deg``, elementwise."""
         return np.abs(np.arctan2(dh, d_xy)) <= self.max_slope_rad
 
-    @abc.abstractmethod
     def move_terms(
         self, d_xy: np.ndarray | float, dh: np.ndarray | float
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -88,6 +87,16 @@ class CostModel(abc.ABC):
         ``d_xy`` and ``dh`` broadcast against each other; so do the results. The energy term
         is what the metrics report as ``energy_kj`` (kJ for the paper model).
         """
+        d_xy = np.asarray(d_xy, dtype=np.float64)
+        dh = np.asarray(dh, dtype=np.float64)
+        distance = np.hypot(d_xy, dh)
+        energy, cost = self.price(d_xy, dh, distance)
+        return energy, distance, cost, self.passable_slope(d_xy, dh)
+
+    @abc.abstractmethod
+    def price(self, d_xy: np.ndarray, dh: np.ndarray, distance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The energy term and the cost of moves of horizontal length ``d_xy``, height change ``dh``
+        and 3-D length ``distance`` (arrays that broadcast), elementwise."""
 
     @abc.abstractmethod
     def lower_bound(self, terrain: TerrainMap, goal: Cell) -> np.ndarray:
@@ -177,16 +186,10 @@ class PaperCost(CostModel):
         """``mass * g / 1000``: the energy in kJ per metre of climb."""
         return self.mass * self.g / 1000.0
 
-    def move_terms(
-        self, d_xy: np.ndarray | float, dh: np.ndarray | float
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Energy (kJ), 3-D distance (m), cost and passability of moves, elementwise."""
-        d_xy = np.asarray(d_xy, dtype=np.float64)
-        dh = np.asarray(dh, dtype=np.float64)
-        distance = np.hypot(d_xy, dh)
+    def price(self, d_xy: np.ndarray, dh: np.ndarray, distance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Energy (kJ) and ``w_energy * energy + w_distance * distance``."""
         energy = np.maximum(0.0, self.weight_kn * (self.mu * d_xy + dh))
-        cost = self.w_energy * energy + self.w_distance * distance
-        return energy, distance, cost, self.passable_slope(d_xy, dh)
+        return energy, self.w_energy * energy + self.w_distance * distance
 
     def flat_move_cost(self, cell_size: float) -> float:
         return cell_size * (self.w_distance + self.w_energy * self.weight_kn * self.mu)

@@ -24,7 +24,7 @@ A user's model (imported with ``bench.run --plugin mypackage.mycost``)::
         name: str = "mine"
         penalty: float = field(default=2.0, metadata={"doc": "what it means"})
 
-        def move_terms(self, d_xy, dh): ...   # energy, distance, cost, passable
+        def price(self, d_xy, dh, distance): ...   # energy term, cost
         def lower_bound(self, terrain, goal): ...   # consistent, or A* is no longer exact
 
 ``tests/test_cost_models.py`` shows how to check that a lower bound is consistent: A* must
@@ -66,14 +66,9 @@ class PassageEnergyCost(CostModel):
         if not self.weight >= 0:
             self.reject("weight", "must be >= 0")
 
-    def move_terms(
-        self, d_xy: np.ndarray | float, dh: np.ndarray | float
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        d_xy = np.asarray(d_xy, dtype=np.float64)
-        dh = np.asarray(dh, dtype=np.float64)
-        distance = np.hypot(d_xy, dh)
+    def price(self, d_xy: np.ndarray, dh: np.ndarray, distance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         climb = self.weight * np.maximum(0.0, dh)
-        return climb, distance, distance + climb, self.passable_slope(d_xy, dh)
+        return climb, distance + climb
 
     def lower_bound(self, terrain: TerrainMap, goal: Cell) -> np.ndarray:
         """``sqrt(L^2 + dz^2) + weight * max(0, dz)``: a path's 3-D length is at least the
