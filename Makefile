@@ -10,7 +10,7 @@ VAL_SETS := val,rugged-val,canyon-val
 CLONE := $(BIN)/python -m lopa.train.clone --maps $(TRAIN_SETS) --val $(VAL_SETS) --set num_threads=1 --resume
 SELECT := $(BIN)/python -m lopa.train.select --val $(VAL_SETS)
 
-.PHONY: bench results test_all families scaling test benchmark maps train train_wide train_ldqn train_dqn lint clean
+.PHONY: bench results test_all families scaling sensitivity test benchmark maps train train_wide train_ldqn train_dqn lint clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -45,6 +45,11 @@ families: $(STAMP)
 ## on first use; the rows are kept under runs/scaling/, so a rerun resumes).
 scaling: $(STAMP)
 	$(BIN)/python -m bench.studies.scaling --out results/scaling
+
+## Regenerate the cost-model sensitivity study in results/sensitivity/ (the rows are kept under
+## runs/sensitivity/, one folder per model, so a rerun resumes).
+sensitivity: $(STAMP)
+	$(BIN)/python -m bench.studies.sensitivity --out results/sensitivity
 
 ## The tests (fast ones; `$(BIN)/pytest -m slow` runs the slow ones) and the linter.
 test: $(STAMP)

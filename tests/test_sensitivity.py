@@ -65,3 +65,12 @@ def test_a_run_on_a_tiny_set_writes_its_tables_and_figure(tmp_path):
     assert (table[table["planner"] == "astar"]["rank"] == 1).all()  # exact under every model
     assert np.allclose(table[table["planner"] == "astar"]["mean_ratio"], 1.0, rtol=1e-9)
     assert {"stability.md", "rank_stability.png", "meta.json"} <= {p.name for p in out.iterdir()}
+
+
+def test_models_are_chosen_by_label_and_an_unknown_label_is_one_line(capsys):
+    from bench.studies.sensitivity import chosen_models
+
+    assert [model_label(m) for m in chosen_models("distance, paper mu=0.3")] == ["distance", "paper mu=0.3"]
+    assert main(["--models", "paper mu=9"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: --models 'paper mu=9': not a model of the study") and err.count("\n") == 1

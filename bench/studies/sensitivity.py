@@ -57,6 +57,23 @@ def study_models() -> list[CostModel]:
     return [get_cost_model(name) for name in PRESETS] + sweep
 
 
+def chosen_models(labels: str) -> list[CostModel]:
+    """The study's models whose labels are listed (comma-separated), or all of them for ``all``."""
+    from bench.harness.runner import BenchConfigError
+
+    models = study_models()
+    if labels.strip() == "all":
+        return models
+    by_label = {model_label(m): m for m in models}
+    wanted = [label.strip() for label in labels.split(",") if label.strip()]
+    unknown = [label for label in wanted if label not in by_label]
+    if unknown or not wanted:
+        raise BenchConfigError(
+            f"--models {labels!r}: not a model of the study; they are: {', '.join(by_label)}"
+        )
+    return [by_label[label] for label in wanted]
+
+
 def folder_name(model: CostModel) -> str:
     """The model's label as a folder name: ``paper_mu=0.3``."""
     return model_label(model).replace(" ", "_")
@@ -215,6 +232,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(prog="python -m bench.studies.sensitivity", description=__doc__.split("\n\n")[0])
     parser.add_argument("--planners", default=",".join(PLANNERS), help=f"default {','.join(PLANNERS)}")
     parser.add_argument(
+        "--models",
+        default="all",
+        help="comma-separated model labels (e.g. 'paper,paper mu=0.3'); default all",
+    )
+    parser.add_argument(
         "--families", default=",".join(FAMILIES), help=f"map sets, default {','.join(FAMILIES)}"
     )
     parser.add_argument(
@@ -249,7 +271,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     def body() -> None:
         folders = []
-        for model in study_models():
+        for model in chosen_models(args.models):
             print(f"cost model {model_label(model)}", file=sys.stderr)
             config = BenchConfig(
                 maps=",".join(families), planners=planners, queries=queries,
