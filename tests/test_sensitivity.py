@@ -59,9 +59,10 @@ def test_a_run_on_a_tiny_set_writes_its_tables_and_figure(tmp_path):
     sets = write_map_set(tmp_path / "tiny", [terrain], [Query("m", "q0", (1, 1), (10, 9))])
     out = tmp_path / "out"
     argv = ["--families", str(sets), "--planners", "astar,straight", "--queries", "q0"]
+    argv += ["--models", "paper,energy,paper max_slope_deg=20"]
     assert main([*argv, "--out", str(out), "--runs", str(tmp_path / "runs"), "--no-progress"]) == 0
     table = pd.read_csv(out / "sensitivity.csv")
-    assert len(table) == 2 * len(study_models())
+    assert len(table) == 2 * 3 and set(table["model"]) == {"paper", "energy", "paper max_slope_deg=20"}
     assert (table[table["planner"] == "astar"]["rank"] == 1).all()  # exact under every model
     assert np.allclose(table[table["planner"] == "astar"]["mean_ratio"], 1.0, rtol=1e-9)
     assert {"stability.md", "rank_stability.png", "meta.json"} <= {p.name for p in out.iterdir()}
