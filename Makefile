@@ -15,7 +15,7 @@ SELECT := $(BIN)/python -m lopa.train.select --val $(VAL_SETS)
 CLEAN_CODE = @git diff --quiet HEAD -- . ':(exclude)results' || { \
 	echo "error: uncommitted code changes (git diff HEAD); commit them first, so meta.json names the code"; exit 2; }
 
-.PHONY: bench results test_all families seeds scaling test benchmark maps train train_wide train_ldqn train_dqn train_drl lint clean
+.PHONY: bench results test_all families seeds scaling sensitivity test benchmark maps train train_wide train_ldqn train_dqn train_drl lint clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -59,6 +59,11 @@ seeds: $(STAMP)
 scaling: $(STAMP)
 	$(CLEAN_CODE)
 	$(BIN)/python -m bench.studies.scaling --out results/scaling
+
+## Regenerate the cost-model sensitivity study in results/sensitivity/ (the rows are kept under
+## runs/sensitivity/, one folder per model, so a rerun resumes).
+sensitivity: $(STAMP)
+	$(BIN)/python -m bench.studies.sensitivity --out results/sensitivity
 
 ## The tests (fast ones; `$(BIN)/pytest -m slow` runs the slow ones) and the linter.
 test: $(STAMP)

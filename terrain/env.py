@@ -22,6 +22,7 @@ import scipy.sparse.csgraph
 from gymnasium import spaces
 
 from terrain.cost import CostModel, EdgeCosts, cost_lower_bound
+from terrain.cost_models import resolve_cost_model
 from terrain.errors import EnvError, MapError, QueryError
 from terrain.graph import grid_graph
 from terrain.hillshade import NOGO_RGB, hillshade
@@ -76,7 +77,7 @@ class RewardConfig:
         """The reward scale on ``terrain``: ``scale``, or the Cost of one flat straight move."""
         if self.scale is not None:
             return float(self.scale)
-        return terrain.cell_size * (model.w_distance + model.w_energy * model.weight_kn * model.mu)
+        return model.flat_move_cost(terrain.cell_size)
 
 
 @dataclass(frozen=True)
@@ -176,7 +177,10 @@ class TerrainEnv(gymnasium.Env):
     - ``maps``: a sequence of :class:`~terrain.maps.TerrainMap`, or the name or path of a map set
       (loaded with :func:`terrain.mapsets.load_map_set`); the shipped ``train`` set by default, so
       ``gymnasium.make("terrain:lopa_bench/MarioTerrain-v0")`` works as it is.
-    - ``cost_model``: the shared :class:`~terrain.cost.CostModel` (the contract's defaults if ``None``).
+    - ``cost_model``: the :class:`~terrain.cost.CostModel` that prices every move, bounds the shaping
+      potential and sets the reward scale: an instance, or a name registered in
+      :mod:`terrain.cost_models` (``cost_model="energy"`` in ``gymnasium.make``); the paper model
+      if ``None``, so an agent can be trained under another model.
     - ``reward``: a :class:`RewardConfig` (defaults if ``None``).
     - ``min_start_goal_cells``: least Euclidean start-target distance, in cells, of a drawn query.
     - ``render_mode``: ``None`` or ``"rgb_array"`` (a shaded map with the path, 4 x 4 pixels a cell).
@@ -192,7 +196,7 @@ class TerrainEnv(gymnasium.Env):
         self,
         maps: Sequence[TerrainMap] | str = "train",
         *,
-        cost_model: CostModel | None = None,
+        cost_model: CostModel | str | None = None,
         reward: RewardConfig | None = None,
         min_start_goal_cells: float = 10,
         render_mode: str | None = None,
@@ -205,7 +209,7 @@ class TerrainEnv(gymnasium.Env):
                 f"TerrainEnv: render_mode must be None or one of {self.metadata['render_modes']}, "
                 f"got {render_mode!r}"
             )
-        self.cost_model = cost_model or CostModel()
+        self.cost_model = resolve_cost_model(cost_model)
         self.reward_config = reward or RewardConfig()
         self.min_start_goal_cells = float(min_start_goal_cells)
         self.render_mode = render_mode

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from terrain.canyon import CANYON_PRESET, generate_canyon
-from terrain.cost import CostModel
+from terrain.cost import PaperCost
 from terrain.errors import MapError, QueryError
 from terrain.generator import PRESETS, GeneratorParams, generate_map
 from terrain.graph import cost_to_go
@@ -184,7 +184,7 @@ def long_queries(terrain: TerrainMap, n: int, rng: np.random.Generator, min_cell
     One Dijkstra per query (from a random goal, over the whole map), so that this stays quick on
     a 2000 x 2000 map: the start is drawn among the cells that reach the goal and lie far enough.
     """
-    edges = CostModel().edge_costs(terrain)
+    edges = PaperCost().edge_costs(terrain)
     rows, cols = terrain.shape
     r = np.arange(rows)[:, None]
     c = np.arange(cols)[None, :]

@@ -10,7 +10,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from terrain.cost import CostModel, cost_lower_bound
+from terrain.cost import PaperCost, cost_lower_bound
 from terrain.errors import QueryError
 from terrain.graph import cost_to_go
 from terrain.maps import TerrainMap
@@ -41,7 +41,7 @@ def sample_query(
     and the new one is added to it.
     """
     taken = set() if taken is None else taken
-    edges = CostModel().edge_costs(terrain)
+    edges = PaperCost().edge_costs(terrain)
     best: tuple[float, Cell, Cell] | None = None
     found = 0
     for _ in range(_MAX_DRAWS):

@@ -7,7 +7,7 @@ import pytest
 from lopa.planner.agents import WEIGHTS_DIR, same_network
 from planners.base import PlannerError, PlanOptions
 from planners.registry import available_planners, get_planner
-from terrain.cost import CostModel, validate_path
+from terrain.cost import PaperCost, validate_path
 from terrain.mapsets import load_map_set
 
 
@@ -26,7 +26,7 @@ def test_shipped_lopa_drl_weights_plan_a_valid_path() -> None:
     terrain = maps.load(query.map)
     result = planner.run(terrain, query.start, query.goal, PlanOptions())
     assert result.path is not None, result.error
-    validate_path(terrain, result.path, query.start, query.goal, CostModel())
+    validate_path(terrain, result.path, query.start, query.goal, PaperCost())
 
 
 def test_weights_load_across_training_methods_but_not_across_networks() -> None:

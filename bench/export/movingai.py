@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from bench.harness.records import atomic_write_text
-from terrain.cost import CostModel
+from terrain.cost import CostModel, PaperCost
 from terrain.graph import cost_to_go
 from terrain.maps import TerrainMap
 from terrain.mapsets import MapSet, Query
@@ -61,7 +61,7 @@ def export_scen(map_set: MapSet, out: str | Path, model: CostModel | None = None
     """Write every map of ``map_set`` as ``.map`` and ``.map.scen`` into ``out``; returns the files
     and how many queries were left out as unreachable."""
     out = Path(out)
-    model = model or CostModel()
+    model = model or PaperCost()
     written, unreachable = [], 0
     for name in map_set.map_names():
         terrain = map_set.load(name)
