@@ -205,7 +205,7 @@ def write_sensitivity(
     folder)`` the harness wrote."""
     from bench.harness.meta import git_commit, package_versions, write_meta
     from bench.harness.records import RunStore
-    from bench.report.figures import save_png
+    from bench.report.figures import save_figure
     from planners.registry import get_planner
 
     learned = {p for p in planners if get_planner(p).model_files()}
@@ -218,7 +218,7 @@ def write_sensitivity(
     models = list({model_label(m): m for m, _, _ in folders}.items())
     families = list(dict.fromkeys(family for _, family, _ in folders))
     figure = draw_rank_stability(table, families, [label for label, _ in models])
-    written.append(save_png(figure, out / "rank_stability.png"))
+    written += save_figure(figure, out / "rank_stability.png")
     record = {**meta, "models": [asdict(m) for _, m in models], "packages": package_versions(),
               "git_commit": git_commit()}  # fmt: skip
     written.append(write_meta(out / "meta.json", record))
