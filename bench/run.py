@@ -40,6 +40,7 @@ from bench.report.tables import CASE_QUERIES
 from terrain.cost import CostModel
 from terrain.errors import LopaBenchError
 from terrain.mapsets import SHIPPED_SETS_DIR, MapSet, load_map_set
+from terrain.text import split_commas
 
 DEFAULT_RUNS = Path("runs")
 SET_SEPARATOR = "+"
@@ -85,7 +86,7 @@ class BenchConfig:
     command: tuple[str, ...] = ()
 
     def set_names(self) -> list[str]:
-        return [part.strip() for part in self.maps.split(",") if part.strip()]
+        return split_commas(self.maps)
 
 
 class BenchInterrupted(KeyboardInterrupt):
@@ -543,7 +544,7 @@ def run_benchmark(config: BenchConfig) -> Path:
 
 def config_from_args(args, command: Sequence[str]) -> BenchConfig:
     """The :class:`BenchConfig` of parsed command-line arguments (``--param`` values checked)."""
-    planners = tuple(p.strip() for p in (args.planners or "").split(",") if p.strip())
+    planners = tuple(split_commas(args.planners))
     return BenchConfig(
         maps=args.maps,
         planners=planners,

@@ -43,14 +43,11 @@ from terrain.errors import LopaBenchError
 from terrain.maps import TerrainMap
 from terrain.moves import Cell
 from terrain.query import check_query, isolation_error
+from terrain.text import parse_bool
 
 
 class PlannerError(LopaBenchError):
     """A planner cannot be built or run (unknown name, missing weights, bad option)."""
-
-
-_TRUE = ("true", "1", "yes")
-_FALSE = ("false", "0", "no")
 
 
 @dataclass(frozen=True)
@@ -77,11 +74,10 @@ class Param:
         """
         cleaned = text.strip()
         if self.kind is bool:
-            if cleaned.lower() in _TRUE:
-                return True
-            if cleaned.lower() in _FALSE:
-                return False
-            raise PlannerError(f"parameter {self.name!r}: {text!r} is not a bool (true/false/1/0/yes/no)")
+            try:
+                return parse_bool(cleaned)
+            except ValueError as exc:
+                raise PlannerError(f"parameter {self.name!r}: {exc}") from None
         if self.kind is str:
             return text
         try:

@@ -60,6 +60,7 @@ a run stopped by it is not repeatable.
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from dataclasses import dataclass
@@ -73,6 +74,7 @@ from ompl import geometric as og
 from ompl import util as ou
 
 from planners.base import Param, Planner, PlannerError, PlanningProblem, PlanOptions, PlanResult
+from planners.paths import erase_loops
 from terrain.cost import EdgeCosts
 from terrain.maps import TerrainMap
 from terrain.moves import MOVE_ARRAY, MOVES, Cell, action_of, line_cells
@@ -201,22 +203,6 @@ def state_cell(state: ob.State) -> Cell:
     return (int(state[0] + 0.5), int(state[1] + 0.5))
 
 
-def join_walks(walks: list[list[Cell]]) -> list[Cell]:
-    """Concatenate cell walks that share their end cells, dropping repeats and cutting loops."""
-    path: list[Cell] = []
-    index: dict[Cell, int] = {}
-    for walk in walks:
-        for cell in walk:
-            if cell in index:
-                for dropped in path[index[cell] + 1 :]:
-                    del index[dropped]
-                del path[index[cell] + 1 :]
-                continue
-            index[cell] = len(path)
-            path.append(cell)
-    return path
-
-
 class _GridMotionValidator(ob.MotionValidator):
     """OMPL motion check: the segment's grid walk exists (passable, allowed cells)."""
 
@@ -263,7 +249,7 @@ def grid_path(states: list[ob.State], segments: GridSegments) -> tuple[list[Cell
         if walk is None:
             return None, math.inf
         walks.append(walk)
-    path = join_walks(walks)
+    path = erase_loops(itertools.chain.from_iterable(walks))
     return path, segments.path_cost(path)
 
 

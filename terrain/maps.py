@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from terrain.errors import MapError
+from terrain.files import atomic_write
 from terrain.moves import Cell
 
 _ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)
@@ -152,18 +153,18 @@ def save_map(terrain: TerrainMap, path: str | Path) -> Path:
         arrays["generator"] = np.str_(json.dumps(terrain.metadata["generator"], sort_keys=True))
     if terrain.nogo is not None:
         arrays["nogo"] = terrain.nogo
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as zf:
-        for key, value in arrays.items():
-            buffer = io.BytesIO()
-            np.lib.format.write_array(buffer, np.asarray(value), allow_pickle=False)
-            info = zipfile.ZipInfo(f"{key}.npy", date_time=_ZIP_EPOCH)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = 0o644 << 16
-            zf.writestr(info, buffer.getvalue())
-    tmp.replace(path)
-    return path
+
+    def write(tmp: Path) -> None:
+        with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+            for key, value in arrays.items():
+                buffer = io.BytesIO()
+                np.lib.format.write_array(buffer, np.asarray(value), allow_pickle=False)
+                info = zipfile.ZipInfo(f"{key}.npy", date_time=_ZIP_EPOCH)
+                info.compress_type = zipfile.ZIP_DEFLATED
+                info.external_attr = 0o644 << 16
+                zf.writestr(info, buffer.getvalue())
+
+    return atomic_write(path, write)
 
 
 def load_map(path: str | Path) -> TerrainMap:

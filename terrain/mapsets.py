@@ -37,6 +37,7 @@ from terrain.errors import LopaBenchError, ManifestError, MapError, QueryError
 from terrain.maps import TerrainMap, load_map, save_map
 from terrain.moves import Cell
 from terrain.query import check_query
+from terrain.text import split_commas
 
 SHIPPED_SETS_DIR = Path(__file__).parent / "maps"
 """Where the shipped sets live: every family's sets (:func:`terrain.families.set_names`)."""
@@ -138,7 +139,7 @@ class MapSet:
         if isinstance(ids, str):
             if ids.strip() == "all":
                 return list(self.queries)
-            ids = [part.strip() for part in ids.split(",") if part.strip()]
+            ids = split_commas(ids)
         wanted = list(ids)
         known = sorted({q.query for q in self.queries})
         unknown = [i for i in wanted if i not in known]
@@ -465,7 +466,7 @@ def _family_order() -> list[str]:
 
 
 def _split(names: str | None) -> list[str] | None:
-    return [n.strip() for n in names.split(",") if n.strip()] if names else None
+    return split_commas(names) or None
 
 
 if __name__ == "__main__":

@@ -3,11 +3,12 @@
 import numpy as np
 import pytest
 
-from lopa.evaluation.rollout import erase_loops, greedy_rollouts
+from lopa.evaluation.rollout import greedy_rollouts
 from lopa.model.spec import MapTable, lopa_spec
 from lopa.model.weights import save_weights
 from lopa.planner.learned import LopaPlanner
 from planners.base import PlannerError, PlanOptions
+from planners.paths import erase_loops
 from planners.registry import get_planner
 from terrain.cost import CostModel, validate_path
 from terrain.maps import TerrainMap

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from conftest import rough_map
@@ -9,7 +11,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from planners import PlanOptions, get_planner
-from planners.rrt import GridSegments, allowed_cells, join_walks
+from planners.paths import erase_loops
+from planners.rrt import GridSegments, allowed_cells
 from terrain.cost import CostModel, path_metrics, validate_path
 from terrain.maps import TerrainMap
 from terrain.moves import line_cells
@@ -29,9 +32,9 @@ def test_line_cells_is_an_8_connected_walk_between_the_end_points(a, b):
     assert (steps.max(axis=1, initial=1) == 1).all()
 
 
-def test_join_walks_drops_repeats_and_cuts_loops():
+def test_joined_walks_drop_repeats_and_cut_loops():
     walks = [[(0, 0), (0, 1), (1, 2)], [(1, 2), (1, 1), (0, 1)], [(0, 1), (0, 2)]]
-    assert join_walks(walks) == [(0, 0), (0, 1), (0, 2)]
+    assert erase_loops(itertools.chain.from_iterable(walks)) == [(0, 0), (0, 1), (0, 2)]
 
 
 def test_impassable_diagonal_is_split_into_two_straight_steps():

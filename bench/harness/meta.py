@@ -19,7 +19,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from bench.harness.records import atomic_write_text
+from terrain.files import atomic_write_text
 
 PACKAGES: tuple[str, ...] = ("numpy", "scipy", "torch", "gymnasium", "ompl", "pandas", "matplotlib")
 REPO_ROOT = Path(__file__).resolve().parents[2]

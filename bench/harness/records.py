@@ -11,8 +11,7 @@ such a line when it reopens the files. At the end (and on reopening) all three f
 atomically, in a canonical order, so that two runs of the same work give the same files
 whatever order the workers finished in.
 
-Every other file the harness writes goes through :func:`atomic_write_text` /
-:func:`atomic_write_bytes`: a temporary file in the same folder, then ``os.replace``, so a
+Every other file the harness writes goes through :mod:`terrain.files`' atomic writer, so a
 Ctrl-C never leaves a half-written table.
 """
 
@@ -23,7 +22,6 @@ import io
 import json
 import math
 import os
-import tempfile
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,6 +30,7 @@ from typing import Any
 import pandas as pd
 
 from terrain.errors import LopaBenchError
+from terrain.files import atomic_write_text
 
 RUN_COLUMNS: tuple[str, ...] = (
     "map",
@@ -151,38 +150,6 @@ def _parse_row(record: dict[str, str], where: str) -> RunRow:
         )
     except (KeyError, TypeError, ValueError) as exc:
         raise RecordsError(f"{where}: unreadable row {record!r}: {exc}") from exc
-
-
-def _current_umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-_UMASK = _current_umask()
-
-
-def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` via a temporary file in the same folder and ``os.replace``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; results are meant to be read by others
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
-
-
-def atomic_write_text(path: str | Path, text: str) -> Path:
-    """:func:`atomic_write_bytes` for UTF-8 text."""
-    return atomic_write_bytes(path, text.encode("utf-8"))
 
 
 def csv_text(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:

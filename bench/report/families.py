@@ -131,7 +131,7 @@ def write_families(
     lines = family_lines(sets, planners, seed)
     written = write_table(out, FAMILIES_STEM, families_table(lines))
     if figures and planners:
-        from bench.report.figures import save_png
+        from terrain.files import save_png
 
         written.append(save_png(draw_ratio_heatmap(lines, planners), out / "figures" / "families_ratio.png"))
         written.append(save_png(draw_success_bars(lines, planners), out / "figures" / "families_success.png"))

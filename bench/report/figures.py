@@ -26,12 +26,12 @@ import pandas as pd  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.colors import LightSource  # noqa: E402
 
-from bench.harness.records import RunRow, atomic_write_bytes  # noqa: E402
+from bench.harness.records import RunRow  # noqa: E402
 from bench.report.tables import case_queries, display_name, table_stem  # noqa: E402
 from terrain.cost import CostModel  # noqa: E402
+from terrain.files import atomic_write_bytes, save_png  # noqa: E402
 from terrain.maps import TerrainMap  # noqa: E402
 
-DPI = 110
 FIGURE_DATA_DIR = "figures_data"
 
 
@@ -229,14 +229,6 @@ def draw_ratios(runs: pd.DataFrame, planners: list[str], colours: dict[str, tupl
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
     return fig
-
-
-def save_png(fig: plt.Figure, path: str | Path, dpi: int = DPI) -> Path:
-    """Write ``fig`` as a PNG atomically and close it: the one figure saver of the harness."""
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=dpi)
-    plt.close(fig)
-    return atomic_write_bytes(Path(path), buffer.getvalue())
 
 
 def write_figures(

@@ -25,12 +25,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from bench.harness.records import atomic_write_text
 from bench.report.summary import bootstrap_mean_ci, paired_differences
 from bench.report.tables import frame_table, write_table
-from bench.studies.figures import draw_training_curves, draw_val_curves, save_png
-from lopa.train.runlog import episodes_done, sustained_success_episode
+from bench.studies.figures import draw_training_curves
+from lopa.train.runlog import draw_val_curves, episodes_done, sustained_success_episode
 from terrain.errors import LopaBenchError
+from terrain.files import atomic_write_text, save_png
 from terrain.mapsets import load_map_set
 
 ABLATION_VARIANTS: dict[str, dict[str, str]] = {
@@ -145,12 +145,12 @@ def write_ablation_report(
     figure = draw_training_curves(
         {v: by_seed for v, by_seed in logs.items() if by_seed}, max(1, episodes // 50), title
     )
-    val_figure = draw_val_curves(evals, f"{title}: {val} during training")
-    return [
-        *written,
-        save_png(figure, out / "ablation_training.png"),
-        save_png(val_figure, out / "ablation_val.png"),
-    ]
+    runs = {f"{v} seed {s}": frame for v, by_seed in evals.items() for s, frame in sorted(by_seed.items())}
+    val_figure = draw_val_curves(runs, f"{title}: {val} during training", x="episode") if runs else None
+    written.append(save_png(figure, out / "ablation_training.png"))
+    if val_figure is not None:
+        written.append(save_png(val_figure, out / "ablation_val.png"))
+    return written
 
 
 def _run_results(
@@ -226,9 +226,12 @@ def _paired_sentences(queries: pd.DataFrame, variants: Sequence[str], eval_sets:
 def evaluate_weights(weights: Path, sets: Sequence[str]) -> tuple[dict, int | None]:
     """The ``lopa`` planner's rollouts of ``weights`` on every query of each set, and the episode
     the weights were saved at (from their sidecar)."""
+    from lopa.evaluation.networks import evaluate_tensors
     from lopa.evaluation.rollout import QueryEvaluator
-    from planners.registry import get_planner
+    from lopa.model.weights import load_weights
+    from lopa.planner.agents import agent_spec
 
-    planner = get_planner("lopa", {"weights": str(weights)})
-    results = {name: QueryEvaluator(load_map_set(name)).evaluate(planner.q_values) for name in sets}
-    return results, planner.sidecar.get("episodes")
+    tensors, sidecar = load_weights(weights)
+    evaluators = {name: QueryEvaluator(load_map_set(name)) for name in sets}
+    results = evaluate_tensors(agent_spec("lopa"), tensors, evaluators, where=str(weights))
+    return results, sidecar.get("episodes")

@@ -6,10 +6,11 @@ candidates paired query by query.
 
 Reads each run's ``val.csv`` (nothing is evaluated again) and writes into ``OUT``:
 
-* ``val_compare.png``: for every val set, the success rate and the mean Cost/optimum against
-  training minutes, one line per run, so the runs' curves share axes;
+* ``val_compare.png``: for every val set, the success rate and the mean and worst Cost/optimum
+  against training minutes, one line per run, so the runs' curves share axes
+  (:func:`lopa.train.runlog.draw_val_curves`);
 * ``val_compare.{csv,tex,md}``: each run's evaluation with the lowest combined val
-  score (:func:`lopa.train.clone.combined_score`), its step, minutes, score and per-set success, mean
+  score (:func:`lopa.evaluation.scores.combined_score`), its step, minutes, score and per-set success, mean
   and worst ratio, and how many evaluations the run made.
 
 With ``--queries`` (the per-query CSV of ``lopa.train.select --queries``) and ``--baseline`` (one of
@@ -33,9 +34,10 @@ import pandas as pd
 
 from bench.report.summary import bootstrap_mean_ci, paired_differences
 from bench.report.tables import Table, render_markdown, write_table
+from lopa.evaluation.scores import penalised_ratios
+from lopa.train.runlog import draw_val_curves, val_sets
 from terrain.errors import LopaBenchError
-
-QUANTITIES = (("success_rate", "val success rate"), ("mean_ratio", "val mean Cost / optimum"))
+from terrain.files import save_png
 
 
 class CompareError(LopaBenchError, ValueError):
@@ -59,11 +61,6 @@ def read_runs(runs: dict[str, Path]) -> dict[str, pd.DataFrame]:
             raise CompareError(f"{path}: validated on {', '.join(sets)}, not on {', '.join(first_sets)}")
         frames[label] = frame
     return frames
-
-
-def val_sets(frame: pd.DataFrame) -> list[str]:
-    """The val sets of a ``val.csv`` table, in its column order."""
-    return [c.removesuffix(".success_rate") for c in frame.columns if c.endswith(".success_rate")]
 
 
 def best_rows(frames: dict[str, pd.DataFrame]) -> pd.DataFrame:
@@ -99,51 +96,21 @@ def best_table(best: pd.DataFrame) -> Table:
     )  # fmt: skip
 
 
-def plot(frames: dict[str, pd.DataFrame], path: Path, title: str) -> Path:
-    """The curves of every run, a column per val set and a row per quantity of :data:`QUANTITIES`."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    sets = val_sets(next(iter(frames.values())))
-    shape = (len(QUANTITIES), len(sets))
-    fig, axes = plt.subplots(*shape, figsize=(4 * len(sets), 6), sharex=True, squeeze=False)
-    for label, frame in frames.items():
-        for row, (quantity, _) in enumerate(QUANTITIES):
-            for col, name in enumerate(sets):
-                minutes = frame["train_s"] / 60.0
-                axes[row, col].plot(minutes, frame[f"{name}.{quantity}"], "o-", ms=3, label=label)
-    for col, name in enumerate(sets):
-        axes[0, col].set_title(name)
-        axes[-1, col].set_xlabel("training time, min")
-        for row, (_, ylabel) in enumerate(QUANTITIES):
-            axes[row, col].grid(alpha=0.3)
-            if col == 0:
-                axes[row, col].set_ylabel(ylabel)
-    axes[0, 0].legend(fontsize=8)
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
-
-
 def compare(runs: dict[str, Path], out: Path, title: str = "val during training") -> pd.DataFrame:
     """Write the figure and the tables of the module docstring into ``out``; return the table."""
     frames = read_runs(runs)
     out.mkdir(parents=True, exist_ok=True)
     best = best_rows(frames)
     write_table(out, "val_compare", best_table(best))
-    plot(frames, out / "val_compare.png", title)
+    save_png(draw_val_curves(frames, title), out / "val_compare.png")
     return best
 
 
 def penalised(queries: pd.DataFrame, fail_ratio: float) -> pd.Series:
     """Each row's Cost/optimum capped at ``fail_ratio``, ``fail_ratio`` for a failure."""
     success = queries["success"].astype(str).str.lower() == "true"
-    ratio = pd.to_numeric(queries["ratio"], errors="coerce").clip(upper=fail_ratio)
-    return ratio.where(success, fail_ratio)
+    ratio = pd.to_numeric(queries["ratio"], errors="coerce")
+    return pd.Series(penalised_ratios(success, ratio, fail_ratio), index=queries.index)
 
 
 def paired_val(queries: pd.DataFrame, baseline: str, fail_ratio: float = 3.0, seed: int = 0) -> pd.DataFrame:

@@ -45,21 +45,23 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from bench.harness.records import atomic_write_text, csv_text, read_paths
+from bench.harness.records import csv_text, read_paths
 from bench.report.summary import bootstrap_mean_ci, paired_differences
 from bench.report.tables import csv_cell, display_name, frame_table, render_markdown, write_table
 from bench.run import BenchConfig, run_benchmark
 from bench.studies.ablation import run_ablation
 from bench.studies.cli import add_harness_options
-from bench.studies.figures import draw_training_curves, save_png
+from bench.studies.figures import draw_training_curves
 from lopa.model.attention import MARGIN
 from lopa.planner.agents import LEARNED_NAMES, agent_spec
 from lopa.train.config import add_set_option, parse_set_options
 from lopa.train.runlog import episodes_done, sustained_success_episode
 from terrain.errors import LopaBenchError
+from terrain.files import atomic_write_text, save_png
 from terrain.generator import GeneratorParams, generate_map
 from terrain.maps import TerrainMap
 from terrain.mapsets import sample_query, write_map_set
+from terrain.text import split_commas
 
 EXP1_MAP_SEED = 5050
 """Seed of experiment 1's map; the shipped sets use 1000-1049, 2000-2009 and 3000-3019."""
@@ -412,13 +414,9 @@ def write_globality_table(out: Path, planners: Sequence[str]) -> list[Path]:
 
 def _ints(text: str) -> list[int]:
     try:
-        return [int(x) for x in text.split(",") if x.strip()]
+        return [int(x) for x in split_commas(text)]
     except ValueError as exc:
         raise ExperimentError(f"--seeds takes comma-separated integers, got {text!r}") from exc
-
-
-def _names(text: str) -> list[str]:
-    return [x.strip() for x in text.split(",") if x.strip()]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -476,29 +474,29 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.experiment == "exp1":
             figure = run_experiment1(
-                args.out, args.episodes, _ints(args.seeds), _names(args.methods), args.map_size,
+                args.out, args.episodes, _ints(args.seeds), split_commas(args.methods), args.map_size,
                 args.map_seed, args.max_steps, args.config, parse_set_options(args.set),
                 args.window, args.note, shlex.join(command), train=not args.report_only,
             )  # fmt: skip
             print(f"figure in {figure}")
             return 0
         if args.experiment == "ablation":
-            sets = _names(args.sets)
+            sets = split_commas(args.sets)
             if len(sets) != 3:
                 raise ExperimentError(f"--sets takes train,val,test map sets, got {args.sets!r}")
             overrides = parse_set_options(args.set)
             files = run_ablation(
-                args.out, args.episodes, _ints(args.seeds), _names(args.variants), overrides,
+                args.out, args.episodes, _ints(args.seeds), split_commas(args.variants), overrides,
                 shlex.join(command), train=not args.report_only, sets=sets,
             )  # fmt: skip
             print(f"report in {files[2]}")
             return 0
         out, _ = run_bench_experiment(
-            args.experiment, args.maps, _names(args.planners), args.out, args.queries, args.workers,
+            args.experiment, args.maps, split_commas(args.planners), args.out, args.queries, args.workers,
             args.seed, not args.no_progress, command,
         )  # fmt: skip
         if args.experiment == "exp2":
-            write_globality_table(out, _names(args.planners))
+            write_globality_table(out, split_commas(args.planners))
     except LopaBenchError as exc:
         print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2

@@ -10,9 +10,7 @@ also drawn as a thin line so that single unstable runs stay visible (the paper's
 
 from __future__ import annotations
 
-import io
 import textwrap
-from pathlib import Path
 
 import matplotlib
 
@@ -22,7 +20,6 @@ import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from bench.harness.records import atomic_write_bytes  # noqa: E402
 from bench.report.tables import display_name  # noqa: E402
 
 QUANTITIES = (("reward", "reward (mean per window)"), ("steps", "steps (mean per window)"),
@@ -96,40 +93,3 @@ def draw_training_curves(
     fig.suptitle("\n".join(textwrap.fill(line, width) for line in title.splitlines()), fontsize=9)
     fig.tight_layout()
     return fig
-
-
-VAL_QUANTITIES = (("success_rate", "val success (greedy rollout)"),
-                  ("mean_ratio", "val mean Cost/optimum (successes)"))  # fmt: skip
-
-
-def draw_val_curves(evals: dict[str, dict[int, pd.DataFrame]], title: str) -> plt.Figure:
-    """Validation curves during training: ``evals[variant][seed]`` is a run's ``eval.csv`` table.
-
-    One row per quantity (success, mean ratio), one line per run, a variant per colour; the
-    ratio axis is logarithmic, as early ratios are several times the late ones.
-    """
-    fig, axes = plt.subplots(len(VAL_QUANTITIES), 1, figsize=(7, 6), sharex=True)
-    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    for colour, (variant, by_seed) in zip(colours, evals.items(), strict=False):
-        for seed, frame in sorted(by_seed.items()):
-            for ax, (quantity, _) in zip(axes, VAL_QUANTITIES, strict=True):
-                ax.plot(frame["episode"], frame[quantity], color=colour, lw=1.2, marker=".",
-                        label=f"{variant} seed {seed}")  # fmt: skip
-    for ax, (quantity, label) in zip(axes, VAL_QUANTITIES, strict=True):
-        ax.set_ylabel(label)
-        ax.grid(alpha=0.3)
-        if quantity == "mean_ratio":
-            ax.set_yscale("log")
-    axes[0].legend(fontsize=7)
-    axes[-1].set_xlabel("episode")
-    fig.suptitle("\n".join(textwrap.fill(line, 80) for line in title.splitlines()), fontsize=9)
-    fig.tight_layout()
-    return fig
-
-
-def save_png(fig: plt.Figure, path: str | Path, dpi: int = 110) -> Path:
-    """Write ``fig`` as PNG atomically and close it."""
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=dpi)
-    plt.close(fig)
-    return atomic_write_bytes(Path(path), buffer.getvalue())

@@ -28,8 +28,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from bench.harness.records import atomic_write_text, csv_text
+from bench.harness.records import csv_text
 from bench.report.tables import Table, csv_cell, display_name, write_table
+from terrain.files import atomic_write_text, save_png
+from terrain.text import split_commas
 
 PLANNERS: tuple[str, ...] = ("dijkstra", "astar", "h3dm", "rrt", "lopa")
 SCALING_COLUMNS: tuple[str, ...] = (
@@ -144,7 +146,6 @@ def draw_scaling(table: pd.DataFrame, fits: dict[str, Growth], planners: list[st
 def write_scaling(run_folder: Path, out: Path, map_set, planners: list[str]) -> list[Path]:
     """``scaling.csv``, the fit table and ``scaling.png`` in ``out``, from the rows in ``run_folder``."""
     from bench.harness.records import RunStore
-    from bench.report.figures import save_png
 
     runs = RunStore(run_folder).frame()
     sides = {name: math.sqrt(np.prod(map_set.load(name).shape)) for name in runs["map"].unique()}
@@ -184,7 +185,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
-    planners = [p.strip() for p in args.planners.split(",") if p.strip()]
+    planners = split_commas(args.planners)
     config = BenchConfig(
         maps=args.maps, planners=tuple(planners), out=args.runs, seed=args.seed, time_limit=args.time_limit,
         workers=args.workers, figures=False, progress=not args.no_progress,

@@ -19,7 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lopa.evaluation.scores import penalised_ratios
 from lopa.model.spec import MapTable, compact_states
+from planners.paths import erase_loops
 from terrain.cost import CostModel, path_metrics, validate_path
 from terrain.errors import InvalidPathError
 from terrain.graph import cost_to_go
@@ -49,22 +51,6 @@ class Rollout:
     @property
     def path(self) -> list[Cell]:
         return erase_loops(self.walk)
-
-
-def erase_loops(walk: Sequence[Cell]) -> list[Cell]:
-    """``walk`` with every loop cut out (chronological loop erasure): when a cell comes again, the
-    cells since its first visit are dropped. The result is a simple path with the same ends."""
-    path: list[Cell] = []
-    index: dict[Cell, int] = {}
-    for cell in walk:
-        if cell in index:
-            for dropped in path[index[cell] + 1 :]:
-                del index[dropped]
-            del path[index[cell] + 1 :]
-        else:
-            index[cell] = len(path)
-            path.append(cell)
-    return path
 
 
 def greedy_rollouts(
@@ -146,9 +132,13 @@ class EvalResult:
         return float(max(ratios)) if ratios else float("inf")
 
     def penalised_ratio(self, fail_ratio: float) -> tuple[float, float]:
-        """Mean and worst ratio over ALL queries, a failed one counted as ``fail_ratio``."""
-        ratios = [min(row["ratio"], fail_ratio) if row["success"] else fail_ratio for row in self.rows]
-        return (float(np.mean(ratios)), float(max(ratios))) if ratios else (fail_ratio, fail_ratio)
+        """Mean and worst penalised ratio (:func:`lopa.evaluation.scores.penalised_ratios`) over ALL
+        queries, a failed one counted as ``fail_ratio``."""
+        if not self.rows:
+            return fail_ratio, fail_ratio
+        success = [row["success"] for row in self.rows]
+        ratios = penalised_ratios(success, [row.get("ratio", np.nan) for row in self.rows], fail_ratio)
+        return float(ratios.mean()), float(ratios.max())
 
     def score(self) -> tuple[float, float]:
         """Higher is better: success first, then a low ratio (``-inf`` ratio if nothing succeeded)."""

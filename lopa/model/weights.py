@@ -19,6 +19,7 @@ from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 
 from planners.base import PlannerError
+from terrain.files import atomic_write, atomic_write_text
 
 
 def sidecar_path(weights: str | Path) -> Path:
@@ -38,18 +39,10 @@ def load_tensors(network: torch.nn.Module, tensors: dict[str, torch.Tensor], whe
 
 def save_weights(path: str | Path, state_dict: dict[str, torch.Tensor], sidecar: dict[str, Any]) -> Path:
     """Write ``state_dict`` as safetensors at ``path`` and ``sidecar`` as JSON beside it."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     tensors = {key: value.detach().cpu().contiguous() for key, value in state_dict.items()}
-    tmp = path.with_name(path.name + ".tmp")
-    save_file(tensors, str(tmp))
-    tmp.chmod(0o644)  # safetensors creates the file private (0600); weights are for sharing
-    side = sidecar_path(path)
-    side_tmp = side.with_name(side.name + ".tmp")
-    side_tmp.write_text(json.dumps(sidecar, indent=2, sort_keys=True, default=str) + "\n")
-    tmp.replace(path)
-    side_tmp.replace(side)
-    return path
+    atomic_write(path, lambda tmp: save_file(tensors, str(tmp)))
+    atomic_write_text(sidecar_path(path), json.dumps(sidecar, indent=2, sort_keys=True, default=str) + "\n")
+    return Path(path)
 
 
 def load_weights(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:

@@ -26,9 +26,10 @@ uniform batch -> every ``eval_every_steps`` greedy rollouts on every val set's q
 weights are kept when the combined val score improves -> a checkpoint every
 ``checkpoint_every_s`` and after each evaluation. The test sets are never read.
 
-Combined val score (lower is better): over the val sets, the mean of ``mean_ratio - 1`` plus
-``worst_weight`` times the mean of ``worst_ratio - 1``, where a failed query counts as a ratio
-of ``fail_ratio``: failures and long detours both cost, on every family.
+Combined val score (:func:`lopa.evaluation.scores.combined_score`, lower is better): over the val
+sets, the mean of ``mean_ratio - 1`` plus ``worst_weight`` times the mean of ``worst_ratio - 1``,
+where a failed query counts as a ratio of ``fail_ratio``: failures and long detours both cost,
+on every family.
 
 The learning rate warms up linearly for ``warmup_steps``, then follows a cosine to
 ``lr_final`` as ``progress = max(step / max_steps, train_s / time_budget_s)`` goes to 1, so a
@@ -56,20 +57,26 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 import torch
 from torch import nn
 
-from lopa.evaluation.rollout import EvalResult, QueryEvaluator, greedy_rollouts
+from lopa.evaluation.networks import evaluate_network
+from lopa.evaluation.rollout import QueryEvaluator, greedy_rollouts
+from lopa.evaluation.scores import combined_score
+from lopa.model.inference import q_function
 from lopa.model.spec import AgentSpec, MapTable
 from lopa.model.weights import load_tensors, load_weights, save_weights
 from lopa.planner.agents import LEARNED_NAMES, agent_spec
 from lopa.train.config import add_run_options, parse_set_options
 from lopa.train.demonstrations import Demos, DemoSampler, SamplerConfig, label_cells
 from lopa.train.dqfd import expert_actions, margin_loss, td_loss, transitions
-from lopa.train.runlog import CsvLog, load_checkpoint, plot_val_curve, save_checkpoint
+from lopa.train.runlog import CsvLog, draw_val_curves, load_checkpoint, save_checkpoint
 from terrain.cost import CostModel
 from terrain.errors import LopaBenchError
+from terrain.files import save_png
 from terrain.mapsets import load_map_set
+from terrain.text import parse_bool, split_commas
 
 RESUMABLE = ("max_steps", "time_budget_s", "num_threads", "checkpoint_every_s", "eval_every_steps")
 """Config fields a resumed run may change: its length and how it uses the machine."""
@@ -167,7 +174,7 @@ class CloneConfig:
                 raise CloneError(f"unknown config field {key!r}; fields: {', '.join(sorted(names))}")
             kind = type(getattr(target, name))
             try:
-                value = _parse_bool(text) if kind is bool else kind(text)
+                value = parse_bool(text) if kind is bool else kind(text)
             except ValueError as exc:
                 raise CloneError(f"config field {key}: cannot read {text!r} as {kind.__name__}") from exc
             (sampler if target is self.sampler else top)[name] = value
@@ -262,7 +269,7 @@ class CloneTrainer:
         for name in train_sets:
             map_set = load_map_set(name)
             self.manifests[name] = map_set.manifest_sha256()
-            family = [map_set.load(m) for m in map_set.map_names()]
+            family = [map_set.load(m) for m in map_set.mapsplit_commas()]
             maps += family
             weights += [1.0 / len(family)] * len(family)  # every family drawn equally often
         self.maps = maps
@@ -387,11 +394,6 @@ class CloneTrainer:
             next_q = self.target_network(*self.spec.encoder(self.table, moves.next_states)) * cfg.q_scale
         return loss + cfg.td_weight * td_loss(torch.cat([q, q]), moves, next_q, cfg.gamma)
 
-    def q_values(self, table: MapTable, states: np.ndarray) -> np.ndarray:
-        self.network.eval()
-        with torch.inference_mode():
-            return self.network(*self.spec.encoder(table, states)).numpy()
-
     def dagger_demos(self) -> tuple[Demos, tuple[float, float]]:
         """Greedy rollouts of the current policy on fresh train queries, their cells labelled by the expert.
 
@@ -401,7 +403,7 @@ class CloneTrainer:
         goals = [self.sampler.goal(self.rng) for _ in range(cfg.dagger_rollouts)]
         starts = [self.sampler.far_start(self.rng, m, to_go, goal, 50) for m, goal, to_go, _ in goals]
         rollouts = greedy_rollouts(
-            self.q_values,
+            q_function(self.spec, self.network),
             self.table,
             self.passable,
             [m for m, *_ in goals],
@@ -431,7 +433,7 @@ class CloneTrainer:
         """Greedy rollouts on every val set; the weights are kept when the combined score improves."""
         cfg = self.config
         limit = cfg.rollout_max_steps or None
-        results = {name: ev.evaluate(self.q_values, max_steps=limit) for name, ev in self.evaluators.items()}
+        results = evaluate_network(self.spec, self.network, self.evaluators, max_steps=limit)
         score = combined_score(results, cfg.fail_ratio, cfg.worst_weight)
         best = score < self.progress.best_score
         val = {name: r.summary() for name, r in results.items()}
@@ -445,11 +447,9 @@ class CloneTrainer:
         for name, summary in val.items():
             row.update({f"{name}.{k}": summary[k] for k in ("success_rate", "mean_ratio", "worst_ratio")})
         self.val_log.append(row)
-        plot_val_curve(
-            self.val_log.path,
-            self.out / "val_curve.png",
-            f"{self.spec.name} behaviour cloning ({self.out.name})",
-        )
+        title = f"{self.spec.name} behaviour cloning ({self.out.name})"
+        curves = draw_val_curves({self.out.name: pd.read_csv(self.val_log.path)}, title)
+        save_png(curves, self.out / "val_curve.png")
 
     # ------------------------------------------------------------------ files
 
@@ -553,14 +553,6 @@ def initial_weights(network: nn.Module, path: Path) -> None:
     load_tensors(network, tensors, path)
 
 
-def combined_score(results: dict[str, EvalResult], fail_ratio: float, worst_weight: float) -> float:
-    """The val score of the module docstring (lower is better): over the val sets, the mean of
-    ``mean_ratio - 1`` plus ``worst_weight`` times the mean of ``worst_ratio - 1``, a failure
-    counted as a ratio of ``fail_ratio``."""
-    means, worsts = zip(*(r.penalised_ratio(fail_ratio) for r in results.values()), strict=True)
-    return float(np.mean(means) - 1.0 + worst_weight * (np.mean(worsts) - 1.0))
-
-
 def _path_cost(edges, path: list[tuple[int, int]]) -> float:
     """Cost of a path of moves from the priced edges (the moves of a rollout are all passable)."""
     from terrain.moves import action_of
@@ -583,7 +575,7 @@ def main(argv: list[str] | None = None) -> int:
         config = CloneConfig().with_overrides(parse_set_options(args.set))
         command = shlex.join(["python", "-m", "lopa.train.clone", *argv])
         trainer = CloneTrainer(
-            config, _names(args.maps), _names(args.val), args.out, seed=args.seed, command=command
+            config, split_commas(args.maps), split_commas(args.val), args.out, seed=args.seed, command=command
         )
         progress = trainer.run(resume=args.resume)
     except LopaBenchError as exc:
@@ -592,18 +584,6 @@ def main(argv: list[str] | None = None) -> int:
     print(json.dumps({"steps": progress.step, "train_s": round(progress.train_s, 1),
                       "score": progress.best_score, "val": progress.best_val}))  # fmt: skip
     return 0
-
-
-def _parse_bool(text: str) -> bool:
-    if text.strip().lower() in ("true", "1", "yes"):
-        return True
-    if text.strip().lower() in ("false", "0", "no"):
-        return False
-    raise ValueError(text)
-
-
-def _names(text: str) -> list[str]:
-    return [part.strip() for part in text.split(",") if part.strip()]
 
 
 if __name__ == "__main__":

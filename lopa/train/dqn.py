@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from lopa.evaluation.networks import evaluate_network
 from lopa.evaluation.rollout import QueryEvaluator
 from lopa.model.spec import STATE_DIM, AgentSpec, MapTable, compact_states, lopa_spec
 from lopa.model.weights import save_weights
@@ -263,7 +264,7 @@ class Trainer:
 
     def evaluate(self) -> None:
         """Greedy rollouts on val; keeps the weights when they beat the best so far."""
-        result = self.evaluator.evaluate(self.agent.q_values)
+        result = evaluate_network(self.spec, self.agent.online, {"val": self.evaluator})["val"]
         best = list(result.score()) > self.progress.best_score
         if best:
             self.progress.best_score = list(result.score())

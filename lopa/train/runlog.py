@@ -10,6 +10,7 @@ or a person looking at a run in progress), never by a checkpoint.
 from __future__ import annotations
 
 import csv
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -18,6 +19,7 @@ import numpy as np
 import torch
 
 from terrain.errors import LopaBenchError
+from terrain.files import atomic_write, save_png
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -81,11 +83,8 @@ def sustained_success_episode(evals: pd.DataFrame, threshold: float = 0.9) -> in
 
 
 def save_checkpoint(path: str | Path, state: dict[str, Any]) -> None:
-    """Atomic ``torch.save`` (temp file, then rename) of tensors and plain values only."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save(state, tmp)
-    tmp.replace(path)
+    """Atomic ``torch.save`` (:func:`terrain.files.atomic_write`) of tensors and plain values only."""
+    atomic_write(path, lambda tmp: torch.save(state, tmp))
 
 
 def load_checkpoint(path: str | Path) -> dict[str, Any]:
@@ -126,47 +125,55 @@ def plot_episode_curve(folder: str | Path, title: str) -> Path | None:
         ax.legend()
     fig.suptitle(title)
     fig.tight_layout()
-    return _save(fig, folder / "curve.png")
+    return save_png(fig, folder / "curve.png")
 
 
-def plot_val_curve(val_csv: str | Path, out: str | Path, title: str) -> Path | None:
-    """Val success and mean/worst Cost/optimum per val set against training time, from ``val.csv``
-    (columns ``step``, ``train_s`` and ``<set>.success_rate`` / ``.mean_ratio`` / ``.worst_ratio``)."""
+VAL_QUANTITIES = (
+    ("success_rate", "val success rate"),
+    ("mean_ratio", "val mean Cost / optimum"),
+    ("worst_ratio", "val worst Cost / optimum"),
+)
+"""What a val curve shows, row by row: the columns of ``eval.csv`` and, per val set, of ``val.csv``."""
+
+
+def val_sets(frame: pd.DataFrame) -> list[str]:
+    """The val sets of a ``val.csv`` table (columns ``<set>.success_rate``), in column order; ``[""]``
+    for an ``eval.csv`` table, whose one val set's columns have no prefix."""
+    sets = [c.removesuffix(".success_rate") for c in frame.columns if c.endswith(".success_rate")]
+    return sets or [""]
+
+
+def draw_val_curves(runs: dict[str, pd.DataFrame], title: str, x: str = "train_s"):
+    """The one val-curve figure: a row per quantity of :data:`VAL_QUANTITIES`, a column per val set
+    (those of the first run), a line per run (``runs[label]`` is its ``val.csv`` or ``eval.csv``).
+
+    ``x`` is the column along which training progresses: ``train_s`` (drawn in minutes) or
+    ``episode``. The worst ratio's axis is logarithmic: early ratios are many times the late ones.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    import pandas as pd
 
-    val_csv = Path(val_csv)
-    if not val_csv.exists():
-        return None
-    df = pd.read_csv(val_csv)
-    sets = [c.removesuffix(".success_rate") for c in df.columns if c.endswith(".success_rate")]
-    minutes = df["train_s"] / 60.0
-    fig, axes = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
-    for name in sets:
-        axes[0].plot(minutes, df[f"{name}.success_rate"], "o-", ms=3, label=name)
-        axes[1].plot(minutes, df[f"{name}.mean_ratio"], "o-", ms=3, label=name)
-        axes[2].plot(minutes, df[f"{name}.worst_ratio"], "o-", ms=3, label=name)
-    axes[0].set_ylabel("val success rate")
-    axes[1].set_ylabel("val mean Cost / optimum")
-    axes[2].set_ylabel("val worst Cost / optimum")
-    axes[2].set_yscale("log")
-    axes[2].set_xlabel("training time, min (wall clock)")
-    for ax in axes:
-        ax.legend(fontsize=8)
-        ax.grid(alpha=0.3)
-    fig.suptitle(title)
+    sets = val_sets(next(iter(runs.values())))
+    fig, axes = plt.subplots(
+        len(VAL_QUANTITIES), len(sets), figsize=(4 * len(sets) + 1, 8), sharex=True, squeeze=False
+    )
+    for label, frame in runs.items():
+        progress = frame[x] / 60.0 if x == "train_s" else frame[x]
+        for row, (quantity, _) in enumerate(VAL_QUANTITIES):
+            for col, name in enumerate(sets):
+                column = f"{name}.{quantity}" if name else quantity
+                axes[row, col].plot(progress, frame[column], "o-", ms=3, label=label)
+    for col, name in enumerate(sets):
+        axes[0, col].set_title(name)
+        axes[-1, col].set_xlabel("training time, min (wall clock)" if x == "train_s" else x)
+        axes[-1, col].set_yscale("log")
+        for row, (_, ylabel) in enumerate(VAL_QUANTITIES):
+            axes[row, col].grid(alpha=0.3)
+            if col == 0:
+                axes[row, col].set_ylabel(ylabel)
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle("\n".join(textwrap.fill(line, 60 * len(sets)) for line in title.splitlines()), fontsize=9)
     fig.tight_layout()
-    return _save(fig, Path(out))
-
-
-def _save(fig, path: Path) -> Path:
-    import matplotlib.pyplot as plt
-
-    tmp = path.with_name(path.stem + ".tmp" + path.suffix)
-    fig.savefig(tmp, dpi=100)
-    plt.close(fig)
-    tmp.replace(path)
-    return path
+    return fig

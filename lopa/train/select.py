@@ -7,7 +7,7 @@ the other learned agents; ``lopa`` by default)
 A candidate is a training checkpoint (``checkpoint.pt``, its ``network`` entry) or a weights file
 (``.safetensors``). Each is evaluated on all queries of every val set with the agent's planner
 rollout (:func:`lopa.evaluation.rollout.greedy_rollouts`, loop protection that steps back out of dead ends)
-and scored with :func:`lopa.train.clone.combined_score`; the best is written to ``--out`` with a sidecar
+and scored with :func:`lopa.evaluation.scores.combined_score`; the best is written to ``--out`` with a sidecar
 made of the run's own sidecar (``RUN/<agent>.json``: config, command, levers) plus the selection:
 candidate, per-set val results and score. ``--table`` writes one row per candidate and val set,
 ``--queries`` one row per candidate and val query (success, Cost/optimum, steps), for paired
@@ -27,15 +27,15 @@ from typing import Any
 
 import torch
 
-from lopa.evaluation.rollout import EvalResult, QueryEvaluator
-from lopa.model.inference import q_function
-from lopa.model.spec import AgentSpec
-from lopa.model.weights import load_tensors, load_weights, save_weights
+from lopa.evaluation.networks import evaluate_tensors
+from lopa.evaluation.rollout import QueryEvaluator
+from lopa.evaluation.scores import combined_score
+from lopa.model.weights import load_weights, save_weights
 from lopa.planner.agents import LEARNED_NAMES, agent_spec
-from lopa.train.clone import combined_score
 from lopa.train.runlog import load_checkpoint
 from terrain.errors import LopaBenchError
 from terrain.mapsets import load_map_set
+from terrain.text import split_commas
 
 QUERY_FIELDS = ("map", "query", "success", "ratio", "steps", "error")
 """The columns of ``--queries`` after the candidate and the val set (ratio and steps empty on a failure)."""
@@ -60,20 +60,6 @@ def candidate_state(path: Path, agent: str) -> tuple[dict[str, torch.Tensor], di
     if trained_for != agent:
         raise SelectError(f"{path}: a candidate for agent {trained_for!r}, not {agent!r}")
     return tensors, info
-
-
-def evaluate_candidate(
-    spec: AgentSpec,
-    tensors: dict[str, torch.Tensor],
-    evaluators: dict[str, QueryEvaluator],
-    max_steps: int | None = None,
-    where: str = "candidate",
-) -> dict[str, EvalResult]:
-    """The planner's rollouts of these weights (for the agent of ``spec``) on every val set."""
-    network = spec.build_network()
-    load_tensors(network, tensors, where)
-    q_values = q_function(spec, network)
-    return {name: ev.evaluate(q_values, max_steps=max_steps) for name, ev in evaluators.items()}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -103,12 +89,12 @@ def main(argv: list[str] | None = None) -> int:
             )
         spec = agent_spec(args.agent, **run_sidecar.get("network_kwargs", {}))
         config = run_sidecar["config"]
-        names = [n.strip() for n in args.val.split(",") if n.strip()]
+        names = split_commas(args.val)
         evaluators = {name: QueryEvaluator(load_map_set(name)) for name in names}
         rows, query_rows, best = [], [], None
         for path in args.candidates:
             tensors, info = candidate_state(path, args.agent)
-            results = evaluate_candidate(spec, tensors, evaluators, args.max_steps, where=str(path))
+            results = evaluate_tensors(spec, tensors, evaluators, args.max_steps, where=str(path))
             score = combined_score(results, config["fail_ratio"], config["worst_weight"])
             for name, result in results.items():
                 rows.append(

@@ -1,0 +1,76 @@
+"""Writing a file so that a reader never sees half of it: the one atomic writer of lopa-bench.
+
+Every file the suite writes (maps, weights and their sidecars, checkpoints, logs' rewrites,
+tables, figures, run records) is written to a temporary file with a unique name in the target's
+folder and then renamed over the target (``os.replace``, atomic on one file system). A crash
+leaves the old file or the new one, never a torn one; two writers of the same file never share
+a temporary file; an interrupted write removes its temporary file.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+
+def _current_umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+_UMASK = _current_umask()
+
+
+def atomic_write(path: str | Path, write: Callable[[Path], Any]) -> Path:
+    """Call ``write(tmp)`` to write a temporary file beside ``path``, then rename it to ``path``.
+
+    ``write`` gets the temporary file's path (for writers that take a file name: ``torch.save``,
+    safetensors, ``zipfile``). The file gets the usual permissions (``0666`` less the umask), not
+    the ``0600`` of a temporary file: what the suite writes is meant to be read by others.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        write(tmp)
+        os.chmod(tmp, 0o666 & ~_UMASK)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (flushed to disk before the rename)."""
+
+    def write(tmp: Path) -> None:
+        with tmp.open("wb") as handle:
+            handle.write(data)
+            handle.flush()
+            os.fsync(handle.fileno())
+
+    return atomic_write(path, write)
+
+
+def atomic_write_text(path: str | Path, text: str) -> Path:
+    """:func:`atomic_write_bytes` for UTF-8 text."""
+    return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def save_png(fig: Any, path: str | Path, dpi: int = 110) -> Path:
+    """Write the matplotlib figure ``fig`` as a PNG atomically and close it: the one figure saver."""
+    import io
+
+    import matplotlib.pyplot as plt
+
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=dpi)
+    plt.close(fig)
+    return atomic_write_bytes(path, buffer.getvalue())
