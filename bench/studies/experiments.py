@@ -54,7 +54,7 @@ from bench.studies.cli import add_harness_options
 from bench.studies.figures import draw_training_curves
 from lopa.model.attention import MARGIN
 from lopa.planner.agents import LEARNED_NAMES, agent_spec
-from lopa.train.config import add_set_option, parse_set_options
+from lopa.train.common import add_set_option, parse_set_options
 from lopa.train.runlog import episodes_done, sustained_success_episode
 from terrain.errors import LopaBenchError
 from terrain.files import atomic_write_text, save_png

@@ -49,12 +49,11 @@ import copy
 import dataclasses
 import json
 import math
-import shlex
 import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import pandas as pd
@@ -68,18 +67,25 @@ from lopa.model.inference import q_function
 from lopa.model.spec import AgentSpec, MapTable
 from lopa.model.weights import load_tensors, load_weights, save_weights
 from lopa.planner.agents import LEARNED_NAMES, agent_spec
-from lopa.train.config import add_run_options, parse_set_options
+from lopa.train.common import (
+    ConfigError,
+    add_run_options,
+    apply_overrides,
+    command_line,
+    load_run,
+    parse_set_options,
+    save_run,
+    weights_sidecar,
+)
 from lopa.train.demonstrations import Demos, DemoSampler, SamplerConfig, label_cells
 from lopa.train.dqfd import expert_actions, margin_loss, td_loss, transitions
-from lopa.train.runlog import CsvLog, draw_val_curves, load_checkpoint, save_checkpoint
+from lopa.train.runlog import CsvLog, draw_val_curves
 from terrain.cost import CostModel
 from terrain.errors import LopaBenchError
 from terrain.files import save_png
 from terrain.mapsets import load_map_set
-from terrain.text import parse_bool, split_commas
+from terrain.text import split_commas
 
-RESUMABLE = ("max_steps", "time_budget_s", "num_threads", "checkpoint_every_s", "eval_every_steps")
-"""Config fields a resumed run may change: its length and how it uses the machine."""
 LEVERS = (
     "behaviour cloning from the exact cost-to-go (terrain.graph.cost_to_go)",
     "soft labels from the per-move regret (temperature in flat moves)",
@@ -103,13 +109,18 @@ TRAIN_FIELDS = [
 ]
 
 
-class CloneError(LopaBenchError, ValueError):
+class CloneError(ConfigError):
     """A bad behaviour-cloning option."""
 
 
 @dataclass(frozen=True)
 class CloneConfig:
     """Every knob of a behaviour-cloning run."""
+
+    RESUMABLE: ClassVar[tuple[str, ...]] = (
+        "max_steps", "time_budget_s", "num_threads", "checkpoint_every_s", "eval_every_steps",
+    )  # fmt: skip
+    """Config fields a resumed run may change: its length and how it uses the machine."""
 
     agent: str = "lopa"
     """The learned agent to train (:data:`lopa.planner.agents.LEARNED_NAMES`)."""
@@ -164,21 +175,9 @@ class CloneConfig:
         return dataclasses.asdict(self)
 
     def with_overrides(self, overrides: dict[str, str]) -> CloneConfig:
-        """A copy with fields set from ``KEY=VALUE`` strings; ``sampler.NAME`` sets a sampler field."""
-        top: dict[str, Any] = {}
-        sampler: dict[str, Any] = {}
-        for key, text in overrides.items():
-            target, name = (self.sampler, key.split(".", 1)[1]) if key.startswith("sampler.") else (self, key)
-            names = {f.name for f in dataclasses.fields(target)} - {"sampler"}
-            if name not in names:
-                raise CloneError(f"unknown config field {key!r}; fields: {', '.join(sorted(names))}")
-            kind = type(getattr(target, name))
-            try:
-                value = parse_bool(text) if kind is bool else kind(text)
-            except ValueError as exc:
-                raise CloneError(f"config field {key}: cannot read {text!r} as {kind.__name__}") from exc
-            (sampler if target is self.sampler else top)[name] = value
-        return dataclasses.replace(self, sampler=dataclasses.replace(self.sampler, **sampler), **top)
+        """A copy with fields set from ``KEY=VALUE`` strings; ``sampler.NAME`` sets a sampler field
+        (:func:`lopa.train.common.apply_overrides`)."""
+        return apply_overrides(self, overrides, CloneError)
 
     def learning_rate_at(self, step: int, progress: float) -> float:
         if step < self.warmup_steps:
@@ -269,7 +268,7 @@ class CloneTrainer:
         for name in train_sets:
             map_set = load_map_set(name)
             self.manifests[name] = map_set.manifest_sha256()
-            family = [map_set.load(m) for m in map_set.mapsplit_commas()]
+            family = [map_set.load(m) for m in map_set.map_names()]
             maps += family
             weights += [1.0 / len(family)] * len(family)  # every family drawn equally often
         self.maps = maps
@@ -458,28 +457,14 @@ class CloneTrainer:
         return self.out / "checkpoint.pt"
 
     def save_best_weights(self, path: Path, score: float, val: dict[str, Any]) -> None:
-        sidecar = {
-            "planner": self.spec.name,
-            "network_class": self.spec.network_class.__name__,
-            "network_kwargs": self.spec.network_kwargs,
-            "method": self.method,
-            "levers": list(LEVERS)
-            + ([f"initialised from {self.config.init_weights}"] if self.config.init_weights else []),
-            "config": self.config.to_dict(),
-            "seed": self.seed,
-            "train_sets": self.train_sets,
-            "train_manifest_sha256": self.manifests,
-            "val_sets": self.val_sets,
-            "steps": self.progress.step,
-            "samples": self.progress.samples,
-            "wall_time_s": round(self.progress.train_s, 1),
-            "device": "cpu",
-            "num_threads": self.config.num_threads,
-            "torch_version": torch.__version__,
-            "val": val,
-            "val_score": score,
-            "command": self.command,
-        }
+        p, init = self.progress, self.config.init_weights
+        sidecar = weights_sidecar(
+            self.spec, self.method, self.config, self.seed, self.command,
+            levers=list(LEVERS) + ([f"initialised from {init}"] if init else []),
+            train_sets=self.train_sets, train_manifest_sha256=self.manifests, val_sets=self.val_sets,
+            steps=p.step, samples=p.samples, wall_time_s=round(p.train_s, 1), device="cpu",
+            num_threads=self.config.num_threads, val=val, val_score=score,
+        )  # fmt: skip
         save_weights(path, self.network.state_dict(), sidecar)
 
     @property
@@ -497,39 +482,23 @@ class CloneTrainer:
         return {} if self.target_network is None else {"target_network": self.target_network.state_dict()}
 
     def save(self) -> None:
-        p = self.progress
-        save_checkpoint(
-            self.checkpoint_path,
-            {
-                "network": self.network.state_dict(),
-                "optimizer": self.optimizer.state_dict(),
-                "step": p.step, "samples": p.samples, "train_s": p.train_s,
-                "best_score": p.best_score, "best_val": json.dumps(p.best_val),
-                "rng": self.rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
-                "config": json.dumps(self.config.to_dict(), sort_keys=True), "seed": self.seed,
-                "buffer": self.buffer.state_dict(),
-                **self._target_state(),
-            },
-        )  # fmt: skip
+        """The checkpoint (:func:`lopa.train.common.save_run`): counters, config, RNGs, networks,
+        optimizer and the sample buffer."""
+        state = {
+            "network": self.network.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "buffer": self.buffer.state_dict(),
+            **self._target_state(),
+        }
+        save_run(self.checkpoint_path, self.progress, self.config, self.seed, self.rng, **state)
 
     def load(self) -> None:
-        state = load_checkpoint(self.checkpoint_path)
-        # a field the checkpoint does not know (added since it was written) had its default then
-        saved = {**CloneConfig().to_dict(), **json.loads(state["config"])}
-        current = self.config.to_dict()
-        changed = sorted(k for k in current if k not in RESUMABLE and saved[k] != current[k])
-        if changed:
-            raise CloneError(f"{self.checkpoint_path}: config differs from the checkpoint's in {changed}")
+        """Continue from the checkpoint; drops the rows logged after it."""
+        self.progress, state = load_run(self.checkpoint_path, self.config, Progress, self.rng, CloneError)
         self.network.load_state_dict(state["network"])
         if self.target_network is not None:
             self.target_network.load_state_dict(state["target_network"])
         self.optimizer.load_state_dict(state["optimizer"])
-        self.progress = Progress(
-            int(state["step"]), int(state["samples"]), float(state["train_s"]),
-            float(state["best_score"]), json.loads(state["best_val"]),
-        )  # fmt: skip
-        self.rng.bit_generator.state = state["rng"]
-        torch.set_rng_state(state["torch_rng"])
         self.buffer.load_state_dict(state["buffer"])
         self.train_log.keep_until("step", self.progress.step)
         self.val_log.keep_until("step", self.progress.step)
@@ -573,7 +542,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         config = CloneConfig().with_overrides(parse_set_options(args.set))
-        command = shlex.join(["python", "-m", "lopa.train.clone", *argv])
+        command = command_line("lopa.train.clone", argv)
         trainer = CloneTrainer(
             config, split_commas(args.maps), split_commas(args.val), args.out, seed=args.seed, command=command
         )

@@ -36,26 +36,21 @@ the first ``anneal_fraction`` of the episodes and stay at the end values afterwa
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
-from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
-from terrain.errors import LopaBenchError
+from lopa.train.common import ConfigError, apply_overrides
 
 HEURISTICS = ("greedy", "expert")
-RESUMABLE_CHANGES = ("episodes", "num_threads", "checkpoint_every_s")
-"""Fields a resumed run may change: the length of the run and how it uses the machine."""
-
-
-class ConfigError(LopaBenchError, ValueError):
-    """A training configuration is inconsistent or names an unknown field or preset."""
 
 
 @dataclass(frozen=True)
 class TrainConfig:
     """Every hyper-parameter of a LOPA training run."""
+
+    RESUMABLE: ClassVar[tuple[str, ...]] = ("episodes", "num_threads", "checkpoint_every_s")
+    """Fields a resumed run may change: the length of the run and how it uses the machine."""
 
     # --- episodes
     episodes: int = 50_000
@@ -154,18 +149,8 @@ class TrainConfig:
         return dataclasses.asdict(self)
 
     def with_overrides(self, overrides: dict[str, str]) -> TrainConfig:
-        """A copy with fields set from ``KEY=VALUE`` strings (parsed to the field's type)."""
-        fields = {f.name: f for f in dataclasses.fields(self)}
-        values: dict[str, Any] = {}
-        for key, text in overrides.items():
-            if key not in fields:
-                raise ConfigError(f"unknown config field {key!r}; fields: {', '.join(fields)}")
-            kind = type(getattr(self, key))
-            try:
-                values[key] = kind(text)
-            except ValueError as exc:
-                raise ConfigError(f"config field {key}: cannot read {text!r} as {kind.__name__}") from exc
-        return dataclasses.replace(self, **values)
+        """A copy with fields set from ``KEY=VALUE`` strings (:func:`lopa.train.common.apply_overrides`)."""
+        return apply_overrides(self, overrides)
 
 
 PRESETS: dict[str, TrainConfig] = {
@@ -206,25 +191,3 @@ def get_config(name: str) -> TrainConfig:
         return PRESETS[name]
     except KeyError:
         raise ConfigError(f"unknown config {name!r}; presets: {', '.join(PRESETS)}") from None
-
-
-def add_set_option(parser: argparse.ArgumentParser, example: str = "") -> None:
-    """Add the repeatable ``--set KEY=VALUE`` option that overrides a config field (every trainer CLI)."""
-    text = "override a config field" + (f", e.g. {example}" if example else "") + "; repeatable"
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=text)
-
-
-def add_run_options(parser: argparse.ArgumentParser, set_example: str = "") -> None:
-    """Add the options every trainer CLI shares: ``--out``, ``--seed``, ``--set`` and ``--resume``."""
-    parser.add_argument("--out", required=True, help="output folder")
-    parser.add_argument("--seed", type=int, default=0)
-    add_set_option(parser, set_example)
-    parser.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt if present")
-
-
-def parse_set_options(items: Sequence[str]) -> dict[str, str]:
-    """The ``--set`` values as ``{KEY: VALUE}``; :class:`ConfigError` naming an item without ``=``."""
-    bad = [item for item in items if "=" not in item]
-    if bad:
-        raise ConfigError(f"--set takes KEY=VALUE, got {bad[0]!r}")
-    return dict(item.split("=", 1) for item in items)

@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import shlex
 import sys
 import time
 from dataclasses import dataclass, field
@@ -46,18 +45,19 @@ from lopa.evaluation.rollout import QueryEvaluator
 from lopa.model.spec import STATE_DIM, AgentSpec, MapTable, compact_states, lopa_spec
 from lopa.model.weights import save_weights
 from lopa.planner.agents import LEARNED_NAMES, agent_spec
-from lopa.train.config import (
-    RESUMABLE_CHANGES,
-    ConfigError,
-    TrainConfig,
+from lopa.train.common import (
     add_run_options,
-    get_config,
+    command_line,
+    load_run,
     parse_set_options,
+    save_run,
+    weights_sidecar,
 )
+from lopa.train.config import TrainConfig, get_config
 from lopa.train.dqn_agent import DQNAgent
 from lopa.train.exploration import NETWORK, expert_action, exploration_probs, greedy_action, hybrid_actions
 from lopa.train.replay import TargetMixReplay
-from lopa.train.runlog import CsvLog, load_checkpoint, plot_episode_curve, save_checkpoint
+from lopa.train.runlog import CsvLog, plot_episode_curve
 from terrain.cost import CostModel
 from terrain.env import TerrainEnv
 from terrain.errors import LopaBenchError
@@ -284,57 +284,27 @@ class Trainer:
 
     def save_best_weights(self) -> None:
         p = self.progress
-        sidecar = {
-            "planner": self.spec.name,
-            "network_class": self.spec.network_class.__name__,
-            "network_kwargs": self.spec.network_kwargs,
-            "method": "Double DQN with prioritized replay and hybrid exploration (lopa.train.dqn)",
-            "config": self.config.to_dict(),
-            "seed": self.seed,
-            "train_manifest_sha256": self.train_manifest,
-            "episodes": p.episode,
-            "updates": self.agent.updates,
-            "env_steps": p.env_steps,
-            "wall_time_s": round(p.wall_s, 1),
-            "device": str(self.agent.device),
-            "torch_version": torch.__version__,
-            "val": p.best_val,
-            "command": self.command,
-        }
+        method = "Double DQN with prioritized replay and hybrid exploration (lopa.train.dqn)"
+        sidecar = weights_sidecar(
+            self.spec, method, self.config, self.seed, self.command,
+            train_manifest_sha256=self.train_manifest, episodes=p.episode, updates=self.agent.updates,
+            env_steps=p.env_steps, wall_time_s=round(p.wall_s, 1), device=str(self.agent.device),
+            val=p.best_val,
+        )  # fmt: skip
         save_weights(self.out / f"{self.spec.name}.safetensors", self.agent.online.state_dict(), sidecar)
 
     # ------------------------------------------------------------------ checkpoints
 
     def save(self) -> None:
-        p = self.progress
-        save_checkpoint(
-            self.checkpoint_path,
-            {
-                "agent": self.agent.state_dict(),
-                "episode": p.episode, "env_steps": p.env_steps, "wall_s": p.wall_s,
-                "best_score": list(p.best_score), "best_val": dict(p.best_val),
-                "rng": self.rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
-                "config": self.config.to_dict(), "seed": self.seed, "replay": self.replay.state_dict(),
-            },
-        )  # fmt: skip
+        """The checkpoint (:func:`lopa.train.common.save_run`): counters, config, RNGs, agent, replay."""
+        state = {"agent": self.agent.state_dict(), "replay": self.replay.state_dict()}
+        save_run(self.checkpoint_path, self.progress, self.config, self.seed, self.rng, **state)
 
     def load(self) -> Progress:
-        state = load_checkpoint(self.checkpoint_path)
-        current = {k: v for k, v in self.config.to_dict().items() if k not in RESUMABLE_CHANGES}
-        changed = sorted(k for k in current if state["config"].get(k) != current[k])
-        if changed:
-            raise ConfigError(f"{self.checkpoint_path}: config differs from the checkpoint's in {changed}")
+        """Continue from the checkpoint: counters, RNGs, agent and replay; drops the rows logged after it."""
+        self.progress, state = load_run(self.checkpoint_path, self.config, Progress, self.rng)
         self.agent.load_state_dict(state["agent"])
         self.replay.load_state_dict(state["replay"])
-        self.rng.bit_generator.state = state["rng"]
-        torch.set_rng_state(state["torch_rng"])
-        self.progress = Progress(
-            episode=int(state["episode"]),
-            env_steps=int(state["env_steps"]),
-            wall_s=float(state["wall_s"]),
-            best_score=[float(x) for x in state["best_score"]],
-            best_val=dict(state["best_val"]),
-        )
         # episodes.csv numbers episodes from 0, eval.csv by the episodes done before it
         self.episodes_log.keep_until("episode", self.progress.episode - 1)
         self.eval_log.keep_until("episode", self.progress.episode)
@@ -358,7 +328,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         config = get_config(args.config).with_overrides(parse_set_options(args.set))
-        command = shlex.join(["python", "-m", "lopa.train.dqn", *(a for a in argv if a != "--resume")])
+        command = command_line("lopa.train.dqn", argv)
         spec = agent_spec(args.agent)
         trainer = Trainer(config, args.maps, args.val, args.out, seed=args.seed, spec=spec, command=command)
         progress = trainer.run(resume=args.resume)

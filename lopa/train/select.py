@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import shlex
 import sys
 from pathlib import Path
@@ -32,6 +31,7 @@ from lopa.evaluation.rollout import QueryEvaluator
 from lopa.evaluation.scores import combined_score
 from lopa.model.weights import load_weights, save_weights
 from lopa.planner.agents import LEARNED_NAMES, agent_spec
+from lopa.train.common import checkpoint_config
 from lopa.train.runlog import load_checkpoint
 from terrain.errors import LopaBenchError
 from terrain.mapsets import load_map_set
@@ -51,7 +51,7 @@ def candidate_state(path: Path, agent: str) -> tuple[dict[str, torch.Tensor], di
     (``lopa`` and ``lopa-wide`` share a network, so only the record tells them apart)."""
     if path.suffix == ".pt":
         state = load_checkpoint(path)
-        trained_for = json.loads(state["config"]).get("agent", "lopa")
+        trained_for = checkpoint_config(state).get("agent", "lopa")
         tensors, info = state["network"], {"step": int(state["step"]), "train_s": float(state["train_s"])}
     else:
         tensors, sidecar = load_weights(path)

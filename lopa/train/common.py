@@ -1,0 +1,167 @@
+"""What both trainers (:mod:`lopa.train.dqn`, :mod:`lopa.train.clone`) share around their loops.
+
+* **the command line**: ``--out``, ``--seed``, ``--set KEY=VALUE`` and ``--resume``
+  (:func:`add_run_options`), the ``--set`` values read into a config (:func:`apply_overrides`:
+  ``KEY`` is a field, ``SECTION.KEY`` a field of a nested config; values are parsed to the
+  field's type) and the command recorded in the weights' sidecar (:func:`command_line`);
+* **checkpoints in one format**: the run's counters (its ``Progress`` dataclass, field by field),
+  ``config`` (a dict), ``seed``, the numpy and torch RNG states, plus what the algorithm adds
+  (networks, optimizer, replay). :func:`load_run` refuses a checkpoint whose config differs in a
+  field outside the config's ``RESUMABLE`` list (the fields a resumed run may change: its length
+  and how it uses the machine), and still reads the checkpoints of ``lopa.train.clone`` written
+  before this format (config and best val results as JSON strings);
+* **the weights' sidecar** (:func:`weights_sidecar`): what the planner needs to build the
+  network, and how the weights were trained.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import shlex
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any, TypeVar
+
+import numpy as np
+import torch
+
+from lopa.model.spec import AgentSpec
+from lopa.train.runlog import load_checkpoint, save_checkpoint
+from terrain.errors import LopaBenchError
+from terrain.text import parse_bool
+
+C = TypeVar("C")
+P = TypeVar("P")
+
+
+class ConfigError(LopaBenchError, ValueError):
+    """A training configuration is inconsistent or names an unknown field or preset."""
+
+
+# ----------------------------------------------------------------------------------- the CLI
+
+
+def add_set_option(parser: argparse.ArgumentParser, example: str = "") -> None:
+    """Add the repeatable ``--set KEY=VALUE`` option that overrides a config field (every trainer CLI)."""
+    text = "override a config field" + (f", e.g. {example}" if example else "") + "; repeatable"
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=text)
+
+
+def add_run_options(parser: argparse.ArgumentParser, set_example: str = "") -> None:
+    """Add the options every trainer CLI shares: ``--out``, ``--seed``, ``--set`` and ``--resume``."""
+    parser.add_argument("--out", required=True, help="output folder")
+    parser.add_argument("--seed", type=int, default=0)
+    add_set_option(parser, set_example)
+    parser.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt if present")
+
+
+def parse_set_options(items: Sequence[str]) -> dict[str, str]:
+    """The ``--set`` values as ``{KEY: VALUE}``; :class:`ConfigError` naming an item without ``=``."""
+    bad = [item for item in items if "=" not in item]
+    if bad:
+        raise ConfigError(f"--set takes KEY=VALUE, got {bad[0]!r}")
+    return dict(item.split("=", 1) for item in items)
+
+
+def apply_overrides(config: C, overrides: Mapping[str, str], error: type[Exception] = ConfigError) -> C:
+    """A copy of the frozen dataclass ``config`` with fields set from ``KEY=VALUE`` strings.
+
+    ``SECTION.KEY`` sets a field of the nested dataclass ``SECTION``; a value is parsed to its
+    field's type (:func:`terrain.text.parse_bool` for a bool). ``error`` names the field."""
+    top: dict[str, Any] = {}
+    nested: dict[str, dict[str, Any]] = {}
+    for key, text in overrides.items():
+        section, _, name = key.rpartition(".")
+        target = getattr(config, section, None) if section else config
+        names = set() if target is None else {f.name for f in dataclasses.fields(target)}
+        names -= {n for n in names if dataclasses.is_dataclass(getattr(target, n))}
+        if name not in names:
+            raise error(f"unknown config field {key!r}; fields: {', '.join(sorted(names))}")
+        kind = type(getattr(target, name))
+        try:
+            value = parse_bool(text) if kind is bool else kind(text)
+        except ValueError as exc:
+            raise error(f"config field {key}: cannot read {text!r} as {kind.__name__}") from exc
+        (nested.setdefault(section, {}) if section else top)[name] = value
+    for section, values in nested.items():
+        top[section] = dataclasses.replace(getattr(config, section), **values)
+    return dataclasses.replace(config, **top)
+
+
+def command_line(module: str, argv: Sequence[str]) -> str:
+    """The command that trains these weights from scratch, for the sidecar (``--resume`` left out)."""
+    return shlex.join(["python", "-m", module, *(a for a in argv if a != "--resume")])
+
+
+# ----------------------------------------------------------------------------------- checkpoints
+
+
+def save_run(
+    path: Path, progress: Any, config: Any, seed: int, rng: np.random.Generator, **state: Any
+) -> None:
+    """Write the run's checkpoint (module docstring): ``progress``'s fields, the config, the seed,
+    both RNG states and the algorithm's ``state``."""
+    save_checkpoint(
+        path,
+        {
+            **dataclasses.asdict(progress),
+            "config": config.to_dict(),
+            "seed": seed,
+            "rng": rng.bit_generator.state,
+            "torch_rng": torch.get_rng_state(),
+            **state,
+        },
+    )
+
+
+def checkpoint_config(state: Mapping[str, Any]) -> dict[str, Any]:
+    """The config a checkpoint was written with (a JSON string in early ``lopa.train.clone`` ones)."""
+    config = state["config"]
+    return json.loads(config) if isinstance(config, str) else dict(config)
+
+
+def load_run(
+    path: Path,
+    config: Any,
+    progress_type: type[P],
+    rng: np.random.Generator,
+    error: type[Exception] = ConfigError,
+) -> tuple[P, dict[str, Any]]:
+    """Read the checkpoint at ``path`` for a run of ``config``: restores both RNGs, returns the
+    counters as ``progress_type`` and the whole state (for the algorithm's own parts).
+
+    ``error`` (naming the file and the fields) when the configs differ outside ``config.RESUMABLE``;
+    a field the checkpoint does not know (added since it was written) had its default then."""
+    state = load_checkpoint(path)
+    saved = {**type(config)().to_dict(), **checkpoint_config(state)}
+    current = config.to_dict()
+    changed = sorted(k for k in current if k not in config.RESUMABLE and saved.get(k) != current[k])
+    if changed:
+        raise error(f"{path}: config differs from the checkpoint's in {changed}")
+    rng.bit_generator.state = state["rng"]
+    torch.set_rng_state(state["torch_rng"])
+    counters = {f.name: state[f.name] for f in dataclasses.fields(progress_type)}
+    if isinstance(counters.get("best_val"), str):  # early lopa.train.clone checkpoints
+        counters["best_val"] = json.loads(counters["best_val"])
+    return progress_type(**counters), state
+
+
+# ----------------------------------------------------------------------------------- the sidecar
+
+
+def weights_sidecar(spec: AgentSpec, method: str, config: Any, seed: int, command: str, **run: Any) -> dict:
+    """The sidecar of weights trained for ``spec``'s agent: how to build its network, ``method`` in
+    words, the config, seed, torch version and command, and the run's own facts (``run``)."""
+    return {
+        "planner": spec.name,
+        "network_class": spec.network_class.__name__,
+        "network_kwargs": spec.network_kwargs,
+        "method": method,
+        "config": config.to_dict(),
+        "seed": seed,
+        "torch_version": torch.__version__,
+        "command": command,
+        **run,
+    }
