@@ -43,12 +43,6 @@ def action_of(step_from: Cell, step_to: Cell) -> int:
         raise ValueError(f"{step_from} -> {step_to} is not one of the 8 moves") from None
 
 
-def apply_move(cell: Cell, action: int) -> Cell:
-    """The cell reached from ``cell`` by ``action`` (it may lie outside the map)."""
-    dr, dc = MOVES[action]
-    return (int(cell[0]) + dr, int(cell[1]) + dc)
-
-
 def line_cells(a: Cell, b: Cell) -> list[Cell]:
     """The 8-connected digital line from ``a`` to ``b``, both included.
 

@@ -81,7 +81,7 @@ TINY_CLONE = CloneConfig(
     eval_every_steps=4,
     rollout_max_steps=20,
     log_every=2,
-    checkpoint_every_s=0.0,
+    checkpoint_every_s=3600.0,  # checkpoints after each evaluation only: each is tens of MB
     num_threads=1,
     sampler=SamplerConfig(starts=1, min_start_cells=10, on_path=4, near_path=4, near_goal=2, uniform=2),
 )

@@ -7,7 +7,6 @@ from lopa.model.attention import (
     GLOBAL_SIZE,
     LOCAL_SIZE,
     OUTSIDE_WALL,
-    AttentionModel,
     batch_views,
     global_view,
     local_view,
@@ -109,19 +108,6 @@ def test_batch_views_match_single_views() -> None:
         np.testing.assert_array_equal(loc[i], local_view(maps[m], sizes[m], a))
 
 
-def test_attention_model_reads_observation_dict() -> None:
-    z = ramp(40, 40)
-    obs = {"elevation": z, "agent": np.array([3, 4]), "target": np.array([20, 30])}
-    g, loc = AttentionModel().views(obs, 2.0)
-    np.testing.assert_array_equal(g, global_view(z, 2.0, (3, 4), (20, 30)))
-    np.testing.assert_array_equal(loc, local_view(z, 2.0, (3, 4)))
-    small = AttentionModel(global_size=30, local_size=6, margin=2)
-    g, loc = small.views(obs, 2.0)
-    assert g.shape == (3, 30, 30) and loc.shape == (1, 6, 6)
-    with pytest.raises(QueryError, match="lacks"):
-        AttentionModel().views({"elevation": z}, 2.0)
-
-
 def test_bad_input_raises_package_errors() -> None:
     z = ramp(10, 10)
     with pytest.raises(QueryError, match="outside"):
@@ -156,8 +142,6 @@ def test_nogo_cells_look_like_outside_the_map() -> None:
     glob, locs = batch_views([z], [1.0], np.array([0]), np.array([agent]), np.array([target]), nogo=[nogo])
     np.testing.assert_array_equal(glob[0], view)
     np.testing.assert_array_equal(locs[0], loc)
-    obs = {"elevation": z, "agent": np.array(agent), "target": np.array(target), "nogo": nogo}
-    np.testing.assert_array_equal(AttentionModel().views(obs, 1.0)[1], loc)
 
 
 def test_downsampled_block_is_nogo_when_half_its_cells_are() -> None:

@@ -304,7 +304,8 @@ def test_workers_give_the_same_paths_as_serial(map_set, tmp_path):
 
 
 def test_seeds_come_from_the_row_key():
-    assert row_seed(0, "a", "case1", "rrt") == row_seed(0, "a", "case1", "rrt")
+    # the same in every process and on every machine (a pinned sha256, not Python's salted hash)
+    assert row_seed(0, "a", "case1", "rrt") == 1898382968
     assert (
         len(
             {

@@ -9,12 +9,15 @@ import pytest
 import torch
 from conftest import TINY_CLONE as TINY
 
+from lopa.evaluation.networks import evaluate_tensors
+from lopa.evaluation.rollout import QueryEvaluator
 from lopa.model.weights import load_weights, save_weights
 from lopa.planner.learned import LopaPlanner
 from lopa.train.clone import CloneConfig, CloneError, CloneTrainer, clone_loss, main
 from lopa.train.select import main as select_main
 from planners.base import PlannerError, PlanOptions
 from planners.registry import get_planner
+from terrain.mapsets import load_map_set
 
 
 def rows(path):
@@ -47,12 +50,22 @@ def test_a_tiny_run_writes_its_files_keeps_the_best_weights_and_resumes(clone_se
     sidecar = json.loads((out / "lopa.json").read_text())
     assert sidecar["val_score"] == pytest.approx(float(best["score"]), rel=1e-5)
     assert sidecar["train_sets"] == train and sidecar["command"] == "test" and sidecar["levers"]
-    assert set(sidecar["val"]) == set(val) and 0 <= sidecar["val"][val[0]]["success_rate"] <= 1
+    assert set(sidecar["val"]) == set(val)
+    assert sidecar["val"][val[0]]["success_rate"] == float(best[f"{val[0]}.success_rate"])
     planner = LopaPlanner(weights=str(out / "lopa.safetensors"))  # the weights load as LOPA's
     tensors, _ = load_weights(out / "lopa.safetensors")
     assert all(torch.equal(v, tensors[k]) for k, v in planner.network.state_dict().items())
-    result = planner.run(planner_map(val[0]), (2, 2), (25, 25), PlanOptions())
-    assert result.error or (tuple(result.path[0]), tuple(result.path[-1])) == ((2, 2), (25, 25))
+    # the planner plans as the evaluation rolls out: same success, same path on the val query
+    val_set = load_map_set(val[0])
+    (query,) = val_set.queries
+    result = planner.run(val_set.load(query.map), query.start, query.goal, PlanOptions())
+    (row,) = evaluate_tensors(planner.spec, tensors, {"val": QueryEvaluator(val_set)})["val"].rows
+    assert (result.path is not None) == row["success"]
+    if result.path is not None:
+        assert result.path[0] == tuple(query.start) and result.path[-1] == tuple(query.goal)
+        assert len(result.path) - 1 == row["steps"]
+    else:
+        assert result.error == row["error"]
 
     chosen, table, queries = tmp_path / "chosen.safetensors", tmp_path / "selection.csv", tmp_path / "q.csv"
     assert sorted(p.name for p in (out / "evals").glob("*.safetensors")) == [
@@ -94,13 +107,6 @@ def test_a_tiny_run_writes_its_files_keeps_the_best_weights_and_resumes(clone_se
     assert CloneTrainer(longer, train, val, out, seed=1).run(resume=True).step == 12
     assert [int(r["step"]) for r in rows(out / "val.csv")] == [4, 8, 12]
     assert torch.load(out / "checkpoint.pt", weights_only=True)["step"] == 12
-
-
-def planner_map(folder):
-    from terrain.mapsets import load_map_set
-
-    map_set = load_map_set(folder)
-    return map_set.load(map_set.map_names()[0])
 
 
 def test_overrides_reach_the_sampler_and_bad_ones_are_one_line_errors(clone_sets, tmp_path, capsys):
@@ -185,7 +191,7 @@ def test_a_checkpoint_from_before_the_agent_fields_resumes(clone_sets, tmp_path)
     out = tmp_path / "run"
     CloneTrainer(dataclasses.replace(TINY, max_steps=4), train, val, out, seed=1).run()
     state = torch.load(out / "checkpoint.pt", weights_only=True)
-    config = json.loads(state["config"])
+    config = dict(state["config"])
     for name in (
         "agent",
         "init_weights",
@@ -196,7 +202,9 @@ def test_a_checkpoint_from_before_the_agent_fields_resumes(clone_sets, tmp_path)
         "gamma",
         "target_sync_steps",
     ):
-        del config[name]  # as a checkpoint written before these fields existed
+        del config[name]  # as a checkpoint written before these fields existed,
+    # in the format of then: config and best val results as JSON strings
     state["config"] = json.dumps(config, sort_keys=True)
+    state["best_val"] = json.dumps(state["best_val"])
     torch.save(state, out / "checkpoint.pt")
     assert CloneTrainer(TINY, train, val, out, seed=1).run(resume=True).step == TINY.max_steps

@@ -23,6 +23,7 @@ from bench.studies.experiments import (
 from bench.studies.figures import windowed
 from lopa.model.baselines import ldqn_spec
 from lopa.model.weights import save_weights
+from lopa.train.dqn import EPISODE_FIELDS
 from lopa.train.runlog import episodes_done, sustained_success_episode
 from terrain.generator import GeneratorParams, generate_map
 from terrain.mapsets import load_map_set, sample_query, write_map_set
@@ -79,9 +80,10 @@ def test_exp1_report_only_trains_nothing_and_lists_the_runs_not_started(tmp_path
     small = ["--map-size", "12", "--max-steps", "5", "--set", "n_envs=2", "--set", "eval_max_queries=2"]
     report = ["exp1", "--report-only", "--episodes", "4", "--seeds", "0,1", "--out", str(out), *small]
     assert main(report) == 2 and "no run of ['lopa', 'dqn'] has started" in capsys.readouterr().err
-    assert (
-        main(["exp1", "--episodes", "2", "--seeds", "0", "--methods", "lopa", "--out", str(out), *small]) == 0
-    )
+    run = out / "runs" / "lopa_seed0"  # the logs of a run two episodes in, as the trainer writes them
+    run.mkdir(parents=True)
+    episodes = pd.DataFrame({field: [0, 0] for field in EPISODE_FIELDS}).assign(episode=[0, 1], success=False)
+    episodes.to_csv(run / "episodes.csv", index=False)
     assert main(report) == 0
     progress = (out / "progress.md").read_text()
     assert "| lopa_seed0 | 2 |" in progress and "(so far)" in progress

@@ -4,7 +4,7 @@ import pytest
 import torch
 from torch import nn
 
-from lopa.model.network import DualChannelQNetwork, global_features, local_features, parameter_count
+from lopa.model.network import DualChannelQNetwork, global_features, local_features
 
 
 def paper_order_reference(net: DualChannelQNetwork) -> nn.ModuleDict:
@@ -41,7 +41,8 @@ def test_parameter_count_by_hand() -> None:
     convs = (8 * 3 * 3 * 3 + 8) + (16 * 3 * 3 * 8 + 16) + (4 * 3 * 3 * 1 + 4) + (10 * 3 * 3 * 4 + 10)
     advantage = (17936 * 128 + 128) + (128 * 8 + 8)
     value = (17936 * 128 + 128) + (128 * 1 + 1)
-    assert parameter_count(DualChannelQNetwork()) == convs + advantage + value == 4_594_835
+    trainable = sum(p.numel() for p in DualChannelQNetwork().parameters() if p.requires_grad)
+    assert trainable == convs + advantage + value == 4_594_835
 
 
 def test_q_is_value_plus_centred_advantage() -> None:

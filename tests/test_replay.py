@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from lopa.train.replay import PrioritizedReplayBuffer, SumTree, TargetMixReplay, linear_schedule
+from lopa.train.replay import PrioritizedReplayBuffer, SumTree, TargetMixReplay
 
 
 def filled_buffer(n: int, capacity: int | None = None, state_dim: int = 5) -> PrioritizedReplayBuffer:
@@ -140,16 +140,6 @@ def test_bad_input_is_rejected() -> None:
         buf.update_priorities(np.array([1]), np.array([1.0]))
     with pytest.raises(ValueError, match="finite"):
         buf.update_priorities(np.array([0]), np.array([np.nan]))
-
-
-def test_linear_schedule() -> None:
-    beta = linear_schedule(0.4, 1.0, 100)
-    assert beta(0) == pytest.approx(0.4)
-    assert beta(50) == pytest.approx(0.7)
-    assert beta(100) == pytest.approx(1.0)
-    assert beta(1000) == pytest.approx(1.0)
-    with pytest.raises(ValueError):
-        linear_schedule(0.0, 1.0, 0)
 
 
 def test_state_dict_round_trip_through_a_weights_only_checkpoint(tmp_path) -> None:

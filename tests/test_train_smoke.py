@@ -24,7 +24,7 @@ TINY = dataclasses.replace(
     target_replay_capacity=200,
     eval_every_episodes=4,
     eval_max_queries=2,
-    checkpoint_every_s=0.0,
+    checkpoint_every_s=3600.0,  # checkpoints after each evaluation only: each is tens of MB
     num_threads=1,
 )
 """The ``cpu`` preset that the experiments train with (expert heuristic, decaying learning rate),
@@ -56,8 +56,15 @@ def test_training_writes_everything_and_resumes(sets, tmp_path):
     assert any(int(r["updates"]) > 0 for r in rows)
     sidecar = json.loads((out / "lopa.json").read_text())
     assert sidecar["config"]["episodes"] == TINY.episodes and sidecar["command"] == "test"
-    assert len(sidecar["train_manifest_sha256"]) == 64 and 0 <= sidecar["val"]["success_rate"] <= 1
+    assert len(sidecar["train_manifest_sha256"]) == 64
+    best = [r for r in read_rows(out / "eval.csv") if r["best"] == "True"][-1]  # the weights kept
+    assert sidecar["episodes"] == int(best["episode"])
+    for key in ("success_rate", "mean_ratio", "worst_ratio"):
+        assert sidecar["val"][key] == pytest.approx(float(best[key]), rel=1e-5)
     state = torch.load(out / "checkpoint.pt", weights_only=True)
+    # the layout every DQN checkpoint has had: one written by an earlier version resumes
+    assert set(state) == {"agent", "episode", "env_steps", "wall_s", "best_score", "best_val", "rng",
+                          "torch_rng", "config", "seed", "replay"}  # fmt: skip
     assert state["episode"] == TINY.episodes and state["agent"]["updates"] > 0
     assert state["replay"]["main"]["states"].shape[0] > 0  # the buffers travel with the checkpoint
 

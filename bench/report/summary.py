@@ -74,6 +74,34 @@ def paired_differences(minuend: pd.Series, subtrahend: pd.Series) -> pd.Series:
     return both["minuend"] - both["subtrahend"]
 
 
+@dataclass(frozen=True)
+class PairedComparison:
+    """A paired comparison: the per-query ``differences`` (a Series keyed by query), their mean and
+    its 95% percentile bootstrap interval (one resample draws whole queries)."""
+
+    differences: pd.Series
+    mean: float
+    ci_low: float
+    ci_high: float
+
+    @classmethod
+    def of(cls, differences: pd.Series, seed: int = 0) -> PairedComparison:
+        """The comparison of these per-query differences (NaN mean and interval for none)."""
+        low, high = bootstrap_mean_ci(differences.to_numpy(), seed)
+        mean = float(differences.mean()) if len(differences) else float("nan")
+        return cls(differences, mean, low, high)
+
+    def __len__(self) -> int:
+        return len(self.differences)
+
+
+def paired_comparison(minuend: pd.Series, subtrahend: pd.Series, seed: int = 0) -> PairedComparison:
+    """The one paired comparison of the suite (ablation, experiments, compare_runs): ``minuend -
+    subtrahend`` on the queries where both have a value (:func:`paired_differences`), with the
+    mean's bootstrap interval."""
+    return PairedComparison.of(paired_differences(minuend, subtrahend), seed)
+
+
 def summarize_planner(runs: pd.DataFrame, planner: str, seed: int = 0) -> PlannerSummary | None:
     """The summary of ``planner``'s rows in ``runs``; None when it has none."""
     mine = runs[runs["planner"] == planner]

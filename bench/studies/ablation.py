@@ -22,10 +22,9 @@ import json
 from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
-from bench.report.summary import bootstrap_mean_ci, paired_differences
+from bench.report.summary import paired_comparison
 from bench.report.tables import frame_table, write_table
 from bench.studies.figures import draw_training_curves
 from lopa.train.runlog import draw_val_curves, episodes_done, sustained_success_episode
@@ -207,17 +206,15 @@ def _paired_sentences(queries: pd.DataFrame, variants: Sequence[str], eval_sets:
         for name in eval_sets:
             if (variant, name) not in ratios or (reference, name) not in ratios:
                 continue
-            paired = paired_differences(ratios[(variant, name)], ratios[(reference, name)])
-            if paired.empty:
+            paired = paired_comparison(ratios[(variant, name)], ratios[(reference, name)])
+            if not len(paired):
                 continue
-            differences = paired.to_numpy()
-            low, high = bootstrap_mean_ci(differences, seed=0)
-            seeds = ", ".join(str(seed) for seed in sorted(paired.index.get_level_values("seed").unique()))
+            seeds = sorted(paired.differences.index.get_level_values("seed").unique())
             sentences.append(
-                f"On {name}, {variant}'s ratio minus {reference}'s: {differences.mean():+.4f} "
-                f"[{low:+.4f}, {high:+.4f}] (95% paired bootstrap over queries, for these weights of "
-                f"seed {seeds}: training-seed variation is not in it; median "
-                f"{np.median(differences):+.4f}) over the {len(differences)} queries both solved; "
+                f"On {name}, {variant}'s ratio minus {reference}'s: {paired.mean:+.4f} "
+                f"[{paired.ci_low:+.4f}, {paired.ci_high:+.4f}] (95% paired bootstrap over queries, for "
+                f"these weights of seed {', '.join(map(str, seeds))}: training-seed variation is not in "
+                f"it; median {paired.differences.median():+.4f}) over the {len(paired)} queries both solved; "
                 f"positive: {variant}'s paths cost more."
             )
     return sentences

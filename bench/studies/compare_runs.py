@@ -32,7 +32,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from bench.report.summary import bootstrap_mean_ci, paired_differences
+from bench.report.summary import PairedComparison, paired_comparison
 from bench.report.tables import Table, render_markdown, write_table
 from lopa.evaluation.scores import penalised_ratios
 from lopa.train.runlog import draw_val_curves, val_sets
@@ -122,14 +122,13 @@ def paired_val(queries: pd.DataFrame, baseline: str, fail_ratio: float = 3.0, se
     base = keyed[keyed["candidate"] == baseline]["value"]
     rows = []
     for candidate, mine in keyed[keyed["candidate"] != baseline].groupby("candidate", sort=False):
-        difference = paired_differences(mine["value"], base)
-        if len(difference) != len(base) or len(difference) != len(mine):
+        overall = paired_comparison(mine["value"], base, seed)
+        if len(overall) != len(base) or len(overall) != len(mine):
             raise CompareError(f"candidate {candidate!r} was not evaluated on the baseline's val queries")
-        groups = [(name, d) for name, d in difference.groupby(level="val_set", sort=False)]
-        for name, values in [*groups, ("all", difference)]:
-            low, high = bootstrap_mean_ci(values.to_numpy(), seed)
-            rows.append({"candidate": candidate, "val_set": name, "queries": len(values),
-                         "mean_difference": values.mean(), "ci_low": low, "ci_high": high})  # fmt: skip
+        groups = overall.differences.groupby(level="val_set", sort=False)
+        for name, paired in [*((n, PairedComparison.of(d, seed)) for n, d in groups), ("all", overall)]:
+            rows.append({"candidate": candidate, "val_set": name, "queries": len(paired), "mean_difference":
+                         paired.mean, "ci_low": paired.ci_low, "ci_high": paired.ci_high})  # fmt: skip
     return pd.DataFrame(rows)
 
 

@@ -46,7 +46,7 @@ import numpy as np
 import pandas as pd
 
 from bench.harness.records import csv_text, read_paths
-from bench.report.summary import bootstrap_mean_ci, paired_differences
+from bench.report.summary import paired_comparison
 from bench.report.tables import csv_cell, display_name, frame_table, render_markdown, write_table
 from bench.run import BenchConfig, run_benchmark
 from bench.studies.ablation import run_ablation
@@ -305,8 +305,7 @@ def paired_ratio_difference(runs: pd.DataFrame, planner: str, baseline: str = C2
         name: runs[runs["planner"] == name].set_index(["map", "query"]) for name in (planner, baseline)
     }
     ratios = {name: frame["ratio"].astype(float).where(frame["success"]) for name, frame in by_query.items()}
-    differences = paired_differences(ratios[baseline], ratios[planner]).to_numpy()
-    low, high = bootstrap_mean_ci(differences, seed=0)
+    paired = paired_comparison(ratios[baseline], ratios[planner])
     return {
         "planner": planner,
         "baseline": baseline,
@@ -314,10 +313,10 @@ def paired_ratio_difference(runs: pd.DataFrame, planner: str, baseline: str = C2
         "baseline_queries": len(by_query[baseline]),
         "planner_successes": int(by_query[planner]["success"].sum()),
         "baseline_successes": int(by_query[baseline]["success"].sum()),
-        "both_solved": len(differences),
-        "mean_difference": float(differences.mean()) if len(differences) else float("nan"),
-        "ci_low": low,
-        "ci_high": high,
+        "both_solved": len(paired),
+        "mean_difference": paired.mean,
+        "ci_low": paired.ci_low,
+        "ci_high": paired.ci_high,
     }
 
 

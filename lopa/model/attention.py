@@ -51,9 +51,8 @@ No-go cells (a map's optional ``nogo`` mask: water, buildings, NODATA)
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -308,32 +307,3 @@ def batch_local_views(
     for i, m in enumerate(map_ids):
         fill_local(loc[i], maps[m], float(cell_sizes[m]), (int(agents[i, 0]), int(agents[i, 1])), masks[m])
     return loc
-
-
-class AttentionModel:
-    """Turns the environment's observation dict into the two views the network reads.
-
-    The observation is ``{"elevation": (rows, cols) metres, "agent": (r, c), "target": (r, c)}``,
-    with an optional ``"nogo"`` (rows, cols) bool mask.
-    Sizes default to the paper's and can be changed for small test networks.
-    """
-
-    def __init__(self, global_size: int = GLOBAL_SIZE, local_size: int = LOCAL_SIZE, margin: int = MARGIN):
-        self.global_size = global_size
-        self.local_size = local_size
-        self.margin = margin
-
-    def views(self, obs: Mapping[str, Any], cell_size: float) -> tuple[np.ndarray, np.ndarray]:
-        """``(global (3, G, G), local (1, L, L))`` float32 views of one observation."""
-        missing = {"elevation", "agent", "target"} - set(obs)
-        if missing:
-            raise QueryError(f"AttentionModel.views: observation lacks {sorted(missing)}")
-        elevation = obs["elevation"]
-        agent = tuple(np.asarray(obs["agent"]).tolist())
-        target = tuple(np.asarray(obs["target"]).tolist())
-        nogo = obs.get("nogo")
-        g = global_view(
-            elevation, cell_size, agent, target, size=self.global_size, margin=self.margin, nogo=nogo
-        )
-        loc = local_view(elevation, cell_size, agent, size=self.local_size, nogo=nogo)
-        return g, loc

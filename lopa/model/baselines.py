@@ -1,7 +1,9 @@
 """The paper's DRL baselines: ``dqn`` (dueling DQN on the whole map) and ``ldqn`` (local-view DQN).
 
-Both reuse LOPA's agent, replay, exploration, training loop and greedy rollout; only the
-observation encoder and the network differ (an :class:`~lopa.model.spec.AgentSpec` each). The
+Both train as LOPA does (their shipped weights by :mod:`lopa.train.clone`, from the exact expert;
+:mod:`lopa.train.dqn` trains them by DQN as the paper does) and plan with the same greedy
+rollout; only the observation encoder and the network differ (an
+:class:`~lopa.model.spec.AgentSpec` each). The
 paper gives no layers for either, so the choices are written down here.
 
 ``dqn`` (experiment 1)

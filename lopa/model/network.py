@@ -135,8 +135,3 @@ class DualChannelQNetwork(nn.Module):
         glob = self.global_channel(global_view.contiguous(memory_format=torch.channels_last))
         x = torch.cat([glob, self.local_channel(local_view)], dim=1)
         return dueling_q(self.advantage, self.value, x)
-
-
-def parameter_count(model: nn.Module) -> int:
-    """Number of trainable parameters of ``model``."""
-    return sum(p.numel() for p in model.parameters() if p.requires_grad)

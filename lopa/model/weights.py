@@ -49,7 +49,9 @@ def load_weights(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str, A
     """Read weights and sidecar; :class:`PlannerError` naming the file if either is missing or corrupt."""
     path = Path(path)
     if not path.is_file():
-        raise PlannerError(f"{path}: weights file not found (train with `python -m lopa.train.dqn`)")
+        raise PlannerError(
+            f"{path}: weights file not found (the shipped ones are trained by `python -m lopa.train.clone`)"
+        )
     try:
         tensors = load_file(str(path))
     except (SafetensorError, OSError, ValueError) as exc:

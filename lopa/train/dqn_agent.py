@@ -1,4 +1,5 @@
-"""The Double-DQN learner that trains LOPA and the baselines: online and target networks, Adam.
+"""The Double-DQN learner of :mod:`lopa.train.dqn`, the paper's training method: online and target
+networks, Adam. (The shipped weights come from :mod:`lopa.train.clone` instead; see its docstring.)
 
 Learning rule: Double DQN (the online net picks ``argmax_a Q(s', a)``, the target net values it),
 Huber loss weighted by the prioritized-replay importance weights, Adam, gradient-norm clipping,

@@ -12,7 +12,7 @@ Importance-sampling weights correct the bias of non-uniform sampling:
 ``w_i = (N * P(i)) ** -beta``, divided by the largest weight any stored transition could get
 (the one of the least probable transition, as in Schaul et al.'s implementation), so weights
 lie in ``(0, 1]`` and do not depend on which other transitions happen to share the batch.
-``beta`` is annealed by the caller, e.g. ``beta = linear_schedule(0.4, 1.0, steps)(t)``.
+``beta`` is annealed by the caller (:class:`lopa.train.dqn.Trainer`: linearly from ``per_beta_start`` to 1).
 
 States are compact integer vectors (the trainer stores e.g. ``[map_id, agent_r, agent_c,
 target_r, target_c]`` and rebuilds the views with :func:`lopa.model.attention.batch_views`), so a
@@ -22,7 +22,6 @@ full 50,000-transition buffer costs about 2.6 MB, small enough to travel in ever
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -306,14 +305,3 @@ class TargetMixReplay:
     def load_state_dict(self, state: dict[str, object]) -> None:
         self.main.load_state_dict(state["main"])
         self.target.load_state_dict(state["target"])
-
-
-def linear_schedule(start: float, end: float, steps: int) -> Callable[[int], float]:
-    """``t -> start + (end - start) * min(t / steps, 1)``: e.g. the IS exponent beta from 0.4 to 1."""
-    if steps < 1:
-        raise ValueError(f"linear_schedule needs steps >= 1, got {steps}")
-
-    def value(t: int) -> float:
-        return start + (end - start) * min(max(t, 0) / steps, 1.0)
-
-    return value

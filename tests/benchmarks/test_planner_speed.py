@@ -22,6 +22,7 @@ from planners.registry import get_planner
 from terrain.cost import path_metrics, validate_path
 from terrain.errors import LopaBenchError
 from terrain.generator import GeneratorParams, generate_map
+from terrain.graph import cost_to_go
 
 PLANNERS = ("dijkstra", "astar", "wastar", "h3dm", "rrt", "rrtstar", "straight", *LEARNED_NAMES)
 CASES = ("case1", "case2", "case3", "case4")
@@ -85,4 +86,7 @@ def test_large_map_speed(benchmark, name):
     benchmark.extra_info.update({"planner": name, "map": terrain.name, "query": f"{start}->{goal}"})
     options = PlanOptions(seed=0, time_limit=120.0)
     result = benchmark.pedantic(planner.run, args=(terrain, start, goal, options), rounds=1, iterations=1)
-    _check(benchmark, name, terrain, result, start, goal)  # A*'s cost is the optimum
+    _check(benchmark, name, terrain, result, start, goal)
+    if name == "astar":  # A* is exact: its Cost is the optimum
+        optimum = cost_to_go(terrain, goal)[start]
+        assert benchmark.extra_info["cost"] == pytest.approx(optimum, rel=1e-9)
