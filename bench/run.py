@@ -21,6 +21,7 @@ under ``results/`` are written only by the Makefile's explicit targets.
 
 from __future__ import annotations
 
+import argparse
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -542,7 +543,7 @@ def run_benchmark(config: BenchConfig) -> Path:
 # ----------------------------------------------------------------------------------- the CLI
 
 
-def config_from_args(args, command: Sequence[str]) -> BenchConfig:
+def config_from_args(args: argparse.Namespace, command: Sequence[str]) -> BenchConfig:
     """The :class:`BenchConfig` of parsed command-line arguments (``--param`` values checked)."""
     planners = tuple(split_commas(args.planners))
     return BenchConfig(

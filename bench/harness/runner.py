@@ -26,7 +26,7 @@ import traceback
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -35,6 +35,9 @@ from terrain.cost import CostModel, path_metrics, validate_path
 from terrain.errors import InvalidPathError, LopaBenchError
 from terrain.maps import TerrainMap
 from terrain.moves import Cell
+
+if TYPE_CHECKING:
+    from planners.base import Planner
 
 FIGURE_EXTRAS: tuple[str, ...] = ("expanded_cells", "tree")
 """PlanResult extras the case figures draw (search area, RRT tree)."""
@@ -80,7 +83,7 @@ _BUILT: dict[PlannerSpec, Any] = {}
 options; worker processes forked from it inherit them (weights already loaded)."""
 
 
-def build_planner(spec: PlannerSpec):
+def build_planner(spec: PlannerSpec) -> Planner:
     """The planner of ``spec``, built once per process (PlannerError for a bad name or parameter)."""
     from planners.registry import get_planner
 

@@ -12,12 +12,19 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import asdict
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
 
 from bench.report.summary import READING, SUMMARY_COLUMNS, PlannerSummary, bold_best, display_cells, summarize
 from bench.report.tables import Table, display_name, write_table
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+FamilyLines = Sequence[tuple[str, Sequence[PlannerSummary]]]
+"""Per family, in order: its name and its planners' summaries."""
 
 FAMILIES_STEM = "families"
 
@@ -63,7 +70,7 @@ def families_table(lines: list[tuple[str, list[PlannerSummary]]]) -> Table:
     )
 
 
-def _matrix(lines, planners: list[str], attr: str) -> np.ndarray:
+def _matrix(lines: FamilyLines, planners: list[str], attr: str) -> np.ndarray:
     values = np.full((len(planners), len(lines)), np.nan)
     for j, (_, summaries) in enumerate(lines):
         for line in summaries:
@@ -71,7 +78,7 @@ def _matrix(lines, planners: list[str], attr: str) -> np.ndarray:
     return values
 
 
-def draw_ratio_heatmap(lines, planners: list[str]):
+def draw_ratio_heatmap(lines: FamilyLines, planners: list[str]) -> Figure:
     """Mean ratio to the optimum, planner (rows) x family (columns), each cell labelled."""
     import matplotlib.pyplot as plt
 
@@ -92,7 +99,7 @@ def draw_ratio_heatmap(lines, planners: list[str]):
     return fig
 
 
-def draw_success_bars(lines, planners: list[str]):
+def draw_success_bars(lines: FamilyLines, planners: list[str]) -> Figure:
     """Success rate (over reachable queries) per family, one bar per planner."""
     import matplotlib.pyplot as plt
 

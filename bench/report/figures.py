@@ -14,6 +14,7 @@ planner), ``search_<case>.png`` (the paper's sub-figures e and f) and ``profile_
 from __future__ import annotations
 
 import io
+from collections.abc import Callable
 from pathlib import Path
 
 import matplotlib
@@ -236,7 +237,7 @@ def write_figures(
     runs: pd.DataFrame,
     rows: dict[tuple[str, str, str, int], RunRow],
     planners: list[str],
-    load_terrain,
+    load_terrain: Callable[[str], TerrainMap],
     model: CostModel | None = None,
 ) -> list[Path]:
     """Draw every figure into ``out/figures``; ``load_terrain(map_name)`` gives a case's map."""

@@ -24,6 +24,7 @@ import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -32,6 +33,11 @@ from bench.harness.records import csv_text
 from bench.report.tables import Table, csv_cell, display_name, write_table
 from terrain.files import atomic_write_text, save_png
 from terrain.text import split_commas
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from terrain.mapsets import MapSet
 
 PLANNERS: tuple[str, ...] = ("dijkstra", "astar", "h3dm", "rrt", "lopa")
 SCALING_COLUMNS: tuple[str, ...] = (
@@ -109,7 +115,7 @@ def fit_table(fits: list[Growth], measured: tuple[float, float]) -> Table:
     )
 
 
-def draw_scaling(table: pd.DataFrame, fits: dict[str, Growth], planners: list[str]):
+def draw_scaling(table: pd.DataFrame, fits: dict[str, Growth], planners: list[str]) -> Figure:
     """Log-log time against side per planner; failures as crosses; fitted lines dashed."""
     import matplotlib.pyplot as plt
     from matplotlib.ticker import NullLocator
@@ -143,7 +149,7 @@ def draw_scaling(table: pd.DataFrame, fits: dict[str, Growth], planners: list[st
     return fig
 
 
-def write_scaling(run_folder: Path, out: Path, map_set, planners: list[str]) -> list[Path]:
+def write_scaling(run_folder: Path, out: Path, map_set: MapSet, planners: list[str]) -> list[Path]:
     """``scaling.csv``, the fit table and ``scaling.png`` in ``out``, from the rows in ``run_folder``."""
     from bench.harness.records import RunStore
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -26,6 +27,9 @@ from terrain.cost import CostModel, path_metrics, validate_path
 from terrain.errors import InvalidPathError
 from terrain.graph import cost_to_go
 from terrain.moves import MOVE_ARRAY, Cell
+
+if TYPE_CHECKING:
+    from terrain.mapsets import MapSet
 
 QFunction = Callable[[MapTable, np.ndarray], np.ndarray]
 """Compact states (B, 5) on a table -> Q values (B, 8)."""
@@ -159,7 +163,9 @@ class QueryEvaluator:
     Maps, passability and optima are computed once, here; :meth:`evaluate` only rolls out.
     """
 
-    def __init__(self, map_set, max_queries: int | None = None, model: CostModel | None = None) -> None:
+    def __init__(
+        self, map_set: MapSet, max_queries: int | None = None, model: CostModel | None = None
+    ) -> None:
         self.model = model or CostModel()
         names = map_set.map_names()
         self.maps = [map_set.load(name) for name in names]

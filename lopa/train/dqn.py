@@ -55,7 +55,14 @@ from lopa.train.common import (
 )
 from lopa.train.config import TrainConfig, get_config
 from lopa.train.dqn_agent import DQNAgent
-from lopa.train.exploration import NETWORK, expert_action, exploration_probs, greedy_action, hybrid_actions
+from lopa.train.exploration import (
+    NETWORK,
+    ExplorationProbs,
+    expert_action,
+    exploration_probs,
+    greedy_action,
+    hybrid_actions,
+)
 from lopa.train.replay import TargetMixReplay
 from lopa.train.runlog import CsvLog, plot_episode_curve
 from terrain.cost import CostModel
@@ -246,7 +253,7 @@ class Trainer:
         return greedy_action(edges.passable[:, r, c], edges.cost[:, r, c], ep.agent, ep.target)
 
     def log_episode(
-        self, ep: Episode, info: dict[str, Any], probs, losses: list[float], wall_s: float
+        self, ep: Episode, info: dict[str, Any], probs: ExplorationProbs, losses: list[float], wall_s: float
     ) -> None:
         success = bool(info["is_success"])
         ratio = info["path_cost"] / ep.optimum if success and ep.optimum > 0 else ""

@@ -23,6 +23,7 @@ from terrain.files import atomic_write, save_png
 
 if TYPE_CHECKING:
     import pandas as pd
+    from matplotlib.figure import Figure
 
 
 class CsvLog:
@@ -143,7 +144,7 @@ def val_sets(frame: pd.DataFrame) -> list[str]:
     return sets or [""]
 
 
-def draw_val_curves(runs: dict[str, pd.DataFrame], title: str, x: str = "train_s"):
+def draw_val_curves(runs: dict[str, pd.DataFrame], title: str, x: str = "train_s") -> Figure:
     """The one val-curve figure: a row per quantity of :data:`VAL_QUANTITIES`, a column per val set
     (those of the first run), a line per run (``runs[label]`` is its ``val.csv`` or ``eval.csv``).
 
