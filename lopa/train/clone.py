@@ -47,7 +47,6 @@ from __future__ import annotations
 import argparse
 import copy
 import dataclasses
-import json
 import math
 import sys
 import time
@@ -69,19 +68,19 @@ from lopa.model.weights import load_tensors, load_weights, save_weights
 from lopa.planner.agents import LEARNED_NAMES, agent_spec
 from lopa.train.common import (
     ConfigError,
-    add_run_options,
     apply_overrides,
     command_line,
     load_run,
     parse_set_options,
+    run_trainer,
     save_run,
+    trainer_parser,
     weights_sidecar,
 )
 from lopa.train.demonstrations import Demos, DemoSampler, SamplerConfig, label_cells
 from lopa.train.dqfd import expert_actions, margin_loss, td_loss, transitions
 from lopa.train.runlog import CsvLog, draw_val_curves
 from terrain.cost import CostModel
-from terrain.errors import LopaBenchError
 from terrain.files import save_png
 from terrain.mapsets import load_map_set
 from terrain.text import split_commas
@@ -530,29 +529,22 @@ def _path_cost(edges, path: list[tuple[int, int]]) -> float:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m lopa.train.clone", description=__doc__.splitlines()[0])
-    parser.add_argument("--maps", default="train", help="training map sets, comma-separated")
-    parser.add_argument("--val", default="val", help="validation map sets, comma-separated")
-    add_run_options(parser)
-    return parser
+    return trainer_parser("lopa.train.clone", __doc__, "sets, comma-separated")
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     args = build_parser().parse_args(argv)
-    try:
+
+    def train() -> dict[str, Any]:
         config = CloneConfig().with_overrides(parse_set_options(args.set))
         command = command_line("lopa.train.clone", argv)
-        trainer = CloneTrainer(
-            config, split_commas(args.maps), split_commas(args.val), args.out, seed=args.seed, command=command
-        )
-        progress = trainer.run(resume=args.resume)
-    except LopaBenchError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    print(json.dumps({"steps": progress.step, "train_s": round(progress.train_s, 1),
-                      "score": progress.best_score, "val": progress.best_val}))  # fmt: skip
-    return 0
+        maps, val = split_commas(args.maps), split_commas(args.val)
+        progress = CloneTrainer(config, maps, val, args.out, seed=args.seed, command=command).run(args.resume)
+        return {"steps": progress.step, "train_s": round(progress.train_s, 1), "score": progress.best_score,
+                "val": progress.best_val}  # fmt: skip
+
+    return run_trainer(train)
 
 
 if __name__ == "__main__":

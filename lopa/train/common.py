@@ -1,9 +1,10 @@
 """What both trainers (:mod:`lopa.train.dqn`, :mod:`lopa.train.clone`) share around their loops.
 
-* **the command line**: ``--out``, ``--seed``, ``--set KEY=VALUE`` and ``--resume``
-  (:func:`add_run_options`), the ``--set`` values read into a config (:func:`apply_overrides`:
-  ``KEY`` is a field, ``SECTION.KEY`` a field of a nested config; values are parsed to the
-  field's type) and the command recorded in the weights' sidecar (:func:`command_line`);
+* **the command line**: ``--maps``, ``--val``, ``--out``, ``--seed``, ``--set KEY=VALUE`` and
+  ``--resume`` (:func:`trainer_parser`; :func:`run_trainer` prints the result or a one-line
+  error), the ``--set`` values read into a config (:func:`apply_overrides`: ``KEY`` is a field,
+  ``SECTION.KEY`` a field of a nested config; values are parsed to the field's type) and the
+  command recorded in the weights' sidecar (:func:`command_line`);
 * **checkpoints in one format**: the run's counters (its ``Progress`` dataclass, field by field),
   ``config`` (a dict), ``seed``, the numpy and torch RNG states, plus what the algorithm adds
   (networks, optimizer, replay). :func:`load_run` refuses a checkpoint whose config differs in a
@@ -20,7 +21,8 @@ import argparse
 import dataclasses
 import json
 import shlex
-from collections.abc import Mapping, Sequence
+import sys
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -49,12 +51,29 @@ def add_set_option(parser: argparse.ArgumentParser, example: str = "") -> None:
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=text)
 
 
-def add_run_options(parser: argparse.ArgumentParser, set_example: str = "") -> None:
-    """Add the options every trainer CLI shares: ``--out``, ``--seed``, ``--set`` and ``--resume``."""
+def trainer_parser(module: str, doc: str, sets: str, set_example: str = "") -> argparse.ArgumentParser:
+    """The command line every trainer shares: ``--maps`` and ``--val`` (``sets`` says how many),
+    ``--out``, ``--seed``, ``--set`` and ``--resume``; ``doc``'s first line describes it."""
+    parser = argparse.ArgumentParser(prog=f"python -m {module}", description=doc.splitlines()[0])
+    parser.add_argument("--maps", default="train", help=f"training map {sets}")
+    parser.add_argument("--val", default="val", help=f"validation map {sets}, for picking the best weights")
     parser.add_argument("--out", required=True, help="output folder")
     parser.add_argument("--seed", type=int, default=0)
     add_set_option(parser, set_example)
     parser.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt if present")
+    return parser
+
+
+def run_trainer(train: Callable[[], dict[str, Any]]) -> int:
+    """A trainer CLI's end: run ``train``, print what it returns as JSON and exit 0, or print a
+    one-line error and exit 2."""
+    try:
+        summary = train()
+    except LopaBenchError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(json.dumps(summary))
+    return 0
 
 
 def parse_set_options(items: Sequence[str]) -> dict[str, str]:

@@ -30,7 +30,6 @@ a bit-identical replay.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from dataclasses import dataclass, field
@@ -46,11 +45,12 @@ from lopa.model.spec import STATE_DIM, AgentSpec, MapTable, compact_states, lopa
 from lopa.model.weights import save_weights
 from lopa.planner.agents import LEARNED_NAMES, agent_spec
 from lopa.train.common import (
-    add_run_options,
     command_line,
     load_run,
     parse_set_options,
+    run_trainer,
     save_run,
+    trainer_parser,
     weights_sidecar,
 )
 from lopa.train.config import TrainConfig, get_config
@@ -67,7 +67,6 @@ from lopa.train.replay import TargetMixReplay
 from lopa.train.runlog import CsvLog, plot_episode_curve
 from terrain.cost import CostModel
 from terrain.env import TerrainEnv
-from terrain.errors import LopaBenchError
 from terrain.graph import best_moves, cost_to_go
 from terrain.mapsets import load_map_set
 
@@ -319,33 +318,25 @@ class Trainer:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m lopa.train.dqn", description=__doc__.splitlines()[0])
-    parser.add_argument("--maps", default="train", help="training map set (name or folder)")
-    parser.add_argument("--val", default="val", help="validation map set, for picking the best weights")
+    parser = trainer_parser("lopa.train.dqn", __doc__, "set (name or folder)", set_example="episodes=500")
     parser.add_argument("--config", default="cpu", help="preset: paper or cpu")
-    parser.add_argument(
-        "--agent", default="lopa", choices=LEARNED_NAMES, help="agent to train (default lopa)"
-    )
-    add_run_options(parser, set_example="episodes=500")
+    parser.add_argument("--agent", default="lopa", choices=LEARNED_NAMES, help="agent to train")
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     args = build_parser().parse_args(argv)
-    try:
+
+    def train() -> dict[str, Any]:
         config = get_config(args.config).with_overrides(parse_set_options(args.set))
         command = command_line("lopa.train.dqn", argv)
         spec = agent_spec(args.agent)
         trainer = Trainer(config, args.maps, args.val, args.out, seed=args.seed, spec=spec, command=command)
         progress = trainer.run(resume=args.resume)
-    except LopaBenchError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    print(
-        json.dumps({"episodes": progress.episode, "wall_s": round(progress.wall_s, 1), **progress.best_val})
-    )
-    return 0
+        return {"episodes": progress.episode, "wall_s": round(progress.wall_s, 1), **progress.best_val}
+
+    return run_trainer(train)
 
 
 if __name__ == "__main__":
