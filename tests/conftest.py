@@ -94,3 +94,14 @@ def clone_sets(tmp_path_factory) -> tuple[list[str], list[str]]:
     root = tmp_path_factory.mktemp("clone_sets")
     train = [str(small_map_set(root / "a", "a", [1])), str(small_map_set(root / "b", "b", [2]))]
     return train, [str(small_map_set(root / "v", "v", [3]))]
+
+
+@pytest.fixture(scope="session")
+def tiny_clone_run(clone_sets, tmp_path_factory) -> Path:
+    """The folder of one finished :data:`TINY_CLONE` run of ``lopa`` on :func:`clone_sets`
+    (seed 1), trained once for the tests that only read its files: do not write into it."""
+    from lopa.train.clone import CloneTrainer
+
+    out = tmp_path_factory.mktemp("tiny_clone_run") / "lopa"
+    CloneTrainer(TINY_CLONE, *clone_sets, out, seed=1).run()
+    return out

@@ -149,11 +149,9 @@ def test_the_baselines_train_the_same_way_and_load_as_their_planners(clone_sets,
     assert all(torch.equal(v, tensors[k]) for k, v in planner.network.state_dict().items())
 
 
-def test_init_weights_start_the_network_from_a_file_that_fits(clone_sets, tmp_path):
+def test_init_weights_start_the_network_from_a_file_that_fits(clone_sets, tiny_clone_run, tmp_path):
     train, val = clone_sets
-    lopa_run = tmp_path / "lopa"
-    CloneTrainer(TINY, train, val, lopa_run, seed=1).run()
-    start = str(lopa_run / "lopa.safetensors")
+    start = str(tiny_clone_run / "lopa.safetensors")
     wide = CloneTrainer(
         dataclasses.replace(TINY, agent="lopa-wide", init_weights=start), train, val, tmp_path / "w"
     )
@@ -173,10 +171,9 @@ def test_init_weights_start_the_network_from_a_file_that_fits(clone_sets, tmp_pa
         )
 
 
-def test_select_refuses_candidates_and_runs_of_another_agent(clone_sets, tmp_path, capsys):
-    train, val = clone_sets
-    run = tmp_path / "lopa"
-    CloneTrainer(TINY, train, val, run, seed=1).run()
+def test_select_refuses_candidates_and_runs_of_another_agent(clone_sets, tiny_clone_run, tmp_path, capsys):
+    _, val = clone_sets
+    run = tiny_clone_run
     tensors, sidecar = load_weights(run / "lopa.safetensors")
     wide = save_weights(tmp_path / "wide.safetensors", tensors, {**sidecar, "planner": "lopa-wide"})
     base = ["--run", str(run), "--val", val[0], "--out", str(tmp_path / "chosen.safetensors")]

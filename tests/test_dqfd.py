@@ -76,10 +76,11 @@ def test_the_td_target_bootstraps_from_the_best_passable_next_move_and_stops_at_
 
 
 @pytest.mark.parametrize("td_weight", [0.0, 1.0])
-def test_a_tiny_dqfd_run_fine_tunes_resumes_and_loads_as_lopa(clone_sets, tmp_path, td_weight):
+def test_a_tiny_dqfd_run_fine_tunes_resumes_and_loads_as_lopa(
+    clone_sets, tiny_clone_run, tmp_path, td_weight
+):
     train, val = clone_sets
-    base = tmp_path / "base"
-    CloneTrainer(TINY, train, val, base, seed=1).run()
+    base = tiny_clone_run
     config = dataclasses.replace(
         TINY,
         loss="dqfd",

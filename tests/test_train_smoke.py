@@ -1,4 +1,7 @@
-"""A tiny end-to-end LOPA training run: checkpoint, CSV logs, curve, best weights + sidecar, resume."""
+"""A tiny end-to-end DQN training run: checkpoint, CSV logs, curve, best weights + sidecar, resume.
+
+The agent is ``ldqn``, whose network has a seventh of LOPA's parameters: the run checks the trainer, not LOPA
+(LOPA's own network trains in ``test_clone.py`` and ``test_experiments.py``)."""
 
 import csv
 import dataclasses
@@ -8,6 +11,7 @@ import pytest
 import torch
 from conftest import small_map_set
 
+from lopa.planner.agents import agent_spec
 from lopa.train.config import PRESETS, ConfigError, TrainConfig
 from lopa.train.dqn import Trainer, main
 
@@ -29,6 +33,7 @@ TINY = dataclasses.replace(
 )
 """The ``cpu`` preset that the experiments train with (expert heuristic, decaying learning rate),
 shrunk to a run of a few seconds."""
+LDQN = agent_spec("ldqn")
 
 
 @pytest.fixture(scope="module")
@@ -45,16 +50,16 @@ def read_rows(path):
 def test_training_writes_everything_and_resumes(sets, tmp_path):
     train, val = sets
     out = tmp_path / "run"
-    progress = Trainer(TINY, str(train), str(val), out, seed=1, command="test").run()
+    progress = Trainer(TINY, str(train), str(val), out, seed=1, spec=LDQN, command="test").run()
     assert progress.episode == TINY.episodes
-    for name in ("checkpoint.pt", "episodes.csv", "eval.csv", "curve.png", "lopa.safetensors", "lopa.json"):
+    for name in ("checkpoint.pt", "episodes.csv", "eval.csv", "curve.png", "ldqn.safetensors", "ldqn.json"):
         assert (out / name).is_file(), name
     rows = read_rows(out / "episodes.csv")
     assert [int(r["episode"]) for r in rows] == list(range(TINY.episodes))
     assert {r["map"] for r in rows} <= {"t1", "t2"}
     assert all(float(r["optimum"]) > 0 for r in rows)
     assert any(int(r["updates"]) > 0 for r in rows)
-    sidecar = json.loads((out / "lopa.json").read_text())
+    sidecar = json.loads((out / "ldqn.json").read_text())
     assert sidecar["config"]["episodes"] == TINY.episodes and sidecar["command"] == "test"
     assert len(sidecar["train_manifest_sha256"]) == 64
     best = [r for r in read_rows(out / "eval.csv") if r["best"] == "True"][-1]  # the weights kept
@@ -70,9 +75,9 @@ def test_training_writes_everything_and_resumes(sets, tmp_path):
 
     other_lr = TrainConfig(**{**TINY.to_dict(), "learning_rate": 1e-3})
     with pytest.raises(ConfigError, match="learning_rate"):
-        Trainer(other_lr, str(train), str(val), out, seed=1).run(resume=True)
+        Trainer(other_lr, str(train), str(val), out, seed=1, spec=LDQN).run(resume=True)
     longer = TrainConfig(**{**TINY.to_dict(), "episodes": 12, "num_threads": 2})
-    resumed = Trainer(longer, str(train), str(val), out, seed=1).run(resume=True)
+    resumed = Trainer(longer, str(train), str(val), out, seed=1, spec=LDQN).run(resume=True)
     assert resumed.episode == 12
     assert [int(r["episode"]) for r in read_rows(out / "episodes.csv")] == list(range(12))
     again = torch.load(out / "checkpoint.pt", weights_only=True)

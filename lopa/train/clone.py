@@ -66,17 +66,7 @@ from lopa.model.inference import q_function
 from lopa.model.spec import AgentSpec, MapTable
 from lopa.model.weights import load_tensors, load_weights, save_weights
 from lopa.planner.agents import LEARNED_NAMES, agent_spec
-from lopa.train.common import (
-    ConfigError,
-    apply_overrides,
-    command_line,
-    load_run,
-    parse_set_options,
-    run_trainer,
-    save_run,
-    trainer_parser,
-    weights_sidecar,
-)
+from lopa.train import common
 from lopa.train.demonstrations import Demos, DemoSampler, SamplerConfig, label_cells
 from lopa.train.dqfd import expert_actions, margin_loss, td_loss, transitions
 from lopa.train.runlog import CsvLog, draw_val_curves
@@ -108,7 +98,7 @@ TRAIN_FIELDS = [
 ]
 
 
-class CloneError(ConfigError):
+class CloneError(common.ConfigError):
     """A bad behaviour-cloning option."""
 
 
@@ -176,7 +166,7 @@ class CloneConfig:
     def with_overrides(self, overrides: dict[str, str]) -> CloneConfig:
         """A copy with fields set from ``KEY=VALUE`` strings; ``sampler.NAME`` sets a sampler field
         (:func:`lopa.train.common.apply_overrides`)."""
-        return apply_overrides(self, overrides, CloneError)
+        return common.apply_overrides(self, overrides, CloneError)
 
     def learning_rate_at(self, step: int, progress: float) -> float:
         if step < self.warmup_steps:
@@ -457,7 +447,7 @@ class CloneTrainer:
 
     def save_best_weights(self, path: Path, score: float, val: dict[str, Any]) -> None:
         p, init = self.progress, self.config.init_weights
-        sidecar = weights_sidecar(
+        sidecar = common.weights_sidecar(
             self.spec, self.method, self.config, self.seed, self.command,
             levers=list(LEVERS) + ([f"initialised from {init}"] if init else []),
             train_sets=self.train_sets, train_manifest_sha256=self.manifests, val_sets=self.val_sets,
@@ -489,11 +479,12 @@ class CloneTrainer:
             "buffer": self.buffer.state_dict(),
             **self._target_state(),
         }
-        save_run(self.checkpoint_path, self.progress, self.config, self.seed, self.rng, **state)
+        common.save_run(self.checkpoint_path, self.progress, self.config, self.seed, self.rng, **state)
 
     def load(self) -> None:
         """Continue from the checkpoint; drops the rows logged after it."""
-        self.progress, state = load_run(self.checkpoint_path, self.config, Progress, self.rng, CloneError)
+        path = self.checkpoint_path
+        self.progress, state = common.load_run(path, self.config, Progress, self.rng, CloneError)
         self.network.load_state_dict(state["network"])
         if self.target_network is not None:
             self.target_network.load_state_dict(state["target_network"])
@@ -529,7 +520,7 @@ def _path_cost(edges, path: list[tuple[int, int]]) -> float:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    return trainer_parser("lopa.train.clone", __doc__, "sets, comma-separated")
+    return common.trainer_parser("lopa.train.clone", __doc__, "sets, comma-separated")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -537,14 +528,14 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
 
     def train() -> dict[str, Any]:
-        config = CloneConfig().with_overrides(parse_set_options(args.set))
-        command = command_line("lopa.train.clone", argv)
+        config = CloneConfig().with_overrides(common.parse_set_options(args.set))
+        command = common.command_line("lopa.train.clone", argv)
         maps, val = split_commas(args.maps), split_commas(args.val)
         progress = CloneTrainer(config, maps, val, args.out, seed=args.seed, command=command).run(args.resume)
         return {"steps": progress.step, "train_s": round(progress.train_s, 1), "score": progress.best_score,
                 "val": progress.best_val}  # fmt: skip
 
-    return run_trainer(train)
+    return common.run_trainer(train)
 
 
 if __name__ == "__main__":

@@ -44,15 +44,7 @@ from lopa.evaluation.rollout import QueryEvaluator
 from lopa.model.spec import STATE_DIM, AgentSpec, MapTable, compact_states, lopa_spec
 from lopa.model.weights import save_weights
 from lopa.planner.agents import LEARNED_NAMES, agent_spec
-from lopa.train.common import (
-    command_line,
-    load_run,
-    parse_set_options,
-    run_trainer,
-    save_run,
-    trainer_parser,
-    weights_sidecar,
-)
+from lopa.train import common
 from lopa.train.config import TrainConfig, get_config
 from lopa.train.dqn_agent import DQNAgent
 from lopa.train.exploration import (
@@ -291,7 +283,7 @@ class Trainer:
     def save_best_weights(self) -> None:
         p = self.progress
         method = "Double DQN with prioritized replay and hybrid exploration (lopa.train.dqn)"
-        sidecar = weights_sidecar(
+        sidecar = common.weights_sidecar(
             self.spec, method, self.config, self.seed, self.command,
             train_manifest_sha256=self.train_manifest, episodes=p.episode, updates=self.agent.updates,
             env_steps=p.env_steps, wall_time_s=round(p.wall_s, 1), device=str(self.agent.device),
@@ -304,11 +296,11 @@ class Trainer:
     def save(self) -> None:
         """The checkpoint (:func:`lopa.train.common.save_run`): counters, config, RNGs, agent, replay."""
         state = {"agent": self.agent.state_dict(), "replay": self.replay.state_dict()}
-        save_run(self.checkpoint_path, self.progress, self.config, self.seed, self.rng, **state)
+        common.save_run(self.checkpoint_path, self.progress, self.config, self.seed, self.rng, **state)
 
     def load(self) -> Progress:
         """Continue from the checkpoint: counters, RNGs, agent and replay; drops the rows logged after it."""
-        self.progress, state = load_run(self.checkpoint_path, self.config, Progress, self.rng)
+        self.progress, state = common.load_run(self.checkpoint_path, self.config, Progress, self.rng)
         self.agent.load_state_dict(state["agent"])
         self.replay.load_state_dict(state["replay"])
         # episodes.csv numbers episodes from 0, eval.csv by the episodes done before it
@@ -318,7 +310,7 @@ class Trainer:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = trainer_parser("lopa.train.dqn", __doc__, "set (name or folder)", set_example="episodes=500")
+    parser = common.trainer_parser("lopa.train.dqn", __doc__, "set (name or folder)", "episodes=500")
     parser.add_argument("--config", default="cpu", help="preset: paper or cpu")
     parser.add_argument("--agent", default="lopa", choices=LEARNED_NAMES, help="agent to train")
     return parser
@@ -329,14 +321,14 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
 
     def train() -> dict[str, Any]:
-        config = get_config(args.config).with_overrides(parse_set_options(args.set))
-        command = command_line("lopa.train.dqn", argv)
+        config = get_config(args.config).with_overrides(common.parse_set_options(args.set))
+        command = common.command_line("lopa.train.dqn", argv)
         spec = agent_spec(args.agent)
         trainer = Trainer(config, args.maps, args.val, args.out, seed=args.seed, spec=spec, command=command)
         progress = trainer.run(resume=args.resume)
         return {"episodes": progress.episode, "wall_s": round(progress.wall_s, 1), **progress.best_val}
 
-    return run_trainer(train)
+    return common.run_trainer(train)
 
 
 if __name__ == "__main__":
