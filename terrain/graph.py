@@ -45,6 +45,16 @@ def cost_to_go(
     return dist.reshape(rows, cols)
 
 
+def move_values(edges: EdgeCosts, to_go: np.ndarray) -> np.ndarray:
+    """``Q*(s, a) = cost(s, a) + V*(s')`` for every move, shape (8, rows, cols); ``inf`` if impassable."""
+    rows, cols = to_go.shape
+    padded = np.pad(to_go, 1, constant_values=np.inf)
+    values = np.empty_like(edges.cost)
+    for a, (dr, dc) in enumerate(MOVE_ARRAY):
+        values[a] = edges.cost[a] + padded[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols]
+    return values
+
+
 def best_moves(
     terrain: TerrainMap, to_go: np.ndarray, model: CostModel | None = None, edges: EdgeCosts | None = None
 ) -> np.ndarray:
@@ -54,11 +64,7 @@ def best_moves(
     ``edges`` as in :func:`grid_graph`.
     """
     edges = edges if edges is not None else (model or CostModel()).edge_costs(terrain)
-    rows, cols = terrain.shape
-    padded = np.pad(to_go, 1, constant_values=np.inf)
-    total = np.empty_like(edges.cost)
-    for a, (dr, dc) in enumerate(MOVE_ARRAY):
-        total[a] = edges.cost[a] + padded[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols]
+    total = move_values(edges, to_go)
     action = np.argmin(total, axis=0)
     stuck = ~np.isfinite(np.min(total, axis=0)) | (to_go == 0)
     return np.where(stuck, -1, action)

@@ -8,12 +8,11 @@ from lopa.train.demonstrations import (
     SamplerConfig,
     flat_move_cost,
     label_cells,
-    move_values,
     optimal_path,
     soft_targets,
 )
 from terrain.cost import CostModel
-from terrain.graph import best_moves, cost_to_go
+from terrain.graph import best_moves, cost_to_go, move_values
 from terrain.maps import TerrainMap
 
 

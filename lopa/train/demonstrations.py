@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from terrain.cost import CostModel, EdgeCosts
-from terrain.graph import cost_to_go
+from terrain.graph import cost_to_go, move_values
 from terrain.maps import TerrainMap
 from terrain.moves import MOVE_ARRAY, Cell
 
@@ -75,16 +75,6 @@ def flat_move_cost(terrain: TerrainMap, model: CostModel) -> float:
     return terrain.cell_size * (model.w_distance + model.w_energy * model.weight_kn * model.mu)
 
 
-def move_values(edges: EdgeCosts, to_go: np.ndarray) -> np.ndarray:
-    """``Q*(s, a) = cost(s, a) + V*(s')`` for every move, shape (8, rows, cols); ``inf`` if impassable."""
-    rows, cols = to_go.shape
-    padded = np.pad(to_go, 1, constant_values=np.inf)
-    values = np.empty_like(edges.cost)
-    for a, (dr, dc) in enumerate(MOVE_ARRAY):
-        values[a] = edges.cost[a] + padded[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols]
-    return values
-
-
 def soft_targets(regret: np.ndarray, temperature: float) -> np.ndarray:
     """``softmax(-regret / temperature)`` over the finite entries of each row; (N, 8) float32."""
     finite = np.isfinite(regret)
@@ -103,7 +93,8 @@ def label_cells(
     unit: float,
     temperature: float,
 ) -> Demos:
-    """Label ``cells`` (K, 2) for ``goal`` from the move values ``values`` (:func:`move_values`)."""
+    """Label ``cells`` (K, 2) for ``goal`` from the move values ``values``
+    (:func:`terrain.graph.move_values`)."""
     cells = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
     q = values[:, cells[:, 0], cells[:, 1]].T  # (K, 8)
     regret = (q - q.min(axis=1, keepdims=True)) / unit
