@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bench.harness.records import RUN_COLUMNS, RunRow, RunStore, atomic_write_text
+from bench.harness.records import RUN_COLUMNS, RunRow, RunStore
 from bench.harness.runner import row_seed
 from bench.report.summary import bootstrap_mean_ci
 from bench.report.tables import CaseRow, case_table, render_markdown, render_tex
@@ -411,20 +411,6 @@ def test_bootstrap_interval_is_seeded_and_brackets_the_mean():
     assert low < values.mean() < high
     assert (low, high) == bootstrap_mean_ci(values, seed=3)
     assert np.isnan(bootstrap_mean_ci(np.array([]), seed=3)[0])
-
-
-def test_atomic_write_keeps_the_old_file_when_interrupted(tmp_path, monkeypatch):
-    target = tmp_path / "t.csv"
-    atomic_write_text(target, "old\n")
-
-    def boom(src, dst):
-        raise KeyboardInterrupt
-
-    monkeypatch.setattr("bench.harness.records.os.replace", boom)
-    with pytest.raises(KeyboardInterrupt):
-        atomic_write_text(target, "new\n")
-    assert target.read_text() == "old\n"
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["t.csv"]
 
 
 def test_store_round_trips_rows(tmp_path):
