@@ -118,6 +118,8 @@ def test_overrides_reach_the_sampler_and_bad_ones_are_one_line_errors(clone_sets
         TINY.with_overrides({"keep_eval_weights": "maybe"})
     with pytest.raises(CloneError, match="sampler.nosuch"):
         TINY.with_overrides({"sampler.nosuch": "1"})
+    with pytest.raises(CloneError, match="max_steps.x"):  # a field that is not a section
+        TINY.with_overrides({"max_steps.x": "1"})
     assert main(["--maps", str(tmp_path / "nowhere"), "--out", str(tmp_path / "o")]) == 2
     assert "nowhere" in capsys.readouterr().err
 

@@ -94,7 +94,7 @@ def apply_overrides(config: C, overrides: Mapping[str, str], error: type[Excepti
     for key, text in overrides.items():
         section, _, name = key.rpartition(".")
         target = getattr(config, section, None) if section else config
-        names = set() if target is None else {f.name for f in dataclasses.fields(target)}
+        names = {f.name for f in dataclasses.fields(target)} if dataclasses.is_dataclass(target) else set()
         names -= {n for n in names if dataclasses.is_dataclass(getattr(target, n))}
         if name not in names:
             raise error(f"unknown config field {key!r}; fields: {', '.join(sorted(names))}")
