@@ -1,7 +1,8 @@
 """A hillshaded picture of one map with a query's optimal path and straight line (PNG).
 
 ``python -m terrain.mapsets picture SET MAP OUT.png [--query ID]`` draws it; the README's
-pictures of the families (``docs/img/``) are made this way. matplotlib is imported only here.
+pictures of the families (``docs/img/``) are made this way. matplotlib is imported when a
+picture is drawn, not with the module.
 """
 
 from __future__ import annotations
