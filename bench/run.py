@@ -26,6 +26,7 @@ from bench.harness import startup
 if __name__ == "__main__":  # before the imports below, which take a second or two
     startup.quiet_interrupt_while_starting()
 
+import argparse
 import atexit
 import shutil
 import sys
@@ -51,6 +52,7 @@ from terrain.cost_models import describe_cost_models, get_cost_model, parse_cost
 from terrain.errors import LopaBenchError
 from terrain.mapsets import SHIPPED_SETS_DIR, MapSet, load_map_set
 from terrain.mapsets.imported import import_map_set
+from terrain.text import split_commas
 
 DEFAULT_RUNS = Path("runs")
 SET_SEPARATOR = "+"
@@ -96,7 +98,7 @@ class BenchConfig:
     command: tuple[str, ...] = ()
 
     def set_names(self) -> list[str]:
-        return [part.strip() for part in self.maps.split(",") if part.strip()]
+        return split_commas(self.maps)
 
 
 class BenchInterrupted(KeyboardInterrupt):
@@ -589,9 +591,9 @@ def run_benchmark(config: BenchConfig) -> Path:
 # ----------------------------------------------------------------------------------- the CLI
 
 
-def config_from_args(args, command: Sequence[str]) -> BenchConfig:
+def config_from_args(args: argparse.Namespace, command: Sequence[str]) -> BenchConfig:
     """The :class:`BenchConfig` of parsed command-line arguments (``--param`` values checked)."""
-    planners = tuple(p.strip() for p in (args.planners or "").split(",") if p.strip())
+    planners = tuple(split_commas(args.planners))
     import_plugins(args.plugin)  # a plug-in may register the cost model named below
     return BenchConfig(
         maps=args.maps,

@@ -14,12 +14,19 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import asdict
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
 
 from bench.report.summary import READING, SUMMARY_COLUMNS, PlannerSummary, bold_best, display_cells, summarize
 from bench.report.tables import Table, display_name, write_table
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+FamilyLines = Sequence[tuple[str, Sequence[PlannerSummary]]]
+"""Per family, in order: its name and its planners' summaries."""
 
 FAMILIES_STEM = "families"
 
@@ -65,7 +72,7 @@ def families_table(lines: list[tuple[str, list[PlannerSummary]]]) -> Table:
     )
 
 
-def _matrix(lines, planners: list[str], attr: str) -> np.ndarray:
+def _matrix(lines: FamilyLines, planners: list[str], attr: str) -> np.ndarray:
     values = np.full((len(planners), len(lines)), np.nan)
     for j, (_, summaries) in enumerate(lines):
         for line in summaries:
@@ -87,7 +94,7 @@ def wilson_interval(successes: np.ndarray, trials: np.ndarray, z: float = WILSON
     return np.clip(centre - half, 0.0, 1.0), np.clip(centre + half, 0.0, 1.0)
 
 
-def draw_ratio_heatmap(lines, planners: list[str]):
+def draw_ratio_heatmap(lines: FamilyLines, planners: list[str]) -> Figure:
     """Mean ratio to the optimum over each planner's own successes, planner (rows) x family
     (columns); each cell shows the mean and ``successes/reachable`` under it."""
     import matplotlib.pyplot as plt
@@ -112,7 +119,7 @@ def draw_ratio_heatmap(lines, planners: list[str]):
     return fig
 
 
-def draw_success_bars(lines, planners: list[str]):
+def draw_success_bars(lines: FamilyLines, planners: list[str]) -> Figure:
     """Success rate (over reachable queries) per family, one bar per planner with its 95% Wilson
     interval; a bar of 0% still shows, as its interval and a mark on the axis."""
     import matplotlib.pyplot as plt
@@ -159,7 +166,7 @@ def write_families(
     lines = family_lines(sets, planners, seed)
     written = write_table(out, FAMILIES_STEM, families_table(lines))
     if figures and planners:
-        from bench.report.figures import save_figure
+        from terrain.files import save_figure
 
         written += save_figure(draw_ratio_heatmap(lines, planners), out / "figures" / "families_ratio.png")
         written += save_figure(draw_success_bars(lines, planners), out / "figures" / "families_success.png")

@@ -17,6 +17,7 @@ overlap (LOPA's under LDQN's) stay visible; map axes are in km with an elevation
 from __future__ import annotations
 
 import io
+from collections.abc import Callable
 from pathlib import Path
 
 import matplotlib
@@ -31,13 +32,13 @@ from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.colors import Normalize  # noqa: E402
 from matplotlib.ticker import FuncFormatter  # noqa: E402
 
-from bench.harness.records import RunRow, atomic_write_bytes  # noqa: E402
+from bench.harness.records import RunRow  # noqa: E402
 from bench.report.tables import case_queries, display_name, table_stem  # noqa: E402
 from terrain.cost import CostModel, PaperCost  # noqa: E402
+from terrain.files import atomic_write_bytes, save_figure  # noqa: E402
 from terrain.hillshade import hillshade  # noqa: E402
 from terrain.maps import TerrainMap  # noqa: E402
 
-DPI = 110
 FIGURE_DATA_DIR = "figures_data"
 PAPER_STYLE = {
     "font.size": 11, "axes.titlesize": 12, "axes.labelsize": 11, "xtick.labelsize": 10,
@@ -277,24 +278,12 @@ def draw_ratios(runs: pd.DataFrame, planners: list[str], colours: dict[str, tupl
     return fig
 
 
-def save_figure(fig: plt.Figure, path: str | Path, dpi: int = DPI) -> list[Path]:
-    """Write ``fig`` as ``path`` (a PNG) and as a vector PDF beside it, atomically, and close it:
-    the one figure saver of the harness; returns both files."""
-    written = []
-    for suffix, options in ((".png", {"dpi": dpi}), (".pdf", {})):
-        buffer = io.BytesIO()
-        fig.savefig(buffer, format=suffix[1:], **options)
-        written.append(atomic_write_bytes(Path(path).with_suffix(suffix), buffer.getvalue()))
-    plt.close(fig)
-    return written
-
-
 def write_figures(
     out: str | Path,
     runs: pd.DataFrame,
     rows: dict[tuple[str, str, str, int], RunRow],
     planners: list[str],
-    load_terrain,
+    load_terrain: Callable[[str], TerrainMap],
     model: CostModel | None = None,
 ) -> list[Path]:
     """Draw every figure into ``out/figures``; ``load_terrain(map_name)`` gives a case's map."""

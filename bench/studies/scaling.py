@@ -24,12 +24,20 @@ import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
 
-from bench.harness.records import atomic_write_text, csv_text
+from bench.harness.records import csv_text
 from bench.report.tables import Table, csv_cell, display_name, write_table
+from terrain.files import atomic_write_text, save_figure
+from terrain.text import split_commas
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from terrain.mapsets import MapSet
 
 PLANNERS: tuple[str, ...] = ("dijkstra", "astar", "h3dm", "rrt", "lopa")
 SCALING_COLUMNS: tuple[str, ...] = (
@@ -107,7 +115,7 @@ def fit_table(fits: list[Growth], measured: tuple[float, float]) -> Table:
     )
 
 
-def draw_scaling(table: pd.DataFrame, fits: dict[str, Growth], planners: list[str]):
+def draw_scaling(table: pd.DataFrame, fits: dict[str, Growth], planners: list[str]) -> Figure:
     """Log-log time against side per planner; failures as crosses; fitted lines dashed."""
     import matplotlib.pyplot as plt
     from matplotlib.ticker import NullLocator
@@ -142,10 +150,9 @@ def draw_scaling(table: pd.DataFrame, fits: dict[str, Growth], planners: list[st
     return fig
 
 
-def write_scaling(run_folder: Path, out: Path, map_set, planners: list[str]) -> list[Path]:
+def write_scaling(run_folder: Path, out: Path, map_set: MapSet, planners: list[str]) -> list[Path]:
     """``scaling.csv``, the fit table and ``scaling.png`` in ``out``, from the rows in ``run_folder``."""
     from bench.harness.records import RunStore
-    from bench.report.figures import save_figure
 
     runs = RunStore(run_folder).frame()
     sides = {name: math.sqrt(np.prod(map_set.load(name).shape)) for name in runs["map"].unique()}
@@ -185,7 +192,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
-    planners = [p.strip() for p in args.planners.split(",") if p.strip()]
+    planners = split_commas(args.planners)
     config = BenchConfig(
         maps=args.maps, planners=tuple(planners), out=args.runs, seed=args.seed, time_limit=args.time_limit,
         workers=args.workers, figures=False, progress=not args.no_progress,

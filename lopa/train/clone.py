@@ -26,9 +26,10 @@ uniform batch -> every ``eval_every_steps`` greedy rollouts on every val set's q
 weights are kept when the combined val score improves -> a checkpoint every
 ``checkpoint_every_s`` and after each evaluation. The test sets are never read.
 
-Combined val score (lower is better): over the val sets, the mean of ``mean_ratio - 1`` plus
-``worst_weight`` times the mean of ``worst_ratio - 1``, where a failed query counts as a ratio
-of ``fail_ratio``: failures and long detours both cost, on every family.
+Combined val score (:func:`lopa.evaluation.scores.combined_score`, lower is better): over the val
+sets, the mean of ``mean_ratio - 1`` plus ``worst_weight`` times the mean of ``worst_ratio - 1``,
+where a failed query counts as a ratio of ``fail_ratio``: failures and long detours both cost,
+on every family.
 
 The learning rate warms up linearly for ``warmup_steps``, then follows a cosine to
 ``lr_final`` as ``progress = max(step / max_steps, train_s / time_budget_s)`` goes to 1, so a
@@ -46,33 +47,34 @@ from __future__ import annotations
 import argparse
 import copy
 import dataclasses
-import json
 import math
-import shlex
 import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
+import pandas as pd
 import torch
 from torch import nn
 
-from lopa.evaluation.rollout import EvalResult, QueryEvaluator, greedy_rollouts
+from lopa.evaluation.networks import evaluate_network
+from lopa.evaluation.rollout import QueryEvaluator, greedy_rollouts
+from lopa.evaluation.scores import combined_score
+from lopa.model.inference import q_function
 from lopa.model.spec import AgentSpec, MapTable
 from lopa.model.weights import load_tensors, load_weights, save_weights
 from lopa.planner.agents import LEARNED_NAMES, agent_spec
-from lopa.train.config import add_run_options, parse_set_options
+from lopa.train import common
 from lopa.train.demonstrations import Demos, DemoSampler, SamplerConfig, label_cells
 from lopa.train.dqfd import expert_actions, margin_loss, td_loss, transitions
-from lopa.train.runlog import CsvLog, load_checkpoint, plot_val_curve, save_checkpoint
+from lopa.train.runlog import CsvLog, draw_val_curves
 from terrain.cost import PaperCost
-from terrain.errors import LopaBenchError
+from terrain.files import save_figure
 from terrain.mapsets import load_map_set
+from terrain.text import split_commas
 
-RESUMABLE = ("max_steps", "time_budget_s", "num_threads", "checkpoint_every_s", "eval_every_steps")
-"""Config fields a resumed run may change: its length and how it uses the machine."""
 LEVERS = (
     "behaviour cloning from the exact cost-to-go (terrain.graph.cost_to_go)",
     "soft labels from the per-move regret (temperature in flat moves)",
@@ -96,13 +98,18 @@ TRAIN_FIELDS = [
 ]
 
 
-class CloneError(LopaBenchError, ValueError):
+class CloneError(common.ConfigError):
     """A bad behaviour-cloning option."""
 
 
 @dataclass(frozen=True)
 class CloneConfig:
     """Every knob of a behaviour-cloning run."""
+
+    RESUMABLE: ClassVar[tuple[str, ...]] = (
+        "max_steps", "time_budget_s", "num_threads", "checkpoint_every_s", "eval_every_steps",
+    )  # fmt: skip
+    """Config fields a resumed run may change: its length and how it uses the machine."""
 
     agent: str = "lopa"
     """The learned agent to train (:data:`lopa.planner.agents.LEARNED_NAMES`)."""
@@ -157,21 +164,9 @@ class CloneConfig:
         return dataclasses.asdict(self)
 
     def with_overrides(self, overrides: dict[str, str]) -> CloneConfig:
-        """A copy with fields set from ``KEY=VALUE`` strings; ``sampler.NAME`` sets a sampler field."""
-        top: dict[str, Any] = {}
-        sampler: dict[str, Any] = {}
-        for key, text in overrides.items():
-            target, name = (self.sampler, key.split(".", 1)[1]) if key.startswith("sampler.") else (self, key)
-            names = {f.name for f in dataclasses.fields(target)} - {"sampler"}
-            if name not in names:
-                raise CloneError(f"unknown config field {key!r}; fields: {', '.join(sorted(names))}")
-            kind = type(getattr(target, name))
-            try:
-                value = _parse_bool(text) if kind is bool else kind(text)
-            except ValueError as exc:
-                raise CloneError(f"config field {key}: cannot read {text!r} as {kind.__name__}") from exc
-            (sampler if target is self.sampler else top)[name] = value
-        return dataclasses.replace(self, sampler=dataclasses.replace(self.sampler, **sampler), **top)
+        """A copy with fields set from ``KEY=VALUE`` strings; ``sampler.NAME`` sets a sampler field
+        (:func:`lopa.train.common.apply_overrides`)."""
+        return common.apply_overrides(self, overrides, CloneError)
 
     def learning_rate_at(self, step: int, progress: float) -> float:
         if step < self.warmup_steps:
@@ -387,11 +382,6 @@ class CloneTrainer:
             next_q = self.target_network(*self.spec.encoder(self.table, moves.next_states)) * cfg.q_scale
         return loss + cfg.td_weight * td_loss(torch.cat([q, q]), moves, next_q, cfg.gamma)
 
-    def q_values(self, table: MapTable, states: np.ndarray) -> np.ndarray:
-        self.network.eval()
-        with torch.inference_mode():
-            return self.network(*self.spec.encoder(table, states)).numpy()
-
     def dagger_demos(self) -> tuple[Demos, tuple[float, float]]:
         """Greedy rollouts of the current policy on fresh train queries, their cells labelled by the expert.
 
@@ -401,7 +391,7 @@ class CloneTrainer:
         goals = [self.sampler.goal(self.rng) for _ in range(cfg.dagger_rollouts)]
         starts = [self.sampler.far_start(self.rng, m, to_go, goal, 50) for m, goal, to_go, _ in goals]
         rollouts = greedy_rollouts(
-            self.q_values,
+            q_function(self.spec, self.network),
             self.table,
             self.passable,
             [m for m, *_ in goals],
@@ -431,7 +421,7 @@ class CloneTrainer:
         """Greedy rollouts on every val set; the weights are kept when the combined score improves."""
         cfg = self.config
         limit = cfg.rollout_max_steps or None
-        results = {name: ev.evaluate(self.q_values, max_steps=limit) for name, ev in self.evaluators.items()}
+        results = evaluate_network(self.spec, self.network, self.evaluators, max_steps=limit)
         score = combined_score(results, cfg.fail_ratio, cfg.worst_weight)
         best = score < self.progress.best_score
         val = {name: r.summary() for name, r in results.items()}
@@ -445,11 +435,9 @@ class CloneTrainer:
         for name, summary in val.items():
             row.update({f"{name}.{k}": summary[k] for k in ("success_rate", "mean_ratio", "worst_ratio")})
         self.val_log.append(row)
-        plot_val_curve(
-            self.val_log.path,
-            self.out / "val_curve.png",
-            f"{self.spec.name} behaviour cloning ({self.out.name})",
-        )
+        title = f"{self.spec.name} behaviour cloning ({self.out.name})"
+        curves = draw_val_curves({self.out.name: pd.read_csv(self.val_log.path)}, title)
+        save_figure(curves, self.out / "val_curve.png")
 
     # ------------------------------------------------------------------ files
 
@@ -458,28 +446,14 @@ class CloneTrainer:
         return self.out / "checkpoint.pt"
 
     def save_best_weights(self, path: Path, score: float, val: dict[str, Any]) -> None:
-        sidecar = {
-            "planner": self.spec.name,
-            "network_class": self.spec.network_class.__name__,
-            "network_kwargs": self.spec.network_kwargs,
-            "method": self.method,
-            "levers": list(LEVERS)
-            + ([f"initialised from {self.config.init_weights}"] if self.config.init_weights else []),
-            "config": self.config.to_dict(),
-            "seed": self.seed,
-            "train_sets": self.train_sets,
-            "train_manifest_sha256": self.manifests,
-            "val_sets": self.val_sets,
-            "steps": self.progress.step,
-            "samples": self.progress.samples,
-            "wall_time_s": round(self.progress.train_s, 1),
-            "device": "cpu",
-            "num_threads": self.config.num_threads,
-            "torch_version": torch.__version__,
-            "val": val,
-            "val_score": score,
-            "command": self.command,
-        }
+        p, init = self.progress, self.config.init_weights
+        sidecar = common.weights_sidecar(
+            self.spec, self.method, self.config, self.seed, self.command,
+            levers=list(LEVERS) + ([f"initialised from {init}"] if init else []),
+            train_sets=self.train_sets, train_manifest_sha256=self.manifests, val_sets=self.val_sets,
+            steps=p.step, samples=p.samples, wall_time_s=round(p.train_s, 1), device="cpu",
+            num_threads=self.config.num_threads, val=val, val_score=score,
+        )  # fmt: skip
         save_weights(path, self.network.state_dict(), sidecar)
 
     @property
@@ -497,39 +471,24 @@ class CloneTrainer:
         return {} if self.target_network is None else {"target_network": self.target_network.state_dict()}
 
     def save(self) -> None:
-        p = self.progress
-        save_checkpoint(
-            self.checkpoint_path,
-            {
-                "network": self.network.state_dict(),
-                "optimizer": self.optimizer.state_dict(),
-                "step": p.step, "samples": p.samples, "train_s": p.train_s,
-                "best_score": p.best_score, "best_val": json.dumps(p.best_val),
-                "rng": self.rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
-                "config": json.dumps(self.config.to_dict(), sort_keys=True), "seed": self.seed,
-                "buffer": self.buffer.state_dict(),
-                **self._target_state(),
-            },
-        )  # fmt: skip
+        """The checkpoint (:func:`lopa.train.common.save_run`): counters, config, RNGs, networks,
+        optimizer and the sample buffer."""
+        state = {
+            "network": self.network.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "buffer": self.buffer.state_dict(),
+            **self._target_state(),
+        }
+        common.save_run(self.checkpoint_path, self.progress, self.config, self.seed, self.rng, **state)
 
     def load(self) -> None:
-        state = load_checkpoint(self.checkpoint_path)
-        # a field the checkpoint does not know (added since it was written) had its default then
-        saved = {**CloneConfig().to_dict(), **json.loads(state["config"])}
-        current = self.config.to_dict()
-        changed = sorted(k for k in current if k not in RESUMABLE and saved[k] != current[k])
-        if changed:
-            raise CloneError(f"{self.checkpoint_path}: config differs from the checkpoint's in {changed}")
+        """Continue from the checkpoint; drops the rows logged after it."""
+        path = self.checkpoint_path
+        self.progress, state = common.load_run(path, self.config, Progress, self.rng, CloneError)
         self.network.load_state_dict(state["network"])
         if self.target_network is not None:
             self.target_network.load_state_dict(state["target_network"])
         self.optimizer.load_state_dict(state["optimizer"])
-        self.progress = Progress(
-            int(state["step"]), int(state["samples"]), float(state["train_s"]),
-            float(state["best_score"]), json.loads(state["best_val"]),
-        )  # fmt: skip
-        self.rng.bit_generator.state = state["rng"]
-        torch.set_rng_state(state["torch_rng"])
         self.buffer.load_state_dict(state["buffer"])
         self.train_log.keep_until("step", self.progress.step)
         self.val_log.keep_until("step", self.progress.step)
@@ -553,14 +512,6 @@ def initial_weights(network: nn.Module, path: Path) -> None:
     load_tensors(network, tensors, path)
 
 
-def combined_score(results: dict[str, EvalResult], fail_ratio: float, worst_weight: float) -> float:
-    """The val score of the module docstring (lower is better): over the val sets, the mean of
-    ``mean_ratio - 1`` plus ``worst_weight`` times the mean of ``worst_ratio - 1``, a failure
-    counted as a ratio of ``fail_ratio``."""
-    means, worsts = zip(*(r.penalised_ratio(fail_ratio) for r in results.values()), strict=True)
-    return float(np.mean(means) - 1.0 + worst_weight * (np.mean(worsts) - 1.0))
-
-
 def _path_cost(edges, path: list[tuple[int, int]]) -> float:
     """Cost of a path of moves from the priced edges (the moves of a rollout are all passable)."""
     from terrain.moves import action_of
@@ -569,41 +520,22 @@ def _path_cost(edges, path: list[tuple[int, int]]) -> float:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m lopa.train.clone", description=__doc__.splitlines()[0])
-    parser.add_argument("--maps", default="train", help="training map sets, comma-separated")
-    parser.add_argument("--val", default="val", help="validation map sets, comma-separated")
-    add_run_options(parser)
-    return parser
+    return common.trainer_parser("lopa.train.clone", __doc__, "sets, comma-separated")
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     args = build_parser().parse_args(argv)
-    try:
-        config = CloneConfig().with_overrides(parse_set_options(args.set))
-        command = shlex.join(["python", "-m", "lopa.train.clone", *argv])
-        trainer = CloneTrainer(
-            config, _names(args.maps), _names(args.val), args.out, seed=args.seed, command=command
-        )
-        progress = trainer.run(resume=args.resume)
-    except LopaBenchError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    print(json.dumps({"steps": progress.step, "train_s": round(progress.train_s, 1),
-                      "score": progress.best_score, "val": progress.best_val}))  # fmt: skip
-    return 0
 
+    def train() -> dict[str, Any]:
+        config = CloneConfig().with_overrides(common.parse_set_options(args.set))
+        command = common.command_line("lopa.train.clone", argv)
+        maps, val = split_commas(args.maps), split_commas(args.val)
+        progress = CloneTrainer(config, maps, val, args.out, seed=args.seed, command=command).run(args.resume)
+        return {"steps": progress.step, "train_s": round(progress.train_s, 1), "score": progress.best_score,
+                "val": progress.best_val}  # fmt: skip
 
-def _parse_bool(text: str) -> bool:
-    if text.strip().lower() in ("true", "1", "yes"):
-        return True
-    if text.strip().lower() in ("false", "0", "no"):
-        return False
-    raise ValueError(text)
-
-
-def _names(text: str) -> list[str]:
-    return [part.strip() for part in text.split(",") if part.strip()]
+    return common.run_trainer(train)
 
 
 if __name__ == "__main__":

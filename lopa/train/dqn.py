@@ -30,8 +30,6 @@ a bit-identical replay.
 from __future__ import annotations
 
 import argparse
-import json
-import shlex
 import sys
 import time
 from dataclasses import dataclass, field
@@ -42,25 +40,26 @@ import numpy as np
 import torch
 from gymnasium.wrappers import TimeLimit
 
+from lopa.evaluation.networks import evaluate_network
 from lopa.evaluation.rollout import QueryEvaluator
 from lopa.model.spec import STATE_DIM, AgentSpec, MapTable, compact_states, lopa_spec
 from lopa.model.weights import save_weights
 from lopa.planner.agents import LEARNED_NAMES, agent_spec
-from lopa.train.config import (
-    RESUMABLE_CHANGES,
-    ConfigError,
-    TrainConfig,
-    add_run_options,
-    get_config,
-    parse_set_options,
-)
+from lopa.train import common
+from lopa.train.config import TrainConfig, get_config
 from lopa.train.dqn_agent import DQNAgent
-from lopa.train.exploration import NETWORK, expert_action, exploration_probs, greedy_action, hybrid_actions
+from lopa.train.exploration import (
+    NETWORK,
+    ExplorationProbs,
+    expert_action,
+    exploration_probs,
+    greedy_action,
+    hybrid_actions,
+)
 from lopa.train.replay import TargetMixReplay
-from lopa.train.runlog import CsvLog, load_checkpoint, plot_episode_curve, save_checkpoint
+from lopa.train.runlog import CsvLog, plot_episode_curve
 from terrain.cost import PaperCost
 from terrain.env import TerrainEnv
-from terrain.errors import LopaBenchError
 from terrain.graph import best_moves, cost_to_go
 from terrain.mapsets import load_map_set
 
@@ -246,7 +245,7 @@ class Trainer:
         return greedy_action(edges.passable[:, r, c], edges.cost[:, r, c], ep.agent, ep.target)
 
     def log_episode(
-        self, ep: Episode, info: dict[str, Any], probs, losses: list[float], wall_s: float
+        self, ep: Episode, info: dict[str, Any], probs: ExplorationProbs, losses: list[float], wall_s: float
     ) -> None:
         success = bool(info["is_success"])
         ratio = info["path_cost"] / ep.optimum if success and ep.optimum > 0 else ""
@@ -264,7 +263,7 @@ class Trainer:
 
     def evaluate(self) -> None:
         """Greedy rollouts on val; keeps the weights when they beat the best so far."""
-        result = self.evaluator.evaluate(self.agent.q_values)
+        result = evaluate_network(self.spec, self.agent.online, {"val": self.evaluator})["val"]
         best = list(result.score()) > self.progress.best_score
         if best:
             self.progress.best_score = list(result.score())
@@ -284,57 +283,27 @@ class Trainer:
 
     def save_best_weights(self) -> None:
         p = self.progress
-        sidecar = {
-            "planner": self.spec.name,
-            "network_class": self.spec.network_class.__name__,
-            "network_kwargs": self.spec.network_kwargs,
-            "method": "Double DQN with prioritized replay and hybrid exploration (lopa.train.dqn)",
-            "config": self.config.to_dict(),
-            "seed": self.seed,
-            "train_manifest_sha256": self.train_manifest,
-            "episodes": p.episode,
-            "updates": self.agent.updates,
-            "env_steps": p.env_steps,
-            "wall_time_s": round(p.wall_s, 1),
-            "device": str(self.agent.device),
-            "torch_version": torch.__version__,
-            "val": p.best_val,
-            "command": self.command,
-        }
+        method = "Double DQN with prioritized replay and hybrid exploration (lopa.train.dqn)"
+        sidecar = common.weights_sidecar(
+            self.spec, method, self.config, self.seed, self.command,
+            train_manifest_sha256=self.train_manifest, episodes=p.episode, updates=self.agent.updates,
+            env_steps=p.env_steps, wall_time_s=round(p.wall_s, 1), device=str(self.agent.device),
+            val=p.best_val,
+        )  # fmt: skip
         save_weights(self.out / f"{self.spec.name}.safetensors", self.agent.online.state_dict(), sidecar)
 
     # ------------------------------------------------------------------ checkpoints
 
     def save(self) -> None:
-        p = self.progress
-        save_checkpoint(
-            self.checkpoint_path,
-            {
-                "agent": self.agent.state_dict(),
-                "episode": p.episode, "env_steps": p.env_steps, "wall_s": p.wall_s,
-                "best_score": list(p.best_score), "best_val": dict(p.best_val),
-                "rng": self.rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
-                "config": self.config.to_dict(), "seed": self.seed, "replay": self.replay.state_dict(),
-            },
-        )  # fmt: skip
+        """The checkpoint (:func:`lopa.train.common.save_run`): counters, config, RNGs, agent, replay."""
+        state = {"agent": self.agent.state_dict(), "replay": self.replay.state_dict()}
+        common.save_run(self.checkpoint_path, self.progress, self.config, self.seed, self.rng, **state)
 
     def load(self) -> Progress:
-        state = load_checkpoint(self.checkpoint_path)
-        current = {k: v for k, v in self.config.to_dict().items() if k not in RESUMABLE_CHANGES}
-        changed = sorted(k for k in current if state["config"].get(k) != current[k])
-        if changed:
-            raise ConfigError(f"{self.checkpoint_path}: config differs from the checkpoint's in {changed}")
+        """Continue from the checkpoint: counters, RNGs, agent and replay; drops the rows logged after it."""
+        self.progress, state = common.load_run(self.checkpoint_path, self.config, Progress, self.rng)
         self.agent.load_state_dict(state["agent"])
         self.replay.load_state_dict(state["replay"])
-        self.rng.bit_generator.state = state["rng"]
-        torch.set_rng_state(state["torch_rng"])
-        self.progress = Progress(
-            episode=int(state["episode"]),
-            env_steps=int(state["env_steps"]),
-            wall_s=float(state["wall_s"]),
-            best_score=[float(x) for x in state["best_score"]],
-            best_val=dict(state["best_val"]),
-        )
         # episodes.csv numbers episodes from 0, eval.csv by the episodes done before it
         self.episodes_log.keep_until("episode", self.progress.episode - 1)
         self.eval_log.keep_until("episode", self.progress.episode)
@@ -342,33 +311,25 @@ class Trainer:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m lopa.train.dqn", description=__doc__.splitlines()[0])
-    parser.add_argument("--maps", default="train", help="training map set (name or folder)")
-    parser.add_argument("--val", default="val", help="validation map set, for picking the best weights")
+    parser = common.trainer_parser("lopa.train.dqn", __doc__, "set (name or folder)", "episodes=500")
     parser.add_argument("--config", default="cpu", help="preset: paper or cpu")
-    parser.add_argument(
-        "--agent", default="lopa", choices=LEARNED_NAMES, help="agent to train (default lopa)"
-    )
-    add_run_options(parser, set_example="episodes=500")
+    parser.add_argument("--agent", default="lopa", choices=LEARNED_NAMES, help="agent to train")
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     args = build_parser().parse_args(argv)
-    try:
-        config = get_config(args.config).with_overrides(parse_set_options(args.set))
-        command = shlex.join(["python", "-m", "lopa.train.dqn", *(a for a in argv if a != "--resume")])
+
+    def train() -> dict[str, Any]:
+        config = get_config(args.config).with_overrides(common.parse_set_options(args.set))
+        command = common.command_line("lopa.train.dqn", argv)
         spec = agent_spec(args.agent)
         trainer = Trainer(config, args.maps, args.val, args.out, seed=args.seed, spec=spec, command=command)
         progress = trainer.run(resume=args.resume)
-    except LopaBenchError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    print(
-        json.dumps({"episodes": progress.episode, "wall_s": round(progress.wall_s, 1), **progress.best_val})
-    )
-    return 0
+        return {"episodes": progress.episode, "wall_s": round(progress.wall_s, 1), **progress.best_val}
+
+    return common.run_trainer(train)
 
 
 if __name__ == "__main__":

@@ -32,6 +32,7 @@ from terrain.errors import ManifestError, MapError, QueryError
 from terrain.generator import GeneratorParams, generate_map
 from terrain.maps import TerrainMap, load_map, save_map
 from terrain.query import Query, check_query
+from terrain.text import split_commas
 
 __all__ = [
     "SHIPPED_SETS_DIR",
@@ -133,7 +134,7 @@ class MapSet:
         if isinstance(ids, str):
             if ids.strip() == "all":
                 return list(self.queries)
-            ids = [part.strip() for part in ids.split(",") if part.strip()]
+            ids = split_commas(ids)
         wanted = list(ids)
         known = sorted({q.query for q in self.queries})
         unknown = [i for i in wanted if i not in known]

@@ -25,6 +25,7 @@ from terrain.mapsets import SHIPPED_SETS_DIR, load_map_set, shipped_sets
 from terrain.mapsets.imported import DEFAULT_QUERIES, import_map_set
 from terrain.pictures import draw_map
 from terrain.summary import markdown_table, summarize
+from terrain.text import split_commas
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -96,7 +97,7 @@ def _family_order() -> list[str]:
 
 
 def _split(names: str | None) -> list[str] | None:
-    return [n.strip() for n in names.split(",") if n.strip()] if names else None
+    return split_commas(names) or None
 
 
 if __name__ == "__main__":
