@@ -40,8 +40,10 @@ import pandas as pd
 
 from bench.report.tables import Table, write_table
 from bench.run import BenchConfig, run_benchmark
+from lopa.evaluation.scores import penalised_ratios
 from lopa.planner.agents import weights_path
 from terrain.errors import LopaBenchError
+from terrain.text import split_commas
 
 FAMILY_TESTS = ("test", "rugged-test", "canyon-test", "real-test")
 PAIRS = (("lopa", "ldqn"), ("lopa-drl", "ldqn-drl"))
@@ -97,16 +99,10 @@ def evaluate(runs: list[SeedRun], maps: str, out: Path, workers: int, queries: s
             progress=False,
         )
         run_benchmark(config)
-        for family in maps.split(","):
-            where = folder / family if "," in maps else folder  # one set: its runs.csv is at the top
+        for family in split_commas(maps):
+            where = folder / family if len(split_commas(maps)) > 1 else folder  # one set: runs.csv at the top
             frames.append(pd.read_csv(where / "runs.csv").assign(family=family, seed=run.seed))
     return pd.concat(frames, ignore_index=True)
-
-
-def penalised_ratio(rows: pd.DataFrame) -> pd.Series:
-    """Cost/optimum capped at :data:`FAIL_RATIO`, and :data:`FAIL_RATIO` for a failed query."""
-    success = rows["success"].astype(str).str.lower() == "true"
-    return pd.to_numeric(rows["ratio"], errors="coerce").clip(upper=FAIL_RATIO).where(success, FAIL_RATIO)
 
 
 def query_values(rows: pd.DataFrame) -> pd.DataFrame:
@@ -116,7 +112,9 @@ def query_values(rows: pd.DataFrame) -> pd.DataFrame:
     rows = rows[np.isfinite(pd.to_numeric(rows["optimum"], errors="coerce"))]
     rows = rows.sort_values("repeat").drop_duplicates(["planner", "seed", "family", "map", "query"])
     success = rows["success"].astype(str).str.lower() == "true"
-    return rows.assign(solved=success, value=penalised_ratio(rows), ratio=rows["ratio"].where(success))
+    ratio = pd.to_numeric(rows["ratio"], errors="coerce")
+    value = penalised_ratios(success, ratio, FAIL_RATIO)
+    return rows.assign(solved=success, value=value, ratio=ratio.where(success))
 
 
 def seed_table(values: pd.DataFrame) -> pd.DataFrame:
@@ -252,7 +250,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         args.out.mkdir(parents=True, exist_ok=True)
-        planners = [name.strip() for name in args.planners.split(",") if name.strip()]
+        planners = split_commas(args.planners)
         for path in run_study(args.out, args.seeds, args.maps, planners, args.workers, args.queries):
             print(path)
     except LopaBenchError as exc:

@@ -34,6 +34,7 @@ import scipy.stats
 from bench.report.tables import Table, display_name, write_table
 from terrain.cost import CostModel
 from terrain.cost_models import get_cost_model, model_label
+from terrain.text import split_commas
 
 FAMILIES: tuple[str, ...] = ("test", "rugged-test", "real-test", "canyon-test")
 PLANNERS: tuple[str, ...] = ("astar", "h3dm", "rrt", "straight", "lopa", "ldqn")
@@ -65,7 +66,7 @@ def chosen_models(labels: str) -> list[CostModel]:
     if labels.strip() == "all":
         return models
     by_label = {model_label(m): m for m in models}
-    wanted = [label.strip() for label in labels.split(",") if label.strip()]
+    wanted = split_commas(labels)
     unknown = [label for label in wanted if label not in by_label]
     if unknown or not wanted:
         raise BenchConfigError(
@@ -264,9 +265,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
-    planners = tuple(p.strip() for p in args.planners.split(",") if p.strip())
-    queries = tuple(q.strip() for q in args.queries.split(",") if q.strip())
-    families = [f.strip() for f in args.families.split(",") if f.strip()]
+    planners = tuple(split_commas(args.planners))
+    queries = tuple(split_commas(args.queries))
+    families = split_commas(args.families)
     command = ("python", "-m", "bench.studies.sensitivity", *argv)
 
     def body() -> None:
