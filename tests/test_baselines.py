@@ -122,7 +122,7 @@ def test_planners_fail_at_the_step_limit_when_walled_in(tmp_path, planner_class,
     z = np.zeros((12, 10))
     z[:, 4] = 1000.0  # a wall from top to bottom: the goal's side cannot be reached
     planner = planner_class(weights=str(_weights(tmp_path, spec, spec.name)))
-    assert planner.model_files() == [tmp_path / f"{spec.name}.safetensors"]
+    assert planner.model_files() == [tmp_path / f"{spec.name}.safetensors", tmp_path / f"{spec.name}.json"]
     result = planner.run(TerrainMap(z, 100.0, name="walled"), (0, 0), (11, 9), PlanOptions())
     assert (
         result.path is None and result.error == "step limit of 150 moves reached" and result.expanded == 150

@@ -36,7 +36,7 @@ def test_missing_weights_name_the_file(tmp_path, monkeypatch):
 def test_the_weights_parameter_beats_the_environment_variable(random_weights, tmp_path, monkeypatch):
     monkeypatch.setenv("LOPA_WEIGHTS", str(tmp_path / "elsewhere.safetensors"))
     planner = get_planner("lopa", {"weights": str(random_weights)})
-    assert planner.model_files() == [random_weights] and planner.params == {"weights": str(random_weights)}
+    assert planner.model_files() == [random_weights, random_weights.with_suffix(".json")] and planner.params == {"weights": str(random_weights)}
     with pytest.raises(PlannerError, match="weights are for planner 'dqn'"):
         spec = lopa_spec()
         other = tmp_path / "dqn_named.safetensors"
@@ -57,7 +57,7 @@ def test_corridor_forces_the_path_and_it_is_valid(random_weights, monkeypatch):
     terrain = TerrainMap(z, 100.0, name="corridor")
     monkeypatch.setenv("LOPA_WEIGHTS", str(random_weights))
     planner = get_planner("lopa")
-    assert planner.model_files() == [random_weights]
+    assert planner.model_files() == [random_weights, random_weights.with_suffix(".json")]
     result = planner.run(terrain, (1, 0), (1, 11), PlanOptions())
     validate_path(terrain, result.path, (1, 0), (1, 11))
     assert result.expanded == 11 and result.time_s > 0
