@@ -6,28 +6,38 @@ precomputed edge costs of the shared model; :func:`search_problem` runs it on a 
 (already weighted): a consistent lower bound gives the exact optimum (A*), an inflated one
 gives fewer expansions and a bounded-suboptimal path (weighted A*, H3DM).
 
-Why it is written the way it is: Python object overhead dominates graph search, so the
-search runs on flat Python lists over a grid padded by one border cell. Border cells hold
-``g = -inf`` and every move into them costs ``inf``, so the inner loop needs no bounds
-check; a closed cell's ``g`` is set to ``-inf`` too, so no relaxation can ever reopen it and
-stale heap entries are skipped by one comparison (lazy deletion). With a consistent
-heuristic no closed cell could improve anyway; with an inflated one this is weighted A*
-without reopening, whose Cost is still at most ``weight * optimum``.
+Why it is written the way it is: graph search in interpreted Python is dominated by object
+overhead (the previous core, on Python lists and ``heapq``, spent ~9 s on one 2000 x 2000 query),
+so the loop is compiled with numba (``cache=True``: compiled once per machine, loaded from
+numba's cache afterwards; the harness's warm-up query keeps even the load out of the timing).
+The open list is an indexed binary heap keyed by ``(g + h, cell index)`` with decrease-key: it
+pops the open cell of least priority, ties to the lowest cell index (row-major), which is
+the order the previous lazy ``heapq`` of ``(priority, index)`` tuples popped its live entries
+in, so the same cells close in the same order and the paths are the same. A closed cell is
+never reopened: with a consistent heuristic it could not improve anyway; with an inflated one
+this is weighted A* without reopening, whose Cost is still at most ``weight * optimum``.
+
+The time limit: a compiled loop cannot read Python's clock, so the search runs in chunks of
+:data:`CLOCK_CHECK_EVERY` expansions and returns to Python between chunks, which looks at the
+clock and resumes (the whole state lives in arrays, so resuming costs nothing).
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from heapq import heappop, heappush
 
+import numba
 import numpy as np
 
 from planners.base import PlanningProblem, PlanResult
-from terrain.moves import MOVES, Cell
+from terrain.moves import MOVE_ARRAY, Cell
 
 CLOCK_CHECK_EVERY = 1024
-"""Expansions between two looks at the clock (a power of two: checked with a bit mask)."""
+"""Expansions between two looks at the clock (as the interpreted core had: well under a millisecond)."""
+
+_FOUND, _EXHAUSTED, _PAUSED = 0, 1, 2
+_CLOSED, _UNSEEN = -2, -1
 
 
 @dataclass
@@ -47,6 +57,109 @@ class SearchOutcome:
     error: str = ""
 
 
+@numba.njit(cache=True, inline="always")
+def _before(heap_f: np.ndarray, heap_node: np.ndarray, i: int, j: int) -> bool:
+    """Heap slot ``i`` pops before slot ``j``: lower priority, ties to the lower cell index."""
+    return heap_f[i] < heap_f[j] or (heap_f[i] == heap_f[j] and heap_node[i] < heap_node[j])
+
+
+@numba.njit(cache=True)
+def _swap(heap_f: np.ndarray, heap_node: np.ndarray, pos: np.ndarray, i: int, j: int) -> None:
+    heap_f[i], heap_f[j] = heap_f[j], heap_f[i]
+    heap_node[i], heap_node[j] = heap_node[j], heap_node[i]
+    pos[heap_node[i]] = i
+    pos[heap_node[j]] = j
+
+
+@numba.njit(cache=True)
+def _sift_up(heap_f: np.ndarray, heap_node: np.ndarray, pos: np.ndarray, i: int) -> None:
+    while i > 0:
+        up = (i - 1) >> 1
+        if not _before(heap_f, heap_node, i, up):
+            return
+        _swap(heap_f, heap_node, pos, i, up)
+        i = up
+
+
+@numba.njit(cache=True)
+def _sift_down(heap_f: np.ndarray, heap_node: np.ndarray, pos: np.ndarray, size: int) -> None:
+    i = 0
+    while True:
+        child = 2 * i + 1
+        if child >= size:
+            return
+        if child + 1 < size and _before(heap_f, heap_node, child + 1, child):
+            child += 1
+        if not _before(heap_f, heap_node, child, i):
+            return
+        _swap(heap_f, heap_node, pos, i, child)
+        i = child
+
+
+@numba.njit(cache=True)
+def _expand(
+    cost: np.ndarray,
+    h: np.ndarray,
+    moves: np.ndarray,
+    target: int,
+    g: np.ndarray,
+    parent: np.ndarray,
+    pos: np.ndarray,
+    heap_f: np.ndarray,
+    heap_node: np.ndarray,
+    closed: np.ndarray,
+    counts: np.ndarray,
+    budget: int,
+) -> int:
+    """Close up to ``budget`` cells; ``counts`` = [heap size, cells closed] is updated in place.
+
+    Returns ``_FOUND`` (the target closed), ``_EXHAUSTED`` (open list empty) or ``_PAUSED``.
+    ``cost`` is (8, rows, cols) with ``inf`` for impassable moves, ``h`` (rows * cols,).
+    """
+    n_moves, rows, cols = cost.shape
+    size, n_closed = counts[0], counts[1]
+    status = _EXHAUSTED
+    stop = n_closed + budget
+    while size > 0:
+        u = heap_node[0]
+        gu = g[u]
+        size -= 1
+        if size > 0:
+            heap_f[0] = heap_f[size]
+            heap_node[0] = heap_node[size]
+            pos[heap_node[0]] = 0
+            _sift_down(heap_f, heap_node, pos, size)
+        pos[u] = _CLOSED
+        closed[n_closed] = u
+        n_closed += 1
+        if u == target:
+            status = _FOUND
+            break
+        r, c = u // cols, u % cols
+        for a in range(n_moves):
+            step = cost[a, r, c]
+            if step == np.inf:
+                continue
+            v = (r + moves[a, 0]) * cols + c + moves[a, 1]
+            if pos[v] == _CLOSED:
+                continue
+            ng = gu + step
+            if ng < g[v]:
+                g[v] = ng
+                parent[v] = u
+                if pos[v] == _UNSEEN:
+                    pos[v] = size
+                    heap_node[size] = v
+                    size += 1
+                heap_f[pos[v]] = ng + h[v]
+                _sift_up(heap_f, heap_node, pos, pos[v])
+        if n_closed == stop:
+            status = _PAUSED
+            break
+    counts[0], counts[1] = size, n_closed
+    return status
+
+
 def best_first_search(
     cost: np.ndarray,
     heuristic: np.ndarray,
@@ -57,74 +170,50 @@ def best_first_search(
     """Best-first search from ``start`` to ``goal`` with priority ``g + heuristic``.
 
     Arguments:
-        cost: (8, rows, cols) move costs (``inf`` where impassable), :meth:`CostModel.edge_costs`.
+        cost: (8, rows, cols) move costs (``inf`` where impassable: every move off the map
+            is), :meth:`CostModel.edge_costs`.
         heuristic: (rows, cols) estimate of the cost to go, already weighted; finite.
         start, goal: cells inside the map.
         time_limit: seconds; the search gives up (``path=None``) when the clock passes it.
     """
     deadline = time.perf_counter() + time_limit
-    n_moves, rows, cols = cost.shape
-    width = cols + 2
-    n_padded = (rows + 2) * width
-
-    cost_padded = np.full((rows + 2, width, n_moves), np.inf)
-    cost_padded[1:-1, 1:-1, :] = np.moveaxis(cost, 0, -1)
-    cost_rows = cost_padded.reshape(n_padded, n_moves)
-    h_padded = np.zeros((rows + 2, width))
-    h_padded[1:-1, 1:-1] = heuristic
-    h = h_padded.ravel().tolist()
-    g_padded = np.full((rows + 2, width), -np.inf)
-    g_padded[1:-1, 1:-1] = np.inf
-    g = g_padded.ravel().tolist()
-    parent = [-1] * n_padded
-    offsets = [dr * width + dc for dr, dc in MOVES]
-
-    source = (start[0] + 1) * width + start[1] + 1
-    target = (goal[0] + 1) * width + goal[1] + 1
-    closed: list[int] = []
-    closed_append = closed.append
-    neg_inf = -np.inf
-    clock = time.perf_counter
+    _, rows, cols = cost.shape
+    n = rows * cols
+    cost = np.ascontiguousarray(cost, dtype=np.float64)
+    h = np.ascontiguousarray(heuristic, dtype=np.float64).ravel()
+    g = np.full(n, np.inf)
+    parent = np.full(n, -1, dtype=np.int64)
+    pos = np.full(n, _UNSEEN, dtype=np.int64)
+    heap_f = np.empty(n)
+    heap_node = np.empty(n, dtype=np.int64)
+    closed = np.empty(n, dtype=np.int64)
+    source, target = start[0] * cols + start[1], goal[0] * cols + goal[1]
     g[source] = 0.0
-    heap = [(h[source], source)]
-    found = False
-    timed_out = False
-    while heap:
-        _, u = heappop(heap)
-        gu = g[u]
-        if gu == neg_inf:
-            continue
-        g[u] = neg_inf
-        closed_append(u)
-        if u == target:
-            found = True
+    heap_f[0], heap_node[0], pos[source] = heuristic[start], source, 0
+    counts = np.array([1, 0], dtype=np.int64)
+    moves = MOVE_ARRAY
+    while True:
+        status = _expand(
+            cost, h, moves, target, g, parent, pos, heap_f, heap_node, closed, counts, CLOCK_CHECK_EVERY
+        )
+        if status != _PAUSED or time.perf_counter() > deadline:
             break
-        if not len(closed) & (CLOCK_CHECK_EVERY - 1) and clock() > deadline:
-            timed_out = True
-            break
-        for off, c in zip(offsets, cost_rows[u].tolist(), strict=True):
-            v = u + off
-            ng = gu + c
-            if ng < g[v]:
-                g[v] = ng
-                parent[v] = u
-                heappush(heap, (ng + h[v], v))
-
-    closed_arr = np.array(closed, dtype=np.int64)
-    expanded_cells = np.stack([closed_arr // width - 1, closed_arr % width - 1], axis=1)
-    if found:
+    n_closed = int(counts[1])
+    closed = closed[:n_closed]
+    expanded_cells = np.stack([closed // cols, closed % cols], axis=1)
+    if status == _FOUND:
         path = []
         node = target
         while node != -1:
-            path.append((node // width - 1, node % width - 1))
-            node = parent[node]
+            path.append((node // cols, node % cols))
+            node = int(parent[node])
         path.reverse()
-        return SearchOutcome(path, len(closed), expanded_cells)
-    if timed_out:
-        error = f"time limit {time_limit:g} s exceeded after {len(closed)} expansions"
+        return SearchOutcome(path, n_closed, expanded_cells)
+    if status == _PAUSED:
+        error = f"time limit {time_limit:g} s exceeded after {n_closed} expansions"
     else:
-        error = f"no path: goal unreachable, all {len(closed)} cells reachable from the start were expanded"
-    return SearchOutcome(None, len(closed), expanded_cells, error)
+        error = f"no path: goal unreachable, all {n_closed} cells reachable from the start were expanded"
+    return SearchOutcome(None, n_closed, expanded_cells, error)
 
 
 def search_problem(problem: PlanningProblem, heuristic: np.ndarray, **extras: object) -> PlanResult:
