@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from planners.base import Param, Planner, PlannerError, PlanningProblem, PlanResult
 from planners.registry import register_planner
-from planners.search import search_problem
+from planners.search import ensure_compiled, search_problem
 from terrain.cost import cost_lower_bound
 
 
@@ -26,6 +26,10 @@ class AStarPlanner(Planner):
     parameters = (
         Param("weight", 1.0, "heuristic inflation (>= 1); Cost <= weight * optimum, 1 is exact A*", float),
     )
+
+    def __init__(self, **params: object) -> None:
+        super().__init__(**params)
+        ensure_compiled()
 
     def check_params(self) -> None:
         if not self.params["weight"] >= 1.0:

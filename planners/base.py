@@ -6,9 +6,15 @@ planner measured about itself. The harness validates and scores the path with th
 shared cost model; a planner never reports its own Cost.
 
 The harness calls :meth:`Planner.run`, a template method (as OMPL's planners have one
-``solve`` behind a common set-up): it checks the query, prices the map's moves once,
-answers a start or goal with no passable move at all, and times the call. A subclass
-implements only :meth:`Planner.solve`, the search itself, on a :class:`PlanningProblem`.
+``solve`` behind a common set-up): it checks the query, answers a start or goal with no
+passable move at all, and times the call. A subclass implements only :meth:`Planner.solve`,
+the search itself, on a :class:`PlanningProblem`.
+
+Work that depends on the map alone is the planner's per-map set-up, :meth:`Planner.setup`
+(a :class:`MapSetup`), done once per map and reused by every query on it, timed apart from
+the queries (OMPL's benchmark, too, times ``solve`` alone and reports set-up apart). A planner
+declares what it needs: ``needs_edges`` (every move of the map priced, the default) and
+:meth:`Planner.prepare` for its own per-map data (none by default).
 
 A planner's settings are :class:`Param` declarations in its ``parameters``; the values
 it was built with are in ``self.params`` (defaults filled in), so the harness can set
@@ -40,6 +46,7 @@ from typing import Any, ClassVar
 
 from terrain.cost import CostModel, EdgeCosts
 from terrain.errors import LopaBenchError
+from terrain.local_moves import LocalMoves
 from terrain.maps import TerrainMap
 from terrain.moves import Cell
 from terrain.query import check_query, isolation_error
@@ -123,21 +130,44 @@ class PlanOptions:
 
 
 @dataclass(frozen=True)
+class MapSetup:
+    """A planner's per-map set-up (:meth:`Planner.setup`), reused by every query on the map.
+
+    Arguments:
+        edges: the map's moves priced by the cost model, or ``None`` for a planner that
+            does not declare ``needs_edges``.
+        data: the planner's own per-map data (:meth:`Planner.prepare`), ``None`` if it has none.
+        seconds: what the set-up took (``time.perf_counter``): pricing and ``prepare``.
+    """
+
+    edges: EdgeCosts | None
+    data: Any = None
+    seconds: float = 0.0
+
+
+@dataclass(frozen=True)
 class PlanningProblem:
     """One checked query, as :meth:`Planner.solve` receives it.
 
     Arguments:
         terrain: the map.
         start, goal: distinct cells inside the map, each with at least one passable move.
-        edges: the map's moves priced by ``options.cost_model`` (priced once per query).
+        setup: the planner's set-up of this map (priced moves and its own data).
         options: seed, time limit and cost model.
     """
 
     terrain: TerrainMap
     start: Cell
     goal: Cell
-    edges: EdgeCosts
+    setup: MapSetup
     options: PlanOptions
+
+    @property
+    def edges(self) -> EdgeCosts:
+        """The map's priced moves (a planner that declares ``needs_edges = False`` has none)."""
+        if self.setup.edges is None:
+            raise PlannerError("this planner declares needs_edges = False: its problem has no priced moves")
+        return self.setup.edges
 
 
 @dataclass
@@ -148,7 +178,10 @@ class PlanResult:
         path: the cells from start to goal, or ``None`` when the planner found none.
         expanded: nodes expanded (graph search) or states sampled (sampling planners);
             ``None`` where it means nothing.
-        time_s: the planner's own time for this query, seconds (set by :meth:`Planner.run`).
+        time_s: the planner's time for this query, seconds, its per-map set-up excluded
+            (set by :meth:`Planner.run`).
+        setup_s: the time of the planner's set-up of this map, seconds (:attr:`MapSetup.seconds`,
+            set by :meth:`Planner.run`), whether this query paid it or reused it.
         error: why ``path`` is ``None`` (no path exists, time limit, ...).
         extras: data for figures, e.g. ``"expanded_cells"`` (an (N, 2) array of the cells a
             search expanded) or ``"tree"`` (an (M, 2, 2) array of tree edges in (row, col)
@@ -158,6 +191,7 @@ class PlanResult:
     path: list[Cell] | None
     expanded: int | None = None
     time_s: float = 0.0
+    setup_s: float = 0.0
     error: str = ""
     extras: dict[str, Any] = field(default_factory=dict)
 
@@ -173,6 +207,8 @@ class Planner(abc.ABC):
 
     name: str = ""
     parameters: ClassVar[tuple[Param, ...]] = ()
+    needs_edges: ClassVar[bool] = True
+    """Whether the per-map set-up prices every move of the map (:meth:`CostModel.edge_costs`)."""
 
     def __init__(self, **params: Any) -> None:
         self.params: dict[str, Any] = resolve_params(
@@ -191,35 +227,60 @@ class Planner(abc.ABC):
     def solve(self, problem: PlanningProblem) -> PlanResult:
         """Search ``problem``; the path, or ``None`` with the reason. May raise; the harness records why."""
 
+    def prepare(self, terrain: TerrainMap, edges: EdgeCosts | None, model: CostModel) -> Any:
+        """The planner's own per-map data (``MapSetup.data``); ``edges`` as the set-up priced them.
+
+        None by default; a planner overrides it for work that depends on the map alone.
+        """
+        return None
+
+    def setup(self, terrain: TerrainMap, model: CostModel, edges: EdgeCosts | None = None) -> MapSetup:
+        """Set the planner up for ``terrain``: price its moves if ``needs_edges``, then :meth:`prepare`.
+
+        ``edges`` already priced by the caller (with ``model``) are reused and their pricing is
+        not timed here: the caller adds it to ``seconds`` if it counts.
+        """
+        t0 = time.perf_counter()
+        if not self.needs_edges:
+            edges = None
+        elif edges is None:
+            edges = model.edge_costs(terrain)
+        data = self.prepare(terrain, edges, model)
+        return MapSetup(edges, data, time.perf_counter() - t0)
+
     def run(
         self,
         terrain: TerrainMap,
         start: Cell,
         goal: Cell,
         options: PlanOptions,
-        edges: EdgeCosts | None = None,
+        setup: MapSetup | None = None,
     ) -> PlanResult:
         """Plan one query: the harness-facing call.
 
-        Checks the query (:func:`terrain.query.check_query`, raises on a bad one), prices
-        the moves once (``options.cost_model.edge_costs(terrain)`` unless ``edges`` are
-        given), answers a start or goal with no passable move at all with a failure, and
-        otherwise returns :meth:`solve`'s result. ``time_s`` is the whole call's time
-        (``time.perf_counter``), pricing included.
+        Uses ``setup`` (this planner's :meth:`setup` of ``terrain`` with ``options.cost_model``)
+        or, without one, sets the map up first. Then checks the query
+        (:func:`terrain.query.check_query`, raises on a bad one), answers a start or goal with
+        no passable move at all with a failure, and otherwise returns :meth:`solve`'s result.
+        ``time_s`` is the query's time (``time.perf_counter``) from the check to the answer, set-up
+        excluded; ``setup_s`` is ``setup.seconds``.
         """
+        if setup is None:
+            setup = self.setup(terrain, options.cost_model)
         t0 = time.perf_counter()
         start = (int(start[0]), int(start[1]))
         goal = (int(goal[0]), int(goal[1]))
         check_query(terrain, start, goal)
         model = options.cost_model
-        edges = edges if edges is not None else model.edge_costs(terrain)
-        isolated = isolation_error(edges.passable, start, goal, model.max_slope_deg)
+        passable = setup.edges.passable if setup.edges is not None else LocalMoves(terrain, model)
+        isolated = isolation_error(passable, start, goal, model.max_slope_deg)
         if isolated:
             result = PlanResult(path=None, expanded=0, error=isolated)
         else:
-            result = self.solve(PlanningProblem(terrain, start, goal, edges, options))
+            result = self.solve(PlanningProblem(terrain, start, goal, setup, options))
         if isinstance(result, PlanResult):  # anything else is passed on for the caller to refuse
             result.time_s = time.perf_counter() - t0
+            result.setup_s = setup.seconds
         return result
 
 

@@ -46,7 +46,7 @@ import scipy.ndimage
 
 from planners.base import Param, Planner, PlannerError, PlanningProblem, PlanResult
 from planners.registry import register_planner
-from planners.search import search_problem
+from planners.search import ensure_compiled, search_problem
 from terrain.cost import CostModel, cost_lower_bound
 from terrain.maps import TerrainMap
 from terrain.moves import Cell
@@ -112,6 +112,10 @@ class H3DMPlanner(Planner):
         Param("samples", 16, "points of the look-ahead profile per lattice cell (>= 1)", int),
         Param("stride", 8, "cells between lattice points where the look-ahead is evaluated (>= 1)", int),
     )
+
+    def __init__(self, **params: object) -> None:
+        super().__init__(**params)
+        ensure_compiled()
 
     def check_params(self) -> None:
         p = self.params

@@ -73,7 +73,7 @@ from ompl import geometric as og
 from ompl import util as ou
 
 from planners.base import Param, Planner, PlannerError, PlanningProblem, PlanOptions, PlanResult
-from terrain.cost import EdgeCosts
+from terrain.cost import CostModel, EdgeCosts
 from terrain.maps import TerrainMap
 from terrain.moves import MOVE_ARRAY, MOVES, Cell, action_of, line_cells
 
@@ -132,6 +132,19 @@ def enterable_cells(edges: EdgeCosts) -> np.ndarray:
     return entered
 
 
+@dataclass(frozen=True)
+class RRTMapData:
+    """RRT's per-map set-up: the validity grid's map part and the move costs as a flat list.
+
+    Arguments:
+        enterable: :func:`enterable_cells` of the map (a query adds its start, goal and filter).
+        flat_cost: ``edges.cost.ravel().tolist()``, what :class:`GridSegments` looks up.
+    """
+
+    enterable: np.ndarray
+    flat_cost: list[float]
+
+
 class GridSegments:
     """Segments between cells, walked on the grid and priced with the shared model (cached).
 
@@ -143,13 +156,14 @@ class GridSegments:
     Arguments:
         edges: the shared model's edge costs of the map.
         allowed: (rows, cols) cells a walk may enter.
+        flat_cost: ``edges.cost.ravel().tolist()`` when the caller has it (:class:`RRTMapData`).
     """
 
-    def __init__(self, edges: EdgeCosts, allowed: np.ndarray) -> None:
+    def __init__(self, edges: EdgeCosts, allowed: np.ndarray, flat_cost: list[float] | None = None) -> None:
         _, rows, cols = edges.cost.shape
         self._cols = cols
         self._size = rows * cols
-        self._cost = edges.cost.ravel().tolist()
+        self._cost = flat_cost if flat_cost is not None else edges.cost.ravel().tolist()
         self._allowed = allowed.ravel().tolist()
         self._cache: dict[tuple[Cell, Cell], tuple[list[Cell] | None, float]] = {}
 
@@ -401,6 +415,10 @@ class RRTPlanner(Planner):
                 f"planner {self.name!r}: need iterations >= 1, range > 0, goal_bias in [0, 1], budget_s >= 0"
             )
 
+    def prepare(self, terrain: TerrainMap, edges: EdgeCosts | None, model: CostModel) -> RRTMapData:
+        """The map's enterable cells and flat move costs, shared by its queries."""
+        return RRTMapData(enterable_cells(edges), edges.cost.ravel().tolist())
+
     def make_planner(self, si: ob.SpaceInformation) -> ob.Planner:
         """The OMPL planner to run, goal bias set (the range is set when it runs); ``rrtstar`` swaps it."""
         if self.params["bidirectional"]:
@@ -419,7 +437,7 @@ class RRTPlanner(Planner):
         """The cells states may lie in, and ``"filtered"`` or ``"relaxed"`` (filter dropped to connect)."""
         p = self.params
         terrain, start, goal = problem.terrain, problem.start, problem.goal
-        enterable = enterable_cells(problem.edges)
+        enterable = problem.setup.data.enterable.copy()
         enterable[start] = enterable[goal] = True
         allowed = enterable & allowed_cells(
             terrain, start, goal, p["smooth_fraction"], p["peak_valley_k"], p["band_margin"]
@@ -443,7 +461,7 @@ class RRTPlanner(Planner):
         iterations = self.params["iterations"]
         terrain, options = problem.terrain, problem.options
         allowed, sampler = self.filter(problem)
-        segments = GridSegments(problem.edges, allowed)
+        segments = GridSegments(problem.edges, allowed, problem.setup.data.flat_cost)
 
         ou.RNG.setSeed(int(options.seed) % 2_147_483_646 + 1)
         setup = ompl_problem(terrain, problem.start, problem.goal, allowed, segments)

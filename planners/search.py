@@ -31,6 +31,8 @@ import numba
 import numpy as np
 
 from planners.base import PlanningProblem, PlanResult
+from terrain.cost import CostModel
+from terrain.maps import TerrainMap
 from terrain.moves import MOVE_ARRAY, Cell
 
 CLOCK_CHECK_EVERY = 1024
@@ -160,6 +162,17 @@ def _expand(
     return status
 
 
+def check_off_map_moves(cost: np.ndarray) -> None:
+    """Raise ValueError unless every move off the map costs ``inf`` (the compiled loop relies on it
+    instead of checking bounds)."""
+    _, rows, cols = cost.shape
+    for a, (dr, dc) in enumerate(MOVE_ARRAY):
+        edge_rows = [0] if dr < 0 else [rows - 1] if dr > 0 else []
+        edge_cols = [0] if dc < 0 else [cols - 1] if dc > 0 else []
+        if np.isfinite(cost[a, edge_rows, :]).any() or np.isfinite(cost[a, :, edge_cols]).any():
+            raise ValueError(f"edge costs: move {a} off the map has a finite cost (it must be inf)")
+
+
 def best_first_search(
     cost: np.ndarray,
     heuristic: np.ndarray,
@@ -179,6 +192,7 @@ def best_first_search(
     deadline = time.perf_counter() + time_limit
     _, rows, cols = cost.shape
     n = rows * cols
+    check_off_map_moves(cost)
     cost = np.ascontiguousarray(cost, dtype=np.float64)
     h = np.ascontiguousarray(heuristic, dtype=np.float64).ravel()
     g = np.full(n, np.inf)
@@ -214,6 +228,22 @@ def best_first_search(
     else:
         error = f"no path: goal unreachable, all {n_closed} cells reachable from the start were expanded"
     return SearchOutcome(None, n_closed, expanded_cells, error)
+
+
+_COMPILED = False
+
+
+def ensure_compiled() -> None:
+    """Load (or, the first time on a machine, compile) the search core in this process now.
+
+    Planners that use the core call it when they are built, so the cost (about a second) is paid
+    when the harness builds its planners, before it forks its workers, which inherit the code.
+    """
+    global _COMPILED
+    if not _COMPILED:
+        flat = TerrainMap(np.zeros((2, 2)), 1.0)
+        best_first_search(CostModel().edge_costs(flat).cost, np.zeros((2, 2)), (0, 0), (1, 1), 60.0)
+        _COMPILED = True
 
 
 def search_problem(problem: PlanningProblem, heuristic: np.ndarray, **extras: object) -> PlanResult:

@@ -4,7 +4,8 @@ It plans nothing: it walks :func:`terrain.moves.line_cells` and fails where the 
 validator rejects the line (a move it does not allow, e.g. one steeper than the slope limit). On
 terrain whose optimum hugs the straight line, any planner should beat it; a learned or
 heuristic planner whose mean ratio to the optimum is above this line's has not learned to
-read the terrain. ``expanded`` is ``None`` (nothing is searched). It has no parameters.
+read the terrain. ``expanded`` is ``None`` (nothing is searched). It has no parameters and no
+per-map set-up (it prices only its line's moves).
 """
 
 from __future__ import annotations
@@ -19,6 +20,8 @@ from terrain.moves import line_cells
 @register_planner("straight")
 class StraightLinePlanner(Planner):
     """The 8-connected straight line; a failure row where it crosses an impassable move."""
+
+    needs_edges = False
 
     def solve(self, problem: PlanningProblem) -> PlanResult:
         path = line_cells(problem.start, problem.goal)

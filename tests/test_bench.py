@@ -26,7 +26,7 @@ from terrain.mapsets import Query, write_map_set
 
 CLASSICAL = ("planners.dijkstra", "planners.astar")  # registered explicitly, for loky workers too
 CONTRACT_HEADER = (
-    "map,query,planner,repeat,success,energy_kj,distance_m,sum,cost,optimum,ratio,time_s,expanded,steps,error"
+    "map,query,planner,repeat,success,energy_kj,distance_m,sum,cost,optimum,ratio,time_s,setup_s,expanded,steps,error"
 )
 COUNTS: dict[str, Path] = {}
 """Call-count files per test planner: planners run in forked workers, so counts go through files."""
@@ -74,10 +74,11 @@ class CountingPlanner(Planner):
 
 @register_planner("test_interrupting")
 class InterruptingPlanner(Planner):
-    """Presses Ctrl-C (SIGINT to the harness) on its third call, then waits to be stopped."""
+    """Presses Ctrl-C (SIGINT to the harness) on its fourth call (the first is the worker's
+    warm-up query), then waits to be stopped."""
 
     def solve(self, problem):
-        if count_call("interrupting") == 3:
+        if count_call("interrupting") == 4:
             os.kill(os.getppid(), signal.SIGINT)
             time.sleep(60)
         return get_planner("dijkstra").solve(problem)
@@ -239,13 +240,14 @@ def test_no_temporary_files_are_left(full_run):
 
 def test_resume_does_not_recompute(map_set, tmp_path):
     run_benchmark(config(map_set, tmp_path, ("test_counting",)))
-    assert calls("counting") == 3  # Planner.run answers the 'blocked' query (isolated goal) itself
+    # 3 rows (Planner.run answers the 'blocked' query, an isolated goal, itself) and the warm-up
+    assert calls("counting") == 3 + 1
     first = read_runs(tmp_path)
     run_benchmark(config(map_set, tmp_path, ("test_counting",)))
-    assert calls("counting") == 3
+    assert calls("counting") == 4
     assert read_runs(tmp_path) == first
     run_benchmark(config(map_set, tmp_path, ("test_counting",), repeat=2))  # only repeat 1 is new
-    assert calls("counting") == 6
+    assert calls("counting") == 4 + 3 + 1
     assert sorted({r["repeat"] for r in read_runs(tmp_path)}) == ["0", "1"]
 
 
@@ -269,7 +271,7 @@ def test_interrupted_run_keeps_its_rows_stops_its_workers_and_resumes(map_set, t
     with open(tmp_path / "runs.csv", "a") as handle:
         handle.write("a,q2,test_interr")  # and a torn last line, as a crash mid-write would leave
     assert main([*argv, "--no-progress"]) == 0
-    assert calls("interrupting") == 3 + 1  # only the interrupted row again
+    assert calls("interrupting") == 4 + 2  # a new worker's warm-up, and only the interrupted row again
     rows = read_runs(tmp_path)
     assert len(rows) == 4 and all(r["planner"] == "test_interrupting" for r in rows)
 
@@ -298,7 +300,7 @@ def test_workers_give_the_same_paths_as_serial(map_set, tmp_path):
     assert read_paths(serial) == read_paths(parallel)
 
     def without_time(rows):
-        return [{k: v for k, v in r.items() if k != "time_s"} for r in rows]
+        return [{k: v for k, v in r.items() if k not in ("time_s", "setup_s")} for r in rows]
 
     assert without_time(read_runs(serial)) == without_time(read_runs(parallel))
 

@@ -210,7 +210,7 @@ def test_a_planner_past_the_time_limit_is_a_failure_row(tiny, tmp_path):
     assert all(
         r["success"] == "False" and r["error"].startswith("time limit") for r in by_planner["test_sleeps"]
     )
-    assert all(r["success"] == "True" for r in by_planner["astar"])
+    assert all(r["success"] == "True" for r in by_planner["astar"]), [r["error"] for r in by_planner["astar"]]
     paths = [json.loads(line) for line in (out / "paths.jsonl").read_text().splitlines()]
     assert all(p["path"] is None for p in paths if p["planner"] == "test_sleeps")
 

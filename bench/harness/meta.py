@@ -1,9 +1,9 @@
 """``meta.json``: what a result depends on, so anyone can tell whether two runs are comparable.
 
 It records the command line, seed and options, package versions, the git commit of the code,
-the CPU (timings mean nothing without it), and the sha256 of every map file and model file
-the run read. Package versions come from the installed distributions' metadata, so no heavy
-package (torch) is imported just to ask its version.
+the CPU and the timing protocol (timings mean nothing without them), and the sha256 of every map
+file and model file the run read. Package versions come from the installed distributions'
+metadata, so no heavy package (torch) is imported just to ask its version.
 """
 
 from __future__ import annotations
@@ -20,8 +20,9 @@ from pathlib import Path
 from typing import Any
 
 from bench.harness.records import atomic_write_text
+from bench.harness.runner import TIMING_PROTOCOL
 
-PACKAGES: tuple[str, ...] = ("numpy", "scipy", "torch", "gymnasium", "ompl", "pandas", "matplotlib")
+PACKAGES: tuple[str, ...] = ("numpy", "scipy", "numba", "torch", "gymnasium", "ompl", "pandas", "matplotlib")
 REPO_ROOT = Path(__file__).resolve().parents[2]
 """The checkout this code runs from: paths inside it are recorded relative to it."""
 
@@ -113,6 +114,7 @@ def build_meta(
         "map_files": dict(sorted(map_files.items())),
         "planners": {name: planners[name] for name in sorted(planners)},
         "model_files": {name: planners[name].get("model_files", {}) for name in sorted(planners)},
+        "timing": TIMING_PROTOCOL,
         **(extra or {}),
     }
 

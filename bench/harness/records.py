@@ -46,14 +46,18 @@ RUN_COLUMNS: tuple[str, ...] = (
     "optimum",
     "ratio",
     "time_s",
+    "setup_s",
     "expanded",
     "steps",
     "error",
 )
 """contract section 5's ``runs.csv`` columns, in order."""
 
-NUMERIC_COLUMNS: tuple[str, ...] = RUN_COLUMNS[5:14]
+NUMERIC_COLUMNS: tuple[str, ...] = RUN_COLUMNS[5:15]
 """The numeric columns, ``energy_kj`` .. ``steps``."""
+
+UNSPLIT_COLUMNS: tuple[str, ...] = tuple(column for column in RUN_COLUMNS if column != "setup_s")
+"""The columns of a ``runs.csv`` written before ``setup_s``, whose ``time_s`` included pricing the map."""
 
 RowKey = tuple[str, str, str, int]
 """``(map, query, planner, repeat)``: what identifies a row, and what resuming skips."""
@@ -85,6 +89,8 @@ class RunRow:
     path: list[list[int]] | None = field(default=None, repr=False)
     inputs: dict[str, Any] | None = field(default=None, repr=False)
     """The row's input fingerprint (:func:`bench.harness.fingerprint.row_inputs`), in ``inputs.jsonl``."""
+    setup_s: float | None = None
+    """The planner's per-map set-up, seconds (``runs.csv`` writes it after ``time_s``)."""
 
     @property
     def key(self) -> RowKey:
@@ -145,6 +151,7 @@ def _parse_row(record: dict[str, str], where: str) -> RunRow:
             optimum=number("optimum", float),
             ratio=number("ratio", float),
             time_s=number("time_s", float),
+            setup_s=number("setup_s", float),
             expanded=number("expanded", int),
             steps=number("steps", int),
             error=record["error"],
@@ -230,6 +237,11 @@ class RunStore:
         lines = _complete_lines(self.runs_path)
         if lines:
             header = next(csv.reader([lines[0]]))
+            if tuple(header) == UNSPLIT_COLUMNS:
+                raise RecordsError(
+                    f"{self.runs_path}: written before setup_s (its time_s includes pricing the map), "
+                    "so its times cannot be resumed with the split clocks; use another --out or delete it"
+                )
             if tuple(header) != RUN_COLUMNS:
                 raise RecordsError(
                     f"{self.runs_path}: columns {header} are not runs.csv's {list(RUN_COLUMNS)}; "

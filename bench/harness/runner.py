@@ -21,17 +21,19 @@ import hashlib
 import importlib
 import math
 import numbers
+import sys
 import time
 import traceback
 from collections.abc import Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from bench.harness.records import RunRow
-from terrain.cost import CostModel, path_metrics, validate_path
+from planners.base import MapSetup, Planner, PlanOptions, PlanResult
+from terrain.cost import CostModel, EdgeCosts, path_metrics, validate_path
 from terrain.errors import InvalidPathError, LopaBenchError
 from terrain.maps import TerrainMap
 from terrain.moves import Cell
@@ -139,12 +141,84 @@ class RowResult:
     figure_data: dict[str, np.ndarray] = field(default_factory=dict)
 
 
-def query_optimum(terrain: TerrainMap, start: Cell, goal: Cell, model: CostModel) -> float | None:
-    """The exact least Cost from ``start`` to ``goal``, or ``None`` when no valid path reaches it."""
+def query_optimum(
+    terrain: TerrainMap, start: Cell, goal: Cell, model: CostModel, edges: EdgeCosts | None = None
+) -> float | None:
+    """The exact least Cost from ``start`` to ``goal``, or ``None`` when no valid path reaches it.
+
+    ``edges``: the map's moves priced with ``model``, when the caller has them.
+    """
     from terrain.graph import cost_to_go
 
-    value = float(cost_to_go(terrain, goal, model)[tuple(start)])
+    value = float(cost_to_go(terrain, goal, model, edges)[tuple(start)])
     return value if math.isfinite(value) else None
+
+
+class MapSetups:
+    """This process's set-ups of the map it is on: every planner set up once per map, reused.
+
+    The moves are priced once per map (``CostModel.edge_costs``) and shared by every planner that
+    declares ``needs_edges`` and by the exact optimum; each planner's ``setup_s`` is that pricing
+    time plus its own :meth:`~planners.base.Planner.prepare`, measured the one time it is done.
+    Only the current map is kept (a 2000 x 2000 map's priced moves take 0.8 GB): a query on
+    another map starts afresh.
+    """
+
+    def __init__(self) -> None:
+        self.key: tuple[str, str] | None = None
+        self.pricing: tuple[EdgeCosts, float] | None = None
+        self.planners: dict[PlannerSpec, MapSetup] = {}
+
+    def _on(self, job: QueryJob) -> None:
+        key = (job.set_name, job.map_name)
+        if key != self.key:
+            self.key, self.pricing, self.planners = key, None, {}
+
+    def edges(self, job: QueryJob) -> tuple[EdgeCosts, float]:
+        """The job's map priced with its cost model, and the seconds the pricing took (once per map)."""
+        self._on(job)
+        if self.pricing is None:
+            t0 = time.perf_counter()
+            edges = job.cost_model.edge_costs(job.terrain)
+            self.pricing = (edges, time.perf_counter() - t0)
+        return self.pricing
+
+    def setup(self, job: QueryJob, spec: PlannerSpec, planner: Planner) -> MapSetup:
+        """``planner``'s set-up of the job's map (done on its first query there)."""
+        self._on(job)
+        if spec not in self.planners:
+            edges, pricing_s = self.edges(job) if planner.needs_edges else (None, 0.0)
+            done = planner.setup(job.terrain, job.cost_model, edges)
+            self.planners[spec] = replace(done, seconds=done.seconds + pricing_s)
+        return self.planners[spec]
+
+
+WORKER_THREADS = 1
+"""Threads of torch and numba in a process that runs planners: one per worker, so a worker's
+times do not depend on how many cores the others leave free."""
+
+TIMING_PROTOCOL: dict[str, Any] = {
+    "clocks": "time_s: the query alone; setup_s: the planner's per-map set-up (once per map and worker)",
+    "warm_up": "one unrecorded warm-up query per planner and worker, before its first recorded row",
+    "threads_per_worker": {"torch": WORKER_THREADS, "numba": WORKER_THREADS},
+}
+"""How the rows are timed, recorded in ``meta.json``."""
+
+
+def pin_threads() -> None:
+    """Give torch and numba :data:`WORKER_THREADS` threads in this process (those imported yet;
+    the learned planners pin torch themselves when they load it)."""
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_num_threads(WORKER_THREADS)
+    if "numba" in sys.modules:
+        sys.modules["numba"].set_num_threads(WORKER_THREADS)
+
+
+_SETUPS = MapSetups()
+"""The set-ups of this process (a worker's, or the harness's when it runs jobs itself)."""
+
+_WARMED: set[PlannerSpec] = set()
+"""Planners that have run their unrecorded warm-up query in this process."""
 
 
 def one_line(text: str) -> str:
@@ -159,7 +233,6 @@ def time_limit_error(elapsed: float, limit: float, what: str) -> str:
 
 def malformed(result: Any) -> str | None:
     """Why ``result`` is not a well-formed PlanResult, or None if it is one."""
-    from planners.base import PlanResult
 
     if not isinstance(result, PlanResult):
         return f"planner returned {type(result).__name__}, not a PlanResult"
@@ -189,6 +262,7 @@ def score_result(
         return RowResult(job.failure(planner, repeat, optimum, problem), job.set_name)
     timing = {
         "time_s": float(result.time_s),
+        "setup_s": float(result.setup_s),
         "expanded": None if result.expanded is None else int(result.expanded),
     }
     spent = max(elapsed, timing["time_s"])
@@ -245,21 +319,29 @@ def _figure_data(job: QueryJob, repeat: int, extras: Mapping[str, Any]) -> dict[
 
 
 def run_task(job: QueryJob, planner: str, repeat: int, optimum: float | None) -> RowResult:
-    """One row: build (once per process) and run the planner, then score what it returned.
+    """One row: build (once per process), set up (once per map) and run the planner, then score it.
 
-    The planner prices the map's moves itself, inside its timed call: a planner's time is all the
-    work it needs for a query, as it would be outside the harness.
+    The planner's per-map set-up (:class:`MapSetups`) is timed apart, as ``setup_s``; ``time_s``
+    is the query alone. A planner's first row in a process is preceded by one unrecorded warm-up
+    query (the same query: numba loads its compiled code, torch makes its first call), so no row
+    pays a first call's costs.
     """
-    from planners.base import PlanOptions
 
     options = PlanOptions(
         seed=row_seed(job.seed, job.map_name, job.query, planner),
         time_limit=job.time_limit,
         cost_model=job.cost_model,
     )
+    spec = job.spec(planner)
     t0 = time.perf_counter()
     try:
-        result = build_planner(job.spec(planner)).run(job.terrain, job.start, job.goal, options)
+        built = build_planner(spec)
+        setup = _SETUPS.setup(job, spec, built)
+        if spec not in _WARMED:
+            _WARMED.add(spec)
+            built.run(job.terrain, job.start, job.goal, options, setup)
+        t0 = time.perf_counter()
+        result = built.run(job.terrain, job.start, job.goal, options, setup)
         elapsed = time.perf_counter() - t0
         return score_result(job, planner, repeat, result, optimum, elapsed)
     except Exception as exc:  # a planner's bug (or a result too odd to score) is a failure row
@@ -273,9 +355,12 @@ def query_events(job: QueryJob) -> Iterator[tuple]:
     """Compute a job step by step: ``("optimum", value)``, then per task ``("start", i)`` and
     ``("row", i, RowResult)``. The steps let a supervisor time each row."""
     import_plugins(job.plugins)
-    optimum = (
-        job.optimum if job.optimum_known else query_optimum(job.terrain, job.start, job.goal, job.cost_model)
-    )
+    pin_threads()
+    if job.optimum_known:
+        optimum = job.optimum
+    else:
+        edges, _ = _SETUPS.edges(job)
+        optimum = query_optimum(job.terrain, job.start, job.goal, job.cost_model, edges)
     yield ("optimum", optimum)
     for index, (planner, repeat) in enumerate(job.tasks):
         yield ("start", index)

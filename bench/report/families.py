@@ -2,9 +2,10 @@
 
 ``families.csv/.tex/.md``: per family (one map set) and planner, the summary of
 :mod:`bench.report.summary` (success over reachable queries; mean ratio with its 95% interval, p90
-ratio and share optimal over successes; median time), the best of each measure within a
-family in bold. ``figures/families_ratio.png``: a heatmap of the mean ratio (planner x
-family); ``figures/families_success.png``: success per family, one bar per planner.
+ratio and share optimal over successes; median query time with its interval, per-map set-up time),
+the best of each measure within a family in bold. ``figures/families_ratio.png``: a heatmap of the
+mean ratio (planner x family); ``figures/families_success.png``: success per family, one bar per
+planner.
 """
 
 from __future__ import annotations
@@ -16,7 +17,16 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from bench.report.summary import READING, SUMMARY_COLUMNS, PlannerSummary, bold_best, display_cells, summarize
+from bench.report.summary import (
+    BOLD_COLUMNS,
+    DISPLAY_COLUMNS,
+    READING,
+    SUMMARY_COLUMNS,
+    PlannerSummary,
+    bold_best,
+    display_cells,
+    summarize,
+)
 from bench.report.tables import Table, display_name, write_table
 
 FAMILIES_STEM = "families"
@@ -32,31 +42,19 @@ def families_table(lines: list[tuple[str, list[PlannerSummary]]]) -> Table:
     cells, raw, bold = [], [], set()
     for family, summaries in lines:
         offset = len(cells)
-        marks = bold_best(
-            summaries,
-            {"success_rate": 2, "mean_ratio": 3, "p90_ratio": 5, "share_optimal": 6, "median_time_s": 7},
-        )
+        marks = bold_best(summaries, {attr: column + 1 for attr, column in BOLD_COLUMNS.items()})
         bold |= {(offset + i, j) for i, j in marks}
         for line in summaries:
-            cells.append([family, *display_cells(line)[:7]])
+            cells.append([family, *display_cells(line)[:-1]])
             raw.append([family, *list(asdict(line).values())[:-1]])
-    columns = (
-        "Family",
-        "Method",
-        "Success",
-        "Mean ratio",
-        "95% CI",
-        "p90 ratio",
-        "Optimal",
-        "Median time (s)",
-    )
+    columns = ("Family", *DISPLAY_COLUMNS[:-1])
     csv_columns = ("family", *SUMMARY_COLUMNS[:-1])
     return Table(
         columns,
         cells,
         csv_columns,
         raw,
-        "llrrlrrr",
+        "llrrlrrrlr",
         frozenset(bold),
         "Planners across terrain families",
         READING,

@@ -1,5 +1,5 @@
 """Per-planner summary over queries: success, ratio to the optimum (mean with a bootstrap CI, p90,
-share optimal), times.
+share optimal), times (query time with a bootstrap CI and the repeats' spread, per-map set-up).
 
 Why over queries: repeats of a planner on one query are timing repeats (same seed, same path),
 so the unit of evidence is the query. Success is counted over the queries whose goal can be
@@ -9,6 +9,13 @@ Ratios are over the successful queries only (a failure has no Cost); a query's r
 over its successful repeats. The mean ratio's 95% interval is a percentile bootstrap that
 resamples queries with a seeded generator, so the same ``runs.csv`` always gives the same
 interval. A path is optimal when its ratio is at most 1 + 1e-9 (float rounding of equal Costs).
+
+Times: a query's time is the median over its repeats (``time_s``, the query alone); the median
+time is the median of those over queries, with a 95% percentile-bootstrap interval over queries,
+and ``repeat_spread`` is the median over queries of the repeats' range divided by their median
+(0 with one repeat). ``median_setup_s`` is the median of ``setup_s`` (the planner's per-map set-up,
+the same on every row of a map). The median time is bold only when its interval lies wholly
+below the next best's (:func:`bench.report.tables.clear_lowest`).
 """
 
 from __future__ import annotations
@@ -19,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from bench.report.tables import Table, best_mask, display_name, write_table
+from bench.report.tables import Table, best_mask, clear_lowest, display_name, write_table
 
 BOOTSTRAP_RESAMPLES = 2000
 OPTIMAL_TOLERANCE = 1e-9
@@ -46,6 +53,10 @@ class PlannerSummary:
     p90_ratio: float
     share_optimal: float
     median_time_s: float
+    time_ci_low: float
+    time_ci_high: float
+    repeat_spread: float
+    median_setup_s: float
     median_expanded: float
 
 
@@ -53,17 +64,31 @@ SUMMARY_COLUMNS: tuple[str, ...] = tuple(f.name for f in fields(PlannerSummary))
 
 
 def bootstrap_mean_ci(
-    values: np.ndarray, seed: int, resamples: int = BOOTSTRAP_RESAMPLES, level: float = 0.95
+    values: np.ndarray,
+    seed: int,
+    resamples: int = BOOTSTRAP_RESAMPLES,
+    level: float = 0.95,
+    statistic=np.mean,
 ) -> tuple[float, float]:
-    """Percentile bootstrap interval of the mean of ``values``; ``(nan, nan)`` for no values."""
+    """Percentile bootstrap interval of the mean (or ``statistic``, e.g. ``np.median``, called with
+    ``axis=1``) of ``values``; ``(nan, nan)`` for no values."""
     values = np.asarray(values, dtype=np.float64)
     if len(values) == 0:
         return (float("nan"), float("nan"))
     rng = np.random.default_rng(seed)
-    means = values[rng.integers(0, len(values), size=(resamples, len(values)))].mean(axis=1)
+    means = statistic(values[rng.integers(0, len(values), size=(resamples, len(values)))], axis=1)
     tail = (1.0 - level) / 2.0
     low, high = np.quantile(means, [tail, 1.0 - tail])
     return (float(low), float(high))
+
+
+def query_times(rows: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+    """Per query of ``rows`` (one planner's): the median ``time_s`` over its repeats, and the
+    repeats' range relative to that median."""
+    grouped = rows.dropna(subset=["time_s"]).groupby(["map", "query"])["time_s"]
+    median = grouped.median()
+    spread = (grouped.max() - grouped.min()) / median.where(median > 0)
+    return median.to_numpy(), spread.fillna(0.0).to_numpy()
 
 
 def paired_differences(minuend: pd.Series, subtrahend: pd.Series) -> pd.Series:
@@ -84,6 +109,9 @@ def summarize_planner(runs: pd.DataFrame, planner: str, seed: int = 0) -> Planne
     ratios = mine[mine["success"]].groupby(["map", "query"])["ratio"].mean().dropna().to_numpy()
     low, high = bootstrap_mean_ci(ratios, seed)
     some = len(ratios) > 0
+    times, spreads = query_times(mine)
+    time_low, time_high = bootstrap_mean_ci(times, seed, statistic=np.median)
+    setup = mine["setup_s"].dropna() if "setup_s" in mine else pd.Series(dtype=float)
     return PlannerSummary(
         planner=planner,
         method=display_name(planner),
@@ -95,7 +123,11 @@ def summarize_planner(runs: pd.DataFrame, planner: str, seed: int = 0) -> Planne
         ratio_ci_high=high,
         p90_ratio=float(np.quantile(ratios, 0.9)) if some else float("nan"),
         share_optimal=float(np.mean(ratios <= 1.0 + OPTIMAL_TOLERANCE)) if some else float("nan"),
-        median_time_s=float(mine["time_s"].median()),
+        median_time_s=float(np.median(times)) if len(times) else float("nan"),
+        time_ci_low=time_low,
+        time_ci_high=time_high,
+        repeat_spread=float(np.median(spreads)) if len(spreads) else float("nan"),
+        median_setup_s=float(setup.median()) if len(setup) else float("nan"),
         median_expanded=float(mine["expanded"].median()),
     )
 
@@ -114,15 +146,17 @@ def percent(value: float) -> str:
     return "" if not np.isfinite(value) else f"{100 * value:.1f}%"
 
 
-def interval(line: PlannerSummary) -> str:
-    if not np.isfinite(line.ratio_ci_low):
+def interval(low: float, high: float) -> str:
+    if not np.isfinite(low):
         return ""
-    return f"[{fmt(line.ratio_ci_low, 4)}, {fmt(line.ratio_ci_high, 4)}]"
+    return f"[{fmt(low, 4)}, {fmt(high, 4)}]"
 
 
 DISPLAY_COLUMNS: tuple[str, ...] = (
-    "Method", "Success", "Mean ratio", "95% CI", "p90 ratio", "Optimal", "Median time (s)", "Median expanded",
+    "Method", "Success", "Mean ratio", "95% CI", "p90 ratio", "Optimal", "Median time (s)", "Time 95% CI",
+    "Set-up (s)", "Median expanded",
 )  # fmt: skip
+TIME_COLUMN = DISPLAY_COLUMNS.index("Median time (s)")
 
 
 def display_cells(line: PlannerSummary) -> list[str]:
@@ -131,36 +165,49 @@ def display_cells(line: PlannerSummary) -> list[str]:
         line.method,
         f"{line.n_success}/{line.n_reachable} ({percent(line.success_rate)})",
         fmt(line.mean_ratio, 4),
-        interval(line),
+        interval(line.ratio_ci_low, line.ratio_ci_high),
         fmt(line.p90_ratio, 4),
         percent(line.share_optimal),
         fmt(line.median_time_s, 4),
+        interval(line.time_ci_low, line.time_ci_high),
+        fmt(line.median_setup_s, 4),
         fmt(line.median_expanded, 0),
     ]
 
 
 def bold_best(lines: list[PlannerSummary], columns: dict[str, int]) -> set[tuple[int, int]]:
-    """Cells to bold: the highest success and share optimal, the lowest mean/p90 ratio and median time."""
+    """Cells to bold: the highest success and share optimal, the lowest mean/p90 ratio, and the
+    median time whose interval is clear of the next best's."""
     bold = set()
     for attr, column in columns.items():
-        highest = attr in ("success_rate", "share_optimal")
-        for i, best in enumerate(best_mask([getattr(line, attr) for line in lines], highest=highest)):
-            if best:
-                bold.add((i, column))
+        values = [getattr(line, attr) for line in lines]
+        if attr == "median_time_s":
+            marks = clear_lowest(values, [x.time_ci_low for x in lines], [x.time_ci_high for x in lines])
+        else:
+            marks = best_mask(values, highest=attr in ("success_rate", "share_optimal"))
+        bold |= {(i, column) for i, best in enumerate(marks) if best}
     return bold
+
+
+BOLD_COLUMNS = {
+    "success_rate": 1,
+    "mean_ratio": 2,
+    "p90_ratio": 4,
+    "share_optimal": 5,
+    "median_time_s": TIME_COLUMN,
+}
+"""Summary fields whose best is bold, and their display columns."""
 
 
 def summary_table(lines: list[PlannerSummary]) -> Table:
     """The summary as a :class:`Table` (best of each measure in bold)."""
-    bold = bold_best(
-        lines, {"success_rate": 1, "mean_ratio": 2, "p90_ratio": 4, "share_optimal": 5, "median_time_s": 6}
-    )
+    bold = bold_best(lines, BOLD_COLUMNS)
     return Table(
         columns=DISPLAY_COLUMNS,
         cells=[display_cells(line) for line in lines],
         csv_columns=SUMMARY_COLUMNS,
         csv_rows=[list(asdict(line).values()) for line in lines],
-        align="lrrlrrrr",
+        align="lrrlrrrlrr",
         bold=frozenset(bold),
         title="Summary over all queries",
         note=READING,

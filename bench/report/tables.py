@@ -3,9 +3,11 @@ paper's per-case tables (Tables III-VI) from ``runs.csv`` rows.
 
 A case table has one row per planner: Method, Energy (kJ), Distance (m), Sum, Time (s). With timing
 repeats the time is the median over the repeats, and the path metrics are those of the first
-successful repeat (repeats of a planner use one seed, so their paths agree). The best Sum and
-the best Time are bold in ``.tex`` and ``.md`` (ties are all bold); ``.csv`` keeps plain numbers
-for machines to read. A planner that failed on the query shows "failed" and takes no bold.
+successful repeat (repeats of a planner use one seed, so their paths agree). The best Sum is bold
+in ``.tex`` and ``.md`` (ties are all bold); the best Time is bold only when its interval (the
+repeats' range) lies wholly below the next best's (:func:`clear_lowest`: a time within the
+timing noise of another is no win). ``.csv`` keeps plain numbers for machines to read. A planner
+that failed on the query shows "failed" and takes no bold.
 """
 
 from __future__ import annotations
@@ -55,6 +57,8 @@ class CaseRow:
     distance_m: float | None
     sum: float | None
     time_s: float | None
+    time_low: float | None = None
+    time_high: float | None = None
 
     @property
     def method(self) -> str:
@@ -71,13 +75,38 @@ def case_rows(runs: pd.DataFrame, map_name: str, query: str, planners: list[str]
             continue
         ok = mine[mine["success"]]
         times = mine["time_s"].dropna()
-        time_s = float(times.median()) if len(times) else None
+        timing = (
+            (float(times.median()), float(times.min()), float(times.max())) if len(times) else (None,) * 3
+        )
         if ok.empty:
-            lines.append(CaseRow(planner, None, None, None, time_s))
+            lines.append(CaseRow(planner, None, None, None, *timing))
             continue
         first = ok.iloc[0]
-        lines.append(CaseRow(planner, first["energy_kj"], first["distance_m"], first["sum"], time_s))
+        lines.append(CaseRow(planner, first["energy_kj"], first["distance_m"], first["sum"], *timing))
     return lines
+
+
+def clear_lowest(
+    values: list[float | None], lows: list[float | None], highs: list[float | None]
+) -> list[bool]:
+    """Which entry is the lowest value with an interval wholly below the next best's: at most one.
+
+    ``lows``/``highs`` bound each value (a timing's spread). No entry is marked when the lowest two
+    values' intervals overlap (a win within the noise) or when they tie.
+    """
+    order = sorted((v, i) for i, v in enumerate(values) if v is not None and math.isfinite(v))
+    marks = [False] * len(values)
+    if not order:
+        return marks
+    best = order[0][1]
+    if len(order) == 1:
+        marks[best] = True
+        return marks
+    runner_up = order[1][1]
+    best_high = highs[best] if highs[best] is not None else values[best]
+    next_low = lows[runner_up] if lows[runner_up] is not None else values[runner_up]
+    marks[best] = best_high < next_low
+    return marks
 
 
 def best_mask(values: list[float | None], highest: bool = False) -> list[bool]:
@@ -195,9 +224,14 @@ def write_table(folder: str | Path, stem: str, table: Table) -> list[Path]:
 
 
 def case_table(lines: list[CaseRow], title: str) -> Table:
-    """A case's table: best Sum and best Time (of planners that succeeded) in bold."""
+    """A case's table: best Sum and the clearly best Time (of planners that succeeded) in bold."""
     best_sum = best_mask([line.sum for line in lines])
-    best_time = best_mask([line.time_s if line.sum is not None else None for line in lines])
+    ok = [line.sum is not None for line in lines]
+    best_time = clear_lowest(
+        [line.time_s if good else None for line, good in zip(lines, ok, strict=True)],
+        [line.time_low for line in lines],
+        [line.time_high for line in lines],
+    )
     cells, bold = [], set()
     for i, line in enumerate(lines):
         if line.sum is None:

@@ -84,7 +84,8 @@ def greedy_rollouts(
     steps back to the least-visited neighbour (highest Q among those), so a dead end is left the
     way it was entered, and the loops this makes are erased from the returned path; without
     ``revisit`` it fails there. ``passable[m]`` is ``CostModel.edge_costs(map m).passable``,
-    shape (8, rows, cols).
+    shape (8, rows, cols), or anything indexed the same way ``[:, row, col]``
+    (:class:`terrain.local_moves.LocalMoves` prices only the cells the walk visits).
     """
     n = len(map_ids)
     rollouts = [Rollout([tuple(map(int, s))]) for s in starts]

@@ -10,7 +10,9 @@ The sidecar's ``network_kwargs`` rebuild the network (e.g. ``dqn``'s canvas size
 
 The rollout is :func:`lopa.evaluation.rollout.greedy_rollouts`: at every step the best-valued move among
 the passable moves that do not revisit a cell, stepping back out of dead ends. There is no
-search behind it: a rollout that reaches the step limit is a failure.
+search behind it: a rollout that reaches the step limit is a failure. A learned planner has no
+per-map set-up (``needs_edges = False``): it prices the moves out of the cells it walks through
+(:class:`terrain.local_moves.LocalMoves`), not the whole map.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from lopa.model.spec import MapTable
 from lopa.model.weights import load_tensors, load_weights
 from lopa.planner.agents import agent_spec, weights_path
 from planners.base import Param, Planner, PlannerError, PlanningProblem, PlanResult
+from terrain.local_moves import LocalMoves
 
 INFERENCE_THREADS = 1
 """Torch threads for inference: a batch of one is too small to gain from more, and on a shared
@@ -36,6 +39,7 @@ class LearnedPlanner(Planner):
     """A planner that rolls out the Q network of learned agent ``agent`` with the weights it is given."""
 
     agent: ClassVar[str] = ""
+    needs_edges = False
     parameters = (
         Param(
             "weights",
@@ -66,7 +70,7 @@ class LearnedPlanner(Planner):
         (rollout,) = greedy_rollouts(
             self.q_values,
             MapTable.from_maps([problem.terrain]),
-            [problem.edges.passable],
+            [LocalMoves(problem.terrain, problem.options.cost_model)],
             [0],
             [problem.start],
             [problem.goal],
