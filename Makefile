@@ -29,32 +29,37 @@ bench: $(STAMP)
 results: families test_all scaling
 
 ## Every registered planner on the paper test set, with the calibration baseline straight.
+## The canonical runs time every row $(REPEAT) times (the median is reported, the spread kept).
+REPEAT ?= 3
 test_all: $(STAMP)
 	rm -rf results/test_all
-	$(BIN)/python -m bench.run --maps test --out results/test_all \
+	$(BIN)/python -m bench.run --maps test --out results/test_all --repeat $(REPEAT) \
 		--planners dijkstra,astar,wastar,h3dm,rrt,rrtstar,straight,lopa,lopa-wide,ldqn,dqn
 
 ## Regenerate the committed cross-family run in results/families/ from scratch (paper, rugged,
 ## canyon and real test sets; one subfolder per set, families.{csv,tex,md} and figures/ at the top).
 families: $(STAMP)
 	rm -rf results/families
-	$(BIN)/python -m bench.run --maps $(FAMILY_TESTS) \
+	$(BIN)/python -m bench.run --maps $(FAMILY_TESTS) --repeat $(REPEAT) \
 		--planners lopa,lopa-wide,astar,h3dm,rrt,ldqn,dqn,straight --workers 2 --out results/families
 
 ## Regenerate the committed scaling study in results/scaling/ (large-test; its maps are generated
 ## on first use; the rows are kept under runs/scaling/, so a rerun resumes).
 scaling: $(STAMP)
-	$(BIN)/python -m bench.studies.scaling --out results/scaling
+	$(BIN)/python -m bench.studies.scaling --out results/scaling --repeat $(REPEAT)
 
 ## The tests (fast ones; `$(BIN)/pytest -m slow` runs the slow ones) and the linter.
 test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest
 
-## Planner timings with pytest-benchmark, saved as JSON.
+## Planner timings with pytest-benchmark, saved as JSON under runs/ (BENCHMARK_JSON=results/benchmarks.json
+## to refresh the committed one).
+BENCHMARK_JSON ?= runs/benchmarks.json
 benchmark: $(STAMP)
+	mkdir -p $(dir $(BENCHMARK_JSON))
 	$(BIN)/python -m pytest tests/benchmarks -m benchmark --benchmark-enable \
-		--benchmark-json results/benchmarks.json
+		--benchmark-json $(BENCHMARK_JSON)
 
 ## Rebuild the shipped map sets of every family byte for byte (paper, rugged, canyon from seeds; real-test
 ## from matplotlib's sample DEMs; large-test's files over 2 MB go to the user cache, see docs/families.md).

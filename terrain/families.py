@@ -164,14 +164,18 @@ def shipped_set_contents(recipe: ShippedSetRecipe) -> tuple[list[TerrainMap], li
     return maps, queries
 
 
-def large_test_contents(sizes: Sequence[int] = LARGE_SIZES) -> tuple[list[TerrainMap], list[Query]]:
-    """The ``large-test`` maps (``large_{side}``) and their long queries."""
+def large_test_contents(
+    sizes: Sequence[int] = LARGE_SIZES, n_queries: int = LARGE_QUERIES
+) -> tuple[list[TerrainMap], list[Query]]:
+    """The ``large-test`` maps (``large_{side}``, the ``i``-th of ``sizes`` from seed
+    ``LARGE_FIRST_SEED + i``) and ``n_queries`` long queries each. With more sides or queries (the
+    scaling study's 4000-cell map, 5 queries) the maps and queries ``large-test`` has are the same."""
     maps, queries = [], []
     for i, side in enumerate(sizes):
         seed = LARGE_FIRST_SEED + i
         terrain = generate_map(seed, large_params(side), name=f"large_{side}")
         rng = np.random.default_rng([seed, 1])
-        queries += long_queries(terrain, LARGE_QUERIES, rng, LARGE_SPAN * side)
+        queries += long_queries(terrain, n_queries, rng, LARGE_SPAN * side)
         maps.append(terrain)
     return maps, queries
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import json
-import math
 from pathlib import Path
 
 import numpy as np
@@ -33,21 +32,47 @@ def test_scaling_writes_rows_with_sides_a_fit_and_a_figure(tmp_path, capsys):
     maps = growing_set(tmp_path)
     out, runs = tmp_path / "scaling", tmp_path / "runs"
     argv = ["--maps", str(maps), "--planners", "dijkstra,astar", "--out", str(out), "--runs", str(runs)]
-    assert main([*argv, "--no-progress"]) == 0
+    assert main([*argv, "--repeat", "2", "--no-progress"]) == 0
     with open(out / "scaling.csv", newline="") as handle:
         rows = list(csv.DictReader(handle))
     assert tuple(rows[0]) == SCALING_COLUMNS
-    assert len(rows) == 2 * 3 * 2
+    assert len(rows) == 2 * 3 * 2  # one line per planner and query: the repeats' median
     assert {float(r["side"]) for r in rows} == {8.0, 12.0, 18.0}
     assert all(r["success"] == "True" and float(r["ratio"]) == pytest.approx(1.0) for r in rows)
+    assert all(float(r["setup_s"]) > 0 for r in rows)
     with open(out / "scaling_fit.csv", newline="") as handle:
-        fits = {r["planner"]: r for r in csv.DictReader(handle)}
-    assert set(fits) == {"dijkstra", "astar"}
-    assert all(math.isfinite(float(f["exponent"])) and f["sides"] == "3" for f in fits.values())
+        fits = {(r["planner"], r["clock"]): r for r in csv.DictReader(handle)}
+    assert set(fits) == {(p, c) for p in ("dijkstra", "astar") for c in ("query", "setup", "total")}
+    for fit in fits.values():
+        low, k, high = (float(fit[c]) for c in ("exponent_ci_low", "exponent", "exponent_ci_high"))
+        assert low <= k <= high and fit["sides"] == "3"
     assert (out / "scaling.png").stat().st_size > 0 and (out / "meta.json").exists()
     assert "Growth exponent" in capsys.readouterr().out
-    assert main([*argv, "--no-progress"]) == 0  # a rerun resumes the rows
-    assert json.loads((runs / "meta.json").read_text())["rows_resumed"] == 12
+    assert main([*argv, "--repeat", "2", "--no-progress"]) == 0  # a rerun resumes the rows
+    assert json.loads((runs / "meta.json").read_text())["rows_resumed"] == 24
+
+
+def test_scaling_generates_its_maps_on_first_use_and_reuses_them(tmp_path):
+    out, runs, where = tmp_path / "scaling", tmp_path / "runs", tmp_path / "maps"
+    argv = ["--sides", "16,24", "--queries", "2", "--map-dir", str(where), "--planners", "astar"]
+    argv += ["--out", str(out), "--runs", str(runs), "--no-progress"]
+    assert main(argv) == 0
+    made = (where / "large_24.npz").stat().st_mtime_ns
+    with open(out / "scaling.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    assert sorted((r["map"], r["query"]) for r in rows) == [
+        (f"large_{side}", f"q{i}") for side in (16, 24) for i in range(2)
+    ]
+    assert main(argv) == 0
+    assert (where / "large_24.npz").stat().st_mtime_ns == made  # not made again
+
+
+def test_bad_sides_are_refused_in_one_line(tmp_path, capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["--sides", "250,big", "--out", str(tmp_path)])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert "--sides" in err and err.count("\n") == 1
 
 
 def test_the_fit_recovers_a_known_exponent_and_crossing():
@@ -62,6 +87,7 @@ def test_the_fit_recovers_a_known_exponent_and_crossing():
     )
     quad, lin = fit_growth(table, "quad"), fit_growth(table, "lin")
     assert quad.exponent == pytest.approx(2.0) and lin.exponent == pytest.approx(1.0)
+    assert quad.low == pytest.approx(2.0) and quad.high == pytest.approx(2.0)  # exact data: no spread
     assert crossing_side(quad, lin) == pytest.approx(1000.0)  # 1e-6 s^2 = 1e-3 s at s = 1000
     assert crossing_side(lin, Growth("other", 1.0, 0.0, 4, 4)) is None
     one_side = table.assign(side=100.0)

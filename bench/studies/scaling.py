@@ -1,23 +1,29 @@
-"""``python -m bench.studies.scaling``: how each planner's time grows with the map, on ``large-test``.
+"""``python -m bench.studies.scaling``: how each planner's set-up and query time grow with the map.
 
 It drives the harness itself (:func:`bench.run.execute`: the same workers, time limits,
-fingerprints and resume) on a set of maps of growing side, keeping the rows in
-``runs/scaling/`` (git-ignored; a rerun resumes there), and writes into ``--out``
-(default ``results/scaling/``):
+fingerprints, warm-up, repeats and resume) on maps of growing side, keeping the rows in
+``runs/scaling/`` (git-ignored; a rerun resumes there). The maps are the ``large`` family's
+(:func:`terrain.families.large_test_contents`) on ``--sides`` (default 250, 500, 1000, 2000, 4000)
+with ``--queries`` long queries each (default 5), generated on first use into ``--map-dir``
+(default ``runs/scaling_maps/``; the sides ``large-test`` has are its maps, its queries the first
+three); ``--maps`` runs on a map set instead. It writes into ``--out`` (default ``results/scaling/``):
 
-- ``scaling.csv``: ``planner, side, map, query, success, ratio, time_s, expanded``, one line
-  per row (``side`` is the map's side in cells, ``sqrt(rows * cols)`` for a non-square map);
-- ``scaling_fit.csv`` / ``.md``: per planner, the growth exponent ``k`` of ``time ~ side**k``
-  (least squares on log time against log side over the successful rows), with the number of
-  rows and sides it rests on, and where LOPA's fitted time crosses A*'s, if the two lines cross;
-- ``scaling.png``: time against side on log-log axes, one colour per planner, the fitted lines
-  dashed, failures marked with a cross at the time they took;
-- ``meta.json``: the harness run's own record (inputs, versions, CPU).
+- ``scaling.csv``: ``planner, side, map, query, success, ratio, time_s, setup_s, expanded``, one
+  line per query (times: the median over its repeats; ``side`` is ``sqrt(rows * cols)``);
+- ``scaling_fit.csv`` / ``.md``: per planner and clock (``query``: ``time_s``; ``setup``:
+  ``setup_s``; ``total``: their sum, a map set up for one query), the growth exponent ``k`` of
+  ``time ~ side**k`` (least squares on log time against log side over the successful queries)
+  with a 95% bootstrap interval (queries resampled within each side, seeded), and where LOPA's
+  fitted line crosses A*'s, for the query time and for set-up plus query;
+- ``scaling.png``: query time and set-up plus query time against side, log-log, one colour per
+  planner, fitted lines dashed, failures crossed;
+- ``meta.json``: the harness run's own record (inputs, versions, CPU, timing protocol).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import shutil
 import sys
@@ -32,6 +38,11 @@ from bench.harness.records import atomic_write_text, csv_text
 from bench.report.tables import Table, csv_cell, display_name, write_table
 
 PLANNERS: tuple[str, ...] = ("dijkstra", "astar", "h3dm", "rrt", "lopa")
+SIDES: tuple[int, ...] = (250, 500, 1000, 2000, 4000)
+QUERIES_PER_SIDE = 5
+CLOCKS: dict[str, str] = {"query": "time_s", "setup": "setup_s", "total": "total_s"}
+"""The fitted clocks and their columns (``total_s = setup_s + time_s``)."""
+BOOTSTRAP_RESAMPLES = 1000
 SCALING_COLUMNS: tuple[str, ...] = (
     "planner",
     "side",
@@ -40,38 +51,67 @@ SCALING_COLUMNS: tuple[str, ...] = (
     "success",
     "ratio",
     "time_s",
+    "setup_s",
     "expanded",
 )
 
 
 @dataclass(frozen=True)
 class Growth:
-    """A planner's fitted ``time_s = exp(intercept) * side ** exponent`` over ``rows`` successful rows."""
+    """A planner's fitted ``seconds = exp(intercept) * side ** exponent`` of one clock over ``rows`` queries.
+
+    ``low``/``high``: the exponent's 95% bootstrap interval (NaN when not computed).
+    """
 
     planner: str
     exponent: float
     intercept: float
     rows: int
     sides: int
+    clock: str = "query"
+    low: float = math.nan
+    high: float = math.nan
 
     def time_at(self, side: float) -> float:
         return math.exp(self.intercept) * side**self.exponent
 
 
 def scaling_rows(runs: pd.DataFrame, sides: dict[str, float]) -> pd.DataFrame:
-    """``runs.csv`` rows with each map's side, in :data:`SCALING_COLUMNS` order, by planner and side."""
-    table = runs.assign(side=runs["map"].map(sides), expanded=runs["expanded"].astype("Int64"))
+    """One line per (planner, query): the median times over its repeats, with the map's side."""
+    keys = ["planner", "map", "query"]
+    first = runs.sort_values("repeat").groupby(keys, as_index=False).first()
+    times = runs.groupby(keys, as_index=False)[["time_s", "setup_s"]].median()
+    table = first.drop(columns=["time_s", "setup_s"]).merge(times, on=keys)
+    table = table.assign(side=table["map"].map(sides), expanded=table["expanded"].astype("Int64"))
     table = table[list(SCALING_COLUMNS)]
     return table.sort_values(["planner", "side", "map", "query"], kind="stable").reset_index(drop=True)
 
 
-def fit_growth(table: pd.DataFrame, planner: str) -> Growth | None:
-    """The least-squares growth of ``planner``'s time with the side; None with fewer than two sides."""
-    ok = table[(table["planner"] == planner) & table["success"] & (table["time_s"] > 0)]
+def _log_fit(sides: np.ndarray, seconds: np.ndarray) -> tuple[float, float]:
+    slope, intercept = np.polyfit(np.log(sides), np.log(seconds), 1)
+    return float(slope), float(intercept)
+
+
+def fit_growth(table: pd.DataFrame, planner: str, clock: str = "query", seed: int = 0) -> Growth | None:
+    """The least-squares growth of ``planner``'s ``clock`` with the side, with a bootstrap interval
+    on the exponent (queries resampled within each side); None with fewer than two sides."""
+    column = CLOCKS[clock]
+    mine = table[(table["planner"] == planner) & table["success"]]
+    if column == "total_s":
+        mine = mine.assign(total_s=mine["setup_s"] + mine["time_s"])
+    ok = mine[mine[column] > 0]
     if ok["side"].nunique() < 2:
         return None
-    slope, intercept = np.polyfit(np.log(ok["side"].astype(float)), np.log(ok["time_s"].astype(float)), 1)
-    return Growth(planner, float(slope), float(intercept), len(ok), int(ok["side"].nunique()))
+    sides, seconds = ok["side"].to_numpy(float), ok[column].to_numpy(float)
+    exponent, intercept = _log_fit(sides, seconds)
+    rng = np.random.default_rng(seed)
+    groups = [np.flatnonzero(sides == side) for side in np.unique(sides)]
+    draws = []
+    for _ in range(BOOTSTRAP_RESAMPLES):
+        picked = np.concatenate([rng.choice(group, size=len(group)) for group in groups])
+        draws.append(_log_fit(sides[picked], seconds[picked])[0])
+    low, high = np.quantile(draws, [0.025, 0.975])
+    return Growth(planner, exponent, intercept, len(ok), len(groups), clock, float(low), float(high))
 
 
 def crossing_side(a: Growth, b: Growth) -> float | None:
@@ -81,67 +121,96 @@ def crossing_side(a: Growth, b: Growth) -> float | None:
     return math.exp((b.intercept - a.intercept) / (a.exponent - b.exponent))
 
 
+def crossing_note(fits: list[Growth], clock: str, measured: tuple[float, float]) -> str:
+    """Where LOPA's fitted ``clock`` line crosses A*'s, in one sentence ("" without both)."""
+    by_name = {f.planner: f for f in fits if f.clock == clock}
+    if "lopa" not in by_name or "astar" not in by_name:
+        return ""
+    what = "query time" if clock == "query" else "set-up plus query time"
+    side = crossing_side(by_name["lopa"], by_name["astar"])
+    if side is None:
+        return f" LOPA's and A*'s fitted {what} grow alike and do not cross."
+    where = "inside" if measured[0] <= side <= measured[1] else "outside"
+    return f" LOPA's fitted {what} crosses A*'s at a side of {side:.0f} cells ({where} the range)."
+
+
 def fit_table(fits: list[Growth], measured: tuple[float, float]) -> Table:
-    cells = [[display_name(f.planner), f"{f.exponent:.2f}", str(f.rows), str(f.sides)] for f in fits]
-    raw = [[f.planner, f.exponent, f.intercept, f.rows, f.sides] for f in fits]
-    by_name = {f.planner: f for f in fits}
+    cells = [
+        [
+            display_name(f.planner),
+            f.clock,
+            f"{f.exponent:.2f}",
+            f"[{f.low:.2f}, {f.high:.2f}]",
+            str(f.rows),
+            str(f.sides),
+        ]
+        for f in fits
+    ]
+    raw = [[f.planner, f.clock, f.exponent, f.low, f.high, f.intercept, f.rows, f.sides] for f in fits]
     note = (
-        "Exponent k of time ~ side^k, least squares on log time against log side over the successful "
-        f"rows; sides measured: {measured[0]:g} to {measured[1]:g} cells."
+        "Exponent k of seconds ~ side^k, least squares on log time against log side over the successful "
+        "queries, with a 95% bootstrap interval (queries resampled within each side); clocks: query "
+        "(time_s), setup (setup_s, the planner's per-map set-up), total (set-up plus one query); "
+        f"sides measured: {measured[0]:g} to {measured[1]:g} cells."
     )
-    if "lopa" in by_name and "astar" in by_name:
-        side = crossing_side(by_name["lopa"], by_name["astar"])
-        if side is None:
-            note += " LOPA's and A*'s fitted times grow alike and do not cross."
-        else:
-            where = "inside" if measured[0] <= side <= measured[1] else "outside"
-            note += f" LOPA's fitted time crosses A*'s at a side of {side:.0f} cells ({where} the range)."
+    note += crossing_note(fits, "query", measured) + crossing_note(fits, "total", measured)
     return Table(
-        ("Method", "Growth exponent", "Rows", "Sides"),
+        ("Method", "Clock", "Growth exponent", "95% CI", "Queries", "Sides"),
         cells,
-        ("planner", "exponent", "log_intercept", "rows", "sides"),
+        (
+            "planner",
+            "clock",
+            "exponent",
+            "exponent_ci_low",
+            "exponent_ci_high",
+            "log_intercept",
+            "rows",
+            "sides",
+        ),
         raw,
-        "lrrr",
+        "llrlrr",
         title="Time against map side",
         note=note,
     )
 
 
-def draw_scaling(table: pd.DataFrame, fits: dict[str, Growth], planners: list[str]):
-    """Log-log time against side per planner; failures as crosses; fitted lines dashed."""
+def draw_scaling(table: pd.DataFrame, fits: dict[tuple[str, str], Growth], planners: list[str]):
+    """Log-log query time (left) and set-up plus query time (right) against side per planner."""
     import matplotlib.pyplot as plt
     from matplotlib.ticker import NullLocator
 
     from bench.report.figures import planner_colours
 
     colours = planner_colours(planners)
-    fig, ax = plt.subplots(figsize=(7.0, 4.8))
-    for planner in planners:
-        mine = table[(table["planner"] == planner) & (table["time_s"] > 0)]
-        ok, failed = mine[mine["success"]], mine[~mine["success"]]
-        label = display_name(planner) + (f" (k = {fits[planner].exponent:.2f})" if planner in fits else "")
-        ax.scatter(ok["side"], ok["time_s"], s=14, color=colours[planner], alpha=0.7, label=label)
-        ax.scatter(failed["side"], failed["time_s"], s=30, color=colours[planner], marker="x")
-        if planner in fits:
-            sides = np.geomspace(mine["side"].min(), mine["side"].max(), 20)
-            ax.plot(
-                sides, [fits[planner].time_at(s) for s in sides], "--", color=colours[planner], linewidth=1
-            )
-    ax.set_xscale("log")
-    ax.set_yscale("log")
+    table = table.assign(total_s=table["setup_s"].fillna(0.0) + table["time_s"])
+    fig, axes = plt.subplots(1, 2, figsize=(12.0, 4.8), sharey=True)
     measured = sorted(table["side"].unique())
-    ax.xaxis.set_minor_locator(NullLocator())
-    ax.set_xticks(measured, [f"{side:g}" for side in measured])
-    ax.set_xlabel("map side (cells)")
-    ax.set_ylabel("time per query (s)")
-    ax.set_title("Planning time against map size (x: failed query)")
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8)
+    for ax, clock, title in ((axes[0], "query", "query"), (axes[1], "total", "set-up + query")):
+        column = CLOCKS[clock]
+        for planner in planners:
+            mine = table[(table["planner"] == planner) & (table[column] > 0)]
+            ok, failed = mine[mine["success"]], mine[~mine["success"]]
+            fit = fits.get((planner, clock))
+            label = display_name(planner) + (f" (k = {fit.exponent:.2f})" if fit else "")
+            ax.scatter(ok["side"], ok[column], s=14, color=colours[planner], alpha=0.7, label=label)
+            ax.scatter(failed["side"], failed[column], s=30, color=colours[planner], marker="x")
+            if fit and len(mine):
+                sides = np.geomspace(mine["side"].min(), mine["side"].max(), 20)
+                ax.plot(sides, [fit.time_at(s) for s in sides], "--", color=colours[planner], linewidth=1)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.xaxis.set_minor_locator(NullLocator())
+        ax.set_xticks(measured, [f"{side:g}" for side in measured])
+        ax.set_xlabel("map side (cells)")
+        ax.set_title(f"{title} time against map size (x: failed)")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+    axes[0].set_ylabel("seconds per query")
     fig.tight_layout()
     return fig
 
 
-def write_scaling(run_folder: Path, out: Path, map_set, planners: list[str]) -> list[Path]:
+def write_scaling(run_folder: Path, out: Path, map_set, planners: list[str], seed: int = 0) -> list[Path]:
     """``scaling.csv``, the fit table and ``scaling.png`` in ``out``, from the rows in ``run_folder``."""
     from bench.harness.records import RunStore
     from bench.report.figures import save_png
@@ -151,7 +220,12 @@ def write_scaling(run_folder: Path, out: Path, map_set, planners: list[str]) -> 
     table = scaling_rows(runs[runs["planner"].isin(planners)], sides)
     cells = [[csv_cell(v) for v in row] for row in table.itertuples(index=False)]
     written = [atomic_write_text(out / "scaling.csv", csv_text(SCALING_COLUMNS, cells))]
-    fits = {p: f for p in planners if (f := fit_growth(table, p)) is not None}
+    fits = {
+        (p, clock): f
+        for p in planners
+        for clock in CLOCKS
+        if (f := fit_growth(table, p, clock, seed)) is not None
+    }
     measured = (float(table["side"].min()), float(table["side"].max())) if len(table) else (0.0, 0.0)
     written += write_table(out, "scaling_fit", fit_table(list(fits.values()), measured))
     written.append(save_png(draw_scaling(table, fits, planners), out / "scaling.png"))
@@ -159,12 +233,43 @@ def write_scaling(run_folder: Path, out: Path, map_set, planners: list[str]) -> 
     return [*written, out / "meta.json"]
 
 
+STUDY_FILE = "study.json"
+"""In ``--map-dir``: the sides and queries its maps were made for (another choice remakes them)."""
+
+
+def scaling_maps(where: Path, sides: Sequence[int], n_queries: int) -> Path:
+    """The study's map set in ``where``: made on first use (the large family), reused after."""
+    from terrain.families import large_test_contents
+    from terrain.mapsets import write_map_set
+
+    wanted = {"sides": list(sides), "queries": n_queries}
+    study = where / STUDY_FILE
+    if study.is_file() and json.loads(study.read_text(encoding="utf-8")) == wanted:
+        return where
+    if where.exists():
+        shutil.rmtree(where)
+    write_map_set(where, *large_test_contents(tuple(sides), n_queries))
+    atomic_write_text(study, json.dumps(wanted) + "\n")
+    return where
+
+
 def build_parser() -> argparse.ArgumentParser:
     from bench.harness.cli import OneLineParser
     from bench.studies.cli import add_harness_options
 
     parser = OneLineParser(prog="python -m bench.studies.scaling", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--maps", default="large-test", help="map set of growing sides (default large-test)")
+    parser.add_argument("--maps", help="a map set of growing sides instead of the generated one")
+    parser.add_argument(
+        "--sides",
+        default=",".join(map(str, SIDES)),
+        help=f"generated sides (default {','.join(map(str, SIDES))})",
+    )
+    parser.add_argument(
+        "--queries", type=int, default=QUERIES_PER_SIDE, help="queries per generated side (default 5)"
+    )
+    parser.add_argument(
+        "--map-dir", type=Path, default=Path("runs/scaling_maps"), help="default runs/scaling_maps"
+    )
     parser.add_argument("--planners", default=",".join(PLANNERS), help=f"default {','.join(PLANNERS)}")
     parser.add_argument("--out", type=Path, default=Path("results/scaling"), help="default results/scaling")
     parser.add_argument(
@@ -172,6 +277,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--time-limit", type=float, default=600.0, help="seconds per planner and query (default 600)"
+    )
+    parser.add_argument(
+        "--repeat", type=int, default=1, help="timing repeats per query and planner (default 1)"
     )
     add_harness_options(parser, "worker processes (default 1: timings undisturbed)")
     return parser
@@ -183,17 +291,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     from terrain.mapsets import load_map_set
 
     argv = list(sys.argv[1:] if argv is None else argv)
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
     planners = [p.strip() for p in args.planners.split(",") if p.strip()]
-    config = BenchConfig(
-        maps=args.maps, planners=tuple(planners), out=args.runs, seed=args.seed, time_limit=args.time_limit,
-        workers=args.workers, figures=False, progress=not args.no_progress,
-        command=("python", "-m", "bench.studies.scaling", *argv),
-    )  # fmt: skip
+    sides = [side.strip() for side in args.sides.split(",") if side.strip()]
+    if not sides or not all(side.isdigit() and int(side) >= 8 for side in sides):
+        parser.error(f"--sides must be whole numbers >= 8, comma-separated, got {args.sides!r}")
+    if args.queries < 1:
+        parser.error(f"--queries must be >= 1, got {args.queries}")
 
     def body() -> None:
+        maps = args.maps or str(scaling_maps(args.map_dir, [int(side) for side in sides], args.queries))
+        config = BenchConfig(
+            maps=maps, planners=tuple(planners), out=args.runs, seed=args.seed, time_limit=args.time_limit,
+            workers=args.workers, repeat=args.repeat, figures=False, progress=not args.no_progress,
+            command=("python", "-m", "bench.studies.scaling", *argv),
+        )  # fmt: skip
         report = execute(config)
-        written = write_scaling(report.out, args.out, load_map_set(args.maps), planners)
+        written = write_scaling(report.out, args.out, load_map_set(maps), planners, args.seed)
         print((args.out / "scaling_fit.md").read_text(encoding="utf-8").rstrip())
         print(f"\nwrote {', '.join(p.name for p in written)} to {args.out}/ (rows in {report.out}/)")
 

@@ -1,22 +1,26 @@
 """Exact search side by side: ``astar``, networkx's ``astar_path`` and scipy's Dijkstra, on the same graphs.
 
-A benchmark, deselected by default (pyproject's addopts); run it with::
+A benchmark, deselected by default (pyproject's addopts); run it with ``make benchmark`` or::
 
     .venv/bin/pytest tests/benchmarks/test_exact_search.py -m benchmark --benchmark-enable \\
-        --benchmark-json results/exact_search.json
+        --benchmark-json runs/exact_search.json
 
 The graphs: one query of the paper ``test`` set (100 x 100) and the first query of the
 ``large-test`` maps of 1000 and 2000 cells a side. Every solver gets the same priced moves:
-``astar`` runs on the map's :class:`~terrain.cost.EdgeCosts` (``Planner.run(..., edges=...)``),
-scipy and networkx on :func:`terrain.graph.grid_graph` built from the same edges, networkx's A*
-with the same heuristic (:func:`terrain.cost.cost_lower_bound`). Building the graphs and pricing
-the moves is outside the timed call, except in ``test_astar[with-pricing-...]``, which times the harness's
-call (pricing included) for the 10-second target on 2000 x 2000. Each solver's Cost must equal
-scipy's optimum, so a fast wrong answer cannot post a time; ``extra_info`` records the Cost
-and the expansions. The ratio of the times is read off the group's table (or the JSON).
+``astar`` runs on the map's :class:`~terrain.cost.EdgeCosts` (its per-map set-up,
+``Planner.run(..., setup=...)``), scipy and networkx on :func:`terrain.graph.grid_graph` built
+from the same edges, networkx's A* with the same heuristic (:func:`terrain.cost.cost_lower_bound`).
+Building the graphs and pricing the moves is outside the timed call, except in
+``test_astar[with-pricing-...]``, which times set-up and query together. ``test_search_core``
+times :func:`planners.search.best_first_search` alone (heuristic computed beforehand). Each
+solver's Cost must equal scipy's optimum, so a fast wrong answer cannot post a time;
+``extra_info`` records the Cost and the expansions. The ratio of the times is read off the
+group's table (or the JSON).
 
-networkx keeps a graph as dicts of dicts (a few hundred bytes per edge): it runs on 100 x 100
-and 1000 x 1000 (8 million edges) and is skipped on 2000 x 2000 (32 million edges).
+Memory: the graphs are a module-scoped fixture per case, so pytest runs the tests case by case
+and holds one case's graphs at a time (about 1.3 GB for 2000 x 2000). networkx keeps a graph as
+dicts of dicts (a few hundred bytes per edge): it runs on 100 x 100 and 1000 x 1000 (8 million
+edges, about 3 GB) and is skipped on 2000 x 2000 (32 million edges).
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ import scipy.sparse.csgraph
 import planners  # noqa: F401 (importing registers the built-in planners)
 from planners.base import PlanOptions
 from planners.registry import get_planner
+from planners.search import best_first_search
 from terrain.cost import CostModel, EdgeCosts, cost_lower_bound, path_metrics, validate_path
 from terrain.errors import LopaBenchError
 from terrain.graph import grid_graph
@@ -45,8 +50,9 @@ NETWORKX_MAX_CELLS = 1_000_000
 
 @dataclass
 class Graph:
-    """One query and its map priced once, shared by every solver of a case."""
+    """One query and its map priced once, shared by every solver of a case (``case``: its name)."""
 
+    case: str
     terrain: TerrainMap
     start: Cell
     goal: Cell
@@ -55,28 +61,24 @@ class Graph:
     optimum: float
 
 
-_GRAPHS: dict[str, Graph] = {}
+@pytest.fixture(scope="module", params=list(CASES))
+def graph(request) -> Graph:
+    """The case's map, query, priced moves, CSR graph and exact optimum (one case at a time)."""
+    from terrain.mapsets import load_map_set
 
-
-def graph_of(case: str) -> Graph:
-    """The case's map, query, priced moves, CSR graph and exact optimum (computed once)."""
-    if case not in _GRAPHS:
-        from terrain.mapsets import load_map_set
-
-        set_name, map_name, query_name = CASES[case]
-        try:
-            map_set = load_map_set(set_name)
-        except LopaBenchError as exc:
-            pytest.skip(f"map set {set_name!r} unavailable: {exc}")
-        (query,) = [q for q in map_set.queries if q.map == map_name and q.query == query_name]
-        terrain = map_set.load(map_name)
-        edges = CostModel().edge_costs(terrain)
-        csr = grid_graph(terrain, edges=edges)
-        cols = terrain.shape[1]
-        dist = scipy.sparse.csgraph.dijkstra(csr, indices=query.start[0] * cols + query.start[1])
-        optimum = float(dist[query.goal[0] * cols + query.goal[1]])
-        _GRAPHS[case] = Graph(terrain, query.start, query.goal, edges, csr, optimum)
-    return _GRAPHS[case]
+    set_name, map_name, query_name = CASES[request.param]
+    try:
+        map_set = load_map_set(set_name)
+    except LopaBenchError as exc:
+        pytest.skip(f"map set {set_name!r} unavailable: {exc}")
+    (query,) = [q for q in map_set.queries if q.map == map_name and q.query == query_name]
+    terrain = map_set.load(map_name)
+    edges = CostModel().edge_costs(terrain)
+    csr = grid_graph(terrain, edges=edges)
+    cols = terrain.shape[1]
+    dist = scipy.sparse.csgraph.dijkstra(csr, indices=query.start[0] * cols + query.start[1])
+    optimum = float(dist[query.goal[0] * cols + query.goal[1]])
+    return Graph(request.param, terrain, query.start, query.goal, edges, csr, optimum)
 
 
 def rounds(case: str) -> int:
@@ -91,24 +93,35 @@ def record(benchmark, graph: Graph, solver: str, cost: float, expanded: int | No
 
 
 @pytest.mark.benchmark
-@pytest.mark.parametrize("case", list(CASES))
 @pytest.mark.parametrize("pricing", [False, True], ids=["priced", "with-pricing"])
-def test_astar(benchmark, case, pricing):
-    """astar on the priced moves; with ``pricing``, the harness's call, which prices the map's moves
-    itself (the 2000 x 2000 target is 10 s)."""
-    graph = graph_of(case)
+def test_astar(benchmark, graph, pricing):
+    """astar's query on the priced moves; with ``pricing``, its set-up (pricing) and query together."""
     planner, options = get_planner("astar"), PlanOptions(time_limit=600.0)
-    benchmark.group = case
+    setup = planner.setup(graph.terrain, options.cost_model, graph.edges)
+    planner.run(graph.terrain, graph.start, graph.goal, options, setup)  # warm-up: numba's first call
+    benchmark.group = graph.case
     result = benchmark.pedantic(
         planner.run,
         args=(graph.terrain, graph.start, graph.goal, options),
-        kwargs={} if pricing else {"edges": graph.edges},
-        rounds=rounds(case),
+        kwargs={} if pricing else {"setup": setup},
+        rounds=rounds(graph.case),
         iterations=1,
     )
     validate_path(graph.terrain, result.path, graph.start, graph.goal)
     solver = "astar (with pricing)" if pricing else "astar"
     record(benchmark, graph, solver, path_metrics(graph.terrain, result.path).cost, result.expanded)
+
+
+@pytest.mark.benchmark
+def test_search_core(benchmark, graph):
+    """The compiled search core alone, on the priced moves with A*'s heuristic computed beforehand."""
+    heuristic = cost_lower_bound(graph.terrain, graph.goal)
+    args = (graph.edges.cost, heuristic, graph.start, graph.goal, 600.0)
+    best_first_search(*args)  # warm-up
+    benchmark.group = graph.case
+    outcome = benchmark.pedantic(best_first_search, args=args, rounds=rounds(graph.case), iterations=1)
+    validate_path(graph.terrain, outcome.path, graph.start, graph.goal)
+    record(benchmark, graph, "search core", path_metrics(graph.terrain, outcome.path).cost, outcome.expanded)
 
 
 def scipy_path(graph: Graph) -> tuple[list[Cell], int]:
@@ -123,34 +136,30 @@ def scipy_path(graph: Graph) -> tuple[list[Cell], int]:
 
 
 @pytest.mark.benchmark
-@pytest.mark.parametrize("case", list(CASES))
-def test_scipy_dijkstra(benchmark, case):
-    graph = graph_of(case)
-    benchmark.group = case
-    path, settled = benchmark.pedantic(scipy_path, args=(graph,), rounds=rounds(case), iterations=1)
+def test_scipy_dijkstra(benchmark, graph):
+    benchmark.group = graph.case
+    path, settled = benchmark.pedantic(scipy_path, args=(graph,), rounds=rounds(graph.case), iterations=1)
     validate_path(graph.terrain, path, graph.start, graph.goal)
     record(benchmark, graph, "scipy dijkstra", path_metrics(graph.terrain, path).cost, settled)
 
 
 @pytest.mark.benchmark
-@pytest.mark.parametrize("case", list(CASES))
-def test_networkx_astar(benchmark, case):
+def test_networkx_astar(benchmark, graph):
     nx = pytest.importorskip("networkx")
-    graph = graph_of(case)
     if graph.terrain.rows * graph.terrain.cols > NETWORKX_MAX_CELLS:
-        pytest.skip(f"networkx is not run on {case}: its graph would need about 10 GB")
+        pytest.skip(f"networkx is not run on {graph.case}: its graph would need about 10 GB")
     coo = graph.csr.tocoo()
     digraph = nx.DiGraph()
     digraph.add_weighted_edges_from(zip(coo.row.tolist(), coo.col.tolist(), coo.data.tolist(), strict=True))
     cols = graph.terrain.shape[1]
     lower = cost_lower_bound(graph.terrain, graph.goal).ravel().tolist()
     source, target = graph.start[0] * cols + graph.start[1], graph.goal[0] * cols + graph.goal[1]
-    benchmark.group = case
+    benchmark.group = graph.case
     nodes = benchmark.pedantic(
         nx.astar_path,
         args=(digraph, source, target),
         kwargs={"heuristic": lambda u, _v: lower[u], "weight": "weight"},
-        rounds=rounds(case),
+        rounds=rounds(graph.case),
         iterations=1,
     )
     path = [(n // cols, n % cols) for n in nodes]

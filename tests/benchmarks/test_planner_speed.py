@@ -2,7 +2,7 @@
 
 Deselected by default (pyproject's addopts); run with ``make benchmark``, i.e.::
 
-    .venv/bin/pytest tests/benchmarks -m benchmark --benchmark-enable --benchmark-json results/benchmarks.json
+    .venv/bin/pytest tests/benchmarks -m benchmark --benchmark-enable --benchmark-json runs/benchmarks.json
 
 Each benchmark also checks that the planner's path is valid, so a fast wrong planner cannot
 post a time. A classical planner must solve every query; a learned one may fail (its time to
