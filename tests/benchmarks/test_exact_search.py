@@ -6,7 +6,7 @@ A benchmark, deselected by default (pyproject's addopts); run it with ``make ben
         --benchmark-json runs/exact_search.json
 
 The graphs: one query of the paper ``test`` set (100 x 100) and the first query of the
-``large-test`` maps of 1000 and 2000 cells a side. Every solver gets the same priced moves:
+``large-test`` maps of 500, 1000 and 2000 cells a side. Every solver gets the same priced moves:
 ``astar`` runs on the map's :class:`~terrain.cost.EdgeCosts` (its per-map set-up,
 ``Planner.run(..., setup=...)``), scipy and networkx on :func:`terrain.graph.grid_graph` built
 from the same edges, networkx's A* with the same heuristic (:func:`terrain.cost.cost_lower_bound`).
@@ -19,8 +19,8 @@ group's table (or the JSON).
 
 Memory: the graphs are a module-scoped fixture per case, so pytest runs the tests case by case
 and holds one case's graphs at a time (about 1.3 GB for 2000 x 2000). networkx keeps a graph as
-dicts of dicts (a few hundred bytes per edge): it runs on 100 x 100 and 1000 x 1000 (8 million
-edges, about 3 GB) and is skipped on 2000 x 2000 (32 million edges).
+dicts of dicts (a few hundred bytes per edge): it runs on 100 x 100 and 500 x 500 (2 million
+edges) and is skipped on the larger maps (its 1000 x 1000 graph alone took the run to 3.9 GB).
 """
 
 from __future__ import annotations
@@ -42,10 +42,14 @@ from terrain.graph import grid_graph
 from terrain.maps import TerrainMap
 from terrain.moves import Cell
 
-CASES = {"100x100": ("test", "test_000", "case1"), "1000x1000": ("large-test", "large_1000", "q0")}
+CASES = {"100x100": ("test", "test_000", "case1"), "500x500": ("large-test", "large_500", "q0")}
+CASES["1000x1000"] = ("large-test", "large_1000", "q0")
 CASES["2000x2000"] = ("large-test", "large_2000", "q0")
-NETWORKX_MAX_CELLS = 1_000_000
-"""Largest map networkx is run on (its graph of a 2000 x 2000 map would need about 10 GB)."""
+NETWORKX_MAX_CELLS = 250_000
+"""Largest map networkx is run on: its graph of a 1000 x 1000 map takes about 3.5 GB (measured), which
+with the rest of the run passes ``make benchmark``'s 4 GB."""
+NETWORKX_CHUNK = 500_000
+"""Edges handed to networkx at a time."""
 
 
 @dataclass
@@ -147,10 +151,14 @@ def test_scipy_dijkstra(benchmark, graph):
 def test_networkx_astar(benchmark, graph):
     nx = pytest.importorskip("networkx")
     if graph.terrain.rows * graph.terrain.cols > NETWORKX_MAX_CELLS:
-        pytest.skip(f"networkx is not run on {graph.case}: its graph would need about 10 GB")
+        pytest.skip(f"networkx is not run on {graph.case}: its graph would take over 3.5 GB")
     coo = graph.csr.tocoo()
     digraph = nx.DiGraph()
-    digraph.add_weighted_edges_from(zip(coo.row.tolist(), coo.col.tolist(), coo.data.tolist(), strict=True))
+    for chunk in range(0, coo.nnz, NETWORKX_CHUNK):  # in chunks: no 8-million-entry Python lists
+        part = slice(chunk, chunk + NETWORKX_CHUNK)
+        edges = zip(coo.row[part].tolist(), coo.col[part].tolist(), coo.data[part].tolist(), strict=True)
+        digraph.add_weighted_edges_from(edges)
+    del coo
     cols = graph.terrain.shape[1]
     lower = cost_lower_bound(graph.terrain, graph.goal).ravel().tolist()
     source, target = graph.start[0] * cols + graph.start[1], graph.goal[0] * cols + graph.goal[1]
