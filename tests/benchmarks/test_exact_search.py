@@ -18,9 +18,10 @@ solver's Cost must equal scipy's optimum, so a fast wrong answer cannot post a t
 group's table (or the JSON).
 
 Memory: the graphs are a module-scoped fixture per case, so pytest runs the tests case by case
-and holds one case's graphs at a time (about 1.3 GB for 2000 x 2000). networkx keeps a graph as
-dicts of dicts (a few hundred bytes per edge): it runs on 100 x 100 and 500 x 500 (2 million
-edges) and is skipped on the larger maps (its 1000 x 1000 graph alone took the run to 3.9 GB).
+and holds one case's graphs at a time (all of ``make benchmark`` peaked at 3798 MiB resident).
+networkx keeps a graph as dicts of dicts (a few hundred bytes per edge): it runs on 100 x 100 and
+500 x 500 (2 million edges) and is skipped on the larger maps (with its 1000 x 1000 graph the run
+peaked at 3975 MiB).
 """
 
 from __future__ import annotations
