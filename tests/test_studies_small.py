@@ -1,0 +1,49 @@
+"""bench.studies.same_paths and bench.studies.lopa_profile on a few queries."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from bench.studies.lopa_profile import profile
+from bench.studies.same_paths import compare_folder, main
+
+
+def recorded_run(tmp_path, planner: str = "astar"):
+    """A run folder named after the paper test set, with the committed rows of its first query."""
+    folder = tmp_path / "test"
+    folder.mkdir()
+    source = Path(__file__).parents[1] / "results" / "families" / "test"
+    runs = pd.read_csv(source / "runs.csv")
+    runs = runs[(runs["planner"] == planner) & (runs["map"] == "test_000") & (runs["query"] == "case1")]
+    runs.to_csv(folder / "runs.csv", index=False)
+    lines = [
+        line
+        for line in (source / "paths.jsonl").read_text().splitlines()
+        if f'"planner":"{planner}"' in line and '"map":"test_000","query":"case1"' in line
+    ]
+    (folder / "paths.jsonl").write_text("\n".join(lines) + "\n")
+    return folder
+
+
+def test_same_paths_finds_none_on_a_committed_row_and_names_a_changed_one(tmp_path, capsys):
+    folder = recorded_run(tmp_path)
+    assert compare_folder(folder, ["astar"]) == []
+    record = json.loads((folder / "paths.jsonl").read_text())
+    record["path"][1] = [record["path"][1][0] + 1, record["path"][1][1]]  # another cell
+    (folder / "paths.jsonl").write_text(json.dumps(record) + "\n")
+    (difference,) = compare_folder(folder, ["astar"])
+    assert "test_000 case1 astar" in difference
+    assert main([str(folder), "--planners", "astar"]) == 1
+    assert "1 of 1 rows differ" in capsys.readouterr().out
+
+
+def test_lopa_profile_splits_each_query_into_its_parts():
+    frame = profile("test", 2)
+    assert len(frame) == 2 and (frame["steps"] > 0).all()
+    parts = frame[["views_s", "network_s", "python_s"]]
+    assert (parts > 0).all().all()
+    assert parts.sum(axis=1).to_numpy() == pytest.approx(frame["total_s"].to_numpy())
