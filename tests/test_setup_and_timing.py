@@ -56,12 +56,14 @@ def test_a_second_query_on_the_same_map_pays_no_pricing(monkeypatch):
         return original(self, terrain)
 
     monkeypatch.setattr(CostModel, "edge_costs", counting)
-    monkeypatch.setattr("bench.harness.runner._SETUPS", MapSetups())
+    setups = MapSetups()
+    monkeypatch.setattr("bench.harness.runner._SETUPS", setups)
     terrain = hilly_map()
     first = rows_of(query_events(job(terrain, "q0", (0, 0), (23, 23), ("astar", "h3dm", "lopa"))))
     assert priced == ["hilly"]  # once, for the optimum and both search planners
+    graph = setups.reverse
     second = rows_of(query_events(job(terrain, "q1", (23, 0), (0, 23), ("astar", "h3dm", "lopa"))))
-    assert priced == ["hilly"]  # the second query reused it
+    assert priced == ["hilly"] and setups.reverse is graph  # the second query reused both
     for a, b in zip(first, second, strict=True):
         assert a.setup_s == b.setup_s  # the set-up's one measurement, on every row of the map
     by_planner = {row.planner: row for row in first}

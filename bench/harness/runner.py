@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.sparse import csr_matrix
 
 from bench.harness.records import RunRow
 from planners.base import MapSetup, Planner, PlanOptions, PlanResult
@@ -142,15 +143,16 @@ class RowResult:
 
 
 def query_optimum(
-    terrain: TerrainMap, start: Cell, goal: Cell, model: CostModel, edges: EdgeCosts | None = None
+    terrain: TerrainMap, start: Cell, goal: Cell, model: CostModel, reverse: csr_matrix | None = None
 ) -> float | None:
     """The exact least Cost from ``start`` to ``goal``, or ``None`` when no valid path reaches it.
 
-    ``edges``: the map's moves priced with ``model``, when the caller has them.
+    ``reverse``: the map's :func:`terrain.graph.reversed_graph` priced with ``model``, when the
+    caller keeps it.
     """
     from terrain.graph import cost_to_go
 
-    value = float(cost_to_go(terrain, goal, model, edges)[tuple(start)])
+    value = float(cost_to_go(terrain, goal, model, reverse=reverse)[tuple(start)])
     return value if math.isfinite(value) else None
 
 
@@ -158,8 +160,9 @@ class MapSetups:
     """This process's set-ups of the map it is on: every planner set up once per map, reused.
 
     The moves are priced once per map (``CostModel.edge_costs``) and shared by every planner that
-    declares ``needs_edges`` and by the exact optimum; each planner's ``setup_s`` is that pricing
-    time plus its own :meth:`~planners.base.Planner.prepare`, measured the one time it is done.
+    declares ``needs_edges`` and by the exact optimum (whose reversed graph is kept too); each
+    planner's ``setup_s`` is that pricing time plus its own :meth:`~planners.base.Planner.prepare`,
+    measured the one time it is done.
     Only the current map is kept (a 2000 x 2000 map's priced moves take 0.8 GB): a query on
     another map starts afresh.
     """
@@ -167,12 +170,22 @@ class MapSetups:
     def __init__(self) -> None:
         self.key: tuple[str, str] | None = None
         self.pricing: tuple[EdgeCosts, float] | None = None
+        self.reverse: csr_matrix | None = None
         self.planners: dict[PlannerSpec, MapSetup] = {}
 
     def _on(self, job: QueryJob) -> None:
         key = (job.set_name, job.map_name)
         if key != self.key:
-            self.key, self.pricing, self.planners = key, None, {}
+            self.key, self.pricing, self.reverse, self.planners = key, None, None, {}
+
+    def reversed_graph(self, job: QueryJob) -> csr_matrix:
+        """The job's map as :func:`terrain.graph.reversed_graph`, for its queries' optimum (once per map)."""
+        from terrain.graph import reversed_graph
+
+        edges, _ = self.edges(job)
+        if self.reverse is None:
+            self.reverse = reversed_graph(job.terrain, job.cost_model, edges)
+        return self.reverse
 
     def edges(self, job: QueryJob) -> tuple[EdgeCosts, float]:
         """The job's map priced with its cost model, and the seconds the pricing took (once per map)."""
@@ -359,8 +372,7 @@ def query_events(job: QueryJob) -> Iterator[tuple]:
     if job.optimum_known:
         optimum = job.optimum
     else:
-        edges, _ = _SETUPS.edges(job)
-        optimum = query_optimum(job.terrain, job.start, job.goal, job.cost_model, edges)
+        optimum = query_optimum(job.terrain, job.start, job.goal, job.cost_model, _SETUPS.reversed_graph(job))
     yield ("optimum", optimum)
     for index, (planner, repeat) in enumerate(job.tasks):
         yield ("start", index)
