@@ -22,6 +22,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from bench.harness.runner import row_seed
 from planners.base import PlanOptions
 from planners.registry import get_planner
 from terrain.cost import CostModel, path_metrics
@@ -46,8 +47,13 @@ def recorded_rows(folder: Path, planners: Sequence[str]) -> Iterator[dict]:
         yield row
 
 
-def compare_folder(folder: Path, planners: Sequence[str], set_name: str | None = None) -> list[str]:
-    """One line per row of ``folder`` whose replanned path or success differs from the recorded one."""
+def compare_folder(
+    folder: Path, planners: Sequence[str], set_name: str | None = None, run_seed: int = 0
+) -> list[str]:
+    """One line per row of ``folder`` whose replanned path or success differs from the recorded one.
+
+    Each row is replanned with the seed the harness gave it (``run_seed`` is the run's ``--seed``).
+    """
     map_set = load_map_set(set_name or folder.name)
     queries = {(q.map, q.query): q for q in map_set.queries}
     built = {name: get_planner(name) for name in planners}
@@ -56,7 +62,10 @@ def compare_folder(folder: Path, planners: Sequence[str], set_name: str | None =
     for row in recorded_rows(folder, planners):
         query = queries[row["map"], row["query"]]
         terrain = map_set.load(row["map"])
-        result = built[row["planner"]].run(terrain, query.start, query.goal, PlanOptions())
+        seed = row_seed(
+            run_seed, row["map"], row["query"], row["planner"]
+        )  # the row's, as the harness gave it
+        result = built[row["planner"]].run(terrain, query.start, query.goal, PlanOptions(seed=seed))
         where = f"{folder}: {row['map']} {row['query']} {row['planner']}"
         new_path = None if result.path is None else [[int(r), int(c)] for r, c in result.path]
         if new_path == row["path"]:
