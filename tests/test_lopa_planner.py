@@ -36,7 +36,8 @@ def test_missing_weights_name_the_file(tmp_path, monkeypatch):
 def test_the_weights_parameter_beats_the_environment_variable(random_weights, tmp_path, monkeypatch):
     monkeypatch.setenv("LOPA_WEIGHTS", str(tmp_path / "elsewhere.safetensors"))
     planner = get_planner("lopa", {"weights": str(random_weights)})
-    assert planner.model_files() == [random_weights, random_weights.with_suffix(".json")] and planner.params == {"weights": str(random_weights)}
+    assert planner.model_files() == [random_weights, random_weights.with_suffix(".json")]
+    assert planner.params == {"weights": str(random_weights)}
     with pytest.raises(PlannerError, match="weights are for planner 'dqn'"):
         spec = lopa_spec()
         other = tmp_path / "dqn_named.safetensors"
