@@ -93,7 +93,7 @@ def test_learned_and_straight_planners_need_no_priced_moves():
 
 def test_local_moves_equal_the_priced_map():
     terrain = hilly_map()
-    model = CostModel(max_slope_deg=12.0)
+    model = PaperCost(max_slope_deg=12.0)
     full = model.edge_costs(terrain).passable
     local = LocalMoves(terrain, model)
     rows, cols = terrain.shape

@@ -151,16 +151,14 @@ def clear_lowest(
     """Which entry is the lowest value with an interval wholly below the next best's: at most one.
 
     ``lows``/``highs`` bound each value (a timing's spread). No entry is marked when the lowest two
-    values' intervals overlap (a win within the noise) or when they tie.
+    values' intervals overlap (a win within the noise), when they tie, or when there is only one
+    (a best among one is no finding), as :func:`best_mask` does.
     """
     order = sorted((v, i) for i, v in enumerate(values) if v is not None and math.isfinite(v))
     marks = [False] * len(values)
-    if not order:
+    if len(order) < 2:
         return marks
     best = order[0][1]
-    if len(order) == 1:
-        marks[best] = True
-        return marks
     runner_up = order[1][1]
     best_high = highs[best] if highs[best] is not None else values[best]
     next_low = lows[runner_up] if lows[runner_up] is not None else values[runner_up]
