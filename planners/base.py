@@ -232,6 +232,11 @@ class Planner(abc.ABC):
     def solve(self, problem: PlanningProblem) -> PlanResult:
         """Search ``problem``; the path, or ``None`` with the reason. May raise; the harness records why."""
 
+    @property
+    def has_setup(self) -> bool:
+        """Whether the planner does per-map work: prices the map's moves or prepares data of its own."""
+        return self.needs_edges or type(self).prepare is not Planner.prepare
+
     def prepare(self, terrain: TerrainMap, edges: EdgeCosts | None, model: CostModel) -> Any:
         """The planner's own per-map data (``MapSetup.data``); ``edges`` as the set-up priced them.
 

@@ -14,8 +14,9 @@ The open list is an indexed binary heap keyed by ``(g + h, cell index)`` with de
 pops the open cell of least priority, ties to the lowest cell index (row-major), which is
 the order the previous lazy ``heapq`` of ``(priority, index)`` tuples popped its live entries
 in, so the same cells close in the same order and the paths are the same. A closed cell is
-never reopened: with a consistent heuristic it could not improve anyway; with an inflated one
-this is weighted A* without reopening, whose Cost is still at most ``weight * optimum``.
+never reopened: with a consistent heuristic it could not improve anyway; with a consistent one
+inflated by ``weight`` (``wastar``) this is weighted A* without reopening, whose Cost is still at
+most ``weight * optimum``; H3DM's mixed heuristic is not consistent, so no such bound holds.
 
 The time limit: a compiled loop cannot read Python's clock, so the search runs in chunks of
 :data:`CLOCK_CHECK_EVERY` expansions and returns to Python between chunks, which looks at the

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
+import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -155,13 +156,15 @@ def _coerce(model: str, key: str, value: Any, default: Any) -> Any:
     kind = type(default)
     if isinstance(value, str) and kind is not str:
         try:
-            return kind(value.strip())
+            value = kind(value.strip())
         except ValueError:
             raise CostModelError(
                 f"cost model {model!r}: parameter {key} = {value!r} is not {kind.__name__}"
             ) from None
     if kind is float and isinstance(value, int | float) and not isinstance(value, bool):
-        return float(value)
+        value = float(value)
+        if not math.isfinite(value):  # inf or nan prices nothing, and is not valid JSON in meta.json
+            raise CostModelError(f"cost model {model!r}: parameter {key} = {value!r} is not a finite number")
     return value
 
 

@@ -167,19 +167,19 @@ class MapSetups:
     The moves are priced once per map (``CostModel.edge_costs``) and shared by every planner that
     declares ``needs_edges`` and by the exact optimum (whose reversed graph is kept too); each
     planner's ``setup_s`` is that pricing time plus its own :meth:`~planners.base.Planner.prepare`,
-    measured the one time it is done.
+    measured the one time this process does it (each worker sets a map up for itself).
     Only the current map is kept (a 2000 x 2000 map's priced moves take 0.8 GB): a query on
     another map starts afresh.
     """
 
     def __init__(self) -> None:
-        self.key: tuple[str, str] | None = None
+        self.key: tuple[str, str, CostModel] | None = None
         self.pricing: tuple[EdgeCosts, float] | None = None
         self.reverse: csr_matrix | None = None
         self.planners: dict[PlannerSpec, MapSetup] = {}
 
     def _on(self, job: QueryJob) -> None:
-        key = (job.set_name, job.map_name)
+        key = (job.set_name, job.map_name, job.cost_model)
         if key != self.key:
             self.key, self.pricing, self.reverse, self.planners = key, None, None, {}
 
@@ -336,37 +336,58 @@ def _figure_data(job: QueryJob, repeat: int, extras: Mapping[str, Any]) -> dict[
     return data
 
 
-def run_task(job: QueryJob, planner: str, repeat: int, optimum: float | None) -> RowResult:
-    """One row: build (once per process), set up (once per map) and run the planner, then score it.
+@dataclass
+class PreparedTask:
+    """A planner ready for its recorded query: built, set up on the map, warmed up; or why not."""
 
-    The planner's per-map set-up (:class:`MapSetups`) is timed apart, as ``setup_s``; ``time_s``
-    is the query alone. A planner's first row in a process is preceded by one unrecorded warm-up
-    query (the same query: numba loads its compiled code, torch makes its first call), so no row
-    pays a first call's costs.
-    """
+    planner: Planner | None
+    setup: MapSetup | None
+    options: PlanOptions
+    error: str = ""
 
+
+def _raised(exc: Exception) -> str:
+    where = traceback.extract_tb(exc.__traceback__)[-1]
+    return f"planner raised {type(exc).__name__}: {exc} (at {Path(where.filename).name}:{where.lineno})"
+
+
+def prepare_task(job: QueryJob, planner: str) -> PreparedTask:
+    """Build the planner (once per process), set it up on the map (once per map, :class:`MapSetups`)
+    and, before its first row in a process, run one unrecorded warm-up query (the same query: numba
+    loads its compiled code, torch makes its first call), so that no row pays a first call's costs.
+    A failure here is kept as the row's error."""
     options = PlanOptions(
         seed=row_seed(job.seed, job.map_name, job.query, planner),
         time_limit=job.time_limit,
         cost_model=job.cost_model,
     )
     spec = job.spec(planner)
-    t0 = time.perf_counter()
     try:
         built = build_planner(spec)
         setup = _SETUPS.setup(job, spec, built)
         if spec not in _WARMED:
             _WARMED.add(spec)
             built.run(job.terrain, job.start, job.goal, options, setup)
-        t0 = time.perf_counter()
-        result = built.run(job.terrain, job.start, job.goal, options, setup)
+    except Exception as exc:  # a planner's bug is a failure row
+        return PreparedTask(None, None, options, _raised(exc))
+    return PreparedTask(built, setup, options)
+
+
+def run_task(
+    job: QueryJob, planner: str, repeat: int, optimum: float | None, prepared: PreparedTask
+) -> RowResult:
+    """One row: the prepared planner's recorded query, timed alone (``time_s``; its per-map set-up
+    is ``setup_s``), then scored."""
+    if prepared.planner is None:
+        return RowResult(job.failure(planner, repeat, optimum, prepared.error, time_s=0.0), job.set_name)
+    t0 = time.perf_counter()
+    try:
+        result = prepared.planner.run(job.terrain, job.start, job.goal, prepared.options, prepared.setup)
         elapsed = time.perf_counter() - t0
         return score_result(job, planner, repeat, result, optimum, elapsed)
     except Exception as exc:  # a planner's bug (or a result too odd to score) is a failure row
-        where = traceback.extract_tb(exc.__traceback__)[-1]
-        reason = f"planner raised {type(exc).__name__}: {exc} (at {Path(where.filename).name}:{where.lineno})"
         elapsed = time.perf_counter() - t0
-        return RowResult(job.failure(planner, repeat, optimum, reason, time_s=elapsed), job.set_name)
+        return RowResult(job.failure(planner, repeat, optimum, _raised(exc), time_s=elapsed), job.set_name)
 
 
 def query_events(job: QueryJob) -> Iterator[tuple]:
@@ -380,5 +401,7 @@ def query_events(job: QueryJob) -> Iterator[tuple]:
         optimum = query_optimum(job.terrain, job.start, job.goal, job.cost_model, _SETUPS.reversed_graph(job))
     yield ("optimum", optimum)
     for index, (planner, repeat) in enumerate(job.tasks):
-        yield ("start", index)
-        yield ("row", index, run_task(job, planner, repeat, optimum))
+        yield ("start", index)  # the kill timer first covers building, set-up and warm-up ...
+        prepared = prepare_task(job, planner)
+        yield ("start", index)  # ... then, afresh, the recorded query alone
+        yield ("row", index, run_task(job, planner, repeat, optimum, prepared))

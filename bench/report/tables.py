@@ -40,6 +40,8 @@ DISPLAY_NAMES: dict[str, str] = {
     "wastar": "WA*",
     "dqn": "DQN",
     "ldqn": "LDQN",
+    "lopa-drl": "LOPA-DRL",
+    "ldqn-drl": "LDQN-DRL",
 }
 
 TABLE_COLUMNS: tuple[str, ...] = ("Method", "Energy (kJ)", "Distance (m)", "Sum", "Time (s)")

@@ -87,7 +87,7 @@ class Growth:
 def scaling_rows(runs: pd.DataFrame, sides: dict[str, float]) -> pd.DataFrame:
     """One line per (planner, query): the median times over its repeats, with the map's side."""
     keys = ["planner", "map", "query"]
-    first = runs.sort_values("repeat").groupby(keys, as_index=False).first()
+    first = runs.sort_values("repeat", kind="stable").drop_duplicates(keys)  # repeat 0's row, whole
     times = runs.groupby(keys, as_index=False)[["time_s", "setup_s"]].median()
     table = first.drop(columns=["time_s", "setup_s"]).merge(times, on=keys)
     table = table.assign(side=table["map"].map(sides), expanded=table["expanded"].astype("Int64"))
@@ -231,11 +231,15 @@ def write_scaling(
     table = scaling_rows(runs[runs["planner"].isin(planners)], sides)
     cells = [[csv_cell(v) for v in row] for row in table.itertuples(index=False)]
     written = [atomic_write_text(out / "scaling.csv", csv_text(SCALING_COLUMNS, cells))]
+    from planners.registry import get_planner
+
+    # a planner with no per-map set-up has only timer noise in setup_s: nothing to fit there
+    with_setup = {p for p in planners if get_planner(p).has_setup}
     fits = {
         (p, clock): f
         for p in planners
         for clock in CLOCKS
-        if (f := fit_growth(table, p, clock, seed)) is not None
+        if (clock != "setup" or p in with_setup) and (f := fit_growth(table, p, clock, seed)) is not None
     }
     measured = (float(table["side"].min()), float(table["side"].max())) if len(table) else (0.0, 0.0)
     written += write_table(out, "scaling_fit", fit_table(list(fits.values()), measured))

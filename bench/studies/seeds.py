@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from bench.harness.meta import portable_path
 from bench.report.tables import Table, write_table
 from bench.run import BenchConfig, run_benchmark
 from lopa.evaluation.scores import penalised_ratios
@@ -94,7 +95,8 @@ def evaluate(runs: list[SeedRun], maps: str, out: Path, workers: int, queries: s
             queries=queries,
             out=folder,
             workers=workers,
-            params=((run.planner, "weights", str(run.weights)),),
+            # seed 0 runs the shipped weights by their default (no machine path in the fingerprints)
+            params=() if run.seed == 0 else ((run.planner, "weights", portable_path(run.weights)),),
             figures=False,
             progress=False,
         )
