@@ -5,7 +5,8 @@ says how sure we are about *that* network, not about the recipe. This study eval
 training seed of each learned planner on the test families and judges claim C2 (LOPA's paths are
 more global than LDQN's) with intervals that resample both.
 
-Seeds. Seed 0 of a planner is its shipped weights (``lopa/weights/<planner>.safetensors``); seed
+Seeds. Seed 0 of a planner is its shipped weights (``lopa/weights/<planner>.safetensors``, named
+explicitly, so a ``$LOPA_WEIGHTS``-style variable cannot stand in for them); seed
 ``k >= 1`` is ``SEEDS/<planner>/seed<k>/*.safetensors`` (one weights file with its ``.json``
 sidecar, trained with the shipped weights' command and another ``--seed``, chosen on val the same
 way). ``SEEDS`` defaults to ``results/seeds``.
@@ -31,7 +32,6 @@ Outputs in ``OUT``:
 from __future__ import annotations
 
 import argparse
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -40,9 +40,9 @@ import pandas as pd
 
 from bench.harness.meta import portable_path
 from bench.report.tables import Table, write_table
-from bench.run import BenchConfig, run_benchmark
+from bench.run import BenchConfig, run_benchmark, run_command
 from lopa.evaluation.scores import penalised_ratios
-from lopa.planner.agents import weights_path
+from lopa.planner.agents import WEIGHTS_DIR
 from terrain.errors import LopaBenchError
 from terrain.text import split_commas
 
@@ -69,7 +69,7 @@ class SeedRun:
 
 def find_seeds(planner: str, seeds_dir: Path) -> list[SeedRun]:
     """Seed 0 (the shipped weights) and every ``seeds_dir/<planner>/seed<k>/`` with one weights file."""
-    found = [SeedRun(planner, 0, weights_path(planner))]
+    found = [SeedRun(planner, 0, WEIGHTS_DIR / f"{planner}.safetensors")]  # the shipped file itself
     for folder in sorted((seeds_dir / planner).glob("seed*")):
         suffix = folder.name.removeprefix("seed")
         if not suffix.isdigit() or int(suffix) == 0:
@@ -95,8 +95,8 @@ def evaluate(runs: list[SeedRun], maps: str, out: Path, workers: int, queries: s
             queries=queries,
             out=folder,
             workers=workers,
-            # seed 0 runs the shipped weights by their default (no machine path in the fingerprints)
-            params=() if run.seed == 0 else ((run.planner, "weights", portable_path(run.weights)),),
+            # every seed names its file (relative to the checkout when inside it: no machine path)
+            params=((run.planner, "weights", portable_path(run.weights)),),
             figures=False,
             progress=False,
         )
@@ -250,15 +250,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--queries", default="all", help="query ids, as bench.run's --queries")
     parser.add_argument("--workers", type=int, default=1)
     args = parser.parse_args(argv)
-    try:
+
+    def body() -> None:
         args.out.mkdir(parents=True, exist_ok=True)
         planners = split_commas(args.planners)
         for path in run_study(args.out, args.seeds, args.maps, planners, args.workers, args.queries):
             print(path)
-    except LopaBenchError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    return 0
+
+    return run_command(body)
 
 
 if __name__ == "__main__":
