@@ -13,17 +13,19 @@ from bench.studies.same_paths import compare_folder, main
 
 
 def recorded_run(tmp_path, planner: str = "astar"):
-    """A run folder named after the paper test set, with the committed rows of its first query."""
+    """A run folder named after the paper test set, with the committed row of its first query
+    (repeat 0: the committed run has three timing repeats of each row)."""
     folder = tmp_path / "test"
     folder.mkdir()
     source = Path(__file__).parents[1] / "results" / "families" / "test"
     runs = pd.read_csv(source / "runs.csv")
-    runs = runs[(runs["planner"] == planner) & (runs["map"] == "test_000") & (runs["query"] == "case1")]
+    wanted = (runs["planner"] == planner) & (runs["map"] == "test_000") & (runs["query"] == "case1")
+    runs = runs[wanted & (runs["repeat"] == 0)]
     runs.to_csv(folder / "runs.csv", index=False)
     lines = [
         line
         for line in (source / "paths.jsonl").read_text().splitlines()
-        if f'"planner":"{planner}"' in line and '"map":"test_000","query":"case1"' in line
+        if f'"planner":"{planner}","repeat":0,' in line and '"map":"test_000","query":"case1"' in line
     ]
     (folder / "paths.jsonl").write_text("\n".join(lines) + "\n")
     return folder
