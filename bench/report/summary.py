@@ -134,7 +134,11 @@ def summarize_planner(runs: pd.DataFrame, planner: str, seed: int = 0) -> Planne
         return None
     reachable = mine[mine["optimum"].notna()]
     per_query = reachable.groupby(["map", "query"])["success"].all()
-    ratios = mine[mine["success"]].groupby(["map", "query"])["ratio"].mean().dropna().to_numpy()
+    # ratios over the solved queries only: a query with a failed repeat counts as a failure, so
+    # none of its repeats' ratios enter the mean (the module docstring's rule)
+    solved = per_query[per_query].index
+    by_query = mine[mine["success"]].groupby(["map", "query"])["ratio"].mean()
+    ratios = by_query[by_query.index.isin(solved)].dropna().to_numpy()
     low, high = bootstrap_mean_ci(ratios, seed)
     some = len(ratios) > 0
     times, spreads = query_times(mine)
