@@ -33,13 +33,13 @@ bench: $(STAMP)
 ## and the scaling study.
 results: families test_all seeds scaling
 
-## Every registered planner on the paper test set, with the calibration baseline straight.
+## Every registered planner on the paper test set, with the calibration baseline straight (2 workers, as families).
 ## The canonical runs time every row $(REPEAT) times (the median is reported, the spread kept).
 REPEAT ?= 3
 test_all: $(STAMP)
 	$(CLEAN_CODE)
 	rm -rf results/test_all
-	$(BIN)/python -m bench.run --maps test --out results/test_all --repeat $(REPEAT) \
+	$(BIN)/python -m bench.run --maps test --out results/test_all --repeat $(REPEAT) --workers 2 \
 		--planners dijkstra,astar,wastar,h3dm,rrt,rrtstar,straight,lopa,lopa-wide,ldqn,dqn,lopa-drl,ldqn-drl
 
 ## Regenerate the committed cross-family run in results/families/ from scratch (paper, rugged,
