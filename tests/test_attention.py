@@ -7,7 +7,9 @@ from lopa.model.attention import (
     GLOBAL_SIZE,
     LOCAL_SIZE,
     OUTSIDE_WALL,
+    BlockSums,
     batch_views,
+    fill_global,
     global_view,
     local_view,
 )
@@ -68,6 +70,34 @@ def test_global_view_downsamples_large_maps_by_block_mean() -> None:
     assert view[1, top, left] == 1
     assert view[2, top + 249 // s, left + 229 // s] == 1
     assert view[1].sum() == 1 and view[2].sum() == 1
+
+
+def test_block_sums_give_every_block_mean_and_the_half_no_go_rule() -> None:
+    rng = np.random.default_rng(3)
+    z = rng.uniform(0, 500, size=(37, 29))
+    nogo = rng.random((37, 29)) < 0.4
+    sums = BlockSums(z, nogo)
+    for r0, r1, c0, c1, scale in [(0, 36, 0, 28, 4), (5, 30, 3, 20, 3), (2, 2, 7, 9, 2), (10, 36, 0, 28, 7)]:
+        means, blocked = sums.block_means(r0, r1, c0, c1, scale)
+        for i, r in enumerate(range(r0, r1 + 1, scale)):
+            for j, c in enumerate(range(c0, c1 + 1, scale)):
+                block = (slice(r, min(r + scale, r1 + 1)), slice(c, min(c + scale, c1 + 1)))
+                np.testing.assert_allclose(means[i, j], z[block].mean(), rtol=1e-12)
+                assert blocked[i, j] == (nogo[block].mean() >= 0.5)
+
+
+def test_global_view_from_a_maps_block_sums_equals_the_view_from_its_window() -> None:
+    rng = np.random.default_rng(4)
+    z = rng.uniform(0, 500, size=(260, 240))
+    nogo = rng.random(z.shape) < 0.3
+    sums = BlockSums(z, nogo)
+    for agent, target in [((0, 0), (259, 239)), ((40, 200), (250, 10)), ((100, 100), (120, 130))]:
+        direct = np.zeros((3, GLOBAL_SIZE, GLOBAL_SIZE), dtype=np.float32)
+        tabled = np.zeros_like(direct)
+        fill_global(direct, z, 50.0, agent, target, 10, nogo)
+        fill_global(tabled, z, 50.0, agent, target, 10, nogo, sums)
+        np.testing.assert_allclose(tabled, direct, rtol=1e-6, atol=1e-6)
+        assert ((tabled[0] == 0) == (direct[0] == 0)).all()
 
 
 def test_local_view_centres_agent_and_pads_with_wall() -> None:

@@ -32,7 +32,8 @@ Downsampling (maps larger than the canvas, "plan arbitrarily")
     sampling, so a narrow ridge between samples is not lost. Heights are then divided by the
     effective cell size ``s * cell_size``, so neighbouring view pixels still differ by a slope.
     The agent and target marks go to the blocks that contain their cells. For ``s = 1`` this is
-    the exact paper view.
+    the exact paper view. The block means come from summed-area tables (:class:`BlockSums`), so a
+    step's view costs one lookup per pixel, not a pass over the window.
 
 Local window
     ``size`` even: the agent sits at index ``(size // 2, size // 2)``, i.e. ``(10, 10)`` for 20,
@@ -89,14 +90,47 @@ def _check_cell(elevation: np.ndarray, cell: Cell, what: str) -> tuple[int, int]
     return r, c
 
 
-def _block_mean(window: np.ndarray, scale: int) -> np.ndarray:
-    """Mean of ``scale x scale`` blocks of ``window``; partial last blocks average what they have."""
-    starts_r = np.arange(0, window.shape[0], scale)
-    starts_c = np.arange(0, window.shape[1], scale)
-    sums = np.add.reduceat(np.add.reduceat(window, starts_r, axis=0), starts_c, axis=1)
-    counts_r = np.diff(np.append(starts_r, window.shape[0]))
-    counts_c = np.diff(np.append(starts_c, window.shape[1]))
-    return sums / np.outer(counts_r, counts_c)
+class BlockSums:
+    """Summed-area tables of a map's elevation and no-go mask: the mean of any block in O(1).
+
+    The global view of a map larger than the canvas is a block mean of a window that moves and
+    rescales at every step. Summing the window's cells again at every step costs a pass over up
+    to the whole map; with the tables, built once in one pass, a view costs one lookup per view
+    pixel. Elevations are summed relative to their mean (float64) to keep the partial sums small;
+    no-go cells are counted exactly.
+    """
+
+    def __init__(self, elevation: np.ndarray, nogo: np.ndarray | None = None) -> None:
+        self.base = float(elevation.mean())
+        self.elevation = _summed_area(np.asarray(elevation, dtype=np.float64) - self.base)
+        self.nogo = None if nogo is None else _summed_area(nogo.astype(np.int64))
+
+    def block_means(
+        self, r0: int, r1: int, c0: int, c1: int, scale: int
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """Mean elevation of the ``scale x scale`` blocks of rows ``r0..r1``, cols ``c0..c1``
+        (inclusive; partial last blocks average what they have), and which blocks are no-go
+        (at least half of their cells; ``None`` without a mask)."""
+        rows = np.append(np.arange(r0, r1 + 1, scale), r1 + 1)
+        cols = np.append(np.arange(c0, c1 + 1, scale), c1 + 1)
+        counts = np.outer(np.diff(rows), np.diff(cols))
+        means = _block_sums(self.elevation, rows, cols) / counts + self.base
+        blocked = None if self.nogo is None else 2 * _block_sums(self.nogo, rows, cols) >= counts
+        return means, blocked
+
+
+def _summed_area(values: np.ndarray) -> np.ndarray:
+    """``table[i, j]`` = sum of ``values[:i, :j]`` (one row and column of zeros in front)."""
+    table = np.zeros((values.shape[0] + 1, values.shape[1] + 1), dtype=values.dtype)
+    np.cumsum(values, axis=0, out=table[1:, 1:])
+    np.cumsum(table[1:, 1:], axis=1, out=table[1:, 1:])
+    return table
+
+
+def _block_sums(table: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """Sums of the blocks between consecutive ``rows`` and ``cols`` edges, from a summed-area table."""
+    corners = table[np.ix_(rows, cols)]
+    return corners[1:, 1:] - corners[:-1, 1:] - corners[1:, :-1] + corners[:-1, :-1]
 
 
 @dataclass(frozen=True)
@@ -138,22 +172,28 @@ def fill_global(
     target: tuple[int, int],
     margin: int,
     nogo: np.ndarray | None = None,
+    sums: BlockSums | None = None,
 ) -> GlobalWindow:
     """Write the global view into the zeroed ``out`` of shape (3, size, size) and return its window
-    (no checks: callers check)."""
+    (no checks: callers check). ``sums``: the map's :class:`BlockSums`, which make a downsampled
+    view cost one lookup per pixel (without them the window's own tables are built, a pass over it)."""
     ar, ac = agent
     win = global_window(elevation.shape, agent, target, out.shape[1], margin)
     r0, r1, c0, c1, scale, top, left = win.r0, win.r1, win.c0, win.c1, win.scale, win.top, win.left
-    window = elevation[r0 : r1 + 1, c0 : c1 + 1]
-    if scale > 1:
-        window = _block_mean(window, scale)
+    if scale == 1:
+        window = elevation[r0 : r1 + 1, c0 : c1 + 1]
+        blocked = None if nogo is None else nogo[r0 : r1 + 1, c0 : c1 + 1]
+    elif sums is not None:
+        window, blocked = sums.block_means(r0, r1, c0, c1, scale)
+    else:
+        part = None if nogo is None else nogo[r0 : r1 + 1, c0 : c1 + 1]
+        window, blocked = BlockSums(elevation[r0 : r1 + 1, c0 : c1 + 1], part).block_means(
+            0, r1 - r0, 0, c1 - c0, scale
+        )
     h, w = window.shape
     terrain = out[0, top : top + h, left : left + w]
     terrain[:] = (window - elevation[ar, ac]) / (cell_size * scale)
-    if nogo is not None:
-        blocked = nogo[r0 : r1 + 1, c0 : c1 + 1]
-        if scale > 1:
-            blocked = _block_mean(blocked.astype(np.float64), scale) >= 0.5
+    if blocked is not None:
         terrain[blocked] = 0.0
     out[(AGENT_LAYER, *win.pixel(agent))] = 1.0
     out[(TARGET_LAYER, *win.pixel(target))] = 1.0
