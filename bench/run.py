@@ -258,11 +258,18 @@ def _open_set(name: str, seed: int) -> MapSet:
 
 
 def _check_stored(run: SetRun, planners: dict[str, PlannedPlanner], config: BenchConfig) -> None:
-    """Refuse a resume unless every stored row was computed from the present inputs.
+    """Refuse a resume unless every stored row was computed from the present inputs, and with no
+    more repeats than ``--repeat`` asks (the tables would count repeats the run says it has not).
 
     Rows of planners not in this run stay (their planner inputs must agree among themselves);
     their shared inputs (map, query, seed, time limit, cost model) must still be the present ones.
     """
+    most = max((row.repeat for row in run.store.rows.values()), default=-1) + 1
+    if most > config.repeat:
+        raise BenchConfigError(
+            f"{run.out}: holds {most} timing repeats per row but --repeat is {config.repeat}; "
+            f"rerun with --repeat {most} (or more), or use another --out"
+        )
     first_of: dict[str, dict[str, Any]] = {}
     changes = []
     for row in run.store.rows.values():

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from bench.harness.records import FolderLock
+from bench.harness.runner import cost_ratio
 from bench.run import BenchConfig, main, run_benchmark
 from planners.base import Param, Planner, PlanResult
 from planners.registry import get_planner, register_planner
@@ -128,6 +129,7 @@ def test_a_rewritten_map_is_not_resumed(tmp_path, capsys):
     [
         ((), ("--time-limit", "30"), "--time-limit is 30 s now, 60 s then"),
         ((), ("--param", "astar.weight=2"), "parameter weight is 2.0 now, 1.0 then"),
+        (("--repeat", "3"), ("--repeat", "2"), "holds 3 timing repeats per row but --repeat is 2"),
     ],
 )
 def test_other_options_are_not_resumed(tiny, tmp_path, capsys, first, then, says):
@@ -443,3 +445,14 @@ def test_a_planner_without_params_records_none(tiny, tmp_path):
     assert main(cli("--maps", str(tiny), "--planners", "test_old_style", "--out", str(out))) == 0
     assert json.loads((out / "meta.json").read_text())["planners"]["test_old_style"]["params"] == {}
     assert {r["success"] for r in rows(out)} == {"True"}
+
+
+def test_a_zero_optimum_gives_ratio_1_to_a_free_path_and_inf_to_a_dear_one(tmp_path):
+    descent = TerrainMap(np.tile(-20.0 * np.arange(12.0), (12, 1)), 100.0, name="d")  # 11 degrees down
+    sets = write_map_set(tmp_path / "down", [descent], [Query("d", "q1", (0, 0), (0, 11))])
+    out = tmp_path / "out"
+    energy = ("--cost-model", "energy")
+    assert main(cli("--maps", str(sets), "--planners", "astar", *energy, "--out", str(out))) == 0
+    (row,) = rows(out)
+    assert row["success"] == "True" and float(row["optimum"]) == 0.0 and float(row["ratio"]) == 1.0
+    assert cost_ratio(0.0, 0.0) == 1.0 and cost_ratio(5.0, 0.0) == math.inf and cost_ratio(3.0, 2.0) == 1.5

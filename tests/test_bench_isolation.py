@@ -4,21 +4,37 @@ from __future__ import annotations
 
 import os
 import signal
+import time
+from typing import Any
 
 import numpy as np
 
-from bench.harness.isolation import WorkerPool, grace_s
-from bench.harness.runner import PlannerSpec, QueryJob
+from bench.harness.isolation import WorkerPool, grace_s, run_isolated
+from bench.harness.runner import PlannerSpec, QueryJob, build_planner
+from planners.registry import register_planner
+from planners.straight import StraightLinePlanner
 from terrain.cost import PaperCost
 from terrain.maps import TerrainMap
 
+BUILD_S = 1.5
+"""How long the slow planner takes to build: longer than a 0.3 s row's limit and its grace."""
 
-def job(query: str) -> QueryJob:
+
+@register_planner("test_slow_build")
+class SlowBuildPlanner(StraightLinePlanner):
+    """The straight line, but building it takes :data:`BUILD_S` (as loading weights can)."""
+
+    def __init__(self, **params: Any) -> None:
+        super().__init__(**params)
+        time.sleep(BUILD_S)
+
+
+def job(query: str, planners: tuple[str, ...] = ("astar", "dijkstra"), time_limit: float = 30.0) -> QueryJob:
     terrain = TerrainMap(np.random.default_rng(1).uniform(0.0, 10.0, size=(12, 12)), 100.0, name="m")
     return QueryJob(
         set_name="s", terrain=terrain, map_name="m", query=query, start=(0, 0), goal=(11, 11),
-        tasks=(("astar", 0), ("dijkstra", 0)), planners=(PlannerSpec("astar"), PlannerSpec("dijkstra")),
-        seed=0, time_limit=30.0, cost_model=PaperCost(),
+        tasks=tuple((name, 0) for name in planners), planners=tuple(PlannerSpec(name) for name in planners),
+        seed=0, time_limit=time_limit, cost_model=PaperCost(),
     )  # fmt: skip
 
 
@@ -39,3 +55,19 @@ def test_workers_are_reused_and_a_dead_idle_worker_is_replaced():
 
 def test_the_grace_grows_with_the_limit_and_is_bounded():
     assert grace_s(0.5) < grace_s(5.0) <= grace_s(60.0) == 2.0
+
+
+def test_a_dask_task_builds_its_planners_before_the_first_rows_time_limit_starts():
+    (result,) = run_isolated(job("q1", ("test_slow_build",), time_limit=0.3))
+    assert result.row.success, result.row.error  # built in this process, inherited by the worker
+    started = time.perf_counter()
+    build_planner(PlannerSpec("test_slow_build"))
+    assert time.perf_counter() - started < BUILD_S / 2  # and kept for the task's later jobs
+
+
+def test_a_changed_weights_variable_builds_the_planner_again(monkeypatch):
+    monkeypatch.setenv("TEST_SLOW_BUILD_WEIGHTS", "a")
+    first = build_planner(PlannerSpec("test_slow_build"))
+    assert build_planner(PlannerSpec("test_slow_build")) is first
+    monkeypatch.setenv("TEST_SLOW_BUILD_WEIGHTS", "b")
+    assert build_planner(PlannerSpec("test_slow_build")) is not first

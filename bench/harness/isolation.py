@@ -37,7 +37,14 @@ import time
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field, replace
 
-from bench.harness.runner import QueryJob, RowResult, query_events, time_limit_error
+from bench.harness.runner import (
+    QueryJob,
+    RowResult,
+    build_planner,
+    import_plugins,
+    query_events,
+    time_limit_error,
+)
 
 _PR_SET_PDEATHSIG = 1
 OUTPUT_TAIL_BYTES = 4096
@@ -323,6 +330,16 @@ class WorkerPool:
 
 
 def run_isolated(job: QueryJob) -> list[RowResult]:
-    """Every row of one job in a one-worker pool (how a dask task enforces the time limit)."""
+    """Every row of one job in a one-worker pool (how a dask task enforces the time limit).
+
+    The job's planners are built here first, in the dask worker's own process (once: it keeps
+    them for its later tasks), so that the forked worker inherits them, as the harness's local
+    workers inherit the harness's: loading weights is then not charged to the first row's time
+    limit. A planner that fails to build here fails again in the worker, which reports it in its row.
+    """
+    import_plugins(job.plugins)
+    for spec in job.planners:
+        with contextlib.suppress(Exception):  # reported by the row (see above)
+            build_planner(spec)
     with WorkerPool(1) as pool:
         return list(pool.run([job]))

@@ -21,6 +21,7 @@ import hashlib
 import importlib
 import math
 import numbers
+import os
 import sys
 import time
 import traceback
@@ -81,18 +82,22 @@ class PlannerSpec:
     params: tuple[tuple[str, str], ...] = ()
 
 
-_BUILT: dict[PlannerSpec, Any] = {}
-"""Planners built in this process. The harness builds every planner once while it checks the
-options; worker processes forked from it inherit them (weights already loaded)."""
+_BUILT: dict[tuple[PlannerSpec, tuple[tuple[str, str], ...]], Any] = {}
+"""Planners built in this process, by spec and the ``$<AGENT>_WEIGHTS`` variables set when they
+were built. The harness builds every planner once while it checks the options; worker processes
+forked from it inherit them (weights already loaded)."""
 
 
 def build_planner(spec: PlannerSpec) -> Planner:
-    """The planner of ``spec``, built once per process (PlannerError for a bad name or parameter)."""
+    """The planner of ``spec``, built once per process and weights setting (PlannerError for a bad
+    name or parameter). A learned planner without a ``weights`` parameter reads its file from
+    ``$<AGENT>_WEIGHTS``, so a changed variable builds it anew rather than reusing the old weights."""
     from planners.registry import get_planner
 
-    if spec not in _BUILT:
-        _BUILT[spec] = get_planner(spec.name, dict(spec.params))
-    return _BUILT[spec]
+    key = (spec, tuple(sorted((k, v) for k, v in os.environ.items() if k.endswith("_WEIGHTS"))))
+    if key not in _BUILT:
+        _BUILT[key] = get_planner(spec.name, dict(spec.params))
+    return _BUILT[key]
 
 
 @dataclass(frozen=True)
@@ -313,12 +318,24 @@ def score_result(
         sum=metrics.sum,
         cost=metrics.cost,
         optimum=optimum,
-        ratio=metrics.cost / optimum if optimum > 0 else None,
+        ratio=cost_ratio(metrics.cost, optimum),
         steps=metrics.steps,
         path=path,
         **timing,
     )
     return RowResult(row, job.set_name, _figure_data(job, repeat, result.extras))
+
+
+ZERO_COST = 1e-9
+"""A cost at or below this is zero (an optimum of 0: the ``energy`` model charges nothing downhill)."""
+
+
+def cost_ratio(cost: float, optimum: float) -> float:
+    """``cost / optimum``; where the optimum is 0, 1 for a path that costs nothing too and ``inf``
+    for one that does not (it is infinitely dearer), so that no successful row lacks a ratio."""
+    if optimum > ZERO_COST:
+        return cost / optimum
+    return 1.0 if cost <= ZERO_COST else math.inf
 
 
 def _figure_data(job: QueryJob, repeat: int, extras: Mapping[str, Any]) -> dict[str, np.ndarray]:
