@@ -108,18 +108,26 @@ def test_a_forking_planners_children_end_with_it_and_the_next_run_starts(tiny, t
             os.kill(int(child_pid.read_text()), signal.SIGKILL)
 
 
-def test_a_lock_held_for_a_dead_owner_is_taken_over_with_a_notice(tmp_path, capsys):
-    from bench.harness.records import LOCK_FILE, FolderLock
+def hold_lock_for_a_dead_owner(folder: Path) -> subprocess.Popen:
+    """An orphan of a killed run: holds the folder's lock, while the file names the dead run."""
+    from bench.harness.records import LOCK_FILE
 
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True)
     holder = subprocess.Popen(  # an orphan of a killed run: holds the lock, the file names the dead run
         [sys.executable, "-c", "import fcntl, sys, time; f = open(sys.argv[1], 'a+'); "
          "fcntl.flock(f, fcntl.LOCK_EX); f.truncate(0); f.write(sys.argv[2]); f.flush(); "
-         "print(1, flush=True); time.sleep(60)", str(tmp_path / LOCK_FILE), dead.stdout.decode().strip()],
+         "print(1, flush=True); time.sleep(60)", str(folder / LOCK_FILE), dead.stdout.decode().strip()],
         stdout=subprocess.PIPE,
     )  # fmt: skip
+    assert holder.stdout.readline() == b"1\n"
+    return holder
+
+
+def test_a_lock_held_for_a_dead_owner_is_taken_over_with_a_notice(tmp_path, capsys):
+    from bench.harness.records import LOCK_FILE, FolderLock
+
+    holder = hold_lock_for_a_dead_owner(tmp_path)
     try:
-        assert holder.stdout.readline() == b"1\n"
         lock = FolderLock(tmp_path)
         notice = capsys.readouterr().err
         assert notice.count("\n") == 1 and "taking over the lock" in notice, notice
@@ -131,6 +139,24 @@ def test_a_lock_held_for_a_dead_owner_is_taken_over_with_a_notice(tmp_path, caps
         )  # fmt: skip
         assert second.returncode != 0 and f"(pid {os.getpid()}) is writing there" in second.stderr
         lock.release()
+    finally:
+        holder.kill()
+        holder.wait()
+
+
+def test_a_failed_take_over_leaves_no_temporary_file(tmp_path, monkeypatch):
+    from bench.harness import records
+
+    holder = hold_lock_for_a_dead_owner(tmp_path)
+    try:
+
+        def refuse(*args: object) -> None:
+            raise OSError("read-only file system")
+
+        monkeypatch.setattr(records.os, "replace", refuse)
+        with pytest.raises(OSError, match="read-only"):
+            records.FolderLock(tmp_path)
+        assert not list(tmp_path.glob("*.tmp"))
     finally:
         holder.kill()
         holder.wait()

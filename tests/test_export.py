@@ -65,6 +65,18 @@ def test_ompl_db_refuses_a_folder_that_is_not_a_run(tmp_path, capsys):
     assert "no runs.csv" in capsys.readouterr().err
 
 
+def test_a_failed_export_leaves_neither_a_database_nor_a_partial_file(run_dir, tmp_path, monkeypatch):
+    from bench.export import ompl_db
+
+    def broken(*args: object) -> None:
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr(ompl_db, "_fill", broken)
+    with pytest.raises(RuntimeError, match="disk full"):
+        ompl_db.export_ompl_db(run_dir, tmp_path / "out.db")
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_scen_files_carry_the_exact_optimum_and_the_no_go_cells(run_dir, tmp_path):
     folder = run_dir.parent / "flat"
     assert export_main(["scen", str(folder), "--out", str(tmp_path)]) == 0

@@ -12,6 +12,7 @@ Planner Arena then plots each attribute per planner, per map set.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import sqlite3
 from importlib.metadata import PackageNotFoundError, version
@@ -113,40 +114,47 @@ def export_ompl_db(run_dir: str | Path, out: str | Path) -> Path:
     attributes = [
         c for c in sets[0][1].columns if c not in KEY_COLUMNS and c != "time_s"
     ]  # every numeric column of runs.csv, time_s being OMPL's own "time"
-    quoted = ", ".join(f'"{a}"' for a in attributes)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     partial = out.with_name(out.name + ".partial")
     partial.unlink(missing_ok=True)
-    with sqlite3.connect(partial) as db:
-        _create(db, attributes)
-        known: dict[tuple[str, str], int] = {}
-        for folder, runs, meta in sets:
-            options = meta.get("options", {})
-            per_planner = runs.groupby("planner").size()
-            cursor = db.execute(
-                f"INSERT INTO experiments ({', '.join(c.split()[0] for c in EXPERIMENT_COLUMNS[1:])}) "
-                "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                (
-                    meta.get("map_set", folder.name), float(runs["time_s"].sum()), options.get("time_limit"),
-                    0.0, int(per_planner.max()) if len(per_planner) else 0, _suite_version(),
-                    "", meta.get("cpu", ""), meta.get("finished", ""), meta.get("seed"),
-                    " ".join(meta.get("command", [])),
-                ),
-            )  # fmt: skip
-            experiment = int(cursor.lastrowid)
-            planners = meta.get("planners", {})
-            for row in runs.itertuples(index=False):
-                record = row._asdict()
-                params = planners.get(record["planner"], {}).get("params", {})
-                solved = bool(record["success"])
-                values = [record["time_s"], solved, status(solved, record["error"])]
-                values += [None if pd.isna(record[a]) else float(record[a]) for a in attributes]
-                db.execute(
-                    f"INSERT INTO runs (experimentid, plannerid, time, solved, status, {quoted}) "
-                    f"VALUES ({', '.join('?' * (5 + len(attributes)))})",
-                    [experiment, _planner_id(db, record["planner"], params, known), *values],
-                )
-    db.close()
-    partial.replace(out)
+    try:
+        with contextlib.closing(sqlite3.connect(partial)) as db, db:  # closed, and committed first
+            _create(db, attributes)
+            _fill(db, sets, attributes)
+        partial.replace(out)
+    finally:
+        partial.unlink(missing_ok=True)  # a failed export leaves no half-written database
     return out
+
+
+def _fill(db: sqlite3.Connection, sets: list[tuple[Path, pd.DataFrame, dict]], attributes: list[str]) -> None:
+    """One experiment per map set and one run per row of its ``runs.csv``."""
+    quoted = ", ".join(f'"{a}"' for a in attributes)
+    known: dict[tuple[str, str], int] = {}
+    for folder, runs, meta in sets:
+        options = meta.get("options", {})
+        per_planner = runs.groupby("planner").size()
+        cursor = db.execute(
+            f"INSERT INTO experiments ({', '.join(c.split()[0] for c in EXPERIMENT_COLUMNS[1:])}) "
+            "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            (
+                meta.get("map_set", folder.name), float(runs["time_s"].sum()), options.get("time_limit"),
+                0.0, int(per_planner.max()) if len(per_planner) else 0, _suite_version(),
+                "", meta.get("cpu", ""), meta.get("finished", ""), meta.get("seed"),
+                " ".join(meta.get("command", [])),
+            ),
+        )  # fmt: skip
+        experiment = int(cursor.lastrowid)
+        planners = meta.get("planners", {})
+        for row in runs.itertuples(index=False):
+            record = row._asdict()
+            params = planners.get(record["planner"], {}).get("params", {})
+            solved = bool(record["success"])
+            values = [record["time_s"], solved, status(solved, record["error"])]
+            values += [None if pd.isna(record[a]) else float(record[a]) for a in attributes]
+            db.execute(
+                f"INSERT INTO runs (experimentid, plannerid, time, solved, status, {quoted}) "
+                f"VALUES ({', '.join('?' * (5 + len(attributes)))})",
+                [experiment, _planner_id(db, record["planner"], params, known), *values],
+            )

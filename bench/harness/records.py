@@ -464,8 +464,13 @@ class FolderLock:
                 )
             fd, tmp = tempfile.mkstemp(dir=folder, prefix=f"{LOCK_FILE}.", suffix=".tmp")
             handle = open(fd, "a+", encoding="utf-8")  # noqa: SIM115 (held until release)
-            _flock(handle)
-            os.replace(tmp, self.path)
+            try:
+                _flock(handle)
+                os.replace(tmp, self.path)
+            except OSError:
+                handle.close()
+                Path(tmp).unlink(missing_ok=True)  # no stray temporary file beside the lock
+                raise
             print(
                 f"note: {folder}: taking over the lock of bench.run pid {owner}, which is no longer running "
                 "(a process it started still held the lock)",
