@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -28,6 +29,7 @@ def recorded_run(tmp_path, planner: str = "astar"):
         if f'"planner":"{planner}","repeat":0,' in line and '"map":"test_000","query":"case1"' in line
     ]
     (folder / "paths.jsonl").write_text("\n".join(lines) + "\n")
+    (folder / "meta.json").write_text((source / "meta.json").read_text())
     return folder
 
 
@@ -41,6 +43,26 @@ def test_same_paths_finds_none_on_a_committed_row_and_names_a_changed_one(tmp_pa
     assert "test_000 case1 astar" in difference
     assert main([str(folder), "--planners", "astar"]) == 1
     assert "1 of 1 rows differ" in capsys.readouterr().out
+
+
+def test_same_paths_replans_with_the_runs_parameters_seed_and_cost_model(tmp_path):
+    from bench.run import main as run_main
+    from terrain.maps import TerrainMap
+    from terrain.mapsets import Query, write_map_set
+
+    rng = np.random.default_rng(2)
+    terrain = TerrainMap(rng.uniform(0.0, 40.0, size=(20, 20)), 100.0, name="m")
+    sets = write_map_set(tmp_path / "hilly", [terrain], [Query("m", "q1", (0, 0), (19, 17))])
+    out = tmp_path / "run"
+    params = ["--param", "astar.weight=3", "--param", "rrt.range=300"]
+    options = [*params, "--cost-model", "distance", "--seed", "5"]
+    argv = ["--maps", str(sets), "--planners", "astar,rrt", *options, "--out", str(out)]
+    assert run_main([*argv, "--no-figures", "--no-progress"]) == 0
+    assert compare_folder(out, ["astar", "rrt"], str(sets)) == []
+    meta = json.loads((out / "meta.json").read_text())
+    meta["planners"]["astar"]["params"]["weight"] = 1.0  # as if the run had used plain A*
+    (out / "meta.json").write_text(json.dumps(meta))
+    assert compare_folder(out, ["astar"], str(sets)) != []  # weight 3 is not optimal here
 
 
 def test_lopa_profile_splits_each_query_into_its_parts():

@@ -8,7 +8,9 @@ again with this code, and the new path and Cost are compared with the recorded o
     python -m bench.studies.same_paths results/families/test results/test_all --planners astar,h3dm
 
 prints one line per differing row (and why: another path of equal Cost is a tie-break, a
-different Cost is not) and a count per folder; the exit status is 1 when any row differs.
+different Cost is not) and a count per folder; the exit status is 1 when any row differs. Each
+row is replanned as the run planned it: with the ``--seed``, cost model, time limit and planner
+parameters its ``meta.json`` records.
 """
 
 from __future__ import annotations
@@ -25,7 +27,9 @@ import pandas as pd
 from bench.harness.runner import row_seed
 from planners.base import PlanOptions
 from planners.registry import get_planner
-from terrain.cost import PaperCost, path_metrics
+from terrain.cost import path_metrics
+from terrain.cost_models import get_cost_model
+from terrain.errors import ManifestError
 from terrain.mapsets import load_map_set
 
 RELATIVE_TOLERANCE = 1e-9
@@ -47,25 +51,37 @@ def recorded_rows(folder: Path, planners: Sequence[str]) -> Iterator[dict]:
         yield row
 
 
-def compare_folder(
-    folder: Path, planners: Sequence[str], set_name: str | None = None, run_seed: int = 0
-) -> list[str]:
+def run_meta(folder: Path) -> dict:
+    """The run's ``meta.json`` in ``folder``: what the rows were planned with."""
+    try:
+        return json.loads((folder / "meta.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise ManifestError(f"{folder / 'meta.json'}: cannot read the run's record ({exc})") from exc
+
+
+def compare_folder(folder: Path, planners: Sequence[str], set_name: str | None = None) -> list[str]:
     """One line per row of ``folder`` whose replanned path or success differs from the recorded one.
 
-    Each row is replanned with the seed the harness gave it (``run_seed`` is the run's ``--seed``).
+    Each row is replanned as the harness planned it: the seed it gave the row (from the run's
+    ``--seed``), the run's cost model and time limit, each planner's recorded parameters.
     """
+    meta = run_meta(folder)
+    options = meta["options"]
+    cost = dict(options["cost_model"])
+    model = get_cost_model(cost.pop("name"), cost)
     map_set = load_map_set(set_name or folder.name)
     queries = {(q.map, q.query): q for q in map_set.queries}
-    built = {name: get_planner(name) for name in planners}
-    model = PaperCost()
+    built = {name: get_planner(name, meta["planners"][name]["params"]) for name in planners}
     differences = []
     for row in recorded_rows(folder, planners):
         query = queries[row["map"], row["query"]]
         terrain = map_set.load(row["map"])
-        seed = row_seed(
-            run_seed, row["map"], row["query"], row["planner"]
-        )  # the row's, as the harness gave it
-        result = built[row["planner"]].run(terrain, query.start, query.goal, PlanOptions(seed=seed))
+        plan = PlanOptions(
+            seed=row_seed(meta["seed"], row["map"], row["query"], row["planner"]),
+            time_limit=float(options["time_limit"]),
+            cost_model=model,
+        )
+        result = built[row["planner"]].run(terrain, query.start, query.goal, plan)
         where = f"{folder}: {row['map']} {row['query']} {row['planner']}"
         new_path = None if result.path is None else [[int(r), int(c)] for r, c in result.path]
         if new_path == row["path"]:
