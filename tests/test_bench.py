@@ -235,6 +235,7 @@ def test_tables_summary_comparison_figures_and_meta_are_written(full_run, map_se
         meta["packages"]
     )
     assert meta["cpu"]
+    assert not Path(meta["python_executable"]).is_absolute()  # names no machine's directories
 
 
 def test_no_temporary_files_are_left(full_run):

@@ -37,6 +37,16 @@ def portable_path(path: str | Path) -> str:
         return str(resolved)
 
 
+def python_executable() -> str:
+    """The interpreter that ran: relative to the checkout when it lies inside it (``.venv/bin/python``,
+    its symlink not followed), else its file name alone, so that no machine's directories are named."""
+    executable = Path(sys.executable).absolute()
+    try:
+        return executable.relative_to(REPO_ROOT).as_posix()
+    except ValueError:
+        return executable.name
+
+
 def package_versions(packages: Iterable[str] = PACKAGES) -> dict[str, str | None]:
     """Installed version of each package (``None`` if not installed), plus ``python``."""
     versions: dict[str, str | None] = {"python": platform.python_version()}
@@ -127,7 +137,7 @@ def build_meta(
         "cpu": cpu_model(),
         "cpu_count": os.cpu_count(),
         "platform": platform.platform(),
-        "python_executable": portable_path(sys.executable),
+        "python_executable": python_executable(),
         "map_files": dict(sorted(map_files.items())),
         "planners": {name: planners[name] for name in sorted(planners)},
         "model_files": {name: planners[name].get("model_files", {}) for name in sorted(planners)},
