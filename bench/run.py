@@ -5,9 +5,10 @@ returns the output folder. A run has three stages:
 
 1. :func:`plan`: check everything that can be checked before any work (option values,
    ``--out``, ``--plugin`` modules, every planner with its ``--param`` values and weights, the
-   map sets, their maps and the query ids), lock the output folders, read what an earlier run
-   stored there and keep it only where every input of a stored row is unchanged
-   (:mod:`bench.harness.fingerprint`); otherwise stop with one line that names the change;
+   map sets, their maps and the query ids of ``--queries`` and ``--figure-queries``), lock the
+   output folders, read what an earlier run stored there and keep it only where every input of a
+   stored row is unchanged (:mod:`bench.harness.fingerprint`); otherwise stop
+   with one line that names the change;
 2. :func:`compute`: compute the pending rows of every set in worker processes that enforce
    ``--time-limit`` (:mod:`bench.harness.isolation`), appending each row the moment it exists;
 3. :func:`finalize`: rewrite the row files in a canonical order, redraw every table and
@@ -37,7 +38,14 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from bench.harness.cli import build_parser, check_out, check_values, make_folder, parse_params
+from bench.harness.cli import (
+    build_parser,
+    check_out,
+    check_values,
+    make_folder,
+    parse_figure_queries,
+    parse_params,
+)
 from bench.harness.cluster import connect, run_on_cluster
 from bench.harness.fingerprint import PLANNER_FIELDS, SHARED_FIELDS, first_change, plain, row_inputs
 from bench.harness.meta import build_meta, portable_path, sha256_file, source_files, write_meta
@@ -76,6 +84,8 @@ class BenchConfig:
         plugins: modules to import first (they register planners).
         params: ``(planner, name, value)`` triples, the ``--param PLANNER.NAME=VALUE`` options.
         figures: draw ``figures/`` (False: tables only).
+        figure_queries: ``(map, query)`` pairs (or ``"test_000/q0,test_001/q3"``) whose path, search
+            and profile figures are drawn besides the case queries' (``--figure-queries``).
         progress: show a tqdm progress bar on stderr.
         cost_model: the cost model every row is priced with (``--cost-model``, ``--cost``).
         command: the command line, recorded in ``meta.json``.
@@ -93,12 +103,19 @@ class BenchConfig:
     plugins: tuple[str, ...] = ()
     params: tuple[tuple[str, str, str], ...] = ()
     figures: bool = True
+    figure_queries: str | tuple[tuple[str, str], ...] = ()
     progress: bool = True
     cost_model: CostModel = field(default_factory=PaperCost)
     command: tuple[str, ...] = ()
 
     def set_names(self) -> list[str]:
         return split_commas(self.maps)
+
+    def figure_pairs(self) -> tuple[tuple[str, str], ...]:
+        """:attr:`figure_queries` as ``(map, query)`` pairs (a bad ``MAP/QUERY`` is a one-line error)."""
+        if isinstance(self.figure_queries, str):
+            return parse_figure_queries(self.figure_queries)
+        return tuple(dict.fromkeys((str(m), str(q)) for m, q in self.figure_queries))
 
 
 class BenchInterrupted(KeyboardInterrupt):
@@ -299,6 +316,7 @@ def _jobs(
 ) -> list[QueryJob]:
     jobs = []
     specs = tuple(p.spec for p in planners.values())
+    chosen = set(config.figure_pairs())
     for q in queries:
         tasks = tuple(
             (name, repeat)
@@ -321,7 +339,7 @@ def _jobs(
                     time_limit=config.time_limit,
                     cost_model=config.cost_model,
                     plugins=tuple(config.plugins),
-                    keep_figure_data=q.query in CASE_QUERIES,
+                    keep_figure_data=q.query in CASE_QUERIES or (q.map, q.query) in chosen,
                 )
             )
     return jobs
@@ -369,6 +387,7 @@ def plan(config: BenchConfig) -> RunPlan:
         for name in dict.fromkeys(q.map for q in queries):
             map_set.load(name)  # checks each map file against the manifest before any work
         _check_nogo(map_set, queries)
+    _check_figure_queries(config, sets, selected)
     root = Path(config.out) if config.out is not None else default_out([m.name for m in sets])
     check_out(root)
     folders = [root] if len(sets) == 1 else [root / m.name for m in sets]
@@ -390,6 +409,40 @@ def plan(config: BenchConfig) -> RunPlan:
         RunPlan(config, root, planners, runs, locks, client=client).release()
         raise
     return RunPlan(config, root, planners, runs, locks, time.strftime("%Y-%m-%dT%H:%M:%S%z"), client)
+
+
+def _check_figure_queries(config: BenchConfig, sets: list[MapSet], selected: list[list]) -> None:
+    """Refuse a ``--figure-queries`` pair that no set of the run has, or that this run does not run."""
+    for map_name, query in config.figure_pairs():
+        item = f"--figure-queries {map_name}/{query}"
+        owners = [m for m in sets if any(q.map == map_name and q.query == query for q in m.queries)]
+        if not owners:
+            where = ", ".join(f"{m.name!r} ({m.root / 'queries.csv'})" for m in sets)
+            known = sorted({q.query for m in sets for q in m.queries if q.map == map_name})
+            hint = (
+                f"its queries on map {map_name!r}: {_some(known)}"
+                if known
+                else f"no map {map_name!r}; maps: {_some([n for m in sets for n in m.map_names()])}"
+            )
+            raise BenchConfigError(
+                f"{item}: map set{'s' if len(sets) > 1 else ''} {where} "
+                f"{'have' if len(sets) > 1 else 'has'} no query {query!r} on map {map_name!r} ({hint})"
+            )
+        if not any(q.map == map_name and q.query == query for queries in selected for q in queries):
+            raise BenchConfigError(
+                f"{item}: map set {owners[0].name!r} has it, but --queries "
+                f"{_queries_text(config.queries)!r} leaves it out; add {query} to --queries"
+            )
+
+
+def _some(names: list[str], most: int = 8) -> str:
+    """The first ``most`` names, comma-separated, and how many more."""
+    shown = ", ".join(names[:most])
+    return shown if len(names) <= most else f"{shown}, ... ({len(names) - most} more)"
+
+
+def _queries_text(queries: str | tuple[str, ...]) -> str:
+    return queries if isinstance(queries, str) else ",".join(queries)
 
 
 def _check_nogo(map_set: MapSet, queries: list) -> None:
@@ -480,6 +533,7 @@ def _options(config: BenchConfig) -> dict:
         "scheduler": config.scheduler,
         "plugins": list(config.plugins),
         "params": [f"{p}.{n}={v}" for p, n, v in config.params],
+        "figure_queries": [f"{m}/{q}" for m, q in config.figure_pairs()],
         "cost_model": asdict(config.cost_model),
     }
 
@@ -519,7 +573,9 @@ def write_reports(
     if is_paper_set(map_set):
         write_comparison(runs, planners, out / "tables")
     if config.figures:
-        write_figures(out, runs, store.rows, planners, map_set.load, config.cost_model)
+        own = {(q.map, q.query) for q in map_set.queries}
+        chosen = [pair for pair in config.figure_pairs() if pair in own]
+        write_figures(out, runs, store.rows, planners, map_set.load, config.cost_model, chosen)
 
 
 def is_paper_set(map_set: MapSet) -> bool:
@@ -608,6 +664,7 @@ def config_from_args(args: argparse.Namespace, command: Sequence[str]) -> BenchC
         plugins=tuple(args.plugin),
         params=parse_params(args.param, planners),
         figures=not args.no_figures,
+        figure_queries=parse_figure_queries(args.figure_queries),
         progress=not args.no_progress,
         cost_model=get_cost_model(args.cost_model, parse_cost_params(args.cost)),
         command=tuple(command),

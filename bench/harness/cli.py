@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import NoReturn
 
 from bench.harness.runner import BenchConfigError
+from terrain.text import split_commas
 
 MAX_SEED = 2**63 - 1
 MAX_WORKERS = 256
@@ -84,6 +85,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="dask scheduler address: run the jobs on that cluster",
     )
     add_repeatable(parser, "--plugin", "MODULE", "import MODULE first (it registers planners or cost models)")
+    parser.add_argument(
+        "--figure-queries",
+        default="",
+        metavar="MAP/QUERY[,MAP/QUERY...]",
+        help="also draw the path, search and profile figures of these queries (the map and query "
+        "columns of the set's queries.csv), e.g. test_000/q0,test_001/q3; the case1..case4 queries "
+        "are always drawn",
+    )
     parser.add_argument("--no-figures", action="store_true", help="write tables but no figures")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
@@ -110,6 +119,20 @@ def parse_params(items: Sequence[str], planners: Sequence[str]) -> tuple[tuple[s
             raise BenchConfigError(f"--param {item!r}: {planner}.{name} is given twice")
         parsed.append((planner, name.strip(), value))
     return tuple(parsed)
+
+
+def parse_figure_queries(text: str) -> tuple[tuple[str, str], ...]:
+    """``"test_000/q0,test_001/q3"`` as ``(("test_000", "q0"), ("test_001", "q3"))``, in order, once each."""
+    pairs = []
+    for item in split_commas(text):
+        map_name, sep, query = item.partition("/")
+        if not (sep and map_name.strip() and query.strip()):
+            raise BenchConfigError(
+                f"--figure-queries {item!r}: expected MAP/QUERY (the map and query columns of the "
+                "set's queries.csv), e.g. test_000/q0"
+            )
+        pairs.append((map_name.strip(), query.strip()))
+    return tuple(dict.fromkeys(pairs))
 
 
 def check_values(*, planners: Sequence[str], repeat: int, seed: int, workers: int, time_limit: float) -> None:

@@ -2,12 +2,15 @@
 
 Everything is drawn from ``runs.csv`` / ``paths.jsonl`` plus small sidecars, so a resumed run
 redraws what an earlier run computed. A planner's extras (the cells A*/H3DM expanded, the tree
-RRT grew) exist only in memory while it runs, so the harness keeps them for the case queries
-(repeat 0) in ``figures_data/<map>_<query>_<planner>.npz`` (:func:`save_figure_data`).
+RRT grew) exist only in memory while it runs, so the harness keeps them for the case queries and
+the ``--figure-queries`` (repeat 0) in ``figures_data/<map>_<query>_<planner>.npz``
+(:func:`save_figure_data`).
 
 Per case query: ``paths_<case>.png`` (a: 3-D surface, b: hillshade with contours; one colour per
 planner), ``search_<case>.png`` (the paper's sub-figures e and f) and ``profile_<case>.png``
-(energy and distance accumulated along each path, the paper's c and d). Over all queries:
+(energy and distance accumulated along each path, the paper's c and d). The same three per query
+that ``--figure-queries MAP/QUERY`` chooses, on any map set, named ``<map>_<query>`` (e.g.
+``paths_test_000_q0.png``). Over all queries:
 ``ratio_to_optimum.png``. Every figure is written twice (:func:`save_figure`): a PNG at 110 dpi,
 well under 1 MB, to look at, and a vector PDF beside it for a paper, both in :data:`PAPER_STYLE`'s
 font sizes. Each planner keeps one colour, line style and marker in every figure, so paths that
@@ -17,7 +20,7 @@ overlap (LOPA's under LDQN's) stay visible; map axes are in km with an elevation
 from __future__ import annotations
 
 import io
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import matplotlib
@@ -278,6 +281,36 @@ def draw_ratios(runs: pd.DataFrame, planners: list[str], colours: dict[str, tupl
     return fig
 
 
+def _query_figures(
+    out: Path,
+    map_name: str,
+    query: str,
+    stem: str,
+    rows: dict[tuple[str, str, str, int], RunRow],
+    planners: list[str],
+    load_terrain: Callable[[str], TerrainMap],
+    colours: dict[str, tuple],
+    model: CostModel,
+) -> list[Path]:
+    """``paths_<stem>``, ``search_<stem>`` (where a planner left extras) and ``profile_<stem>`` of one
+    query, from the paths its repeat-0 rows recorded."""
+    terrain = load_terrain(map_name)
+    paths = {}
+    for name in planners:
+        row = rows.get((map_name, query, name, 0))
+        if row is not None and row.success and row.path:
+            paths[name] = np.asarray(row.path, dtype=np.int64).reshape(-1, 2)
+    extras = {name: load_figure_data(out, map_name, query, name) for name in planners}
+    title = f"{query} on map {map_name}"
+    written = save_figure(draw_paths(terrain, paths, colours, title), out / "figures" / f"paths_{stem}.png")
+    search = draw_search(terrain, extras, paths, colours, title)
+    if search is not None:
+        written += save_figure(search, out / "figures" / f"search_{stem}.png")
+    profile = draw_profiles(terrain, paths, colours, model, title)
+    written += save_figure(profile, out / "figures" / f"profile_{stem}.png")
+    return written
+
+
 def write_figures(
     out: str | Path,
     runs: pd.DataFrame,
@@ -285,31 +318,23 @@ def write_figures(
     planners: list[str],
     load_terrain: Callable[[str], TerrainMap],
     model: CostModel | None = None,
+    figure_queries: Sequence[tuple[str, str]] = (),
 ) -> list[Path]:
-    """Draw every figure into ``out/figures``; ``load_terrain(map_name)`` gives a case's map."""
+    """Draw every figure into ``out/figures``; ``load_terrain(map_name)`` gives a query's map.
+
+    Paths, search and profile figures are drawn for the case queries (named ``<case>``) and for
+    each ``(map, query)`` of ``figure_queries`` that is not one of them (named ``<map>_<query>``).
+    """
     out = Path(out)
     model = model or PaperCost()
     colours = planner_colours(planners)
     written = []
     pairs = case_queries(runs)
-    for map_name, query in pairs:
-        terrain = load_terrain(map_name)
-        paths = {}
-        for name in planners:
-            row = rows.get((map_name, query, name, 0))
-            if row is not None and row.success and row.path:
-                paths[name] = np.asarray(row.path, dtype=np.int64).reshape(-1, 2)
-        extras = {name: load_figure_data(out, map_name, query, name) for name in planners}
-        stem = table_stem(map_name, query, pairs)
-        title = f"{query} on map {map_name}"
-        written += save_figure(
-            draw_paths(terrain, paths, colours, title), out / "figures" / f"paths_{stem}.png"
-        )
-        search = draw_search(terrain, extras, paths, colours, title)
-        if search is not None:
-            written += save_figure(search, out / "figures" / f"search_{stem}.png")
-        profile = draw_profiles(terrain, paths, colours, model, title)
-        written += save_figure(profile, out / "figures" / f"profile_{stem}.png")
+    stems = {pair: table_stem(*pair, pairs) for pair in pairs}
+    for map_name, query in figure_queries:
+        stems.setdefault((map_name, query), f"{_safe(map_name)}_{_safe(query)}")
+    for (map_name, query), stem in stems.items():
+        written += _query_figures(out, map_name, query, stem, rows, planners, load_terrain, colours, model)
     if not runs.empty:
         written += save_figure(draw_ratios(runs, planners, colours), out / "figures" / "ratio_to_optimum.png")
     return written
