@@ -8,6 +8,7 @@ import sqlite3
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from bench.export.__main__ import main as export_main
@@ -80,3 +81,31 @@ def test_scen_files_carry_the_exact_optimum_and_the_no_go_cells(run_dir, tmp_pat
         query = f"q{sx}"  # tiny_set's query qk runs from (row 0, col k) to (row 10, col 10 - k)
         assert float(length) == pytest.approx(measured[("flat_0", query)], rel=1e-12)
         assert (int(gx), int(gy)) == (10 - int(sx), 10)
+
+
+def test_ompl_db_of_a_fresh_process_names_lopa_s_planners_and_an_unregistered_plug_in(tmp_path):
+    """The command alone (no bench.run in the process) knows lopa's learned planners, and a plug-in
+    planner that is not importable here is labelled with its parameters instead of failing."""
+    import json
+    import subprocess
+    import sys
+
+    source = Path(__file__).resolve().parents[1] / "results" / "families" / "test"
+    runs = pd.read_csv(source / "runs.csv").groupby("planner", sort=False).head(2)
+    meta = json.loads((source / "meta.json").read_text())
+    plugin = runs[runs["planner"] == "astar"].assign(planner="my_plugin_planner")
+    meta["planners"]["my_plugin_planner"] = {"params": {"k": 3}, "model_files": {}, "rows": len(plugin)}
+    meta["options"]["plugins"] = ["no_such_plugin_module"]
+    folder = tmp_path / "run"
+    folder.mkdir()
+    pd.concat([runs, plugin]).to_csv(folder / "runs.csv", index=False)
+    (folder / "meta.json").write_text(json.dumps(meta))
+    command = [sys.executable, "-m", "bench.export", "ompl-db", str(folder), str(tmp_path / "out.db")]
+    done = subprocess.run(command, capture_output=True, text=True, cwd=Path(__file__).resolve().parents[1])
+    assert done.returncode == 0, done.stderr
+    with sqlite3.connect(tmp_path / "out.db") as db:
+        names = [name for (name,) in db.execute("SELECT name FROM plannerConfigs ORDER BY id")]
+    assert names == [
+        "LOPA", "LOPA-wide", "A*", "H3DM", "RRT", "LDQN", "DQN", "LOPA-DRL", "LDQN-DRL", "straight",
+        "my_plugin_planner (k=3)",
+    ]  # fmt: skip

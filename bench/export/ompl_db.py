@@ -12,6 +12,8 @@ Planner Arena then plots each attribute per planner, per map set.
 
 from __future__ import annotations
 
+import contextlib
+import importlib
 import json
 import sqlite3
 from importlib.metadata import PackageNotFoundError, version
@@ -97,8 +99,27 @@ def _create(db: sqlite3.Connection, attributes: list[str]) -> None:
     db.executemany("INSERT INTO enums VALUES ('status', ?, ?)", sorted(STATUS.items()))
 
 
+def _register_planners(metas: list[dict]) -> None:
+    """Register the planners a run's rows name, so their labels leave out default parameters: the
+    built-ins, lopa's learned planners and the run's ``--plugin`` modules (one that does not import
+    here only costs its planners that: they are labelled with every parameter)."""
+    from bench.harness.runner import import_plugins
+
+    import_plugins(())
+    for module in dict.fromkeys(m for meta in metas for m in meta.get("options", {}).get("plugins", [])):
+        with contextlib.suppress(Exception):  # a plug-in of another machine: labels show every parameter
+            importlib.import_module(module)
+
+
+def _label(planner: str, params: dict) -> str:
+    try:
+        return method_label(planner, changed_params(planner, params))
+    except LopaBenchError:  # a plug-in planner that is not registered here
+        return method_label(planner, params)
+
+
 def _planner_id(db: sqlite3.Connection, planner: str, params: dict, known: dict[tuple[str, str], int]) -> int:
-    label = method_label(planner, changed_params(planner, params))
+    label = _label(planner, params)
     settings = json.dumps({"planner": planner, **params}, sort_keys=True)
     if (label, settings) not in known:
         cursor = db.execute("INSERT INTO plannerConfigs (name, settings) VALUES (?, ?)", (label, settings))
@@ -110,6 +131,7 @@ def export_ompl_db(run_dir: str | Path, out: str | Path) -> Path:
     """Write the run in ``run_dir`` (one set or several) as an OMPL benchmark database at ``out``
     (replaced if it exists); returns ``out``."""
     sets = [(folder, *read_set(folder)) for folder in set_folders(run_dir)]
+    _register_planners([meta for _, _, meta in sets])
     attributes = [
         c for c in sets[0][1].columns if c not in KEY_COLUMNS and c != "time_s"
     ]  # every numeric column of runs.csv, time_s being OMPL's own "time"
