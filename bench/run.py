@@ -7,8 +7,8 @@ returns the output folder. A run has three stages:
    ``--out``, ``--plugin`` modules, every planner with its ``--param`` values and weights, the
    map sets, their maps and the query ids of ``--queries`` and ``--figure-queries``), lock the
    output folders, read what an earlier run stored there and keep it only where every input of a
-   stored row is unchanged (:mod:`bench.harness.fingerprint`); otherwise stop
-   with one line that names the change;
+   stored row is unchanged (:mod:`bench.harness.fingerprint`); otherwise stop with one line that
+   names the change;
 2. :func:`compute`: compute the pending rows of every set in worker processes that enforce
    ``--time-limit`` (:mod:`bench.harness.isolation`), appending each row the moment it exists;
 3. :func:`finalize`: rewrite the row files in a canonical order, redraw every table and
@@ -85,7 +85,7 @@ class BenchConfig:
         params: ``(planner, name, value)`` triples, the ``--param PLANNER.NAME=VALUE`` options.
         figures: draw ``figures/`` (False: tables only).
         figure_queries: ``(map, query)`` pairs (or ``"test_000/q0,test_001/q3"``) whose path, search
-            and profile figures are drawn besides the case queries' (``--figure-queries``).
+            and profile figures are drawn as well as the case queries' (``--figure-queries``).
         progress: show a tqdm progress bar on stderr.
         cost_model: the cost model every row is priced with (``--cost-model``, ``--cost``).
         command: the command line, recorded in ``meta.json``.
