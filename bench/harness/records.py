@@ -64,6 +64,9 @@ RUN_COLUMNS: tuple[str, ...] = (
 NUMERIC_COLUMNS: tuple[str, ...] = RUN_COLUMNS[5:15]
 """The numeric columns, ``energy_kj`` .. ``steps``."""
 
+INT_COLUMNS: tuple[str, ...] = ("expanded", "steps")
+"""The numeric columns that hold whole numbers (the others are floats)."""
+
 UNSPLIT_COLUMNS: tuple[str, ...] = tuple(column for column in RUN_COLUMNS if column != "setup_s")
 """The columns of a ``runs.csv`` written before ``setup_s``, whose ``time_s`` included pricing the map."""
 
@@ -182,16 +185,7 @@ def _parse_row(record: dict[str, str], where: str) -> RunRow:
             planner=record["planner"],
             repeat=int(record["repeat"]),
             success=record["success"] == "True",
-            energy_kj=number("energy_kj", float),
-            distance_m=number("distance_m", float),
-            sum=number("sum", float),
-            cost=number("cost", float),
-            optimum=number("optimum", float),
-            ratio=number("ratio", float),
-            time_s=number("time_s", float),
-            setup_s=number("setup_s", float),
-            expanded=number("expanded", int),
-            steps=number("steps", int),
+            **{column: number(column, int if column in INT_COLUMNS else float) for column in NUMERIC_COLUMNS},
             error=record["error"],
         )
     except (KeyError, TypeError, ValueError) as exc:

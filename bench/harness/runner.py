@@ -122,18 +122,15 @@ class QueryJob:
     def spec(self, planner: str) -> PlannerSpec:
         return next(spec for spec in self.planners if spec.name == planner)
 
+    def row(self, planner: str, repeat: int, success: bool, **fields: Any) -> RunRow:
+        """A row of this query for ``planner``'s ``repeat``; ``fields`` are its other columns."""
+        return RunRow(
+            map=self.map_name, query=self.query, planner=planner, repeat=repeat, success=success, **fields
+        )
+
     def failure(self, planner: str, repeat: int, optimum: float | None, error: str, **extra: Any) -> RunRow:
         """A failure row of this query."""
-        return RunRow(
-            map=self.map_name,
-            query=self.query,
-            planner=planner,
-            repeat=repeat,
-            success=False,
-            optimum=optimum,
-            error=one_line(error),
-            **extra,
-        )
+        return self.row(planner, repeat, success=False, optimum=optimum, error=one_line(error), **extra)
 
 
 @dataclass
@@ -302,11 +299,9 @@ def score_result(
         error = "planner claims a path to a goal that no valid path reaches (bug in the planner or validator)"
         return RowResult(job.failure(planner, repeat, optimum, error, **timing), job.set_name)
     metrics = path_metrics(job.terrain, path, job.cost_model)
-    row = RunRow(
-        map=job.map_name,
-        query=job.query,
-        planner=planner,
-        repeat=repeat,
+    row = job.row(
+        planner,
+        repeat,
         success=True,
         energy_kj=metrics.energy_kj,
         distance_m=metrics.distance_m,
