@@ -347,8 +347,7 @@ class CloneTrainer:
 
         Returns the loss, the top-1 agreement with the expert and the mean regret of the
         network's choice, in flat moves."""
-        for group in self.optimizer.param_groups:
-            group["lr"] = lr
+        common.set_learning_rate(self.optimizer, lr)
         self.network.train()
         logits = self.network(*self.spec.encoder(self.table, batch.states))
         passable = torch.as_tensor(batch.passable)
@@ -356,10 +355,7 @@ class CloneTrainer:
             loss = self.dqfd_loss(logits, batch)
         else:
             loss = clone_loss(logits, torch.as_tensor(batch.targets), passable)
-        self.optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        nn.utils.clip_grad_norm_(self.network.parameters(), self.config.max_grad_norm)
-        self.optimizer.step()
+        common.gradient_step(self.optimizer, loss, self.network.parameters(), self.config.max_grad_norm)
         chosen = logits.detach().masked_fill(~passable, -1e9).argmax(dim=1).numpy()
         rows = np.arange(len(chosen))
         top1 = float(np.mean(chosen == batch.targets.argmax(axis=1)))

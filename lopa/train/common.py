@@ -12,7 +12,9 @@
   and how it uses the machine), and still reads the checkpoints of ``lopa.train.clone`` written
   before this format (config and best val results as JSON strings);
 * **the weights' sidecar** (:func:`weights_sidecar`): what the planner needs to build the
-  network, and how the weights were trained.
+  network, and how the weights were trained;
+* **the gradient step** (:func:`set_learning_rate`, :func:`gradient_step`): Adam's step size set by
+  the schedule, and one step on a loss with the gradient's norm clipped.
 """
 
 from __future__ import annotations
@@ -22,12 +24,13 @@ import dataclasses
 import json
 import shlex
 import sys
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
 
 import numpy as np
 import torch
+from torch import nn
 
 from lopa.model.spec import AgentSpec
 from lopa.train.runlog import load_checkpoint, save_checkpoint
@@ -165,6 +168,29 @@ def load_run(
     if isinstance(counters.get("best_val"), str):  # early lopa.train.clone checkpoints
         counters["best_val"] = json.loads(counters["best_val"])
     return progress_type(**counters), state
+
+
+# ----------------------------------------------------------------------------------- the gradient step
+
+
+def set_learning_rate(optimizer: torch.optim.Optimizer, learning_rate: float) -> None:
+    """Set the step size of every parameter group of ``optimizer`` (the trainers follow a schedule)."""
+    for group in optimizer.param_groups:
+        group["lr"] = learning_rate
+
+
+def gradient_step(
+    optimizer: torch.optim.Optimizer,
+    loss: torch.Tensor,
+    parameters: Iterable[torch.Tensor],
+    max_grad_norm: float,
+) -> None:
+    """One ``optimizer`` step down ``loss``'s gradient, its norm over ``parameters`` clipped to
+    ``max_grad_norm``: the update both trainers make, written once so they cannot drift apart."""
+    optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    nn.utils.clip_grad_norm_(parameters, max_grad_norm)
+    optimizer.step()
 
 
 # ----------------------------------------------------------------------------------- the sidecar

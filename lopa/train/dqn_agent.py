@@ -20,6 +20,7 @@ import torch
 from torch import nn
 
 from lopa.model.spec import AgentSpec, MapTable
+from lopa.train import common
 from lopa.train.config import TrainConfig
 from lopa.train.replay import ReplaySample
 
@@ -86,10 +87,7 @@ class DQNAgent:
         q = self.online(*self._inputs(table, batch.states)).gather(1, actions_t[:, None]).squeeze(1)
         per_sample = nn.functional.smooth_l1_loss(q, targets, reduction="none")
         loss = (weights_t * per_sample).mean()
-        self.optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        nn.utils.clip_grad_norm_(self.online.parameters(), self.config.max_grad_norm)
-        self.optimizer.step()
+        common.gradient_step(self.optimizer, loss, self.online.parameters(), self.config.max_grad_norm)
         self.updates += 1
         if self.updates % self.config.target_update_interval == 0:
             self.sync_target(self.config.tau)
@@ -97,8 +95,7 @@ class DQNAgent:
 
     def set_learning_rate(self, learning_rate: float) -> None:
         """Set Adam's step size (the training loop follows the config's schedule)."""
-        for group in self.optimizer.param_groups:
-            group["lr"] = learning_rate
+        common.set_learning_rate(self.optimizer, learning_rate)
 
     @torch.no_grad()
     def sync_target(self, tau: float = 1.0) -> None:
