@@ -12,28 +12,23 @@ heuristic keeps that bound). ``wastar`` is the same planner registered with weig
 
 from __future__ import annotations
 
-from planners.base import Param, Planner, PlannerError, PlanningProblem, PlanResult
+from planners.base import Param, PlanningProblem, PlanResult
 from planners.registry import register_planner
-from planners.search import ensure_compiled, search_problem
+from planners.search import SearchPlanner, search_problem
 from terrain.cost import cost_lower_bound
 
 
 @register_planner("wastar", weight=1.5)
 @register_planner("astar")
-class AStarPlanner(Planner):
+class AStarPlanner(SearchPlanner):
     """A* with the consistent cost-model lower bound, optionally inflated by ``weight >= 1``."""
 
     parameters = (
         Param("weight", 1.0, "heuristic inflation (>= 1); Cost <= weight * optimum, 1 is exact A*", float),
     )
 
-    def __init__(self, **params: object) -> None:
-        super().__init__(**params)
-        ensure_compiled()
-
     def check_params(self) -> None:
-        if not self.params["weight"] >= 1.0:
-            raise PlannerError(f"planner {self.name!r}: weight must be >= 1, got {self.params['weight']!r}")
+        self.check_weight()
 
     def solve(self, problem: PlanningProblem) -> PlanResult:
         weight = self.params["weight"]

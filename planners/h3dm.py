@@ -44,9 +44,9 @@ import math
 import numpy as np
 import scipy.ndimage
 
-from planners.base import Param, Planner, PlannerError, PlanningProblem, PlanResult
+from planners.base import Param, PlannerError, PlanningProblem, PlanResult
 from planners.registry import register_planner
-from planners.search import ensure_compiled, search_problem
+from planners.search import SearchPlanner, search_problem
 from terrain.cost import CostModel, cost_lower_bound
 from terrain.maps import TerrainMap
 from terrain.moves import Cell
@@ -102,7 +102,7 @@ def interpolate_axis(values: np.ndarray, points: np.ndarray, n: int, axis: int) 
 
 
 @register_planner("h3dm")
-class H3DMPlanner(Planner):
+class H3DMPlanner(SearchPlanner):
     """Greedy best-first search on a blend of the cost lower bound and a terrain look-ahead."""
 
     parameters = (
@@ -112,16 +112,11 @@ class H3DMPlanner(Planner):
         Param("stride", 8, "cells between lattice points where the look-ahead is evaluated (>= 1)", int),
     )
 
-    def __init__(self, **params: object) -> None:
-        super().__init__(**params)
-        ensure_compiled()
-
     def check_params(self) -> None:
         p = self.params
         if not 0.0 <= p["blend"] <= 1.0:
             raise PlannerError(f"planner {self.name!r}: blend must be in [0, 1], got {p['blend']!r}")
-        if not p["weight"] >= 1.0:
-            raise PlannerError(f"planner {self.name!r}: weight must be >= 1, got {p['weight']!r}")
+        self.check_weight()
         for name in ("samples", "stride"):
             if p[name] < 1:
                 raise PlannerError(f"planner {self.name!r}: {name} must be >= 1, got {p[name]!r}")

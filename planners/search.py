@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from planners.base import PlanningProblem, PlanResult
+from planners.base import Planner, PlannerError, PlanningProblem, PlanResult
 from terrain.cost import PaperCost
 from terrain.maps import TerrainMap
 from terrain.moves import MOVE_ARRAY, Cell
@@ -245,6 +245,21 @@ def ensure_compiled() -> None:
         flat = TerrainMap(np.zeros((2, 2)), 1.0)
         best_first_search(PaperCost().edge_costs(flat).cost, np.zeros((2, 2)), (0, 0), (1, 1), 60.0)
         _COMPILED = True
+
+
+class SearchPlanner(Planner):
+    """Base of the planners on the search core (``astar``, ``wastar``, ``h3dm``): building one
+    loads the core (:func:`ensure_compiled`), and :meth:`check_weight` checks their ``weight``."""
+
+    def __init__(self, **params: object) -> None:
+        super().__init__(**params)
+        ensure_compiled()
+
+    def check_weight(self) -> None:
+        """:class:`PlannerError` unless the ``weight`` parameter (the heuristic's inflation) is >= 1."""
+        weight = self.params["weight"]
+        if not weight >= 1.0:
+            raise PlannerError(f"planner {self.name!r}: weight must be >= 1, got {weight!r}")
 
 
 def search_problem(problem: PlanningProblem, heuristic: np.ndarray, **extras: object) -> PlanResult:
