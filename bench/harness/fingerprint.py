@@ -93,11 +93,9 @@ def first_change(
             return f"cost model's {key} is {_get(new, key)} now, {_get(old, key)} then"
         if name == "params":
             return f"planner {planner}'s parameter {key} is {_get(new, key)} now, {_get(old, key)} then"
-        if name == "source":
-            then, now = _short(_get(old, key)), _short(_get(new, key))
-            return f"planner {planner}'s source file {key} changed (sha256 {then} then, {now} now)"
-        old_file, new_file = _short(_get(old, key)), _short(_get(new, key))
-        return f"planner {planner}'s model file {key} changed (sha256 {old_file} then, {new_file} now)"
+        kind = "source file" if name == "source" else "model file"
+        old_sha, new_sha = _short(_get(old, key)), _short(_get(new, key))
+        return f"planner {planner}'s {kind} {key} changed (sha256 {old_sha} then, {new_sha} now)"
     return None
 
 
