@@ -18,19 +18,21 @@ from bench.report.tables import Table, case_queries, case_rows, display_name, wr
 
 PAPER_TABLES = Path(__file__).with_name("paper_tables.csv")
 
+COMPARED: tuple[tuple[str, str], ...] = (
+    ("energy_u", "energy_kj"),
+    ("distance_m", "distance_m"),
+    ("sum", "sum"),
+    ("time_s", "time_s"),
+)
+"""The compared metrics: the paper's column (:func:`load_paper_tables`) and our case row's field."""
+
 COMPARISON_COLUMNS: tuple[str, ...] = (
     "case",
     "map",
     "method",
-    "paper_energy_u",
-    "ours_energy_kj",
-    "paper_distance_m",
-    "ours_distance_m",
-    "paper_sum",
-    "ours_sum",
-    "paper_time_s",
-    "ours_time_s",
+    *(column for paper, ours in COMPARED for column in (f"paper_{paper}", f"ours_{ours}")),
 )
+"""``paper_vs_ours.csv``'s columns: ``paper_energy_u``, ``ours_energy_kj`` and so on, metric by metric."""
 
 UNIT_NOTE = (
     "The paper's energy unit is \"u\" (only said to be proportional to J); ours is kJ from the contract's "
@@ -65,21 +67,11 @@ def comparison(runs: pd.DataFrame, planners: list[str], paper: pd.DataFrame | No
         for method in methods:
             mine = ours.get(method)
             row = theirs.loc[method] if method in theirs.index else None
-            records.append(
-                {
-                    "case": case,
-                    "map": map_name,
-                    "method": method,
-                    "paper_energy_u": None if row is None else float(row["energy_u"]),
-                    "ours_energy_kj": None if mine is None else mine.energy_kj,
-                    "paper_distance_m": None if row is None else float(row["distance_m"]),
-                    "ours_distance_m": None if mine is None else mine.distance_m,
-                    "paper_sum": None if row is None else float(row["sum"]),
-                    "ours_sum": None if mine is None else mine.sum,
-                    "paper_time_s": None if row is None else float(row["time_s"]),
-                    "ours_time_s": None if mine is None else mine.time_s,
-                }
-            )
+            record: dict[str, object] = {"case": case, "map": map_name, "method": method}
+            for paper_column, ours_field in COMPARED:
+                record[f"paper_{paper_column}"] = None if row is None else float(row[paper_column])
+                record[f"ours_{ours_field}"] = None if mine is None else getattr(mine, ours_field)
+            records.append(record)
     return records
 
 
