@@ -40,7 +40,7 @@ from typing import Any
 from bench.harness.cli import build_parser, check_out, check_values, make_folder, parse_params
 from bench.harness.cluster import connect, run_on_cluster
 from bench.harness.fingerprint import PLANNER_FIELDS, SHARED_FIELDS, first_change, plain, row_inputs
-from bench.harness.meta import build_meta, portable_path, sha256_file, source_files, write_meta
+from bench.harness.meta import build_meta, portable_path, source_files, write_meta
 from bench.harness.records import FolderLock, RunRow, RunStore
 from bench.harness.runner import BenchConfigError, PlannerSpec, QueryJob, build_planner, import_plugins
 from bench.report.figures import save_figure_data, write_figures
@@ -50,6 +50,7 @@ from bench.report.tables import CASE_QUERIES
 from terrain.cost import CostModel, PaperCost
 from terrain.cost_models import describe_cost_models, get_cost_model, parse_cost_params
 from terrain.errors import LopaBenchError
+from terrain.files import sha256_file
 from terrain.mapsets import SHIPPED_SETS_DIR, MapSet, load_map_set
 from terrain.mapsets.imported import import_map_set
 from terrain.text import split_commas

@@ -5,10 +5,14 @@ tables, figures, run records) is written to a temporary file with a unique name 
 folder and then renamed over the target (``os.replace``, atomic on one file system). A crash
 leaves the old file or the new one, never a torn one; two writers of the same file never share
 a temporary file; an interrupted write removes its temporary file.
+
+:func:`sha256_file` is the one way the suite hashes a file (maps against their manifest, model
+files, DEM sources).
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 import tempfile
 from collections.abc import Callable
@@ -23,6 +27,15 @@ def _current_umask() -> int:
 
 
 _UMASK = _current_umask()
+
+
+def sha256_file(path: str | Path) -> str:
+    """The sha256 of a file's bytes, hex."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 def atomic_write(path: str | Path, write: Callable[[Path], Any]) -> Path:

@@ -27,13 +27,13 @@ Heights are rounded to 1/16 m. Every map records its source file and that file's
 
 from __future__ import annotations
 
-import hashlib
 import math
 from pathlib import Path
 
 import numpy as np
 
 from terrain.errors import MapError
+from terrain.files import sha256_file
 from terrain.generator import quantise
 from terrain.geogrid import METRES_PER_DEGREE, resample_axis
 from terrain.maps import TerrainMap
@@ -64,7 +64,7 @@ def _provenance(path: Path, **facts: object) -> dict[str, object]:
     return {
         "family": "real",
         "source": f"matplotlib sample_data/{path.name}",
-        "source_sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
+        "source_sha256": sha256_file(path),
         **facts,
     }
 

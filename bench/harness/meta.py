@@ -8,7 +8,6 @@ metadata, so no heavy package (torch) is imported just to ask its version.
 
 from __future__ import annotations
 
-import hashlib
 import importlib.metadata
 import json
 import os
@@ -20,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from bench.harness.runner import TIMING_PROTOCOL
-from terrain.files import atomic_write_text
+from terrain.files import atomic_write_text, sha256_file
 
 PACKAGES: tuple[str, ...] = ("numpy", "scipy", "numba", "torch", "gymnasium", "ompl", "pandas", "matplotlib")
 REPO_ROOT = Path(__file__).resolve().parents[2]
@@ -79,15 +78,6 @@ def cpu_model() -> str:
             if line.lower().startswith("model name"):
                 return line.split(":", 1)[1].strip()
     return platform.processor() or platform.machine()
-
-
-def sha256_file(path: str | Path) -> str:
-    """The sha256 of a file's bytes, hex."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 PROJECT_PACKAGES: tuple[str, ...] = ("terrain", "planners", "lopa", "bench")

@@ -19,7 +19,6 @@ random queries come from :mod:`terrain.sampling`, a set made from a user's DEM f
 from __future__ import annotations
 
 import csv
-import hashlib
 import io
 import json
 import os
@@ -29,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from terrain.errors import ManifestError, MapError, QueryError
+from terrain.files import sha256_file
 from terrain.generator import GeneratorParams, generate_map
 from terrain.maps import TerrainMap, load_map, save_map
 from terrain.query import Query, check_query
@@ -100,7 +100,7 @@ class MapSet:
             path = _materialise(self.root / GENERATED_FILE, self._generated[row.file], row)
         if not path.is_file():
             raise ManifestError(f"{path}: listed in {self.root / MANIFEST_FILE} but missing")
-        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+        digest = sha256_file(path)
         if digest != row.sha256:
             raise ManifestError(
                 f"{path}: sha256 {digest} does not match {row.sha256} in {self.root / MANIFEST_FILE}"
@@ -127,7 +127,7 @@ class MapSet:
 
     def manifest_sha256(self) -> str:
         """sha256 of the ``manifest.csv`` bytes: one hash that identifies the whole set."""
-        return hashlib.sha256((self.root / MANIFEST_FILE).read_bytes()).hexdigest()
+        return sha256_file(self.root / MANIFEST_FILE)
 
     def queries_for(self, ids: str | Sequence[str]) -> list[Query]:
         """The queries with the given ids (``"all"``, ``"case1,case2"`` or a list), in set order."""
@@ -189,7 +189,7 @@ def write_map_set(
     for name in sorted(by_name):
         terrain = by_name[name]
         path = save_map(terrain, root / f"{name}.npz")
-        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+        digest = sha256_file(path)
         writer.writerow([name, path.name, terrain.rows, terrain.cols, repr(terrain.cell_size), digest])
         if generate_above is not None and path.stat().st_size > generate_above:
             if "seed" not in terrain.metadata or "generator" not in terrain.metadata:
@@ -252,7 +252,7 @@ def _read_generated(path: Path) -> dict[str, dict[str, Any]]:
 def _materialise(where: Path, recipe: dict[str, Any], row: _ManifestRow) -> Path:
     """The cached file of a generated map, made from its seed first if it is not there yet."""
     path = _cache_path(row.file, row.sha256)
-    if path.is_file() and hashlib.sha256(path.read_bytes()).hexdigest() == row.sha256:
+    if path.is_file() and sha256_file(path) == row.sha256:
         return path
     try:
         params = GeneratorParams(**recipe["generator"])
@@ -261,7 +261,7 @@ def _materialise(where: Path, recipe: dict[str, Any], row: _ManifestRow) -> Path
     terrain = generate_map(int(recipe["seed"]), params, name=str(recipe.get("map", row.map)))
     path.parent.mkdir(parents=True, exist_ok=True)
     save_map(terrain, path)
-    digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    digest = sha256_file(path)
     if digest != row.sha256:
         raise ManifestError(
             f"{path}: made from seed {recipe['seed']} as {where} says, but its sha256 {digest} "

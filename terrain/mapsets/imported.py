@@ -11,7 +11,6 @@ map with its first query goes to ``pictures/NAME.png``.
 
 from __future__ import annotations
 
-import hashlib
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -19,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from terrain.errors import MapError
+from terrain.files import sha256_file
 from terrain.importers import import_map
 from terrain.maps import TerrainMap
 from terrain.mapsets import MapSet, write_map_set
@@ -85,7 +85,7 @@ def _read(path: Path, name: str | None) -> TerrainMap:
         raise MapError(f"{path}: no such DEM file")
     terrain = import_map(path)
     provenance = {key: value for key, value in terrain.metadata.items() if key != "source"}
-    provenance |= {"source": path.name, "source_sha256": hashlib.sha256(path.read_bytes()).hexdigest()}
+    provenance |= {"source": path.name, "source_sha256": sha256_file(path)}
     return replace(terrain, name=name or terrain.name, metadata={"generator": provenance})
 
 
