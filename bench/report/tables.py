@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -261,13 +261,21 @@ def render_tex(table: Table, label: str = "") -> str:
     return "\n".join(out) + "\n"
 
 
-def csv_cell(value: Any) -> str:
-    """A raw ``.csv`` cell: floats in full (``repr``), NaN/NA/None empty."""
+def _cell_text(value: Any, float_text: Callable[[float], str]) -> str:
+    """A cell as text: None, NA and non-finite floats empty, other floats by ``float_text``.
+
+    What makes a cell empty is decided here once, for the ``.csv`` and for the shown tables alike.
+    """
     if value is None or value is pd.NA:
         return ""
     if isinstance(value, float | np.floating):
-        return repr(float(value)) if math.isfinite(value) else ""
+        return float_text(value) if math.isfinite(value) else ""
     return str(value)
+
+
+def csv_cell(value: Any) -> str:
+    """A raw ``.csv`` cell: floats in full (``repr``), NaN/NA/None empty."""
+    return _cell_text(value, lambda number: repr(float(number)))
 
 
 def frame_table(frame: pd.DataFrame, title: str = "", note: str = "", digits: int = 3) -> Table:
@@ -275,11 +283,7 @@ def frame_table(frame: pd.DataFrame, title: str = "", note: str = "", digits: in
     right-aligned, the ``.csv`` in full precision."""
 
     def shown(value: Any) -> str:
-        if value is None or value is pd.NA:
-            return ""
-        if isinstance(value, float | np.floating):
-            return f"{value:.{digits}f}" if math.isfinite(value) else ""
-        return str(value)
+        return _cell_text(value, lambda number: f"{number:.{digits}f}")
 
     rows = frame.astype(object).values.tolist()  # object: integer columns keep their integers
     align = "".join("r" if pd.api.types.is_numeric_dtype(kind) else "l" for kind in frame.dtypes)
