@@ -9,6 +9,10 @@ TRAIN_SETS := train,rugged-train,canyon-train
 VAL_SETS := val,rugged-val,canyon-val
 CLONE := $(BIN)/python -m lopa.train.clone --maps $(TRAIN_SETS) --val $(VAL_SETS) --set num_threads=1 --resume
 SELECT := $(BIN)/python -m lopa.train.select --val $(VAL_SETS)
+# $(call select_best,RUN[,AGENT]): pick the evaluation of the clone run in RUN (of AGENT, default lopa)
+# with the best combined val score: RUN/selected.safetensors, every evaluation's scores in RUN/selection.csv.
+select_best = $(SELECT) $(if $(2),--agent $(2) )--run $(1) --out $(1)/selected.safetensors \
+	--table $(1)/selection.csv $(1)/evals/*.safetensors
 
 # The canonical targets refuse to run while the code differs from its commit, so that the commit their
 # meta.json records names the code that made them (changes under results/ are outputs and do not count).
@@ -90,21 +94,18 @@ maps: $(STAMP)
 ## (resumable: rerun to continue), then pick the evaluation with the best combined val score.
 train: $(STAMP)
 	$(CLONE) --out runs/lopa_clone --set time_budget_s=6300
-	$(SELECT) --run runs/lopa_clone --out runs/lopa_clone/selected.safetensors \
-		--table runs/lopa_clone/selection.csv runs/lopa_clone/evals/*.safetensors
+	$(call select_best,runs/lopa_clone)
 
 ## The lopa-wide ablation (30-cell margin): 45 min of cloning started from the shipped LOPA weights.
 train_wide: $(STAMP)
 	$(CLONE) --out runs/lopa_wide --set agent=lopa-wide --set init_weights=lopa/weights/lopa.safetensors \
 		--set learning_rate=3e-4 --set dagger_start=0 --set time_budget_s=2700
-	$(SELECT) --agent lopa-wide --run runs/lopa_wide --out runs/lopa_wide/selected.safetensors \
-		--table runs/lopa_wide/selection.csv runs/lopa_wide/evals/*.safetensors
+	$(call select_best,runs/lopa_wide,lopa-wide)
 
 ## LDQN on equal terms: the same expert, families and budget as LOPA's run (22 500 steps or 105 min).
 train_ldqn: $(STAMP)
 	$(CLONE) --out runs/ldqn_clone --set agent=ldqn --set max_steps=22500 --set time_budget_s=6300
-	$(SELECT) --agent ldqn --run runs/ldqn_clone --out runs/ldqn_clone/selected.safetensors \
-		--table runs/ldqn_clone/selection.csv runs/ldqn_clone/evals/*.safetensors
+	$(call select_best,runs/ldqn_clone,ldqn)
 
 ## LOPA or LDQN trained the paper's way for lopa-drl / ldqn-drl (Double DQN, prioritized replay, the
 ## paper's greedy hybrid exploration): 5000 episodes of the cpu preset on the paper family's train set,
@@ -118,8 +119,7 @@ train_drl: $(STAMP)
 ## The whole-map dueling DQN on the same terms (its canvas: the train maps' 100-cell side).
 train_dqn: $(STAMP)
 	$(CLONE) --out runs/dqn_clone --set agent=dqn --set max_steps=22500 --set time_budget_s=6300
-	$(SELECT) --agent dqn --run runs/dqn_clone --out runs/dqn_clone/selected.safetensors \
-		--table runs/dqn_clone/selection.csv runs/dqn_clone/evals/*.safetensors
+	$(call select_best,runs/dqn_clone,dqn)
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
