@@ -2,7 +2,8 @@
 
 The plain functions (``rough_map``, ``lake_map``) can be imported by test modules that need a map
 at import time (``from conftest import rough_map``); the fixtures wrap them. ``small_map_set`` writes
-the tiny map sets that the training tests build their module-scoped fixtures from.
+the tiny map sets that the training tests build their module-scoped fixtures from, and
+``made_on_first_use_set`` a set whose map files are generated on first use.
 """
 
 from collections.abc import Sequence
@@ -14,6 +15,7 @@ import scipy.ndimage
 
 from lopa.train.clone import CloneConfig
 from lopa.train.demonstrations import SamplerConfig
+from terrain.families import large_params, long_queries
 from terrain.generator import GeneratorParams, generate_map
 from terrain.graph import cost_to_go
 from terrain.maps import TerrainMap
@@ -54,6 +56,19 @@ def small_map_set(root: Path, prefix: str, seeds: Sequence[int]) -> Path:
         start = tuple(int(x) for x in np.argwhere(np.isfinite(to_go) & (to_go > 0))[0])
         queries.append(Query(terrain.name, "q0", start, (25, 25)))
     return write_map_set(root, maps, queries)
+
+
+def made_on_first_use_set(
+    root: Path, side: int, min_cells: int
+) -> tuple[Path, list[TerrainMap], list[Query]]:
+    """A map set in ``root`` whose files are made on first use (``generate_above=0``, as large-test's
+    big maps): two large-family maps of ``side`` cells, ``g1`` and ``g2`` (seeds 1 and 2), with two
+    long queries each, at least ``min_cells`` apart. Returns the set's folder, its maps and queries.
+
+    Set ``LOPA_BENCH_CACHE`` first: the generated files go to that cache."""
+    maps = [generate_map(s, large_params(side), name=f"g{s}") for s in (1, 2)]
+    queries = [q for t in maps for q in long_queries(t, 2, np.random.default_rng(0), min_cells)]
+    return write_map_set(root, maps, queries, generate_above=0), maps, queries
 
 
 @pytest.fixture

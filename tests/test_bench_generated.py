@@ -5,19 +5,14 @@ from __future__ import annotations
 import csv
 import json
 
-import numpy as np
+from conftest import made_on_first_use_set
 
 from bench.run import main
-from terrain.families import large_params, long_queries
-from terrain.generator import generate_map
-from terrain.mapsets import write_map_set
 
 
 def test_a_run_on_generated_maps_scores_every_query_and_records_the_manifest_hash(tmp_path, monkeypatch):
     monkeypatch.setenv("LOPA_BENCH_CACHE", str(tmp_path / "cache"))
-    maps = [generate_map(s, large_params(30), name=f"g{s}") for s in (1, 2)]
-    queries = [q for t in maps for q in long_queries(t, 2, np.random.default_rng(0), 18)]
-    root = write_map_set(tmp_path / "gen", maps, queries, generate_above=0)
+    root, _, queries = made_on_first_use_set(tmp_path / "gen", 30, 18)
     out = tmp_path / "out"
     assert (
         main(["--maps", str(root), "--planners", "astar", "--out", str(out), "--no-figures", "--no-progress"])

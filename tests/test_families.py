@@ -4,7 +4,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import LAKE_GOAL, LAKE_START, lake_map
+from conftest import LAKE_GOAL, LAKE_START, lake_map, made_on_first_use_set
 
 from terrain.canyon import CANYON_PRESET, CanyonParams, generate_canyon
 from terrain.cost import path_metrics
@@ -13,10 +13,9 @@ from terrain.families import (
     LARGE_SIZES,
     SHIPPED_RECIPES,
     build_shipped_sets,
-    large_params,
     long_queries,
 )
-from terrain.generator import GeneratorParams, generate_map
+from terrain.generator import GeneratorParams
 from terrain.graph import cost_to_go
 from terrain.maps import TerrainMap
 from terrain.mapsets import SHIPPED_SETS_DIR, Query, load_map_set, write_map_set
@@ -139,9 +138,7 @@ def test_the_smallest_generated_large_map_matches_its_sha(tmp_path, monkeypatch)
 
 def test_generated_files_are_made_on_first_use_and_checked(tmp_path, monkeypatch):
     monkeypatch.setenv("LOPA_BENCH_CACHE", str(tmp_path / "cache"))
-    maps = [generate_map(s, large_params(40), name=f"g{s}") for s in (1, 2)]
-    queries = [q for t in maps for q in long_queries(t, 2, np.random.default_rng(0), 25)]
-    root = write_map_set(tmp_path / "gen", maps, queries, generate_above=0)
+    root, maps, _ = made_on_first_use_set(tmp_path / "gen", 40, 25)
     assert sorted(p.name for p in root.iterdir()) == ["generated.json", "manifest.csv", "queries.csv"]
     for cached in (tmp_path / "cache" / "maps").iterdir():
         cached.unlink()  # as on a fresh machine
