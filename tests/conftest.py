@@ -83,6 +83,10 @@ def lake_map_fixture() -> TerrainMap:
     return lake_map()
 
 
+TINY_RUN = {"checkpoint_every_s": 3600.0, "num_threads": 1}
+"""What every tiny training run of the tests sets: checkpoints after each evaluation only (each is
+tens of MB), and one thread."""
+
 TINY_CLONE = CloneConfig(
     batch_size=16,
     warmup_steps=2,
@@ -96,8 +100,7 @@ TINY_CLONE = CloneConfig(
     eval_every_steps=4,
     rollout_max_steps=20,
     log_every=2,
-    checkpoint_every_s=3600.0,  # checkpoints after each evaluation only: each is tens of MB
-    num_threads=1,
+    **TINY_RUN,
     sampler=SamplerConfig(starts=1, min_start_cells=10, on_path=4, near_path=4, near_goal=2, uniform=2),
 )
 """A training run of 8 steps on :func:`clone_sets`, for the tests of :mod:`lopa.train.clone`."""

@@ -9,7 +9,7 @@ import json
 
 import pytest
 import torch
-from conftest import small_map_set
+from conftest import TINY_RUN, small_map_set
 
 from lopa.planner.agents import agent_spec
 from lopa.train.config import PRESETS, ConfigError, TrainConfig
@@ -28,8 +28,7 @@ TINY = dataclasses.replace(
     target_replay_capacity=200,
     eval_every_episodes=4,
     eval_max_queries=2,
-    checkpoint_every_s=3600.0,  # checkpoints after each evaluation only: each is tens of MB
-    num_threads=1,
+    **TINY_RUN,
 )
 """The ``cpu`` preset that the experiments train with (expert heuristic, decaying learning rate),
 shrunk to a run of a few seconds."""
