@@ -2,12 +2,19 @@
 
 import io
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from terrain.errors import MapError
 from terrain.maps import TerrainMap, load_map, save_map
+
+
+def assert_refused(path: Path, match: str) -> None:
+    """:func:`load_map` refuses ``path`` with a :class:`MapError` matching ``match`` (the file's name)."""
+    with pytest.raises(MapError, match=match):
+        load_map(path)
 
 
 def test_round_trip(small_map, tmp_path):
@@ -63,37 +70,32 @@ def test_bad_cell_size(cell_size):
 def test_bad_elevation_in_a_file_names_the_file(tmp_path):
     path = tmp_path / "holes.npz"
     np.savez(path, elevation=np.array([[0.0, np.nan], [1.0, 2.0]]), cell_size=np.float64(10.0))
-    with pytest.raises(MapError, match="holes.npz.*NaN"):
-        load_map(path)
+    assert_refused(path, "holes.npz.*NaN")
 
 
 def test_bad_cell_size_in_a_file_names_the_file(tmp_path):
     path = tmp_path / "flat.npz"
     np.savez(path, elevation=np.zeros((3, 3)), cell_size=np.float64(-1.0))
-    with pytest.raises(MapError, match="flat.npz.*cell_size"):
-        load_map(path)
+    assert_refused(path, "flat.npz.*cell_size")
 
 
 def test_truncated_file(small_map, tmp_path):
     good = save_map(small_map, tmp_path / "good.npz").read_bytes()
     path = tmp_path / "cut.npz"
     path.write_bytes(good[: len(good) // 2])
-    with pytest.raises(MapError, match="cut.npz"):
-        load_map(path)
+    assert_refused(path, "cut.npz")
 
 
 def test_foreign_npz(tmp_path):
     path = tmp_path / "foreign.npz"
     np.savez(path, weights=np.ones(3))
-    with pytest.raises(MapError, match=r"foreign.npz.*not a lopa-bench map"):
-        load_map(path)
+    assert_refused(path, r"foreign.npz.*not a lopa-bench map")
 
 
 def test_text_file_named_npz(tmp_path):
     path = tmp_path / "notes.npz"
     path.write_text("this is not a map\n")
-    with pytest.raises(MapError, match="notes.npz"):
-        load_map(path)
+    assert_refused(path, "notes.npz")
 
 
 def test_zip_with_a_broken_member(tmp_path):
@@ -103,13 +105,11 @@ def test_zip_with_a_broken_member(tmp_path):
         buffer = io.BytesIO()
         np.save(buffer, np.float64(1.0))
         zf.writestr("cell_size.npy", buffer.getvalue())
-    with pytest.raises(MapError, match="broken.npz"):
-        load_map(path)
+    assert_refused(path, "broken.npz")
 
 
 def test_missing_file(tmp_path):
-    with pytest.raises(MapError, match="nothing.npz"):
-        load_map(tmp_path / "nothing.npz")
+    assert_refused(tmp_path / "nothing.npz", "nothing.npz")
 
 
 def test_nogo_mask_round_trip(tmp_path):
@@ -150,5 +150,4 @@ def test_all_false_mask_is_no_mask(small_map, tmp_path):
 def test_bad_mask_in_a_file_names_the_file(tmp_path, nogo, message):
     path = tmp_path / "badmask.npz"
     np.savez(path, elevation=np.zeros((3, 3)), cell_size=np.float64(10.0), nogo=nogo)
-    with pytest.raises(MapError, match=f"badmask.npz: {message}"):
-        load_map(path)
+    assert_refused(path, f"badmask.npz: {message}")
