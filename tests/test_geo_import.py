@@ -46,6 +46,17 @@ def write_geotiff(path: Path, values: np.ndarray, scale: tuple[float, float], or
     return path
 
 
+def holed_geotiff(
+    path: Path, shape: tuple[int, int], hole: tuple[slice, slice], cell_size: float,
+    origin: tuple[float, float] = (0.0, 0.0),
+) -> tuple[Path, np.ndarray]:  # fmt: skip
+    """A projected GeoTIFF of :func:`hills` of ``shape`` on square cells, NODATA in ``hole``
+    (``np.s_[rows, cols]``). Returns the path and the values written."""
+    values = hills(*shape)
+    values[hole] = NODATA
+    return write_geotiff(path, values, (cell_size, cell_size), origin, PROJECTED), values
+
+
 def write_hgt(folder: Path, name: str = "N00E010.hgt", valid: int = 100) -> tuple[Path, np.ndarray]:
     """A 1201 x 1201 SRTM3 tile: hills in its north-west ``valid`` x ``valid`` corner, with a void
     lake, and -32768 voids everywhere else. Returns the path and the void mask."""
@@ -58,9 +69,8 @@ def write_hgt(folder: Path, name: str = "N00E010.hgt", valid: int = 100) -> tupl
 
 
 def test_projected_geotiff_nodata_becomes_no_go_cells(tmp_path):
-    values = hills(20, 30)
-    values[5:8, 10:14] = NODATA
-    path = write_geotiff(tmp_path / "dem.tif", values, (30.0, 30.0), (500000.0, 4100000.0), PROJECTED)
+    origin = (500000.0, 4100000.0)
+    path, values = holed_geotiff(tmp_path / "dem.tif", (20, 30), np.s_[5:8, 10:14], 30.0, origin)
     terrain = load_geotiff(path)
     assert terrain.shape == (20, 30) and terrain.cell_size == 30.0 and terrain.name == "dem"
     expected = np.zeros((20, 30), dtype=bool)
@@ -125,9 +135,7 @@ def read_csv(path: Path) -> list[dict[str, str]]:
 
 
 def test_dems_go_through_import_and_bench_run_to_a_families_table(tmp_path, capsys):
-    values = hills(30, 30)
-    values[10:20, 12:16] = NODATA
-    tif = write_geotiff(tmp_path / "valley.tif", values, (30.0, 30.0), (0.0, 0.0), PROJECTED)
+    tif, _ = holed_geotiff(tmp_path / "valley.tif", (30, 30), np.s_[10:20, 12:16], 30.0)
     hgt, _ = write_hgt(tmp_path)
     argv = ["--queries", "2", "--seed", "3"]
     assert (
@@ -165,9 +173,7 @@ def test_dems_go_through_import_and_bench_run_to_a_families_table(tmp_path, caps
 
 
 def test_bench_run_makes_a_temporary_set_of_one_dem_file(tmp_path, capsys):
-    values = hills(24, 24)
-    values[4:8, 4:8] = NODATA
-    tif = write_geotiff(tmp_path / "mine.tif", values, (25.0, 25.0), (0.0, 0.0), PROJECTED)
+    tif, _ = holed_geotiff(tmp_path / "mine.tif", (24, 24), np.s_[4:8, 4:8], 25.0)
     out = tmp_path / "run"
     assert bench_main(["--maps", str(tif), "--planners", "astar", "--out", str(out), "--no-progress",
                        "--no-figures"]) == 0  # fmt: skip
