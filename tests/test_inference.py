@@ -6,7 +6,21 @@ import torch
 
 from lopa.model.attention import AGENT_LAYER, MARGIN, TARGET_LAYER
 from lopa.model.inference import FastLopaQ
-from lopa.model.spec import MapTable, compact_states, lopa_spec
+from lopa.model.spec import AgentSpec, MapTable, compact_states, lopa_spec
+
+
+def assert_fast_q_is_the_forward_pass(
+    spec: AgentSpec, network: torch.nn.Module, z: np.ndarray, nogo: np.ndarray | None, states: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """FastLopaQ's Q values of ``states`` on the one map ``z`` (100 m cells) equal ``network``'s forward
+    pass through ``spec``'s encoder, to float32 rounding. Returns both, FastLopaQ's first."""
+    table = MapTable([z], [100.0], [nogo])
+    fast = FastLopaQ(network, MARGIN)
+    with torch.inference_mode():
+        expected = network(*spec.encoder(table, states)).numpy()
+    got = np.stack([fast(z, 100.0, tuple(s[1:3]), tuple(s[3:5]), nogo) for s in states])
+    np.testing.assert_allclose(got, expected, rtol=1e-4, atol=1e-4 * np.abs(expected).max())
+    return got, expected
 
 
 @pytest.mark.parametrize("shape", [(100, 100), (40, 70), (250, 230)])
@@ -19,16 +33,11 @@ def test_fast_q_values_equal_the_forward_pass(shape):
     rng = np.random.default_rng(1)
     z = rng.uniform(0, 300, size=shape)
     nogo = rng.random(shape) < 0.05
-    table = MapTable([z], [100.0], [nogo])
-    fast = FastLopaQ(network, MARGIN)
     cells = (rng.random((12, 4)) * np.array([*shape, *shape])).astype(np.int64)
     cells[0] = [0, 0, shape[0] - 1, shape[1] - 1]  # the widest window
     cells[1] = [5, 5, 6, 7]  # a tiny window
     states = compact_states(np.zeros(len(cells)), cells[:, :2], cells[:, 2:])
-    with torch.inference_mode():
-        expected = network(*spec.encoder(table, states)).numpy()
-    got = np.stack([fast(z, 100.0, tuple(s[1:3]), tuple(s[3:5]), nogo) for s in states])
-    np.testing.assert_allclose(got, expected, rtol=1e-4, atol=1e-4 * np.abs(expected).max())
+    got, expected = assert_fast_q_is_the_forward_pass(spec, network, z, nogo, states)
     assert (got.argmax(axis=1) == expected.argmax(axis=1)).all()
 
 
@@ -57,10 +66,5 @@ def test_a_mark_past_the_rows_the_pool_reads_is_ignored_as_the_network_ignores_i
     spec = lopa_spec(global_size=99)
     network = spec.build_network().eval()
     z = np.random.default_rng(4).uniform(0, 300, size=(99, 99))
-    table = MapTable([z], [100.0], [None])
-    fast = FastLopaQ(network, MARGIN)
     states = compact_states(np.zeros(2), np.array([[0, 0], [98, 98]]), np.array([[98, 98], [0, 0]]))
-    with torch.inference_mode():
-        expected = network(*spec.encoder(table, states)).numpy()
-    got = np.stack([fast(z, 100.0, tuple(s[1:3]), tuple(s[3:5]), None) for s in states])
-    np.testing.assert_allclose(got, expected, rtol=1e-4, atol=1e-4 * np.abs(expected).max())
+    assert_fast_q_is_the_forward_pass(spec, network, z, None, states)
