@@ -196,14 +196,10 @@ def test_validate_path_rejects_entering_a_no_go_cell(lake_map):
 def test_optimal_path_goes_round_the_lake(lake_map):
     from conftest import LAKE_GOAL, LAKE_START
 
-    from terrain.graph import best_moves
+    from terrain.pictures import optimal_path
 
     to_go = cost_to_go(lake_map, LAKE_GOAL)
-    moves = best_moves(lake_map, to_go)
-    path = [LAKE_START]
-    while path[-1] != LAKE_GOAL:
-        dr, dc = MOVES[moves[path[-1]]]
-        path.append((path[-1][0] + dr, path[-1][1] + dc))
+    path = optimal_path(lake_map, LAKE_START, LAKE_GOAL)  # best_moves followed from the start
     validate_path(lake_map, path, LAKE_START, LAKE_GOAL)
     assert not any(lake_map.is_nogo(cell) for cell in path)
     assert min(r for r, _ in path) <= 5 or max(r for r, _ in path) >= 25  # round an end of the lake
