@@ -1,12 +1,14 @@
 """Importers: ESRI ASCII grids and bare .npy arrays become the same TerrainMap as .npz."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from terrain.cost import PaperCost
 from terrain.errors import MapError
 from terrain.importers import import_map, load_asc, load_npy
-from terrain.maps import save_map
+from terrain.maps import TerrainMap, save_map
 from terrain.moves import MOVES
 
 HEADER = "ncols 3\nnrows 2\nxllcorner 1000.0\nyllcorner 2000.0\ncellsize 30\nNODATA_value -9999\n"
@@ -16,6 +18,15 @@ def write(tmp_path, name, text):
     path = tmp_path / name
     path.write_text(text)
     return path
+
+
+@pytest.fixture
+def small_map_files(tmp_path: Path, small_map: TerrainMap) -> tuple[Path, Path]:
+    """``small_map`` saved as ``m.npz`` and its bare elevations as ``m.npy`` (no cell size)."""
+    npz = save_map(small_map, tmp_path / "m.npz")
+    npy = tmp_path / "m.npy"
+    np.save(npy, small_map.elevation)
+    return npz, npy
 
 
 def test_asc_rows_stay_north_first(tmp_path):
@@ -156,10 +167,8 @@ def test_npy_not_an_array(tmp_path):
         load_npy(path, 10.0)
 
 
-def test_import_map_dispatches_on_suffix(tmp_path, small_map):
-    npz = save_map(small_map, tmp_path / "m.npz")
-    npy = tmp_path / "m.npy"
-    np.save(npy, small_map.elevation)
+def test_import_map_dispatches_on_suffix(tmp_path, small_map, small_map_files):
+    npz, npy = small_map_files
     asc = write(tmp_path, "m.ASC", HEADER + "1 2 3\n4 5 6\n")
     assert import_map(npz) == small_map
     assert import_map(npz, cell_size=100.0) == small_map
@@ -167,10 +176,8 @@ def test_import_map_dispatches_on_suffix(tmp_path, small_map):
     assert import_map(asc).shape == (2, 3)
 
 
-def test_import_map_errors(tmp_path, small_map):
-    npz = save_map(small_map, tmp_path / "m.npz")
-    npy = tmp_path / "m.npy"
-    np.save(npy, small_map.elevation)
+def test_import_map_errors(tmp_path, small_map_files):
+    npz, npy = small_map_files
     with pytest.raises(MapError, match="m.npy: a .npy map needs a cell size"):
         import_map(npy)
     with pytest.raises(MapError, match="m.npz: file says cell size 100"):
