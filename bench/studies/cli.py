@@ -1,9 +1,12 @@
 """Command-line options shared by the studies that drive the bench harness (``bench.studies.experiments``,
-``bench.studies.scaling``): they reach :class:`bench.run.BenchConfig` unchanged, so they are spelled once."""
+``bench.studies.scaling``, ``bench.studies.sensitivity``): they reach :class:`bench.run.BenchConfig`
+unchanged, so they are spelled once; and the lines such a study prints when it is done."""
 
 from __future__ import annotations
 
 import argparse
+from collections.abc import Sequence
+from pathlib import Path
 
 
 def add_harness_options(parser: argparse.ArgumentParser, workers_help: str | None = None) -> None:
@@ -15,3 +18,10 @@ def add_harness_options(parser: argparse.ArgumentParser, workers_help: str | Non
     parser.add_argument("--workers", type=int, default=1, help=workers_help)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--no-progress", action="store_true")
+
+
+def print_written(summary: Path, written: Sequence[Path], out: Path, rows: Path) -> None:
+    """Print a study's summary table (the Markdown file ``summary``), then the files it wrote to
+    ``out`` and the folder ``rows`` that keeps the harness's rows (a rerun resumes from them)."""
+    print(summary.read_text(encoding="utf-8").rstrip())
+    print(f"\nwrote {', '.join(p.name for p in written)} to {out}/ (rows in {rows}/)")

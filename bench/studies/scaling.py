@@ -303,6 +303,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the study (resuming its rows) and write its outputs; one-line errors exit 2."""
     from bench.run import BenchConfig, execute, run_command
+    from bench.studies.cli import print_written
     from terrain.mapsets import load_map_set
 
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -324,8 +325,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         )  # fmt: skip
         report = execute(config)
         written = write_scaling(report.out, args.out, load_map_set(maps), planners, args.seed)
-        print((args.out / "scaling_fit.md").read_text(encoding="utf-8").rstrip())
-        print(f"\nwrote {', '.join(p.name for p in written)} to {args.out}/ (rows in {report.out}/)")
+        print_written(args.out / "scaling_fit.md", written, args.out, report.out)
 
     return run_command(body)
 

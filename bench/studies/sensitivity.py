@@ -262,6 +262,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the study (resuming its rows) and write its outputs; one-line errors exit 2."""
     from bench.run import BenchConfig, execute, run_command
+    from bench.studies.cli import print_written
 
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
@@ -284,8 +285,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         meta = {"command": list(command), "families": families, "planners": list(planners),
                 "queries": list(queries), "seed": args.seed, "time_limit": args.time_limit}  # fmt: skip
         written = write_sensitivity(folders, args.out, planners, meta)
-        print((args.out / "stability.md").read_text(encoding="utf-8").rstrip())
-        print(f"\nwrote {', '.join(p.name for p in written)} to {args.out}/ (rows in {args.runs}/)")
+        print_written(args.out / "stability.md", written, args.out, args.runs)
 
     return run_command(body)
 
