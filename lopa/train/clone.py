@@ -48,7 +48,6 @@ import argparse
 import copy
 import dataclasses
 import math
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -249,9 +248,7 @@ class CloneTrainer:
             raise CloneError(f"config field loss: {config.loss!r} is not one of {', '.join(LOSSES)}")
         self.config, self.out, self.seed, self.command = config, Path(out), seed, command
         self.train_sets, self.val_sets = train_sets, val_sets
-        torch.set_num_threads(config.num_threads)
-        torch.manual_seed(seed)
-        self.rng = np.random.default_rng(seed)
+        self.rng = common.seed_run(seed, config.num_threads)
         self.model = PaperCost()
         maps, weights, self.manifests = [], [], {}
         for name in train_sets:
@@ -520,18 +517,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    args = build_parser().parse_args(argv)
-
-    def train() -> dict[str, Any]:
-        config = CloneConfig().with_overrides(common.parse_set_options(args.set))
-        command = common.command_line("lopa.train.clone", argv)
+    def train(args: argparse.Namespace, overrides: dict[str, str], command: str) -> dict[str, Any]:
+        config = CloneConfig().with_overrides(overrides)
         maps, val = split_commas(args.maps), split_commas(args.val)
         progress = CloneTrainer(config, maps, val, args.out, seed=args.seed, command=command).run(args.resume)
         return {"steps": progress.step, "train_s": round(progress.train_s, 1), "score": progress.best_score,
                 "val": progress.best_val}  # fmt: skip
 
-    return common.run_trainer(train)
+    return common.run_trainer("lopa.train.clone", build_parser(), argv, train)
 
 
 if __name__ == "__main__":

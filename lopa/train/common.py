@@ -67,11 +67,20 @@ def trainer_parser(module: str, doc: str, sets: str, set_example: str = "") -> a
     return parser
 
 
-def run_trainer(train: Callable[[], dict[str, Any]]) -> int:
-    """A trainer CLI's end: run ``train``, print what it returns as JSON and exit 0, or print a
+def run_trainer(
+    module: str,
+    parser: argparse.ArgumentParser,
+    argv: Sequence[str] | None,
+    train: Callable[[argparse.Namespace, dict[str, str], str], dict[str, Any]],
+) -> int:
+    """A trainer CLI (``python -m module``): parse ``argv`` (default: the process's arguments), call
+    ``train(args, overrides, command)`` with the ``--set`` values (:func:`parse_set_options`) and the
+    sidecar's command (:func:`command_line`), print what it returns as JSON and exit 0, or print a
     one-line error and exit 2."""
+    argv = sys.argv[1:] if argv is None else argv
+    args = parser.parse_args(argv)
     try:
-        summary = train()
+        summary = train(args, parse_set_options(args.set), command_line(module, argv))
     except LopaBenchError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -118,6 +127,14 @@ def command_line(module: str, argv: Sequence[str]) -> str:
 
 
 # ----------------------------------------------------------------------------------- checkpoints
+
+
+def seed_run(seed: int, num_threads: int) -> np.random.Generator:
+    """Start a run: torch's thread count and seed set, and the run's numpy generator from ``seed``
+    (the two RNGs a checkpoint saves and :func:`load_run` restores)."""
+    torch.set_num_threads(num_threads)
+    torch.manual_seed(seed)
+    return np.random.default_rng(seed)
 
 
 def save_run(

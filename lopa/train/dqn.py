@@ -30,14 +30,12 @@ a bit-identical replay.
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 from gymnasium.wrappers import TimeLimit
 
 from lopa.evaluation.networks import evaluate_network
@@ -122,9 +120,7 @@ class Trainer:
     ) -> None:
         self.config, self.out, self.seed, self.command = config, Path(out), seed, command
         self.spec = spec or lopa_spec()
-        torch.set_num_threads(config.num_threads)
-        torch.manual_seed(seed)
-        self.rng = np.random.default_rng(seed)
+        self.rng = common.seed_run(seed, config.num_threads)
         self.model = PaperCost()
         train_set = load_map_set(train_maps)
         self.train_manifest = train_set.manifest_sha256()
@@ -318,18 +314,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    args = build_parser().parse_args(argv)
-
-    def train() -> dict[str, Any]:
-        config = get_config(args.config).with_overrides(common.parse_set_options(args.set))
-        command = common.command_line("lopa.train.dqn", argv)
+    def train(args: argparse.Namespace, overrides: dict[str, str], command: str) -> dict[str, Any]:
+        config = get_config(args.config).with_overrides(overrides)
         spec = agent_spec(args.agent)
         trainer = Trainer(config, args.maps, args.val, args.out, seed=args.seed, spec=spec, command=command)
         progress = trainer.run(resume=args.resume)
         return {"episodes": progress.episode, "wall_s": round(progress.wall_s, 1), **progress.best_val}
 
-    return common.run_trainer(train)
+    return common.run_trainer("lopa.train.dqn", build_parser(), argv, train)
 
 
 if __name__ == "__main__":
