@@ -47,7 +47,7 @@ from lopa.model.network import (
     local_channel,
     local_features,
 )
-from lopa.model.spec import STATE_DIM, AgentSpec, MapTable
+from lopa.model.spec import AgentSpec, MapTable, state_columns
 from terrain.moves import N_ACTIONS
 
 DQN_MAP_SIZE = 50
@@ -63,16 +63,6 @@ WHOLE_MAP_MARGIN = 1 << 30
 """A global-view margin that makes the window the whole map, whatever its size."""
 
 
-def _columns(states: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Compact states (one or a batch) split into map ids ``(B,)``, agents and targets ``(B, 2)``.
-
-    The inverse of :func:`lopa.model.spec.compact_states`, so the encoders below name the columns
-    instead of slicing them.
-    """
-    states = np.asarray(states, dtype=np.int64).reshape(-1, STATE_DIM)
-    return states[:, 0], states[:, 1:3], states[:, 3:5]
-
-
 # ---------------------------------------------------------------------------------------- dqn
 
 
@@ -83,7 +73,7 @@ class FullMapEncoder:
         self.map_size = map_size
 
     def __call__(self, table: MapTable, states: np.ndarray) -> tuple[torch.Tensor, ...]:
-        map_ids, agents, targets = _columns(states)
+        map_ids, agents, targets = state_columns(states)
         glob, _ = batch_views(
             table.elevations,
             table.cell_sizes,
@@ -131,7 +121,7 @@ def dqn_spec(map_size: int = DQN_MAP_SIZE, n_actions: int = N_ACTIONS) -> AgentS
 
 def target_scalars(states: np.ndarray) -> np.ndarray:
     """LDQN's scalars per compact state, float32 (B, 5): offset, distance, sin/cos of the bearing."""
-    _, agents, targets = _columns(states)
+    _, agents, targets = state_columns(states)
     offset = (targets - agents).astype(np.float64)
     distance = np.hypot(offset[:, 0], offset[:, 1])
     bearing = np.arctan2(offset[:, 1], offset[:, 0])
@@ -149,7 +139,7 @@ class LocalTargetEncoder:
         self.local_size = local_size
 
     def __call__(self, table: MapTable, states: np.ndarray) -> tuple[torch.Tensor, ...]:
-        map_ids, agents, _ = _columns(states)
+        map_ids, agents, _ = state_columns(states)
         views = batch_local_views(
             table.elevations,
             table.cell_sizes,

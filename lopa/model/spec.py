@@ -50,6 +50,15 @@ def compact_states(map_ids: np.ndarray, agents: np.ndarray, targets: np.ndarray)
     return np.column_stack([map_ids, agents, targets]).astype(np.int64)
 
 
+def state_columns(states: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Compact states (one or a batch) split into map ids ``(B,)``, agents and targets ``(B, 2)``.
+
+    The inverse of :func:`compact_states`, so the encoders name the columns instead of slicing them.
+    """
+    states = np.asarray(states, dtype=np.int64).reshape(-1, STATE_DIM)
+    return states[:, 0], states[:, 1:3], states[:, 3:5]
+
+
 class ObservationEncoder(Protocol):
     """Compact states -> the network's input tensors (float32, batch first)."""
 
@@ -68,13 +77,13 @@ class LopaEncoder:
         self.margin = margin
 
     def __call__(self, table: MapTable, states: np.ndarray) -> tuple[torch.Tensor, ...]:
-        states = np.asarray(states, dtype=np.int64).reshape(-1, STATE_DIM)
+        map_ids, agents, targets = state_columns(states)
         global_views, local_views = batch_views(
             table.elevations,
             table.cell_sizes,
-            states[:, 0],
-            states[:, 1:3],
-            states[:, 3:5],
+            map_ids,
+            agents,
+            targets,
             global_size=self.global_size,
             local_size=self.local_size,
             margin=self.margin,
