@@ -38,7 +38,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from lopa.model.attention import LOCAL_SIZE, batch_local_views, batch_views
+from lopa.model.attention import LOCAL_SIZE, batch_local_views
 from lopa.model.network import (
     dueling_branches,
     dueling_q,
@@ -47,7 +47,7 @@ from lopa.model.network import (
     local_channel,
     local_features,
 )
-from lopa.model.spec import AgentSpec, MapTable, state_columns
+from lopa.model.spec import AgentSpec, LopaEncoder, MapTable, state_columns
 from terrain.moves import N_ACTIONS
 
 DQN_MAP_SIZE = 50
@@ -71,21 +71,12 @@ class FullMapEncoder:
 
     def __init__(self, map_size: int = DQN_MAP_SIZE) -> None:
         self.map_size = map_size
+        # LOPA's views with a window wider than any map: the global one is the whole map
+        self._views = LopaEncoder(global_size=map_size, local_size=1, margin=WHOLE_MAP_MARGIN)
 
     def __call__(self, table: MapTable, states: np.ndarray) -> tuple[torch.Tensor, ...]:
-        map_ids, agents, targets = state_columns(states)
-        glob, _ = batch_views(
-            table.elevations,
-            table.cell_sizes,
-            map_ids,
-            agents,
-            targets,
-            global_size=self.map_size,
-            local_size=1,
-            margin=WHOLE_MAP_MARGIN,
-            nogo=table.nogo,
-        )
-        return (torch.as_tensor(glob),)
+        glob, _ = self._views(table, states)
+        return (glob,)
 
 
 class FullMapQNetwork(nn.Module):
