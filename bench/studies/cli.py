@@ -20,6 +20,22 @@ def add_harness_options(parser: argparse.ArgumentParser, workers_help: str | Non
     parser.add_argument("--no-progress", action="store_true")
 
 
+def add_study_folders(parser: argparse.ArgumentParser, study: str, time_limit: float) -> None:
+    """Add ``--out`` (default ``results/<study>``, the study's outputs), ``--runs`` (default
+    ``runs/<study>``, the harness's rows, which a rerun resumes) and ``--time-limit`` (seconds per
+    planner and query, default ``time_limit``): how every study that keeps its rows is told where."""
+    parser.add_argument("--out", type=Path, default=Path(f"results/{study}"), help=f"default results/{study}")
+    parser.add_argument(
+        "--runs", type=Path, default=Path(f"runs/{study}"), help=f"the harness's rows (default runs/{study})"
+    )
+    parser.add_argument(
+        "--time-limit",
+        type=float,
+        default=time_limit,
+        help=f"seconds per planner and query (default {time_limit:g})",
+    )
+
+
 def print_written(summary: Path, written: Sequence[Path], out: Path, rows: Path) -> None:
     """Print a study's summary table (the Markdown file ``summary``), then the files it wrote to
     ``out`` and the folder ``rows`` that keeps the harness's rows (a rerun resumes from them)."""

@@ -270,7 +270,7 @@ def scaling_maps(where: Path, sides: Sequence[int], n_queries: int) -> Path:
 
 def build_parser() -> argparse.ArgumentParser:
     from bench.harness.cli import OneLineParser
-    from bench.studies.cli import add_harness_options
+    from bench.studies.cli import add_harness_options, add_study_folders
 
     parser = OneLineParser(prog="python -m bench.studies.scaling", description=__doc__.split("\n\n")[0])
     parser.add_argument("--maps", help="a map set of growing sides instead of the generated one")
@@ -286,13 +286,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--map-dir", type=Path, default=Path("runs/scaling_maps"), help="default runs/scaling_maps"
     )
     parser.add_argument("--planners", default=",".join(PLANNERS), help=f"default {','.join(PLANNERS)}")
-    parser.add_argument("--out", type=Path, default=Path("results/scaling"), help="default results/scaling")
-    parser.add_argument(
-        "--runs", type=Path, default=Path("runs/scaling"), help="the harness's rows (default runs/scaling)"
-    )
-    parser.add_argument(
-        "--time-limit", type=float, default=600.0, help="seconds per planner and query (default 600)"
-    )
+    add_study_folders(parser, "scaling", 600.0)
     parser.add_argument(
         "--repeat", type=int, default=1, help="timing repeats per query and planner (default 1)"
     )

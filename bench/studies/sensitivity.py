@@ -228,7 +228,7 @@ def write_sensitivity(
 
 def build_parser() -> argparse.ArgumentParser:
     from bench.harness.cli import OneLineParser
-    from bench.studies.cli import add_harness_options
+    from bench.studies.cli import add_harness_options, add_study_folders
 
     parser = OneLineParser(prog="python -m bench.studies.sensitivity", description=__doc__.split("\n\n")[0])
     parser.add_argument("--planners", default=",".join(PLANNERS), help=f"default {','.join(PLANNERS)}")
@@ -243,18 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--queries", default="q0", help="query ids run in every family (default q0: one per map)"
     )
-    parser.add_argument(
-        "--out", type=Path, default=Path("results/sensitivity"), help="default results/sensitivity"
-    )
-    parser.add_argument(
-        "--runs",
-        type=Path,
-        default=Path("runs/sensitivity"),
-        help="the harness's rows (default runs/sensitivity)",
-    )
-    parser.add_argument(
-        "--time-limit", type=float, default=60.0, help="seconds per planner and query (default 60)"
-    )
+    add_study_folders(parser, "sensitivity", 60.0)
     add_harness_options(parser)
     return parser
 
