@@ -1,6 +1,8 @@
-"""Command-line options shared by the studies that drive the bench harness (``bench.studies.experiments``,
-``bench.studies.scaling``, ``bench.studies.sensitivity``): they reach :class:`bench.run.BenchConfig`
-unchanged, so they are spelled once; and the lines such a study prints when it is done."""
+"""What the studies that drive the bench harness (``bench.studies.experiments``, ``bench.studies.scaling``,
+``bench.studies.sensitivity``) share on the command line, spelled once: the options that reach
+:class:`bench.run.BenchConfig` unchanged (:func:`add_harness_options`), the folders and time limit of
+a study that keeps its rows (:func:`add_study_folders`), and the lines it prints when it is done
+(:func:`print_written`)."""
 
 from __future__ import annotations
 
