@@ -3,9 +3,11 @@
 The plain functions (``rough_map``, ``lake_map``) can be imported by test modules that need a map
 at import time (``from conftest import rough_map``); the fixtures wrap them. ``small_map_set`` writes
 the tiny map sets that the training tests build their module-scoped fixtures from, and
-``made_on_first_use_set`` a set whose map files are generated on first use.
+``made_on_first_use_set`` a set whose map files are generated on first use; ``read_csv`` reads the
+CSV files the suite writes.
 """
 
+import csv
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -25,6 +27,12 @@ SMALL = GeneratorParams(rows=30, cols=30)
 
 LAKE_START, LAKE_GOAL = (15, 1), (15, 28)
 """A query of :func:`lake_map` whose straight line (row 15) runs through the lake."""
+
+
+def read_csv(path: Path) -> list[dict[str, str]]:
+    """The rows of the CSV file ``path`` as dicts keyed by its header, every cell a string."""
+    with open(path, newline="") as handle:
+        return list(csv.DictReader(handle))
 
 
 def rough_map(seed: int, size: int = 30) -> TerrainMap:

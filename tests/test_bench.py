@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import read_csv
 
 from bench.harness.records import RUN_COLUMNS, RunRow, RunStore
 from bench.harness.runner import row_seed
@@ -120,8 +121,7 @@ def config(map_set: Path, out: Path, planners: tuple[str, ...], **kw) -> BenchCo
 
 
 def read_runs(out: Path) -> list[dict[str, str]]:
-    with open(out / "runs.csv", newline="") as handle:
-        return list(csv.DictReader(handle))
+    return read_csv(out / "runs.csv")
 
 
 def read_paths(out: Path) -> list[dict]:

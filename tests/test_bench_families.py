@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import read_csv
 
 from bench.report.families import families_table
 from bench.report.summary import summarize
@@ -30,20 +30,15 @@ def two_sets(tmp_path_factory) -> tuple[Path, Path]:
     return make_set(root, "flat", 1, 5.0), make_set(root, "hilly", 2, 40.0)
 
 
-def read(path: Path) -> list[dict[str, str]]:
-    with open(path, newline="") as handle:
-        return list(csv.DictReader(handle))
-
-
 def test_several_sets_write_one_folder_each_and_the_families_table(two_sets, tmp_path, capsys):
     flat, hilly = two_sets
     out = tmp_path / "out"
     argv = ["--maps", f"{flat},{hilly}", "--planners", "astar,straight", "--out", str(out), "--workers", "2"]
     assert main([*argv, "--no-progress"]) == 0
     for name in ("flat", "hilly"):
-        assert len(read(out / name / "runs.csv")) == 4 * 2
+        assert len(read_csv(out / name / "runs.csv")) == 4 * 2
         assert (out / name / "tables" / "summary.md").exists() and (out / name / "meta.json").exists()
-    families = read(out / "families.csv")
+    families = read_csv(out / "families.csv")
     assert [(r["family"], r["planner"]) for r in families] == [
         ("flat", "astar"), ("flat", "straight"), ("hilly", "astar"), ("hilly", "straight")
     ]  # fmt: skip

@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-import csv
 import json
 
-from conftest import made_on_first_use_set
+from conftest import made_on_first_use_set, read_csv
 
 from bench.run import main
 
@@ -18,9 +17,7 @@ def test_a_run_on_generated_maps_scores_every_query_and_records_the_manifest_has
         main(["--maps", str(root), "--planners", "astar", "--out", str(out), "--no-figures", "--no-progress"])
         == 0
     )
-    with open(out / "runs.csv", newline="") as handle:
-        rows = list(csv.DictReader(handle))
+    rows = read_csv(out / "runs.csv")
     assert len(rows) == len(queries) and all(row["success"] == "True" for row in rows)
-    with open(root / "manifest.csv", newline="") as handle:
-        manifest = {row["file"]: row["sha256"] for row in csv.DictReader(handle)}
+    manifest = {row["file"]: row["sha256"] for row in read_csv(root / "manifest.csv")}
     assert json.loads((out / "meta.json").read_text())["map_files"] == manifest

@@ -3,7 +3,6 @@ malformed results as failure rows, checked options, clean interrupts, a lock on 
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 import os
@@ -15,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import read_csv
 
 from bench.harness.records import FolderLock
 from bench.run import BenchConfig, main, run_benchmark
@@ -100,8 +100,7 @@ def cli(*args: str) -> list[str]:
 
 
 def rows(out: Path) -> list[dict[str, str]]:
-    with open(out / "runs.csv", newline="") as handle:
-        return list(csv.DictReader(handle))
+    return read_csv(out / "runs.csv")
 
 
 def one_error_line(capsys) -> str:

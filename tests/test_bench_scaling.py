@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import csv
 import json
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import read_csv
 
 from bench.studies.scaling import SCALING_COLUMNS, Growth, crossing_side, fit_growth, main
 from terrain.maps import TerrainMap
@@ -33,15 +33,13 @@ def test_scaling_writes_rows_with_sides_a_fit_and_a_figure(tmp_path, capsys):
     out, runs = tmp_path / "scaling", tmp_path / "runs"
     argv = ["--maps", str(maps), "--planners", "dijkstra,astar", "--out", str(out), "--runs", str(runs)]
     assert main([*argv, "--repeat", "2", "--no-progress"]) == 0
-    with open(out / "scaling.csv", newline="") as handle:
-        rows = list(csv.DictReader(handle))
+    rows = read_csv(out / "scaling.csv")
     assert tuple(rows[0]) == SCALING_COLUMNS
     assert len(rows) == 2 * 3 * 2  # one line per planner and query: the repeats' median
     assert {float(r["side"]) for r in rows} == {8.0, 12.0, 18.0}
     assert all(r["success"] == "True" and float(r["ratio"]) == pytest.approx(1.0) for r in rows)
     assert all(float(r["setup_s"]) > 0 for r in rows)
-    with open(out / "scaling_fit.csv", newline="") as handle:
-        fits = {(r["planner"], r["clock"]): r for r in csv.DictReader(handle)}
+    fits = {(r["planner"], r["clock"]): r for r in read_csv(out / "scaling_fit.csv")}
     assert set(fits) == {(p, c) for p in ("dijkstra", "astar") for c in ("query", "setup", "total")}
     for fit in fits.values():
         low, k, high = (float(fit[c]) for c in ("exponent_ci_low", "exponent", "exponent_ci_high"))
@@ -58,8 +56,7 @@ def test_scaling_generates_its_maps_on_first_use_and_reuses_them(tmp_path):
     argv += ["--out", str(out), "--runs", str(runs), "--no-progress"]
     assert main(argv) == 0
     made = (where / "large_24.npz").stat().st_mtime_ns
-    with open(out / "scaling.csv", newline="") as handle:
-        rows = list(csv.DictReader(handle))
+    rows = read_csv(out / "scaling.csv")
     assert sorted((r["map"], r["query"]) for r in rows) == [
         (f"large_{side}", f"q{i}") for side in (16, 24) for i in range(2)
     ]

@@ -1,6 +1,5 @@
 """Behaviour cloning from the expert: the loss, a tiny run's files, val selection and resume."""
 
-import csv
 import dataclasses
 import json
 
@@ -8,6 +7,7 @@ import numpy as np
 import pytest
 import torch
 from conftest import TINY_CLONE as TINY
+from conftest import read_csv
 
 from lopa.evaluation.networks import evaluate_tensors
 from lopa.evaluation.rollout import QueryEvaluator
@@ -18,11 +18,6 @@ from lopa.train.select import main as select_main
 from planners.base import PlannerError, PlanOptions
 from planners.registry import get_planner
 from terrain.mapsets import load_map_set
-
-
-def rows(path):
-    with path.open(newline="") as fh:
-        return list(csv.DictReader(fh))
 
 
 def test_the_loss_ignores_impassable_moves():
@@ -42,9 +37,9 @@ def test_a_tiny_run_writes_its_files_keeps_the_best_weights_and_resumes(clone_se
     assert progress.step == TINY.max_steps
     for name in ("checkpoint.pt", "train.csv", "val.csv", "val_curve.png", "lopa.safetensors", "lopa.json"):
         assert (out / name).is_file(), name
-    assert [int(r["step"]) for r in rows(out / "train.csv")] == [2, 4, 6, 8]
-    assert any(r["dagger_success"] != "nan" for r in rows(out / "train.csv"))
-    evals = rows(out / "val.csv")
+    assert [int(r["step"]) for r in read_csv(out / "train.csv")] == [2, 4, 6, 8]
+    assert any(r["dagger_success"] != "nan" for r in read_csv(out / "train.csv"))
+    evals = read_csv(out / "val.csv")
     assert [int(r["step"]) for r in evals] == [4, 8]
     best = min(evals, key=lambda r: float(r["score"]))
     sidecar = json.loads((out / "lopa.json").read_text())
@@ -93,8 +88,8 @@ def test_a_tiny_run_writes_its_files_keeps_the_best_weights_and_resumes(clone_se
         )
         == 0
     )
-    assert [r["candidate"] for r in rows(table)] == candidates
-    per_query = rows(queries)  # one row per candidate and val query, the same queries for each
+    assert [r["candidate"] for r in read_csv(table)] == candidates
+    per_query = read_csv(queries)  # one row per candidate and val query, the same queries for each
     assert [(r["candidate"], r["query"]) for r in per_query] == [(c, "q0") for c in candidates]
     assert all((r["success"] == "True") == (r["ratio"] != "") for r in per_query)
     chosen_sidecar = json.loads(chosen.with_suffix(".json").read_text())
@@ -105,7 +100,7 @@ def test_a_tiny_run_writes_its_files_keeps_the_best_weights_and_resumes(clone_se
         CloneTrainer(CloneConfig(**{**TINY.__dict__, "learning_rate": 0.1}), train, val, out).run(resume=True)
     longer = CloneConfig(**{**TINY.__dict__, "max_steps": 12})
     assert CloneTrainer(longer, train, val, out, seed=1).run(resume=True).step == 12
-    assert [int(r["step"]) for r in rows(out / "val.csv")] == [4, 8, 12]
+    assert [int(r["step"]) for r in read_csv(out / "val.csv")] == [4, 8, 12]
     assert torch.load(out / "checkpoint.pt", weights_only=True)["step"] == 12
 
 

@@ -3,7 +3,6 @@ to a families table, their NODATA cells as no-go cells."""
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 import sys
@@ -11,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import read_csv
 
 from bench.run import main as bench_main
 from terrain.errors import MapError
@@ -127,11 +127,6 @@ def test_resample_axis_interpolates_values_and_widens_masks():
     np.testing.assert_allclose(resample_axis(values, 0, 2.0, 1.0)[:, 0], [0, 5, 10, 15, 20])
     mask = np.array([[False], [True], [False]])
     assert resample_axis(mask, 0, 2.0, 1.0)[:, 0].tolist() == [False, True, True, True, False]
-
-
-def read_csv(path: Path) -> list[dict[str, str]]:
-    with open(path, newline="") as handle:
-        return list(csv.DictReader(handle))
 
 
 def test_dems_go_through_import_and_bench_run_to_a_families_table(tmp_path, capsys):

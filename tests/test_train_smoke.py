@@ -3,13 +3,12 @@
 The agent is ``ldqn``, whose network has a seventh of LOPA's parameters: the run checks the trainer, not LOPA
 (LOPA's own network trains in ``test_clone.py`` and ``test_experiments.py``)."""
 
-import csv
 import dataclasses
 import json
 
 import pytest
 import torch
-from conftest import TINY_RUN, small_map_set
+from conftest import TINY_RUN, read_csv, small_map_set
 
 from lopa.planner.agents import agent_spec
 from lopa.train.config import PRESETS, ConfigError, TrainConfig
@@ -41,11 +40,6 @@ def sets(tmp_path_factory):
     return small_map_set(root / "train", "t", [1, 2]), small_map_set(root / "val", "v", [3])
 
 
-def read_rows(path):
-    with path.open(newline="") as fh:
-        return list(csv.DictReader(fh))
-
-
 def test_training_writes_everything_and_resumes(sets, tmp_path):
     train, val = sets
     out = tmp_path / "run"
@@ -53,7 +47,7 @@ def test_training_writes_everything_and_resumes(sets, tmp_path):
     assert progress.episode == TINY.episodes
     for name in ("checkpoint.pt", "episodes.csv", "eval.csv", "curve.png", "ldqn.safetensors", "ldqn.json"):
         assert (out / name).is_file(), name
-    rows = read_rows(out / "episodes.csv")
+    rows = read_csv(out / "episodes.csv")
     assert [int(r["episode"]) for r in rows] == list(range(TINY.episodes))
     assert {r["map"] for r in rows} <= {"t1", "t2"}
     assert all(float(r["optimum"]) > 0 for r in rows)
@@ -61,7 +55,7 @@ def test_training_writes_everything_and_resumes(sets, tmp_path):
     sidecar = json.loads((out / "ldqn.json").read_text())
     assert sidecar["config"]["episodes"] == TINY.episodes and sidecar["command"] == "test"
     assert len(sidecar["train_manifest_sha256"]) == 64
-    best = [r for r in read_rows(out / "eval.csv") if r["best"] == "True"][-1]  # the weights kept
+    best = [r for r in read_csv(out / "eval.csv") if r["best"] == "True"][-1]  # the weights kept
     assert sidecar["episodes"] == int(best["episode"])
     for key in ("success_rate", "mean_ratio", "worst_ratio"):
         assert sidecar["val"][key] == pytest.approx(float(best[key]), rel=1e-5)
@@ -78,7 +72,7 @@ def test_training_writes_everything_and_resumes(sets, tmp_path):
     longer = TrainConfig(**{**TINY.to_dict(), "episodes": 12, "num_threads": 2})
     resumed = Trainer(longer, str(train), str(val), out, seed=1, spec=LDQN).run(resume=True)
     assert resumed.episode == 12
-    assert [int(r["episode"]) for r in read_rows(out / "episodes.csv")] == list(range(12))
+    assert [int(r["episode"]) for r in read_csv(out / "episodes.csv")] == list(range(12))
     again = torch.load(out / "checkpoint.pt", weights_only=True)
     assert again["agent"]["updates"] > state["agent"]["updates"]
 
