@@ -3,8 +3,8 @@
 The plain functions (``rough_map``, ``lake_map``) can be imported by test modules that need a map
 at import time (``from conftest import rough_map``); the fixtures wrap them. ``small_map_set`` writes
 the tiny map sets that the training tests build their module-scoped fixtures from, and
-``made_on_first_use_set`` a set whose map files are generated on first use; ``read_csv`` reads the
-CSV files the suite writes.
+``made_on_first_use_set`` a set whose map files are generated on first use, ``tiny_set`` (and the
+``tiny`` fixture) the two-map set of the harness tests; ``read_csv`` reads the CSV files the suite writes.
 """
 
 import csv
@@ -77,6 +77,26 @@ def made_on_first_use_set(
     maps = [generate_map(s, large_params(side), name=f"g{s}") for s in (1, 2)]
     queries = [q for t in maps for q in long_queries(t, 2, np.random.default_rng(0), min_cells)]
     return write_map_set(root, maps, queries, generate_above=0), maps, queries
+
+
+def tiny_set(root: Path, bump: float = 0.0, name: str = "tiny") -> Path:
+    """Two 16x16 maps with two queries each; ``bump`` changes map a's elevation (same name)."""
+    rng = np.random.default_rng(3)
+    a = TerrainMap(rng.uniform(0.0, 15.0, size=(16, 16)) + bump * np.eye(16), 100.0, name="a")
+    b = TerrainMap(rng.uniform(0.0, 15.0, size=(16, 16)), 100.0, name="b")
+    queries = [
+        Query("a", "q1", (1, 1), (14, 13)),
+        Query("a", "q2", (14, 2), (2, 12)),
+        Query("b", "q1", (0, 0), (15, 15)),
+        Query("b", "q2", (15, 0), (3, 9)),
+    ]
+    return write_map_set(root / name, [a, b], queries)
+
+
+@pytest.fixture
+def tiny(tmp_path) -> Path:
+    """:func:`tiny_set` in ``tmp_path/sets``: the harness tests' map set."""
+    return tiny_set(tmp_path / "sets")
 
 
 @pytest.fixture

@@ -11,7 +11,8 @@ import time
 from pathlib import Path
 
 import pytest
-from test_bench_inputs import REPO, rows, tiny_set
+from conftest import tiny_set
+from test_bench_inputs import REPO, rows
 
 from bench.run import BenchConfig, run_benchmark
 

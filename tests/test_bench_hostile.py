@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_bench_inputs import REPO, _alive, cli, one_error_line, rows, tiny_set
+from test_bench_inputs import REPO, _alive, cli, one_error_line, rows
 
 from bench.run import BenchConfig, main, run_benchmark
 from planners.base import Planner
@@ -40,11 +40,6 @@ class PrintingPlanner(Planner):
         os.write(1, b"from C " * 16384)
         print("to stderr, the end of it all", file=sys.stderr)
         return get_planner("dijkstra").solve(problem)
-
-
-@pytest.fixture
-def tiny(tmp_path) -> Path:
-    return tiny_set(tmp_path / "sets")
 
 
 def plugin(folder: Path, name: str, body: str) -> str:

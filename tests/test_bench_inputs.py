@@ -14,14 +14,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import read_csv
+from conftest import read_csv, tiny_set
 
 from bench.harness.records import FolderLock
 from bench.run import BenchConfig, main, run_benchmark
 from planners.base import Param, Planner, PlanResult
 from planners.registry import get_planner, register_planner
 from terrain.maps import TerrainMap
-from terrain.mapsets import Query, write_map_set
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -74,25 +73,6 @@ class WeightedPlanner(Planner):
 
     def solve(self, problem):
         return get_planner("dijkstra").solve(problem)
-
-
-def tiny_set(root: Path, bump: float = 0.0, name: str = "tiny") -> Path:
-    """Two 16x16 maps with two queries each; ``bump`` changes map a's elevation (same name)."""
-    rng = np.random.default_rng(3)
-    a = TerrainMap(rng.uniform(0.0, 15.0, size=(16, 16)) + bump * np.eye(16), 100.0, name="a")
-    b = TerrainMap(rng.uniform(0.0, 15.0, size=(16, 16)), 100.0, name="b")
-    queries = [
-        Query("a", "q1", (1, 1), (14, 13)),
-        Query("a", "q2", (14, 2), (2, 12)),
-        Query("b", "q1", (0, 0), (15, 15)),
-        Query("b", "q2", (15, 0), (3, 9)),
-    ]
-    return write_map_set(root / name, [a, b], queries)
-
-
-@pytest.fixture
-def tiny(tmp_path) -> Path:
-    return tiny_set(tmp_path / "sets")
 
 
 def cli(*args: str) -> list[str]:
