@@ -22,6 +22,7 @@ from bench.run import BenchConfig, main, run_benchmark
 from planners.base import Param, Planner, PlanResult
 from planners.registry import get_planner, register_planner
 from terrain.maps import TerrainMap
+from terrain.mapsets import Query, write_map_set
 
 REPO = Path(__file__).resolve().parent.parent
 
