@@ -2,9 +2,12 @@
 
 The plain functions (``rough_map``, ``lake_map``) can be imported by test modules that need a map
 at import time (``from conftest import rough_map``); the fixtures wrap them. ``small_map_set`` writes
-the tiny map sets that the training tests build their module-scoped fixtures from.
+the tiny map sets that the training tests build their module-scoped fixtures from, and
+``made_on_first_use_set`` a set whose map files are generated on first use, ``tiny_set`` (and the
+``tiny`` fixture) the two-map set of the harness tests; ``read_csv`` reads the CSV files the suite writes.
 """
 
+import csv
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -14,6 +17,7 @@ import scipy.ndimage
 
 from lopa.train.clone import CloneConfig
 from lopa.train.demonstrations import SamplerConfig
+from terrain.families import large_params, long_queries
 from terrain.generator import GeneratorParams, generate_map
 from terrain.graph import cost_to_go
 from terrain.maps import TerrainMap
@@ -23,6 +27,12 @@ SMALL = GeneratorParams(rows=30, cols=30)
 
 LAKE_START, LAKE_GOAL = (15, 1), (15, 28)
 """A query of :func:`lake_map` whose straight line (row 15) runs through the lake."""
+
+
+def read_csv(path: Path) -> list[dict[str, str]]:
+    """The rows of the CSV file ``path`` as dicts keyed by its header, every cell a string."""
+    with open(path, newline="") as handle:
+        return list(csv.DictReader(handle))
 
 
 def rough_map(seed: int, size: int = 30) -> TerrainMap:
@@ -56,6 +66,39 @@ def small_map_set(root: Path, prefix: str, seeds: Sequence[int]) -> Path:
     return write_map_set(root, maps, queries)
 
 
+def made_on_first_use_set(
+    root: Path, side: int, min_cells: int
+) -> tuple[Path, list[TerrainMap], list[Query]]:
+    """A map set in ``root`` whose files are made on first use (``generate_above=0``, as large-test's
+    big maps): two large-family maps of ``side`` cells, ``g1`` and ``g2`` (seeds 1 and 2), with two
+    long queries each, at least ``min_cells`` apart. Returns the set's folder, its maps and queries.
+
+    Set ``LOPA_BENCH_CACHE`` first: the generated files go to that cache."""
+    maps = [generate_map(s, large_params(side), name=f"g{s}") for s in (1, 2)]
+    queries = [q for t in maps for q in long_queries(t, 2, np.random.default_rng(0), min_cells)]
+    return write_map_set(root, maps, queries, generate_above=0), maps, queries
+
+
+def tiny_set(root: Path, bump: float = 0.0, name: str = "tiny") -> Path:
+    """Two 16x16 maps with two queries each; ``bump`` changes map a's elevation (same name)."""
+    rng = np.random.default_rng(3)
+    a = TerrainMap(rng.uniform(0.0, 15.0, size=(16, 16)) + bump * np.eye(16), 100.0, name="a")
+    b = TerrainMap(rng.uniform(0.0, 15.0, size=(16, 16)), 100.0, name="b")
+    queries = [
+        Query("a", "q1", (1, 1), (14, 13)),
+        Query("a", "q2", (14, 2), (2, 12)),
+        Query("b", "q1", (0, 0), (15, 15)),
+        Query("b", "q2", (15, 0), (3, 9)),
+    ]
+    return write_map_set(root / name, [a, b], queries)
+
+
+@pytest.fixture
+def tiny(tmp_path) -> Path:
+    """:func:`tiny_set` in ``tmp_path/sets``: the harness tests' map set."""
+    return tiny_set(tmp_path / "sets")
+
+
 @pytest.fixture
 def small_map() -> TerrainMap:
     """A 30 x 30 paper-style map (100 m cells, 0..200 m), seed 7."""
@@ -67,6 +110,10 @@ def lake_map_fixture() -> TerrainMap:
     """:func:`lake_map`."""
     return lake_map()
 
+
+TINY_RUN = {"checkpoint_every_s": 3600.0, "num_threads": 1}
+"""What every tiny training run of the tests sets: checkpoints after each evaluation only (each is
+tens of MB), and one thread."""
 
 TINY_CLONE = CloneConfig(
     batch_size=16,
@@ -81,8 +128,7 @@ TINY_CLONE = CloneConfig(
     eval_every_steps=4,
     rollout_max_steps=20,
     log_every=2,
-    checkpoint_every_s=3600.0,  # checkpoints after each evaluation only: each is tens of MB
-    num_threads=1,
+    **TINY_RUN,
     sampler=SamplerConfig(starts=1, min_start_cells=10, on_path=4, near_path=4, near_goal=2, uniform=2),
 )
 """A training run of 8 steps on :func:`clone_sets`, for the tests of :mod:`lopa.train.clone`."""

@@ -3,7 +3,6 @@ malformed results as failure rows, checked options, clean interrupts, a lock on 
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 import os
@@ -15,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import read_csv, tiny_set
 
 from bench.harness.records import FolderLock
 from bench.harness.runner import cost_ratio
@@ -77,32 +77,12 @@ class WeightedPlanner(Planner):
         return get_planner("dijkstra").solve(problem)
 
 
-def tiny_set(root: Path, bump: float = 0.0, name: str = "tiny") -> Path:
-    """Two 16x16 maps with two queries each; ``bump`` changes map a's elevation (same name)."""
-    rng = np.random.default_rng(3)
-    a = TerrainMap(rng.uniform(0.0, 15.0, size=(16, 16)) + bump * np.eye(16), 100.0, name="a")
-    b = TerrainMap(rng.uniform(0.0, 15.0, size=(16, 16)), 100.0, name="b")
-    queries = [
-        Query("a", "q1", (1, 1), (14, 13)),
-        Query("a", "q2", (14, 2), (2, 12)),
-        Query("b", "q1", (0, 0), (15, 15)),
-        Query("b", "q2", (15, 0), (3, 9)),
-    ]
-    return write_map_set(root / name, [a, b], queries)
-
-
-@pytest.fixture
-def tiny(tmp_path) -> Path:
-    return tiny_set(tmp_path / "sets")
-
-
 def cli(*args: str) -> list[str]:
     return [*args, "--no-figures", "--no-progress"]
 
 
 def rows(out: Path) -> list[dict[str, str]]:
-    with open(out / "runs.csv", newline="") as handle:
-        return list(csv.DictReader(handle))
+    return read_csv(out / "runs.csv")
 
 
 def one_error_line(capsys) -> str:

@@ -1,9 +1,14 @@
-"""Command-line options shared by the studies that drive the bench harness (``bench.studies.experiments``,
-``bench.studies.scaling``): they reach :class:`bench.run.BenchConfig` unchanged, so they are spelled once."""
+"""What the studies that drive the bench harness (``bench.studies.experiments``, ``bench.studies.scaling``,
+``bench.studies.sensitivity``) share on the command line, spelled once: the options that reach
+:class:`bench.run.BenchConfig` unchanged (:func:`add_harness_options`), the folders and time limit of
+a study that keeps its rows (:func:`add_study_folders`), and the lines it prints when it is done
+(:func:`print_written`)."""
 
 from __future__ import annotations
 
 import argparse
+from collections.abc import Sequence
+from pathlib import Path
 
 
 def add_harness_options(parser: argparse.ArgumentParser, workers_help: str | None = None) -> None:
@@ -15,3 +20,26 @@ def add_harness_options(parser: argparse.ArgumentParser, workers_help: str | Non
     parser.add_argument("--workers", type=int, default=1, help=workers_help)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--no-progress", action="store_true")
+
+
+def add_study_folders(parser: argparse.ArgumentParser, study: str, time_limit: float) -> None:
+    """Add ``--out`` (default ``results/<study>``, the study's outputs), ``--runs`` (default
+    ``runs/<study>``, the harness's rows, which a rerun resumes) and ``--time-limit`` (seconds per
+    planner and query, default ``time_limit``): how every study that keeps its rows is told where."""
+    parser.add_argument("--out", type=Path, default=Path(f"results/{study}"), help=f"default results/{study}")
+    parser.add_argument(
+        "--runs", type=Path, default=Path(f"runs/{study}"), help=f"the harness's rows (default runs/{study})"
+    )
+    parser.add_argument(
+        "--time-limit",
+        type=float,
+        default=time_limit,
+        help=f"seconds per planner and query (default {time_limit:g})",
+    )
+
+
+def print_written(summary: Path, written: Sequence[Path], out: Path, rows: Path) -> None:
+    """Print a study's summary table (the Markdown file ``summary``), then the files it wrote to
+    ``out`` and the folder ``rows`` that keeps the harness's rows (a rerun resumes from them)."""
+    print(summary.read_text(encoding="utf-8").rstrip())
+    print(f"\nwrote {', '.join(p.name for p in written)} to {out}/ (rows in {rows}/)")

@@ -270,7 +270,7 @@ def scaling_maps(where: Path, sides: Sequence[int], n_queries: int) -> Path:
 
 def build_parser() -> argparse.ArgumentParser:
     from bench.harness.cli import OneLineParser
-    from bench.studies.cli import add_harness_options
+    from bench.studies.cli import add_harness_options, add_study_folders
 
     parser = OneLineParser(prog="python -m bench.studies.scaling", description=__doc__.split("\n\n")[0])
     parser.add_argument("--maps", help="a map set of growing sides instead of the generated one")
@@ -286,13 +286,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--map-dir", type=Path, default=Path("runs/scaling_maps"), help="default runs/scaling_maps"
     )
     parser.add_argument("--planners", default=",".join(PLANNERS), help=f"default {','.join(PLANNERS)}")
-    parser.add_argument("--out", type=Path, default=Path("results/scaling"), help="default results/scaling")
-    parser.add_argument(
-        "--runs", type=Path, default=Path("runs/scaling"), help="the harness's rows (default runs/scaling)"
-    )
-    parser.add_argument(
-        "--time-limit", type=float, default=600.0, help="seconds per planner and query (default 600)"
-    )
+    add_study_folders(parser, "scaling", 600.0)
     parser.add_argument(
         "--repeat", type=int, default=1, help="timing repeats per query and planner (default 1)"
     )
@@ -303,6 +297,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the study (resuming its rows) and write its outputs; one-line errors exit 2."""
     from bench.run import BenchConfig, execute, run_command
+    from bench.studies.cli import print_written
     from terrain.mapsets import load_map_set
 
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -324,8 +319,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         )  # fmt: skip
         report = execute(config)
         written = write_scaling(report.out, args.out, load_map_set(maps), planners, args.seed)
-        print((args.out / "scaling_fit.md").read_text(encoding="utf-8").rstrip())
-        print(f"\nwrote {', '.join(p.name for p in written)} to {args.out}/ (rows in {report.out}/)")
+        print_written(args.out / "scaling_fit.md", written, args.out, report.out)
 
     return run_command(body)
 

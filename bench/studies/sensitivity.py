@@ -228,7 +228,7 @@ def write_sensitivity(
 
 def build_parser() -> argparse.ArgumentParser:
     from bench.harness.cli import OneLineParser
-    from bench.studies.cli import add_harness_options
+    from bench.studies.cli import add_harness_options, add_study_folders
 
     parser = OneLineParser(prog="python -m bench.studies.sensitivity", description=__doc__.split("\n\n")[0])
     parser.add_argument("--planners", default=",".join(PLANNERS), help=f"default {','.join(PLANNERS)}")
@@ -243,18 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--queries", default="q0", help="query ids run in every family (default q0: one per map)"
     )
-    parser.add_argument(
-        "--out", type=Path, default=Path("results/sensitivity"), help="default results/sensitivity"
-    )
-    parser.add_argument(
-        "--runs",
-        type=Path,
-        default=Path("runs/sensitivity"),
-        help="the harness's rows (default runs/sensitivity)",
-    )
-    parser.add_argument(
-        "--time-limit", type=float, default=60.0, help="seconds per planner and query (default 60)"
-    )
+    add_study_folders(parser, "sensitivity", 60.0)
     add_harness_options(parser)
     return parser
 
@@ -262,6 +251,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the study (resuming its rows) and write its outputs; one-line errors exit 2."""
     from bench.run import BenchConfig, execute, run_command
+    from bench.studies.cli import print_written
 
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
@@ -284,8 +274,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         meta = {"command": list(command), "families": families, "planners": list(planners),
                 "queries": list(queries), "seed": args.seed, "time_limit": args.time_limit}  # fmt: skip
         written = write_sensitivity(folders, args.out, planners, meta)
-        print((args.out / "stability.md").read_text(encoding="utf-8").rstrip())
-        print(f"\nwrote {', '.join(p.name for p in written)} to {args.out}/ (rows in {args.runs}/)")
+        print_written(args.out / "stability.md", written, args.out, args.runs)
 
     return run_command(body)
 

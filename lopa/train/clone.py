@@ -48,7 +48,6 @@ import argparse
 import copy
 import dataclasses
 import math
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -249,9 +248,7 @@ class CloneTrainer:
             raise CloneError(f"config field loss: {config.loss!r} is not one of {', '.join(LOSSES)}")
         self.config, self.out, self.seed, self.command = config, Path(out), seed, command
         self.train_sets, self.val_sets = train_sets, val_sets
-        torch.set_num_threads(config.num_threads)
-        torch.manual_seed(seed)
-        self.rng = np.random.default_rng(seed)
+        self.rng = common.seed_run(seed, config.num_threads)
         self.model = PaperCost()
         maps, weights, self.manifests = [], [], {}
         for name in train_sets:
@@ -347,8 +344,7 @@ class CloneTrainer:
 
         Returns the loss, the top-1 agreement with the expert and the mean regret of the
         network's choice, in flat moves."""
-        for group in self.optimizer.param_groups:
-            group["lr"] = lr
+        common.set_learning_rate(self.optimizer, lr)
         self.network.train()
         logits = self.network(*self.spec.encoder(self.table, batch.states))
         passable = torch.as_tensor(batch.passable)
@@ -356,10 +352,7 @@ class CloneTrainer:
             loss = self.dqfd_loss(logits, batch)
         else:
             loss = clone_loss(logits, torch.as_tensor(batch.targets), passable)
-        self.optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        nn.utils.clip_grad_norm_(self.network.parameters(), self.config.max_grad_norm)
-        self.optimizer.step()
+        common.gradient_step(self.optimizer, loss, self.network.parameters(), self.config.max_grad_norm)
         chosen = logits.detach().masked_fill(~passable, -1e9).argmax(dim=1).numpy()
         rows = np.arange(len(chosen))
         top1 = float(np.mean(chosen == batch.targets.argmax(axis=1)))
@@ -524,18 +517,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    args = build_parser().parse_args(argv)
-
-    def train() -> dict[str, Any]:
-        config = CloneConfig().with_overrides(common.parse_set_options(args.set))
-        command = common.command_line("lopa.train.clone", argv)
+    def train(args: argparse.Namespace, overrides: dict[str, str], command: str) -> dict[str, Any]:
+        config = CloneConfig().with_overrides(overrides)
         maps, val = split_commas(args.maps), split_commas(args.val)
         progress = CloneTrainer(config, maps, val, args.out, seed=args.seed, command=command).run(args.resume)
         return {"steps": progress.step, "train_s": round(progress.train_s, 1), "score": progress.best_score,
                 "val": progress.best_val}  # fmt: skip
 
-    return common.run_trainer(train)
+    return common.run_trainer("lopa.train.clone", build_parser(), argv, train)
 
 
 if __name__ == "__main__":

@@ -12,7 +12,9 @@
   and how it uses the machine), and still reads the checkpoints of ``lopa.train.clone`` written
   before this format (config and best val results as JSON strings);
 * **the weights' sidecar** (:func:`weights_sidecar`): what the planner needs to build the
-  network, and how the weights were trained.
+  network, and how the weights were trained;
+* **the gradient step** (:func:`set_learning_rate`, :func:`gradient_step`): Adam's step size set by
+  the schedule, and one step on a loss with the gradient's norm clipped.
 """
 
 from __future__ import annotations
@@ -22,12 +24,13 @@ import dataclasses
 import json
 import shlex
 import sys
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
 
 import numpy as np
 import torch
+from torch import nn
 
 from lopa.model.spec import AgentSpec
 from lopa.train.runlog import load_checkpoint, save_checkpoint
@@ -64,11 +67,20 @@ def trainer_parser(module: str, doc: str, sets: str, set_example: str = "") -> a
     return parser
 
 
-def run_trainer(train: Callable[[], dict[str, Any]]) -> int:
-    """A trainer CLI's end: run ``train``, print what it returns as JSON and exit 0, or print a
+def run_trainer(
+    module: str,
+    parser: argparse.ArgumentParser,
+    argv: Sequence[str] | None,
+    train: Callable[[argparse.Namespace, dict[str, str], str], dict[str, Any]],
+) -> int:
+    """A trainer CLI (``python -m module``): parse ``argv`` (default: the process's arguments), call
+    ``train(args, overrides, command)`` with the ``--set`` values (:func:`parse_set_options`) and the
+    sidecar's command (:func:`command_line`), print what it returns as JSON and exit 0, or print a
     one-line error and exit 2."""
+    argv = sys.argv[1:] if argv is None else argv
+    args = parser.parse_args(argv)
     try:
-        summary = train()
+        summary = train(args, parse_set_options(args.set), command_line(module, argv))
     except LopaBenchError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -115,6 +127,14 @@ def command_line(module: str, argv: Sequence[str]) -> str:
 
 
 # ----------------------------------------------------------------------------------- checkpoints
+
+
+def seed_run(seed: int, num_threads: int) -> np.random.Generator:
+    """Start a run: torch's thread count and seed set, and the run's numpy generator from ``seed``
+    (the two RNGs a checkpoint saves and :func:`load_run` restores)."""
+    torch.set_num_threads(num_threads)
+    torch.manual_seed(seed)
+    return np.random.default_rng(seed)
 
 
 def save_run(
@@ -165,6 +185,29 @@ def load_run(
     if isinstance(counters.get("best_val"), str):  # early lopa.train.clone checkpoints
         counters["best_val"] = json.loads(counters["best_val"])
     return progress_type(**counters), state
+
+
+# ----------------------------------------------------------------------------------- the gradient step
+
+
+def set_learning_rate(optimizer: torch.optim.Optimizer, learning_rate: float) -> None:
+    """Set the step size of every parameter group of ``optimizer`` (the trainers follow a schedule)."""
+    for group in optimizer.param_groups:
+        group["lr"] = learning_rate
+
+
+def gradient_step(
+    optimizer: torch.optim.Optimizer,
+    loss: torch.Tensor,
+    parameters: Iterable[torch.Tensor],
+    max_grad_norm: float,
+) -> None:
+    """One ``optimizer`` step down ``loss``'s gradient, its norm over ``parameters`` clipped to
+    ``max_grad_norm``: the update both trainers make, written once so they cannot drift apart."""
+    optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    nn.utils.clip_grad_norm_(parameters, max_grad_norm)
+    optimizer.step()
 
 
 # ----------------------------------------------------------------------------------- the sidecar
