@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -10,7 +11,7 @@ import pytest
 from conftest import read_csv
 
 from bench.report.families import families_table
-from bench.report.summary import summarize
+from bench.report.summary import fmt, interval, summarize
 from bench.report.tables import Table, render_markdown, render_tex
 from bench.run import default_out, is_paper_set, main
 from terrain.maps import TerrainMap
@@ -139,3 +140,12 @@ def test_one_set_and_several_sets_do_not_share_a_folder(two_sets, tmp_path, caps
     assert (
         main(["--maps", str(flat), "--out", str(several / "flat"), *argv]) == 0
     )  # its own subfolder resumes
+
+
+def test_an_infinite_ratio_shows_as_inf_and_keeps_an_interval():
+    runs = frame([("m", f"q{k}", "p", 0, True, 0.0 if k == 0 else 10.0, math.inf if k == 0 else 1.0, 0.1, 5)
+                  for k in range(5)])  # fmt: skip
+    (line,) = summarize(runs, ["p"])
+    low, high = line.ratio_ci_low, line.ratio_ci_high
+    assert line.mean_ratio == math.inf and not math.isnan(low) and high == math.inf
+    assert fmt(line.mean_ratio, 4) == "inf" and interval(low, high).endswith("inf]")

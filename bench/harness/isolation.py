@@ -337,7 +337,8 @@ def run_isolated(job: QueryJob) -> list[RowResult]:
     workers inherit the harness's: loading weights is then not charged to the first row's time
     limit. A planner that fails to build here fails again in the worker, which reports it in its row.
     """
-    import_plugins(job.plugins)
+    with contextlib.suppress(Exception):  # a plug-in that fails here fails in the worker's rows too
+        import_plugins(job.plugins)
     for spec in job.planners:
         with contextlib.suppress(Exception):  # reported by the row (see above)
             build_planner(spec)

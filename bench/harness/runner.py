@@ -178,7 +178,9 @@ class MapSetups:
         self.key: tuple[str, str, CostModel] | None = None
         self.pricing: tuple[EdgeCosts, float] | None = None
         self.reverse: csr_matrix | None = None
-        self.planners: dict[PlannerSpec, MapSetup] = {}
+        self.planners: dict[int, MapSetup] = {}
+        """Set-ups by the planner object's ``id`` (kept alive by the build cache), so that a planner
+        rebuilt for other weights is set up anew."""
 
     def _on(self, job: QueryJob) -> None:
         key = (job.set_name, job.map_name, job.cost_model)
@@ -206,11 +208,11 @@ class MapSetups:
     def setup(self, job: QueryJob, spec: PlannerSpec, planner: Planner) -> MapSetup:
         """``planner``'s set-up of the job's map (done on its first query there)."""
         self._on(job)
-        if spec not in self.planners:
+        if id(planner) not in self.planners:
             edges, pricing_s = self.edges(job) if planner.needs_edges else (None, 0.0)
             done = planner.setup(job.terrain, job.cost_model, edges)
-            self.planners[spec] = replace(done, seconds=done.seconds + pricing_s)
-        return self.planners[spec]
+            self.planners[id(planner)] = replace(done, seconds=done.seconds + pricing_s)
+        return self.planners[id(planner)]
 
 
 WORKER_THREADS = 1
@@ -237,8 +239,9 @@ def pin_threads() -> None:
 _SETUPS = MapSetups()
 """The set-ups of this process (a worker's, or the harness's when it runs jobs itself)."""
 
-_WARMED: set[PlannerSpec] = set()
-"""Planners that have run their unrecorded warm-up query in this process."""
+_WARMED: set[int] = set()
+"""Planners (by the built object's ``id``: a planner rebuilt for other weights warms up again)
+that have run their unrecorded warm-up query in this process."""
 
 
 def one_line(text: str) -> str:
@@ -377,8 +380,8 @@ def prepare_task(job: QueryJob, planner: str) -> PreparedTask:
     try:
         built = build_planner(spec)
         setup = _SETUPS.setup(job, spec, built)
-        if spec not in _WARMED:
-            _WARMED.add(spec)
+        if id(built) not in _WARMED:
+            _WARMED.add(id(built))
             built.run(job.terrain, job.start, job.goal, options, setup)
     except Exception as exc:  # a planner's bug is a failure row
         return PreparedTask(None, None, options, _raised(exc))

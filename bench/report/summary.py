@@ -78,7 +78,10 @@ def bootstrap_mean_ci(
     rng = np.random.default_rng(seed)
     means = statistic(values[rng.integers(0, len(values), size=(resamples, len(values)))], axis=1)
     tail = (1.0 - level) / 2.0
-    low, high = np.quantile(means, [tail, 1.0 - tail])
+    # an infinite value (a path dearer than a zero optimum) makes some resamples infinite: take
+    # the resamples themselves, as interpolating between inf and a number gives nan
+    method = "inverted_cdf" if np.isinf(values).any() else "linear"
+    low, high = np.quantile(means, [tail, 1.0 - tail], method=method)
     return (float(low), float(high))
 
 
@@ -170,8 +173,10 @@ def summarize(runs: pd.DataFrame, planners: list[str], seed: int = 0) -> list[Pl
 
 
 def fmt(value: float, digits: int) -> str:
-    """``value`` with ``digits`` decimals; empty for NaN."""
-    return "" if not np.isfinite(value) else f"{value:.{digits}f}"
+    """``value`` with ``digits`` decimals; empty for NaN, ``inf`` for infinity."""
+    if np.isnan(value):
+        return ""
+    return f"{value:.{digits}f}" if np.isfinite(value) else "inf"
 
 
 def percent(value: float) -> str:
@@ -179,7 +184,7 @@ def percent(value: float) -> str:
 
 
 def interval(low: float, high: float) -> str:
-    if not np.isfinite(low):
+    if np.isnan(low):
         return ""
     return f"[{fmt(low, 4)}, {fmt(high, 4)}]"
 

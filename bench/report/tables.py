@@ -262,14 +262,16 @@ def render_tex(table: Table, label: str = "") -> str:
 
 
 def _cell_text(value: Any, float_text: Callable[[float], str]) -> str:
-    """A cell as text: None, NA and non-finite floats empty, other floats by ``float_text``.
+    """A cell as text: None, NA and NaN empty, infinity ``inf``, other floats by ``float_text``.
 
     What makes a cell empty is decided here once, for the ``.csv`` and for the shown tables alike.
     """
     if value is None or value is pd.NA:
         return ""
     if isinstance(value, float | np.floating):
-        return float_text(value) if math.isfinite(value) else ""
+        if math.isnan(value):
+            return ""
+        return float_text(value) if math.isfinite(value) else ("inf" if value > 0 else "-inf")
     return str(value)
 
 

@@ -66,19 +66,24 @@ def compare_folder(folder: Path, planners: Sequence[str], set_name: str | None =
     ``--seed``), the run's cost model and time limit, each planner's recorded parameters.
     """
     meta = run_meta(folder)
-    options = meta["options"]
-    cost = dict(options["cost_model"])
+    try:
+        options, ran = meta["options"], meta["planners"]
+        cost = dict(options["cost_model"])
+        time_limit, run_seed = float(options["time_limit"]), meta["seed"]
+    except (KeyError, TypeError) as exc:
+        raise ManifestError(f"{folder / 'meta.json'}: lacks {exc} (written by an older harness?)") from exc
     model = get_cost_model(cost.pop("name"), cost)
     map_set = load_map_set(set_name or folder.name)
     queries = {(q.map, q.query): q for q in map_set.queries}
-    built = {name: get_planner(name, meta["planners"][name]["params"]) for name in planners}
+    planners = [name for name in planners if name in ran]  # a planner the run did not run has no rows
+    built = {name: get_planner(name, ran[name]["params"]) for name in planners}
     differences = []
     for row in recorded_rows(folder, planners):
         query = queries[row["map"], row["query"]]
         terrain = map_set.load(row["map"])
         plan = PlanOptions(
-            seed=row_seed(meta["seed"], row["map"], row["query"], row["planner"]),
-            time_limit=float(options["time_limit"]),
+            seed=row_seed(run_seed, row["map"], row["query"], row["planner"]),
+            time_limit=time_limit,
             cost_model=model,
         )
         result = built[row["planner"]].run(terrain, query.start, query.goal, plan)

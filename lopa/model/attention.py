@@ -119,6 +119,18 @@ class BlockSums:
         return means, blocked
 
 
+def _block_mean(window: np.ndarray, scale: int) -> np.ndarray:
+    """Mean of the ``scale x scale`` blocks of ``window`` (partial last blocks average what they have),
+    summed directly: one pass over the window, for a view built once (a rollout uses :class:`BlockSums`)."""
+    starts_r = np.arange(0, window.shape[0], scale)
+    starts_c = np.arange(0, window.shape[1], scale)
+    window = np.asarray(window, dtype=np.float64)
+    sums = np.add.reduceat(np.add.reduceat(window, starts_r, axis=0), starts_c, axis=1)
+    counts_r = np.diff(np.append(starts_r, window.shape[0]))
+    counts_c = np.diff(np.append(starts_c, window.shape[1]))
+    return sums / np.outer(counts_r, counts_c)
+
+
 def _summed_area(values: np.ndarray) -> np.ndarray:
     """``table[i, j]`` = sum of ``values[:i, :j]`` (one row and column of zeros in front)."""
     table = np.zeros((values.shape[0] + 1, values.shape[1] + 1), dtype=values.dtype)
@@ -175,8 +187,9 @@ def fill_global(
     sums: BlockSums | None = None,
 ) -> GlobalWindow:
     """Write the global view into the zeroed ``out`` of shape (3, size, size) and return its window
-    (no checks: callers check). ``sums``: the map's :class:`BlockSums`, which make a downsampled
-    view cost one lookup per pixel (without them the window's own tables are built, a pass over it)."""
+    (no checks: callers check). ``sums``: the map's :class:`BlockSums` (with its no-go table where
+    ``nogo`` is given), which make a downsampled view cost one lookup per pixel; without them the
+    window is summed directly, one pass over it."""
     ar, ac = agent
     win = global_window(elevation.shape, agent, target, out.shape[1], margin)
     r0, r1, c0, c1, scale, top, left = win.r0, win.r1, win.c0, win.c1, win.scale, win.top, win.left
@@ -185,11 +198,9 @@ def fill_global(
         blocked = None if nogo is None else nogo[r0 : r1 + 1, c0 : c1 + 1]
     elif sums is not None:
         window, blocked = sums.block_means(r0, r1, c0, c1, scale)
-    else:
-        part = None if nogo is None else nogo[r0 : r1 + 1, c0 : c1 + 1]
-        window, blocked = BlockSums(elevation[r0 : r1 + 1, c0 : c1 + 1], part).block_means(
-            0, r1 - r0, 0, c1 - c0, scale
-        )
+    else:  # one view of this map: summing its window once is cheaper than building the tables
+        window = _block_mean(elevation[r0 : r1 + 1, c0 : c1 + 1], scale)
+        blocked = None if nogo is None else _block_mean(nogo[r0 : r1 + 1, c0 : c1 + 1], scale) >= 0.5
     h, w = window.shape
     terrain = out[0, top : top + h, left : left + w]
     terrain[:] = (window - elevation[ar, ac]) / (cell_size * scale)
