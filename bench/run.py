@@ -420,7 +420,16 @@ def plan(config: BenchConfig) -> RunPlan:
 
 
 def _check_figure_queries(config: BenchConfig, sets: list[MapSet], selected: list[list]) -> None:
-    """Refuse a ``--figure-queries`` pair that no set of the run has, or that this run does not run."""
+    """Refuse a ``--figure-queries`` pair that no set of the run has, or that this run does not run,
+    and two pairs whose figures would have one file name (``<map>_<query>``)."""
+    named: dict[str, str] = {}
+    for map_name, query in config.figure_pairs():
+        other = named.setdefault(f"{map_name}_{query}", f"{map_name}/{query}")
+        if other != f"{map_name}/{query}":
+            raise BenchConfigError(
+                f"--figure-queries {other} and {map_name}/{query}: their figures would share the name "
+                f"{map_name}_{query}; draw them in two runs"
+            )
     for map_name, query in config.figure_pairs():
         item = f"--figure-queries {map_name}/{query}"
         owners = [m for m in sets if any(q.map == map_name and q.query == query for q in m.queries)]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import pytest
@@ -92,3 +93,12 @@ def test_a_malformed_item_or_a_query_left_out_of_queries_is_one_line(generated_s
     with pytest.raises(LopaBenchError, match="no query 'q0' on map 'rough3'"):
         run_benchmark(config)
     assert not (tmp_path / "o" / "runs.csv").exists()
+
+
+def test_two_queries_whose_figures_would_share_a_name_are_refused(tmp_path, capsys):
+    maps = [dataclasses.replace(rough_map(1), name="a"), dataclasses.replace(rough_map(2), name="a_b")]
+    queries = [Query("a", "b_c", (2, 2), (27, 25)), Query("a_b", "c", (2, 2), (27, 25))]
+    sets = write_map_set(tmp_path / "clash", maps, queries)
+    argv = ["--maps", str(sets), "--planners", "astar", "--out", str(tmp_path / "o"), "--no-progress"]
+    assert main([*argv, "--figure-queries", "a/b_c,a_b/c"]) == 2
+    assert "would share the name a_b_c" in one_error_line(capsys)
