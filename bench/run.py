@@ -51,7 +51,7 @@ from bench.harness.fingerprint import PLANNER_FIELDS, SHARED_FIELDS, first_chang
 from bench.harness.meta import build_meta, portable_path, source_files, write_meta
 from bench.harness.records import FolderLock, RunRow, RunStore
 from bench.harness.runner import BenchConfigError, PlannerSpec, QueryJob, build_planner, import_plugins
-from bench.report.figures import save_figure_data, write_figures
+from bench.report.figures import query_stem, save_figure_data, write_figures
 from bench.report.paper import write_comparison
 from bench.report.summary import write_summary
 from bench.report.tables import CASE_QUERIES
@@ -424,11 +424,12 @@ def _check_figure_queries(config: BenchConfig, sets: list[MapSet], selected: lis
     and two pairs whose figures would have one file name (``<map>_<query>``)."""
     named: dict[str, str] = {}
     for map_name, query in config.figure_pairs():
-        other = named.setdefault(f"{map_name}_{query}", f"{map_name}/{query}")
+        stem = query_stem(map_name, query)
+        other = named.setdefault(stem, f"{map_name}/{query}")
         if other != f"{map_name}/{query}":
             raise BenchConfigError(
                 f"--figure-queries {other} and {map_name}/{query}: their figures would share the name "
-                f"{map_name}_{query}; draw them in two runs"
+                f"{stem}; draw them in two runs"
             )
     for map_name, query in config.figure_pairs():
         item = f"--figure-queries {map_name}/{query}"

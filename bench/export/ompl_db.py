@@ -13,7 +13,6 @@ Planner Arena then plots each attribute per planner, per map set.
 from __future__ import annotations
 
 import contextlib
-import importlib
 import json
 import sqlite3
 from importlib.metadata import PackageNotFoundError, version
@@ -107,8 +106,8 @@ def _register_planners(metas: list[dict]) -> None:
 
     import_plugins(())
     for module in dict.fromkeys(m for meta in metas for m in meta.get("options", {}).get("plugins", [])):
-        with contextlib.suppress(Exception):  # a plug-in of another machine: labels show every parameter
-            importlib.import_module(module)
+        with contextlib.suppress(LopaBenchError):  # a plug-in of another machine: labels show every parameter
+            import_plugins((module,))
 
 
 def _label(planner: str, params: dict) -> str:

@@ -58,6 +58,11 @@ def _safe(text: str) -> str:
     return "".join(ch if ch.isalnum() or ch in "-." else "_" for ch in text)
 
 
+def query_stem(map_name: str, query: str) -> str:
+    """The file-name stem of a chosen query's figures (``--figure-queries``): ``<map>_<query>``."""
+    return f"{_safe(map_name)}_{_safe(query)}"
+
+
 def figure_data_path(out: str | Path, map_name: str, query: str, planner: str) -> Path:
     """Where the sidecar of one (map, query, planner) lives."""
     return Path(out) / FIGURE_DATA_DIR / f"{_safe(map_name)}_{_safe(query)}_{_safe(planner)}.npz"
@@ -332,7 +337,7 @@ def write_figures(
     pairs = case_queries(runs)
     stems = {pair: table_stem(*pair, pairs) for pair in pairs}
     for map_name, query in figure_queries:
-        stems.setdefault((map_name, query), f"{_safe(map_name)}_{_safe(query)}")
+        stems.setdefault((map_name, query), query_stem(map_name, query))
     for (map_name, query), stem in stems.items():
         written += _query_figures(out, map_name, query, stem, rows, planners, load_terrain, colours, model)
     if not runs.empty:

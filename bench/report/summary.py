@@ -173,10 +173,8 @@ def summarize(runs: pd.DataFrame, planners: list[str], seed: int = 0) -> list[Pl
 
 
 def fmt(value: float, digits: int) -> str:
-    """``value`` with ``digits`` decimals; empty for NaN, ``inf`` for infinity."""
-    if np.isnan(value):
-        return ""
-    return f"{value:.{digits}f}" if np.isfinite(value) else "inf"
+    """``value`` with ``digits`` decimals; empty for NaN (infinity prints as ``inf``)."""
+    return "" if np.isnan(value) else f"{value:.{digits}f}"
 
 
 def percent(value: float) -> str:

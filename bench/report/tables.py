@@ -269,9 +269,7 @@ def _cell_text(value: Any, float_text: Callable[[float], str]) -> str:
     if value is None or value is pd.NA:
         return ""
     if isinstance(value, float | np.floating):
-        if math.isnan(value):
-            return ""
-        return float_text(value) if math.isfinite(value) else ("inf" if value > 0 else "-inf")
+        return "" if math.isnan(value) else float_text(value)  # infinity prints as inf
     return str(value)
 
 
