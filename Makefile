@@ -72,10 +72,11 @@ sensitivity: $(STAMP)
 	$(CLEAN_CODE)
 	$(BIN)/python -m bench.studies.sensitivity --out results/sensitivity
 
-## The tests (fast ones; `$(BIN)/pytest -m slow` runs the slow ones) and the linter.
+## Ruff, then the fast tests spread over every core (pytest-xdist; a file stays on one worker, so its
+## module fixtures are built once). `$(BIN)/pytest -m slow` runs the slow ones.
 test: $(STAMP)
 	$(BIN)/ruff check .
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n auto --dist loadfile
 
 ## Planner timings with pytest-benchmark, saved as JSON under runs/ (BENCHMARK_JSON=results/benchmarks.json
 ## to refresh the committed one).
