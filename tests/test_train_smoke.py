@@ -27,6 +27,7 @@ TINY = dataclasses.replace(
     target_replay_capacity=200,
     eval_every_episodes=4,
     eval_max_queries=2,
+    paper_eval_steps=25,
     **TINY_RUN,
 )
 """The ``cpu`` preset that the experiments train with (expert heuristic, decaying learning rate),
@@ -55,7 +56,9 @@ def test_training_writes_everything_and_resumes(sets, tmp_path):
     sidecar = json.loads((out / "ldqn.json").read_text())
     assert sidecar["config"]["episodes"] == TINY.episodes and sidecar["command"] == "test"
     assert len(sidecar["train_manifest_sha256"]) == 64
-    best = [r for r in read_csv(out / "eval.csv") if r["best"] == "True"][-1]  # the weights kept
+    evals = read_csv(out / "eval.csv")
+    assert all(0 <= float(r["paper_success_rate"]) <= 1 and "paper_mean_ratio" in r for r in evals)
+    best = [r for r in evals if r["best"] == "True"][-1]  # the weights kept
     assert sidecar["episodes"] == int(best["episode"])
     for key in ("success_rate", "mean_ratio", "worst_ratio"):
         assert sidecar["val"][key] == pytest.approx(float(best[key]), rel=1e-5)

@@ -132,7 +132,11 @@ def run_experiment1(
     out.mkdir(parents=True, exist_ok=True)
     # a report only reads the runs' logs: it must not add a map beside the one they train on
     map_dir = write_experiment1_map(out / "map", map_size, map_seed) if train else out / "map"
-    settings = {"episodes": str(episodes), "max_steps": str(max_steps), "eval_max_queries": str(EXP1_QUERIES)}
+    # every evaluation also rolls out as the paper does (no loop protection, the episode's step limit)
+    settings = {
+        "episodes": str(episodes), "max_steps": str(max_steps), "eval_max_queries": str(EXP1_QUERIES),
+        "paper_eval_steps": str(max_steps),
+    }  # fmt: skip
     config = get_config(preset).with_overrides({**settings, **(overrides or {})})
     for seed in seeds:
         for method in methods if train else ():
@@ -186,8 +190,9 @@ def experiment1_progress(
 ) -> pd.DataFrame:
     """One row per run: episodes done, claim C1's verdicts (the first episode from which the greedy
     success stays >= 0.9, :func:`sustained_success_episode`, and from which its mean ratio stays at or
-    below each of :data:`C1_RATIO_LIMITS`) and the last greedy evaluation; "so far" marks the
-    verdicts of a run that has not finished."""
+    below each of :data:`C1_RATIO_LIMITS`), the same read off the paper's rollout without loop
+    protection ("not logged" for runs made before it was evaluated) and the last greedy evaluation;
+    "so far" marks the verdicts of a run that has not finished."""
     rows = []
     for method in methods:
         for seed in seeds:
@@ -210,11 +215,28 @@ def experiment1_progress(
                         )
                         for limit in C1_RATIO_LIMITS
                     },
+                    **_paper_criterion(table, done, episodes),
                     "last success": "" if last is None else f"{last['success_rate']:.2f}",
                     "last mean ratio": "" if last is None else f"{last['mean_ratio']:.3f}",
                 }
             )
     return pd.DataFrame(rows)
+
+
+def _paper_criterion(table: pd.DataFrame, done: int, episodes: int) -> dict[str, str]:
+    """C1's verdicts on the paper's rollout (no loop protection, the episode's step limit)."""
+    limit = C1_RATIO_LIMITS[0]
+    names = (
+        "paper rollout: success >= 0.9 from episode",
+        f"paper rollout: mean ratio <= {limit:g} from episode",
+    )
+    if "paper_success_rate" not in table.columns:
+        return dict.fromkeys(names, "not logged")
+    verdicts = (
+        sustained_success_episode(table, column="paper_success_rate"),
+        sustained_ratio_episode(table, limit, column="paper_mean_ratio"),
+    )
+    return {name: _from_episode(v, done, episodes) for name, v in zip(names, verdicts, strict=True)}
 
 
 def _from_episode(verdict: int | None, done: int, episodes: int) -> str:

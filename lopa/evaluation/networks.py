@@ -24,13 +24,19 @@ def evaluate_network(
     network: torch.nn.Module,
     evaluators: Mapping[str, QueryEvaluator],
     max_steps: int | None = None,
+    loop_protection: bool = True,
 ) -> dict[str, EvalResult]:
     """The planner's rollouts of ``network`` (an agent of ``spec``) on each evaluator's queries, by
-    name; the network is left in the training mode it was in."""
+    name (``loop_protection=False``: the paper's plain greedy policy instead, see
+    :func:`lopa.evaluation.rollout.greedy_rollouts`); the network is left in the training mode it
+    was in."""
     training = network.training
     try:
         q_values = q_function(spec, network)
-        return {name: ev.evaluate(q_values, max_steps=max_steps) for name, ev in evaluators.items()}
+        return {
+            name: ev.evaluate(q_values, max_steps=max_steps, loop_protection=loop_protection)
+            for name, ev in evaluators.items()
+        }
     finally:
         network.train(training)
 

@@ -7,6 +7,11 @@ every passable move revisits, it steps back to the least-visited neighbour, so i
 way it came in; the loops this makes are erased from the returned path, which is simple. The
 rollout fails after :func:`step_limit` moves, or when no move is passable at all.
 
+Without loop protection (``loop_protection=False``) the rollout is the paper's greedy policy:
+the passable move of highest Q value, visited or not, and the walk itself is the path (its loops
+cost what they cost); a policy that oscillates fails at the step limit. Experiment 1 reads claim
+C1 both ways, since the protection alone can turn a looping policy into a success.
+
 Many rollouts run together: each step asks the network once for all unfinished ones. The
 planner runs a batch of one; :class:`QueryEvaluator` runs a map set's queries, which is how
 training picks its best checkpoint on ``val`` (never on ``test``).
@@ -47,6 +52,8 @@ class Rollout:
 
     walk: list[Cell]
     error: str = ""
+    erase: bool = True
+    """Whether :attr:`path` erases the walk's loops (a loop-protected rollout) or is the walk."""
 
     @property
     def success(self) -> bool:
@@ -54,7 +61,7 @@ class Rollout:
 
     @property
     def path(self) -> list[Cell]:
-        return erase_loops(self.walk)
+        return erase_loops(self.walk) if self.erase else list(self.walk)
 
 
 def greedy_rollouts(
@@ -66,19 +73,22 @@ def greedy_rollouts(
     goals: Sequence[Cell],
     max_steps: int | None = None,
     revisit: bool = True,
+    loop_protection: bool = True,
 ) -> list[Rollout]:
-    """Roll out the greedy policy with loop protection for each (map, start, goal), batched.
+    """Roll out the greedy policy for each (map, start, goal), batched.
 
-    Each step takes the passable move of highest Q value among those to a cell not yet visited.
-    When every passable move leads to a visited cell, the rollout is stuck: with ``revisit`` it
-    steps back to the least-visited neighbour (highest Q among those), so a dead end is left the
-    way it was entered, and the loops this makes are erased from the returned path; without
-    ``revisit`` it fails there. ``passable[m]`` is ``CostModel.edge_costs(map m).passable``,
-    shape (8, rows, cols), or anything indexed the same way ``[:, row, col]``
-    (:class:`terrain.local_moves.LocalMoves` prices only the cells the walk visits).
+    With ``loop_protection`` each step takes the passable move of highest Q value among those to a
+    cell not yet visited. When every passable move leads to a visited cell, the rollout is stuck:
+    with ``revisit`` it steps back to the least-visited neighbour (highest Q among those), so a dead
+    end is left the way it was entered, and the loops this makes are erased from the returned path;
+    without ``revisit`` it fails there. Without ``loop_protection`` each step takes the passable move
+    of highest Q value (the paper's greedy policy) and the path is the walk, loops included.
+    ``passable[m]`` is ``CostModel.edge_costs(map m).passable``, shape (8, rows, cols), or anything
+    indexed the same way ``[:, row, col]`` (:class:`terrain.local_moves.LocalMoves` prices only the
+    cells the walk visits).
     """
     n = len(map_ids)
-    rollouts = [Rollout([tuple(map(int, s))]) for s in starts]
+    rollouts = [Rollout([tuple(map(int, s))], erase=loop_protection) for s in starts]
     visits = []
     for m, s in zip(map_ids, starts, strict=True):
         grid = np.zeros(table.elevations[m].shape, dtype=np.int32)
@@ -97,7 +107,9 @@ def greedy_rollouts(
             nxt = np.array([r, c]) + MOVE_ARRAY[moves]
             count = visits[i][nxt[:, 0], nxt[:, 1]] if len(moves) else np.zeros(0, np.int32)
             fresh = count == 0
-            if fresh.any():
+            if not loop_protection and len(moves):
+                allowed = moves
+            elif fresh.any():
                 allowed = moves[fresh]
             elif revisit and len(moves):
                 allowed = moves[count == count.min()]
@@ -184,10 +196,15 @@ class QueryEvaluator:
                 self.queries.append((query, m, start, goal, optimum))
 
     def evaluate(
-        self, q_function: QFunction, revisit: bool = True, max_steps: int | None = None
+        self,
+        q_function: QFunction,
+        revisit: bool = True,
+        max_steps: int | None = None,
+        loop_protection: bool = True,
     ) -> EvalResult:
         """Greedy rollouts of ``q_function`` on every query (at most ``max_steps`` moves each, default
-        :func:`step_limit`); each path is checked by the validator."""
+        :func:`step_limit`; ``loop_protection`` as :func:`greedy_rollouts`); each path is checked by
+        the validator."""
         rollouts = greedy_rollouts(
             q_function,
             self.table,
@@ -197,6 +214,7 @@ class QueryEvaluator:
             [q[3] for q in self.queries],
             max_steps=max_steps,
             revisit=revisit,
+            loop_protection=loop_protection,
         )
         rows = []
         for (query, m, start, goal, optimum), rollout in zip(self.queries, rollouts, strict=True):

@@ -115,6 +115,10 @@ class TrainConfig:
     """Greedy evaluation on the validation queries every this many episodes."""
     eval_max_queries: int = 100
     """At most this many validation queries per evaluation (the first ones, a fixed set)."""
+    paper_eval_steps: int = 0
+    """When > 0, each evaluation also rolls the greedy policy out as the paper does: no loop
+    protection and at most this many moves (``eval.csv``'s ``paper_success_rate`` and
+    ``paper_mean_ratio``; the checkpoint choice still uses the planner's rollout)."""
     checkpoint_every_s: float = 240.0
     """Wall-clock seconds between checkpoints (a checkpoint also follows every evaluation)."""
     num_threads: int = 1

@@ -75,6 +75,8 @@ EVAL_FIELDS = [
     "worst_ratio",
     "best",
 ]
+PAPER_EVAL_FIELDS = ["paper_success_rate", "paper_mean_ratio"]
+"""The paper's rollout (``TrainConfig.paper_eval_steps``), logged after the planner's when evaluated."""
 
 
 @dataclass
@@ -138,7 +140,8 @@ class Trainer:
         ]
         self.progress = Progress()
         self.episodes_log = CsvLog(self.out / "episodes.csv", EPISODE_FIELDS)
-        self.eval_log = CsvLog(self.out / "eval.csv", EVAL_FIELDS)
+        paper_fields = PAPER_EVAL_FIELDS if config.paper_eval_steps > 0 else []
+        self.eval_log = CsvLog(self.out / "eval.csv", EVAL_FIELDS + paper_fields)
 
     @property
     def checkpoint_path(self) -> Path:
@@ -266,15 +269,14 @@ class Trainer:
             self.progress.best_val = result.summary()
             self.save_best_weights()
         p = self.progress
-        self.eval_log.append(
-            {
-                "episode": p.episode,
-                "updates": self.agent.updates,
-                "wall_s": p.wall_s,
-                **result.summary(),
-                "best": best,
-            }
-        )
+        row = {"episode": p.episode, "updates": self.agent.updates, "wall_s": p.wall_s, **result.summary()}
+        if self.config.paper_eval_steps > 0:
+            paper = evaluate_network(
+                self.spec, self.agent.online, {"val": self.evaluator},
+                max_steps=self.config.paper_eval_steps, loop_protection=False,
+            )["val"]  # fmt: skip
+            row.update(paper_success_rate=paper.success_rate, paper_mean_ratio=paper.mean_ratio)
+        self.eval_log.append({**row, "best": best})
         self.save()
 
     def save_best_weights(self) -> None:

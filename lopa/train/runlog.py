@@ -71,23 +71,27 @@ def episodes_done(path: str | Path) -> int:
     return max(episodes) + 1 if episodes else 0
 
 
-def sustained_success_episode(evals: pd.DataFrame, threshold: float = 0.9) -> int | None:
+def sustained_success_episode(
+    evals: pd.DataFrame, threshold: float = 0.9, column: str = "success_rate"
+) -> int | None:
     """The first evaluated episode from which the greedy success stays at or above ``threshold``.
 
-    ``evals`` is a run's ``eval.csv`` (columns ``episode`` and ``success_rate``); ``None`` means
-    never (the last evaluation is below the threshold, or there is none). This is claim C1's
-    verdict per run: "converged by episode N" in the paper's sense of a success that holds.
+    ``evals`` is a run's ``eval.csv`` (columns ``episode`` and ``column``: ``success_rate``, or
+    ``paper_success_rate`` for the paper's rollout without loop protection); ``None`` means never
+    (the last evaluation is below the threshold, or there is none). This is claim C1's verdict per
+    run: "converged by episode N" in the paper's sense of a success that holds.
     """
-    return _holds_from(evals, evals["success_rate"].to_numpy() >= threshold)
+    return _holds_from(evals, evals[column].to_numpy() >= threshold)
 
 
-def sustained_ratio_episode(evals: pd.DataFrame, threshold: float) -> int | None:
-    """The first evaluated episode from which the greedy mean ratio stays at or below ``threshold``.
+def sustained_ratio_episode(evals: pd.DataFrame, threshold: float, column: str = "mean_ratio") -> int | None:
+    """The first evaluated episode from which the greedy mean ratio (``column``) stays at or below
+    ``threshold``.
 
     C1 by path quality: a success rate can hold while the paths are poor (the rollout's loop
     protection reaches the target the long way round), so the verdict is also read off the ratio.
     An evaluation without a ratio (nothing solved) does not hold."""
-    return _holds_from(evals, evals["mean_ratio"].to_numpy(dtype=float) <= threshold)
+    return _holds_from(evals, evals[column].to_numpy(dtype=float) <= threshold)
 
 
 def _holds_from(evals: pd.DataFrame, holds: np.ndarray) -> int | None:

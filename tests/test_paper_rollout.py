@@ -1,0 +1,76 @@
+"""The paper's greedy rollout (no loop protection) beside the planner's, and C1 read off it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from bench.studies.experiments import experiment1_progress
+from lopa.evaluation.rollout import greedy_rollouts
+from lopa.model.spec import MapTable, state_columns
+from terrain.cost import PaperCost, path_metrics, validate_path
+from terrain.maps import TerrainMap
+
+EAST, WEST = 2, 6
+
+
+def east_then_back(table, states):
+    """A stand-in Q function that loops: east from column 0, west from column 1, else east."""
+    _, agents, _ = state_columns(states)
+    q = np.zeros((len(states), 8))
+    at_one = agents[:, 1] == 1
+    q[at_one, WEST] = 1.0
+    q[~at_one, EAST] = 1.0
+    return q
+
+
+def test_without_loop_protection_a_looping_policy_fails_at_the_step_limit() -> None:
+    terrain = TerrainMap(np.zeros((3, 6)), 100.0, name="flat")
+    passable = PaperCost().edge_costs(terrain).passable
+    table = MapTable.from_maps([terrain])
+    (plain,) = greedy_rollouts(
+        east_then_back, table, [passable], [0], [(1, 0)], [(1, 5)], max_steps=20, loop_protection=False
+    )
+    assert plain.error == "step limit of 20 moves reached"
+    assert plain.walk[:4] == [(1, 0), (1, 1), (1, 0), (1, 1)] and len(plain.walk) == 21
+    (protected,) = greedy_rollouts(east_then_back, table, [passable], [0], [(1, 0)], [(1, 5)], max_steps=20)
+    assert protected.success and protected.path[-1] == (1, 5)
+
+
+def test_without_loop_protection_the_path_keeps_its_loops_and_pays_for_them() -> None:
+    terrain = TerrainMap(np.zeros((3, 6)), 100.0, name="flat")
+    passable = PaperCost().edge_costs(terrain).passable
+    table = MapTable.from_maps([terrain])
+
+    def one_detour(table, states):  # west once from column 2 (back to 1), then east from 1 on
+        _, agents, _ = state_columns(states)
+        q = np.zeros((len(states), 8))
+        q[:, EAST] = 1.0
+        q[:, WEST] = np.where((agents[:, 1] == 2) & ~one_detour.done, 2.0, 0.0)
+        one_detour.done = one_detour.done | (agents[:, 1] == 2)
+        return q
+
+    one_detour.done = np.zeros(1, bool)
+    (plain,) = greedy_rollouts(one_detour, table, [passable], [0], [(1, 0)], [(1, 5)], loop_protection=False)
+    assert plain.success and plain.path == plain.walk
+    assert plain.path == [(1, 0), (1, 1), (1, 2), (1, 1), (1, 2), (1, 3), (1, 4), (1, 5)]
+    validate_path(terrain, plain.path, (1, 0), (1, 5))
+    straight = [(1, c) for c in range(6)]
+    assert path_metrics(terrain, plain.path).cost > path_metrics(terrain, straight).cost
+
+
+def test_progress_reads_c1_off_the_paper_rollout_when_it_was_logged(tmp_path) -> None:
+    run = tmp_path / "runs" / "lopa_seed0"
+    run.mkdir(parents=True)
+    pd.DataFrame({"episode": range(10)}).to_csv(run / "episodes.csv", index=False)
+    evals = pd.DataFrame({"episode": [2, 4, 6, 8], "success_rate": [1.0] * 4, "mean_ratio": [1.1] * 4})
+    evals.to_csv(run / "eval.csv", index=False)
+    (old,) = experiment1_progress(tmp_path, ["lopa"], [0], episodes=10).to_dict("records")
+    assert old["paper rollout: success >= 0.9 from episode"] == "not logged"
+    evals.assign(paper_success_rate=[0.2, 0.95, 0.8, 0.9], paper_mean_ratio=[3.0, 1.2, 1.3, 1.2]).to_csv(
+        run / "eval.csv", index=False
+    )
+    (row,) = experiment1_progress(tmp_path, ["lopa"], [0], episodes=10).to_dict("records")
+    assert row["greedy success >= 0.9 from episode"] == "2"
+    assert row["paper rollout: success >= 0.9 from episode"] == "8"
+    assert row["paper rollout: mean ratio <= 1.25 from episode"] == "8"
