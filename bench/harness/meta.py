@@ -64,20 +64,20 @@ def git_commit(where: str | Path | None = None) -> str | None:
     (``make families`` deletes and refills ``results/families/``), not the code that made them."""
     where = Path(where) if where else Path(__file__).resolve().parent
     try:
-        head = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=where, capture_output=True, text=True, timeout=10, check=True
-        ).stdout.strip()
-        status = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no", "--", ":(top)", ":(top,exclude)results"],
-            cwd=where,
-            capture_output=True,
-            text=True,
-            timeout=10,
-            check=True,
-        ).stdout
+        head = _git(where, "rev-parse", "HEAD").strip()
+        status = _git(
+            where, "status", "--porcelain", "--untracked-files=no", "--", ":(top)", ":(top,exclude)results"
+        )
     except (OSError, subprocess.SubprocessError):
         return None
     return head + ("-dirty" if status.strip() else "") if head else None
+
+
+def _git(where: Path, *args: str) -> str:
+    """What ``git args`` run in ``where`` prints (OSError or SubprocessError when it fails or hangs)."""
+    return subprocess.run(
+        ["git", *args], cwd=where, capture_output=True, text=True, timeout=10, check=True
+    ).stdout
 
 
 def cpu_model() -> str:
