@@ -159,14 +159,11 @@ class SetRun:
         return self.map_set.file_of(map_name)
 
     def inputs_of(
-        self,
-        row: RunRow,
-        config: BenchConfig,
-        params: dict[str, Any],
-        model_files: dict[str, str],
-        source: dict[str, str] | None = None,
+        self, row: RunRow, config: BenchConfig, planner: PlannedPlanner | None = None
     ) -> dict[str, Any]:
-        """The present inputs of ``row`` (its fingerprint, :func:`bench.harness.fingerprint.row_inputs`)."""
+        """The present inputs of ``row`` (its fingerprint, :func:`bench.harness.fingerprint.row_inputs`),
+        with ``planner``'s parameters and files; without a planner (a row of a planner not in this run),
+        only its shared inputs, :data:`bench.harness.fingerprint.SHARED_FIELDS`, are meaningful."""
         query = self.queries[row.map, row.query]
         return row_inputs(
             map_sha256=self._hashes[self.map_file(row.map)],
@@ -175,15 +172,10 @@ class SetRun:
             seed=config.seed,
             time_limit=config.time_limit,
             cost_model=config.cost_model,
-            params=params,
-            model_files=model_files,
-            source=source,
+            params=planner.params if planner else {},
+            model_files=planner.model_files if planner else {},
+            source=planner.source if planner else None,
         )
-
-    def planner_inputs(self, row: RunRow, planners: dict[str, PlannedPlanner], config: BenchConfig) -> dict:
-        """:meth:`inputs_of` for a row of one of this run's planners."""
-        planner = planners[row.planner]
-        return self.inputs_of(row, config, planner.params, planner.model_files, planner.source)
 
 
 @dataclass
@@ -300,10 +292,10 @@ def _check_stored(run: SetRun, planners: dict[str, PlannedPlanner], config: Benc
         stored = row.inputs or {}
         where = (row.map, row.query, row.planner)
         if row.planner in planners:
-            now = run.planner_inputs(row, planners, config)
+            now = run.inputs_of(row, config, planners[row.planner])
             change = first_change(stored, now, SHARED_FIELDS + PLANNER_FIELDS, where)
         else:
-            shared = run.inputs_of(row, config, {}, {})
+            shared = run.inputs_of(row, config)
             first = first_of.setdefault(row.planner, stored)
             change = first_change(stored, shared, SHARED_FIELDS, where) or first_change(
                 stored, first, PLANNER_FIELDS, where
@@ -507,7 +499,7 @@ def compute(run_plan: RunPlan) -> None:
                 target = by_set[result.set_name]
                 row = result.row
                 row.output = result.output
-                row.inputs = target.planner_inputs(row, run_plan.planners, config)
+                row.inputs = target.inputs_of(row, config, run_plan.planners[row.planner])
                 if result.figure_data:
                     save_figure_data(target.out, row, result.figure_data)
                 target.store.append(row)

@@ -85,18 +85,23 @@ def first_change(
         if name in ("start", "goal"):
             return f"query {query} on map {map_name} has {name} {_cell(new)} now, {_cell(old)} then"
         if name == "seed":
-            return f"--seed is {new} now, {old} then"
+            return _now_then("--seed", new, old)
         if name == "time_limit":
-            return f"--time-limit is {new:g} s now, {old if old is None else format(old, 'g')} s then"
+            return _now_then("--time-limit", f"{new:g} s", f"{old if old is None else format(old, 'g')} s")
         key = _first_key(old, new)
         if name == "cost_model":
-            return f"cost model's {key} is {_get(new, key)} now, {_get(old, key)} then"
+            return _now_then(f"cost model's {key}", _get(new, key), _get(old, key))
         if name == "params":
-            return f"planner {planner}'s parameter {key} is {_get(new, key)} now, {_get(old, key)} then"
+            return _now_then(f"planner {planner}'s parameter {key}", _get(new, key), _get(old, key))
         kind = "source file" if name == "source" else "model file"
         old_sha, new_sha = _short(_get(old, key)), _short(_get(new, key))
         return f"planner {planner}'s {kind} {key} changed (sha256 {old_sha} then, {new_sha} now)"
     return None
+
+
+def _now_then(what: str, new: Any, old: Any) -> str:
+    """The words of a changed setting: ``--seed is 5 now, 0 then``."""
+    return f"{what} is {new} now, {old} then"
 
 
 def _first_key(old: Any, new: Any) -> str:
