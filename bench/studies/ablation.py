@@ -26,6 +26,7 @@ import pandas as pd
 
 from bench.report.summary import paired_comparison
 from bench.report.tables import frame_table, write_table
+from bench.studies.cli import is_choice_of
 from bench.studies.figures import draw_training_curves
 from lopa.train.runlog import draw_val_curves, episodes_done, sustained_success_episode
 from terrain.errors import LopaBenchError
@@ -61,8 +62,7 @@ def run_ablation(
     from lopa.train.config import get_config
     from lopa.train.dqn import Trainer
 
-    unknown = [v for v in variants if v not in ABLATION_VARIANTS]
-    if unknown or not variants:
+    if not is_choice_of(variants, ABLATION_VARIANTS):
         raise AblationError(
             f"ablation: --variants must be of {list(ABLATION_VARIANTS)}, got {list(variants)}"
         )

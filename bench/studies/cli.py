@@ -1,13 +1,14 @@
 """What the studies that drive the bench harness (``bench.studies.experiments``, ``bench.studies.scaling``,
 ``bench.studies.sensitivity``) share on the command line, spelled once: the options that reach
 :class:`bench.run.BenchConfig` unchanged (:func:`add_harness_options`), the folders and time limit of
-a study that keeps its rows (:func:`add_study_folders`), and the lines it prints when it is done
+a study that keeps its rows (:func:`add_study_folders`), the check of an option that picks some of
+a study's named things (:func:`is_choice_of`), and the lines it prints when it is done
 (:func:`print_written`)."""
 
 from __future__ import annotations
 
 import argparse
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from pathlib import Path
 
 
@@ -36,6 +37,12 @@ def add_study_folders(parser: argparse.ArgumentParser, study: str, time_limit: f
         default=time_limit,
         help=f"seconds per planner and query (default {time_limit:g})",
     )
+
+
+def is_choice_of(wanted: Sequence[str], known: Collection[str]) -> bool:
+    """True when ``wanted`` names at least one of ``known`` and nothing else: whether an option that
+    picks some of a study's named things (``--variants``, ``--methods``, ``--models``) can be used."""
+    return bool(wanted) and all(name in known for name in wanted)
 
 
 def print_written(summary: Path, written: Sequence[Path], out: Path, rows: Path) -> None:

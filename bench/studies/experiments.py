@@ -50,7 +50,7 @@ from bench.report.summary import paired_comparison
 from bench.report.tables import csv_cell, display_name, frame_table, render_markdown, write_table
 from bench.run import BenchConfig, run_benchmark
 from bench.studies.ablation import run_ablation
-from bench.studies.cli import add_harness_options
+from bench.studies.cli import add_harness_options, is_choice_of
 from bench.studies.figures import draw_training_curves
 from lopa.model.attention import MARGIN
 from lopa.planner.agents import LEARNED_NAMES, agent_spec
@@ -124,8 +124,7 @@ def run_experiment1(
     from lopa.train.config import get_config
     from lopa.train.dqn import Trainer
 
-    unknown = [m for m in methods if m not in LEARNED_NAMES]
-    if unknown or not methods:
+    if not is_choice_of(methods, LEARNED_NAMES):
         raise ExperimentError(
             f"exp1: --methods must name learned agents of {LEARNED_NAMES}, got {list(methods)}"
         )

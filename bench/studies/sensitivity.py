@@ -61,14 +61,14 @@ def study_models() -> list[CostModel]:
 def chosen_models(labels: str) -> list[CostModel]:
     """The study's models whose labels are listed (comma-separated), or all of them for ``all``."""
     from bench.harness.runner import BenchConfigError
+    from bench.studies.cli import is_choice_of
 
     models = study_models()
     if labels.strip() == "all":
         return models
     by_label = {model_label(m): m for m in models}
     wanted = split_commas(labels)
-    unknown = [label for label in wanted if label not in by_label]
-    if unknown or not wanted:
+    if not is_choice_of(wanted, by_label):
         raise BenchConfigError(
             f"--models {labels!r}: not a model of the study; they are: {', '.join(by_label)}"
         )
