@@ -293,6 +293,20 @@ def frame_table(frame: pd.DataFrame, title: str = "", note: str = "", digits: in
     )
 
 
+def formatted_frame_table(
+    frame: pd.DataFrame,
+    columns: tuple[str, ...],
+    cells: list[list[str]],
+    align: str,
+    title: str = "",
+    note: str = "",
+) -> Table:
+    """``frame`` as a :class:`Table` whose ``.md``/``.tex`` show ``cells`` (formatted by the caller)
+    under ``columns``, and whose ``.csv`` is the frame itself: its column names and its values as
+    pandas holds them. For a study whose numbers are a frame and whose display is its own."""
+    return Table(columns, cells, tuple(frame.columns), frame.values.tolist(), align, title=title, note=note)
+
+
 def write_table(folder: str | Path, stem: str, table: Table) -> list[Path]:
     """Write ``<stem>.csv``, ``<stem>.tex`` (labelled ``tab:<stem>``) and ``<stem>.md`` into
     ``folder``; returns the files."""

@@ -33,7 +33,7 @@ from pathlib import Path
 import pandas as pd
 
 from bench.report.summary import PairedComparison, paired_comparison
-from bench.report.tables import Table, render_markdown, write_table
+from bench.report.tables import Table, formatted_frame_table, render_markdown, write_table
 from lopa.evaluation.scores import penalised_ratios
 from lopa.train.runlog import draw_val_curves, val_sets
 from terrain.errors import LopaBenchError
@@ -89,9 +89,9 @@ def best_table(best: pd.DataFrame) -> Table:
         ]  # fmt: skip
         for _, row in best.iterrows()
     ]
-    return Table(
-        ("run", "step", "minutes", "score", *sets), cells, tuple(best.columns), best.values.tolist(),
-        "lrrr" + "l" * len(sets), title="Each run's best evaluation on val",
+    return formatted_frame_table(
+        best, ("run", "step", "minutes", "score", *sets), cells, "lrrr" + "l" * len(sets),
+        title="Each run's best evaluation on val",
         note="Lowest combined val score; per val set: success / mean / worst Cost/optimum.",
     )  # fmt: skip
 
@@ -147,8 +147,8 @@ def paired_table(paired: pd.DataFrame, baseline: str) -> Table:
         f"Penalised Cost/optimum minus the baseline's ({baseline}) on the same val queries: mean [95% "
         "paired bootstrap interval]; 'all' pools every query. Negative: the candidate is better."
     )
-    return Table(
-        ("candidate", *sets), cells, tuple(paired.columns), paired.values.tolist(), "l" * (len(sets) + 1),
+    return formatted_frame_table(
+        paired, ("candidate", *sets), cells, "l" * (len(sets) + 1),
         title="Candidates paired with the baseline on val", note=note,
     )  # fmt: skip
 

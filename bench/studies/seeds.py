@@ -39,7 +39,7 @@ import numpy as np
 import pandas as pd
 
 from bench.harness.meta import portable_path
-from bench.report.tables import Table, write_table
+from bench.report.tables import Table, formatted_frame_table, write_table
 from bench.run import BenchConfig, run_benchmark, run_command
 from lopa.evaluation.scores import penalised_ratios
 from lopa.planner.agents import WEIGHTS_DIR
@@ -200,15 +200,15 @@ def seeds_report(table: pd.DataFrame) -> Table:
         for row in table.itertuples()
     ]  # fmt: skip
     columns = ("Planner", "Family", "Seeds", "Success % [seeds]", "Mean ratio [seeds]", "Penalised [seeds]")
-    return Table(
-        columns, rows, tuple(table.columns), table.values.tolist(), "lllrrr",
+    return formatted_frame_table(
+        table, columns, rows, "lllrrr",
         title="Learned planners over training seeds",
         note=(
             "Each value is the mean over seeds of the seed's value on the family's test queries, with the "
             f"lowest and highest seed in brackets. Mean ratio is over solved queries; penalised counts a "
             f"failure as {FAIL_RATIO:g} (and caps a ratio there)."
         ),
-    )
+    )  # fmt: skip
 
 
 def c2_report(table: pd.DataFrame) -> Table:
@@ -218,14 +218,14 @@ def c2_report(table: pd.DataFrame) -> Table:
         for row in table.itertuples()
     ]  # fmt: skip
     columns = ("Pair", "Family", "Seeds", "Queries", "Difference", "95% interval", "Verdict")
-    return Table(
-        columns, rows, tuple(table.columns), table.values.tolist(), "lllrrrl",
+    return formatted_frame_table(
+        table, columns, rows, "lllrrrl",
         title="Claim C2 with the seed variance: LOPA minus LDQN, penalised ratio",
         note=(
             "Negative means LOPA's paths are cheaper. The interval is a hierarchical bootstrap: each "
             "planner's seeds resampled, then the queries (shared by both planners)."
         ),
-    )
+    )  # fmt: skip
 
 
 def run_study(

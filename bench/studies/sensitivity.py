@@ -31,7 +31,7 @@ import numpy as np
 import pandas as pd
 import scipy.stats
 
-from bench.report.tables import Table, display_name, write_table
+from bench.report.tables import Table, display_name, formatted_frame_table, write_table
 from terrain.cost import CostModel
 from terrain.cost_models import get_cost_model, model_label
 from terrain.text import split_commas
@@ -151,8 +151,8 @@ def sensitivity_table(table: pd.DataFrame) -> Table:
         for r in table.itertuples(index=False)
     ]  # fmt: skip
     columns = ("Family", "Model", "Method", "Success", "Rate", "Mean ratio", "Rank")
-    return Table(
-        columns, cells, tuple(table.columns), table.values.tolist(), "lllrrrr",
+    return formatted_frame_table(
+        table, columns, cells, "lllrrrr",
         title="Planners under other cost models",
         note="Ratios are to the exact optimum under each model; rank: higher success first, then lower mean "
         "ratio. '(transfer)': a learned planner trained on the paper model, run under another.",
@@ -166,8 +166,8 @@ def stability_table(frame: pd.DataFrame) -> Table:
         for r in frame.itertuples(index=False)
     ]  # fmt: skip
     columns = ("Family", "Model", "Kendall tau vs paper", "Same order", "Best", "Worst full-success ratio")
-    return Table(
-        columns, cells, tuple(frame.columns), frame.values.tolist(), "llrlll",
+    return formatted_frame_table(
+        frame, columns, cells, "llrlll",
         title="Rank stability across cost models",
         note="Kendall's tau between each model's ranking and the paper model's (1: the same order); "
         "the worst mean ratio among planners that reach every reachable goal shows how far the field "
