@@ -68,6 +68,7 @@ from lopa.planner.agents import LEARNED_NAMES, agent_spec
 from lopa.train import common
 from lopa.train.demonstrations import Demos, DemoSampler, SamplerConfig, label_cells
 from lopa.train.dqfd import expert_actions, margin_loss, td_loss, transitions
+from lopa.train.replay import RingCursor
 from lopa.train.runlog import CsvLog, draw_val_curves
 from terrain.cost import PaperCost
 from terrain.files import save_figure
@@ -185,36 +186,33 @@ class DemoBuffer:
             np.zeros((capacity, 8), bool),
             np.zeros((capacity, 8), np.float32),
         )
-        self.next = 0
-        self.count = 0
+        self.ring = RingCursor(capacity)
 
     def __len__(self) -> int:
-        return self.count
+        return self.ring.count
 
     def add(self, demos: Demos) -> None:
         n = min(len(demos), self.capacity)
-        slots = (self.next + np.arange(n)) % self.capacity
+        slots = (self.ring.claim(n) + np.arange(n)) % self.capacity
         for name in Demos.__dataclass_fields__:
             getattr(self.data, name)[slots] = getattr(demos, name)[-n:]
-        self.next = int((self.next + n) % self.capacity)
-        self.count = min(self.count + n, self.capacity)
 
     def sample(self, batch_size: int, rng: np.random.Generator) -> Demos:
-        idx = rng.integers(self.count, size=batch_size)
+        idx = rng.integers(self.ring.count, size=batch_size)
         return Demos(*(getattr(self.data, name)[idx] for name in Demos.__dataclass_fields__))
 
     def state_dict(self) -> dict[str, Any]:
-        n = self.count
+        n = self.ring.count
         arrays = {
             name: torch.from_numpy(getattr(self.data, name)[:n].copy()) for name in Demos.__dataclass_fields__
         }
-        return {**arrays, "next": self.next}
+        return {**arrays, "next": self.ring.next}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         n = int(state["states"].shape[0])
         for name in Demos.__dataclass_fields__:
             getattr(self.data, name)[:n] = state[name].numpy()
-        self.count, self.next = n, int(state["next"]) % self.capacity
+        self.ring.restore(n, int(state["next"]))
 
 
 def clone_loss(logits: torch.Tensor, targets: torch.Tensor, passable: torch.Tensor) -> torch.Tensor:

@@ -106,6 +106,34 @@ class SumTree:
         return node - self._size
 
 
+class RingCursor:
+    """Where a ring buffer of ``capacity`` rows writes next (:attr:`next`) and how many rows it holds
+    (:attr:`count`, in slots ``0 .. count - 1``): new rows go to the slots after the last ones
+    written, wrapping round to overwrite the oldest once the buffer is full.
+
+    The slot arithmetic of both replay buffers, :class:`PrioritizedReplayBuffer` (one transition at a
+    time) and :class:`lopa.train.clone.DemoBuffer` (a batch of labelled states at a time), which keep
+    the rows in arrays of their own and save :attr:`next` and the rows held in their checkpoints.
+    """
+
+    def __init__(self, capacity: int) -> None:
+        self.capacity = capacity
+        self.next = 0
+        self.count = 0
+
+    def claim(self, n: int = 1) -> int:
+        """Take the ``n <= capacity`` slots from :attr:`next` on (modulo ``capacity``) for new rows;
+        returns the first."""
+        first = self.next
+        self.next = (first + n) % self.capacity
+        self.count = min(self.count + n, self.capacity)
+        return first
+
+    def restore(self, count: int, next_slot: int) -> None:
+        """Set the rows held and the next slot as a checkpoint saved them."""
+        self.count, self.next = count, next_slot % self.capacity
+
+
 @dataclass(frozen=True)
 class ReplaySample:
     """A sampled batch. ``weights`` are the importance-sampling weights; ``indices`` go back to
@@ -153,16 +181,15 @@ class PrioritizedReplayBuffer:
         self.terminated = np.zeros(capacity, dtype=bool)
         self._tree = SumTree(capacity)
         self._max_priority = 1.0
-        self._next = 0
-        self._count = 0
+        self._ring = RingCursor(self.capacity)
 
     def __len__(self) -> int:
-        return self._count
+        return self._ring.count
 
     @property
     def priorities(self) -> np.ndarray:
         """Priorities ``p_i`` of the stored transitions (slots ``0 .. len - 1``), read-only."""
-        return self._tree.leaves[: self._count]
+        return self._tree.leaves[: self._ring.count]
 
     def add(
         self, state: np.ndarray, action: int, reward: float, next_state: np.ndarray, terminated: bool
@@ -174,19 +201,17 @@ class PrioritizedReplayBuffer:
             raise ValueError(
                 f"states must have shape ({self.state_dim},), got {state.shape} and {next_state.shape}"
             )
-        slot = self._next
+        slot = self._ring.claim()
         self.states[slot] = state
         self.next_states[slot] = next_state
         self.actions[slot] = action
         self.rewards[slot] = reward
         self.terminated[slot] = terminated
         self._tree.update(slot, self._max_priority)
-        self._next = (slot + 1) % self.capacity
-        self._count = min(self._count + 1, self.capacity)
 
     def sample(self, batch_size: int, beta: float, rng: np.random.Generator) -> ReplaySample:
         """Draw ``batch_size`` transitions (with replacement), one per equal-mass segment."""
-        if self._count == 0:
+        if self._ring.count == 0:
             raise ValueError("cannot sample from an empty replay buffer")
         if batch_size < 1 or beta < 0:
             raise ValueError(f"need batch_size >= 1 and beta >= 0, got {batch_size}, {beta}")
@@ -213,8 +238,8 @@ class PrioritizedReplayBuffer:
         td = np.abs(np.asarray(td_errors, dtype=np.float64))
         if indices.shape != td.shape:
             raise ValueError(f"{indices.shape[0]} indices but {td.shape} TD errors")
-        if indices.size and (indices.min() < 0 or indices.max() >= self._count):
-            raise IndexError(f"priority index out of range 0..{self._count - 1}")
+        if indices.size and (indices.min() < 0 or indices.max() >= self._ring.count):
+            raise IndexError(f"priority index out of range 0..{self._ring.count - 1}")
         if not np.isfinite(td).all():
             raise ValueError("TD errors must be finite")
         priorities = (td + self.eps) ** self.alpha
@@ -224,7 +249,7 @@ class PrioritizedReplayBuffer:
 
     def state_dict(self) -> dict[str, object]:
         """The stored transitions and priorities as tensors (a checkpoint loads it with weights_only)."""
-        n = self._count
+        n = self._ring.count
         return {
             "states": torch.from_numpy(self.states[:n].copy()),
             "next_states": torch.from_numpy(self.next_states[:n].copy()),
@@ -233,7 +258,7 @@ class PrioritizedReplayBuffer:
             "terminated": torch.from_numpy(self.terminated[:n].copy()),
             "priorities": torch.from_numpy(self.priorities.copy()),
             "max_priority": self._max_priority,
-            "next": self._next,
+            "next": self._ring.next,
         }
 
     def load_state_dict(self, state: dict[str, object]) -> None:
@@ -248,8 +273,7 @@ class PrioritizedReplayBuffer:
             getattr(self, name)[:n] = state[name].numpy()
         self._tree = SumTree(self.capacity)
         self._tree.update(np.arange(n), state["priorities"].numpy())
-        self._count = n
-        self._next = int(state["next"]) % self.capacity
+        self._ring.restore(n, int(state["next"]))
         self._max_priority = float(state["max_priority"])
 
 
