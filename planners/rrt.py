@@ -65,6 +65,7 @@ import itertools
 import math
 import time
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 import scipy.ndimage
@@ -405,6 +406,9 @@ class RRTPlanner(Planner):
 
     parameters = RRT_PARAMETERS
 
+    tree_planner: ClassVar[type[ob.Planner]] = og.RRT
+    """The goal-biased one-tree OMPL planner :meth:`make_planner` builds; ``rrtstar`` sets ``og.RRTstar``."""
+
     def check_params(self) -> None:
         p = self.params
         if p["iterations"] < 1 or not p["range"] > 0 or not 0 <= p["goal_bias"] <= 1 or p["budget_s"] < 0:
@@ -417,10 +421,11 @@ class RRTPlanner(Planner):
         return RRTMapData(enterable_cells(edges), flat_costs(edges))
 
     def make_planner(self, si: ob.SpaceInformation) -> ob.Planner:
-        """The OMPL planner to run, goal bias set (the range is set when it runs); ``rrtstar`` swaps it."""
-        if self.params["bidirectional"]:
+        """The OMPL planner to run: RRTConnect if ``bidirectional``, else :attr:`tree_planner` with
+        its goal bias set (the range is set when it runs)."""
+        if self.params.get("bidirectional", False):  # rrtstar has no such switch
             return og.RRTConnect(si)
-        planner = og.RRT(si)
+        planner = self.tree_planner(si)
         planner.setGoalBias(self.params["goal_bias"])
         return planner
 

@@ -33,6 +33,8 @@ class RRTStarPlanner(RRTPlanner):
 
     name = "rrtstar"
 
+    tree_planner = og.RRTstar
+
     parameters = tuple(
         Param("iterations", 200, "iterations RRT* runs (it keeps improving until the budget ends)", int)
         if param.name == "iterations"
@@ -40,11 +42,6 @@ class RRTStarPlanner(RRTPlanner):
         for param in RRT_PARAMETERS
         if param.name not in ("bidirectional", "fallback")
     )
-
-    def make_planner(self, si: ob.SpaceInformation) -> ob.Planner:
-        planner = og.RRTstar(si)
-        planner.setGoalBias(self.params["goal_bias"])
-        return planner
 
     def objective(
         self, si: ob.SpaceInformation, segments: GridSegments, cell_size: float
