@@ -28,6 +28,7 @@ from terrain.graph import grid_graph
 from terrain.hillshade import NOGO_RGB, hillshade
 from terrain.maps import TerrainMap
 from terrain.moves import MOVES, N_ACTIONS, Cell
+from terrain.query import check_cell, map_label
 
 _PIXELS_PER_CELL = 4
 _MAX_DRAWS = 1000
@@ -409,31 +410,27 @@ class TerrainEnv(gymnasium.Env):
             raise QueryError(f"reset option {what!r} must be a (row, col) pair of integers, got {value!r}")
         result = (int(cell[0]), int(cell[1]))
         assert self.terrain is not None
-        if not self.terrain.contains(result):
-            raise QueryError(
-                f"map {self.terrain.name!r}: {what} {result} is outside the "
-                f"{self.terrain.rows}x{self.terrain.cols} map"
-            )
-        if self.terrain.is_nogo(result):
-            raise QueryError(f"map {self.terrain.name!r}: {what} {result} is a no-go cell")
+        check_cell(self.terrain, result, what)
         return result
+
+    def _query_error(self, message: str) -> QueryError:
+        """A :class:`QueryError` about a query on the current map: ``map 'NAME': message``."""
+        assert self.terrain is not None
+        return QueryError(f"{map_label(self.terrain)}: {message}")
 
     def _check_has_moves(self, cache: _MapCache, cell: Cell, what: str) -> None:
         if cache.component_size[cell] < 2:
-            assert self.terrain is not None
-            raise QueryError(
-                f"map {self.terrain.name!r}: {what} {cell} is impassable (every move out of or into it "
-                f"is steeper than {self.cost_model.max_slope_deg:g} degrees or enters a no-go cell)"
+            raise self._query_error(
+                f"{what} {cell} is impassable (every move out of or into it is steeper than "
+                f"{self.cost_model.max_slope_deg:g} degrees or enters a no-go cell)"
             )
 
     def _check_query(self, cache: _MapCache, start: Cell, goal: Cell) -> None:
-        assert self.terrain is not None
-        where = f"map {self.terrain.name!r}"
         if start == goal:
-            raise QueryError(f"{where}: start and goal are the same cell {start}")
+            raise self._query_error(f"start and goal are the same cell {start}")
         self._check_has_moves(cache, goal, "goal")
         if cache.component[start] != cache.component[goal]:
-            raise QueryError(f"{where}: goal {goal} is unreachable from start {start} (no valid path)")
+            raise self._query_error(f"goal {goal} is unreachable from start {start} (no valid path)")
 
     def _draw_query(self, cache: _MapCache) -> tuple[Cell, Cell]:
         candidates = np.flatnonzero(cache.component_size.ravel() >= 2)
@@ -445,17 +442,16 @@ class TerrainEnv(gymnasium.Env):
                 goal = self._draw_partner(cache, start)
                 if goal is not None:
                     return start, goal
-        raise QueryError(
-            f"map {self.terrain.name!r}: found no start and goal joined by a valid path and at least "
-            f"{self.min_start_goal_cells:g} cells apart in {_MAX_DRAWS} draws"
+        raise self._query_error(
+            f"found no start and goal joined by a valid path and at least {self.min_start_goal_cells:g} "
+            f"cells apart in {_MAX_DRAWS} draws"
         )
 
     def _draw_goal(self, cache: _MapCache, anchor: Cell, what: str) -> Cell:
         partner = self._draw_partner(cache, anchor)
         if partner is None:
-            assert self.terrain is not None
-            raise QueryError(
-                f"map {self.terrain.name!r}: no cell reachable from the {what} {anchor} lies at least "
+            raise self._query_error(
+                f"no cell reachable from the {what} {anchor} lies at least "
                 f"{self.min_start_goal_cells:g} cells away"
             )
         return partner

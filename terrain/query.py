@@ -1,7 +1,8 @@
 """A query (one planning task) and the checks of it that every planner and the environment share.
 
 :class:`Query` names a map and a start and goal cell; map sets list them (:mod:`terrain.mapsets`).
-:func:`check_query` rejects cells outside the map, no-go cells and ``start == goal``;
+:func:`check_query` rejects cells outside the map, no-go cells and ``start == goal``
+(:func:`check_cell` the first two for one end);
 :func:`isolation_error` answers the commonest unreachable query (a start or goal with
 no passable move at all) before any search runs.
 """
@@ -27,18 +28,29 @@ class Query:
     goal: Cell
 
 
+def map_label(terrain: TerrainMap) -> str:
+    """How a query's error names its map: ``map 'NAME'`` (the source file if it has no name), or ``map``."""
+    label = terrain.name or terrain.source
+    return f"map {label!r}" if label else "map"
+
+
+def check_cell(terrain: TerrainMap, cell: Cell, label: str) -> None:
+    """Raise :class:`QueryError` if ``cell``, the query's ``label`` (``start`` or ``goal``), is
+    outside the map or a no-go cell (the check of one end, which the environment makes alone
+    when it draws the other)."""
+    rows, cols = terrain.shape
+    if len(cell) != 2 or not (0 <= cell[0] < rows and 0 <= cell[1] < cols):
+        raise QueryError(f"{map_label(terrain)}: {label} {_shown(cell)} is outside the {rows}x{cols} map")
+    if terrain.is_nogo(cell):
+        raise QueryError(f"{map_label(terrain)}: {label} {_shown(cell)} is a no-go cell")
+
+
 def check_query(terrain: TerrainMap, start: Cell, goal: Cell) -> None:
     """Raise :class:`QueryError` if start or goal is outside the map or a no-go cell, or they are equal."""
-    rows, cols = terrain.shape
-    label_of_map = terrain.name or terrain.source
-    where = f"map {label_of_map!r}" if label_of_map else "map"
-    for label, cell in (("start", start), ("goal", goal)):
-        if len(cell) != 2 or not (0 <= cell[0] < rows and 0 <= cell[1] < cols):
-            raise QueryError(f"{where}: {label} {_shown(cell)} is outside the {rows}x{cols} map")
-        if terrain.is_nogo(cell):
-            raise QueryError(f"{where}: {label} {_shown(cell)} is a no-go cell")
+    check_cell(terrain, start, "start")
+    check_cell(terrain, goal, "goal")
     if tuple(start) == tuple(goal):
-        raise QueryError(f"{where}: start and goal are the same cell {_shown(start)}")
+        raise QueryError(f"{map_label(terrain)}: start and goal are the same cell {_shown(start)}")
 
 
 def _shown(cell: Cell) -> str:
