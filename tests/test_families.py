@@ -149,7 +149,10 @@ def test_generated_files_are_made_on_first_use_and_checked(tmp_path, monkeypatch
     (root / "generated.json").write_text(json.dumps(recipes))
     for cached in (tmp_path / "cache" / "maps").iterdir():
         cached.unlink()
-    with pytest.raises(ManifestError, match=r"made from seed 99 .* does not match"):
+    with pytest.raises(
+        ManifestError,
+        match=r"does not match \w+ in .*manifest.csv \(made from seed 99 as .*generated.json says\)",
+    ):
         load_map_set(root).load("g1")
 
 

@@ -100,11 +100,7 @@ class MapSet:
             path = _materialise(self.root / GENERATED_FILE, self._generated[row.file], row)
         if not path.is_file():
             raise ManifestError(f"{path}: listed in {self.root / MANIFEST_FILE} but missing")
-        digest = sha256_file(path)
-        if digest != row.sha256:
-            raise ManifestError(
-                f"{path}: sha256 {digest} does not match {row.sha256} in {self.root / MANIFEST_FILE}"
-            )
+        _check_sha256(path, row, self.root / MANIFEST_FILE)
         terrain = load_map(path)
         if terrain.shape != (row.rows, row.cols) or terrain.cell_size != row.cell_size:
             raise ManifestError(
@@ -261,13 +257,19 @@ def _materialise(where: Path, recipe: dict[str, Any], row: _ManifestRow) -> Path
     terrain = generate_map(int(recipe["seed"]), params, name=str(recipe.get("map", row.map)))
     path.parent.mkdir(parents=True, exist_ok=True)
     save_map(terrain, path)
+    _check_sha256(
+        path, row, where.with_name(MANIFEST_FILE), f" (made from seed {recipe['seed']} as {where} says)"
+    )
+    return path
+
+
+def _check_sha256(path: Path, row: _ManifestRow, manifest: Path, note: str = "") -> None:
+    """Raise :class:`ManifestError` unless the file at ``path`` has the sha256 that ``row`` of ``manifest``
+    pins: a set's file as :meth:`MapSet.load` finds it, or one just made from its recipe (``note`` then
+    says so in the message)."""
     digest = sha256_file(path)
     if digest != row.sha256:
-        raise ManifestError(
-            f"{path}: made from seed {recipe['seed']} as {where} says, but its sha256 {digest} "
-            f"does not match {row.sha256} in the manifest"
-        )
-    return path
+        raise ManifestError(f"{path}: sha256 {digest} does not match {row.sha256} in {manifest}{note}")
 
 
 def _write_text(path: Path, text: str) -> None:
