@@ -1,10 +1,12 @@
 """Shared fixtures and map makers: small maps, so tests are fast and need no shipped files.
 
-The plain functions (``rough_map``, ``lake_map``) can be imported by test modules that need a map
-at import time (``from conftest import rough_map``); the fixtures wrap them. ``small_map_set`` writes
-the tiny map sets that the training tests build their module-scoped fixtures from, and
-``made_on_first_use_set`` a set whose map files are generated on first use, ``tiny_set`` (and the
-``tiny`` fixture) the two-map set of the harness tests; ``read_csv`` reads the CSV files the suite writes.
+The plain functions (``rough_map``, ``lake_map``, ``random_map``) can be imported by test modules
+that need a map at import time (``from conftest import rough_map``); the fixtures wrap them.
+``small_map_set`` writes the tiny map sets that the training tests build their module-scoped fixtures
+from, ``made_on_first_use_set`` a set whose map files are generated on first use, ``tiny_set`` (and the
+``tiny`` fixture) the two-map set of the harness tests and ``one_query_set`` a set of one random map
+and one query. ``query_job`` is a harness job for the runner's tests, ``read_csv`` reads the CSV files
+the suite writes, and ``one_error_line`` checks that a command failed with a one-line error.
 """
 
 import csv
@@ -15,13 +17,16 @@ import numpy as np
 import pytest
 import scipy.ndimage
 
+from bench.harness.runner import PlannerSpec, QueryJob
 from lopa.train.clone import CloneConfig
 from lopa.train.demonstrations import SamplerConfig
+from terrain.cost import PaperCost
 from terrain.families import large_params, long_queries
 from terrain.generator import GeneratorParams, generate_map
 from terrain.graph import cost_to_go
 from terrain.maps import TerrainMap
 from terrain.mapsets import Query, write_map_set
+from terrain.moves import Cell
 
 SMALL = GeneratorParams(rows=30, cols=30)
 
@@ -35,6 +40,14 @@ def read_csv(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(handle))
 
 
+def one_error_line(capsys: pytest.CaptureFixture[str]) -> str:
+    """What the command just wrote to stderr, asserted to be one line starting ``error: `` (how every
+    command of the suite reports a bad input: no traceback, nothing else)."""
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and err.count("\n") == 1, err
+    return err
+
+
 def rough_map(seed: int, size: int = 30) -> TerrainMap:
     """Smooth hills (0..200 m) plus rough detail on 100 m cells: paths must bend round relief."""
     rng = np.random.default_rng(seed)
@@ -42,6 +55,12 @@ def rough_map(seed: int, size: int = 30) -> TerrainMap:
     detail = scipy.ndimage.gaussian_filter(rng.normal(size=(size, size)), 1.0)
     z = 200.0 * (hills - hills.min()) / np.ptp(hills) + 40.0 * detail / np.abs(detail).max()
     return TerrainMap(z, 100.0, name=f"rough{seed}")
+
+
+def random_map(seed: int, relief: float, side: int, name: str = "m") -> TerrainMap:
+    """``side`` x ``side`` 100 m cells of heights drawn uniformly from ``[0, relief)`` m (generator
+    seed ``seed``): rough ground without structure, for tests that only need some map."""
+    return TerrainMap(np.random.default_rng(seed).uniform(0.0, relief, size=(side, side)), 100.0, name=name)
 
 
 def lake_map() -> TerrainMap:
@@ -91,6 +110,36 @@ def tiny_set(root: Path, bump: float = 0.0, name: str = "tiny") -> Path:
         Query("b", "q2", (15, 0), (3, 9)),
     ]
     return write_map_set(root / name, [a, b], queries)
+
+
+def one_query_set(root: Path, seed: int, relief: float, side: int, query: Query) -> Path:
+    """The map set ``root`` of one :func:`random_map`, named ``query.map``, with ``query`` its only query."""
+    return write_map_set(root, [random_map(seed, relief, side, query.map)], [query])
+
+
+def query_job(
+    terrain: TerrainMap,
+    query: str,
+    start: Cell,
+    goal: Cell,
+    planners: tuple[str, ...],
+    time_limit: float = 60.0,
+) -> QueryJob:
+    """The harness's job of one query on ``terrain`` (set ``s``): repeat 0 of each of ``planners``,
+    seed 0, the paper's cost model, as the runner hands one to a worker."""
+    return QueryJob(
+        set_name="s",
+        terrain=terrain,
+        map_name=terrain.name,
+        query=query,
+        start=start,
+        goal=goal,
+        tasks=tuple((name, 0) for name in planners),
+        planners=tuple(PlannerSpec(name) for name in planners),
+        seed=0,
+        time_limit=time_limit,
+        cost_model=PaperCost(),
+    )
 
 
 @pytest.fixture

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import read_csv
+from conftest import one_error_line, random_map, read_csv
 
 from bench.harness.records import RUN_COLUMNS, RunRow, RunStore
 from bench.harness.runner import row_seed
@@ -94,8 +94,7 @@ def call_counts(tmp_path_factory):
 @pytest.fixture(scope="module")
 def map_set(tmp_path_factory) -> Path:
     """Two 20x20 maps: a gentle random one, and a flat one whose 'blocked' goal sits in a steep pit."""
-    rng = np.random.default_rng(7)
-    gentle = TerrainMap(rng.uniform(0.0, 20.0, size=(20, 20)), 100.0, name="a")
+    gentle = random_map(7, 20.0, 20, "a")
     pit = np.zeros((20, 20))
     pit[9:12, 9:12] = 500.0
     pit[10, 10] = 0.0  # every move into or out of (10, 10) is far steeper than 30 degrees
@@ -338,9 +337,8 @@ def test_unknown_planner_fails_at_once_listing_the_planners(map_set, tmp_path, c
             *("--plugin", "planners.astar"),
         ]
     )
-    err = capsys.readouterr().err
     assert rc == 2
-    assert err.startswith("error: ") and err.count("\n") == 1
+    err = one_error_line(capsys)
     assert "nope" in err and "astar" in err and "lopa" in err
     assert not out.exists()
 

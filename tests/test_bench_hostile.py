@@ -13,7 +13,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_bench_inputs import REPO, _alive, cli, one_error_line, rows
+from conftest import one_error_line
+from test_bench_inputs import REPO, _alive, cli, rows
 
 from bench.run import BenchConfig, main, run_benchmark
 from planners.base import Planner

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import read_csv, tiny_set
+from conftest import one_error_line, read_csv, tiny_set
 
 from bench.harness.records import FolderLock
 from bench.harness.runner import cost_ratio
@@ -83,12 +83,6 @@ def cli(*args: str) -> list[str]:
 
 def rows(out: Path) -> list[dict[str, str]]:
     return read_csv(out / "runs.csv")
-
-
-def one_error_line(capsys) -> str:
-    err = capsys.readouterr().err
-    assert err.startswith("error: ") and err.count("\n") == 1, err
-    return err
 
 
 # ----------------------------------------------------------------------------------- resume

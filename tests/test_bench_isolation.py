@@ -7,14 +7,12 @@ import signal
 import time
 from typing import Any
 
-import numpy as np
+from conftest import query_job, random_map
 
 from bench.harness.isolation import WorkerPool, grace_s, run_isolated
 from bench.harness.runner import PlannerSpec, QueryJob, build_planner
 from planners.registry import register_planner
 from planners.straight import StraightLinePlanner
-from terrain.cost import PaperCost
-from terrain.maps import TerrainMap
 
 BUILD_S = 1.5
 """How long the slow planner takes to build: longer than a 0.3 s row's limit and its grace."""
@@ -30,12 +28,7 @@ class SlowBuildPlanner(StraightLinePlanner):
 
 
 def job(query: str, planners: tuple[str, ...] = ("astar", "dijkstra"), time_limit: float = 30.0) -> QueryJob:
-    terrain = TerrainMap(np.random.default_rng(1).uniform(0.0, 10.0, size=(12, 12)), 100.0, name="m")
-    return QueryJob(
-        set_name="s", terrain=terrain, map_name="m", query=query, start=(0, 0), goal=(11, 11),
-        tasks=tuple((name, 0) for name in planners), planners=tuple(PlannerSpec(name) for name in planners),
-        seed=0, time_limit=time_limit, cost_model=PaperCost(),
-    )  # fmt: skip
+    return query_job(random_map(1, 10.0, 12), query, (0, 0), (11, 11), planners, time_limit)
 
 
 def test_workers_are_reused_and_a_dead_idle_worker_is_replaced():

@@ -8,6 +8,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 import pytest
+from conftest import one_query_set
 
 from bench.run import main
 from planners.base import PlanOptions
@@ -27,7 +28,7 @@ from terrain.env import TerrainEnv
 from terrain.generator import GeneratorParams, generate_map
 from terrain.graph import cost_to_go
 from terrain.maps import TerrainMap
-from terrain.mapsets import Query, write_map_set
+from terrain.mapsets import Query
 from terrain.moves import MOVES
 
 RANDOM_MAPS = [generate_map(seed, GeneratorParams(rows=24, cols=24), name=f"r{seed}") for seed in (1, 2, 3)]
@@ -187,9 +188,7 @@ def test_the_environment_prices_moves_and_shapes_with_its_model():
 
 
 def tiny_set(root) -> str:
-    rng = np.random.default_rng(3)
-    terrain = TerrainMap(rng.uniform(0.0, 15.0, size=(12, 12)), 100.0, name="a")
-    return str(write_map_set(root / "tiny", [terrain], [Query("a", "q1", (1, 1), (10, 9))]))
+    return str(one_query_set(root / "tiny", 3, 15.0, 12, Query("a", "q1", (1, 1), (10, 9))))
 
 
 def test_bench_run_records_the_model_and_refuses_a_resume_under_another(tmp_path, capsys):

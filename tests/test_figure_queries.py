@@ -6,7 +6,7 @@ import dataclasses
 from pathlib import Path
 
 import pytest
-from conftest import rough_map
+from conftest import one_error_line, rough_map
 
 from bench.run import BenchConfig, main, run_benchmark
 from terrain.errors import LopaBenchError
@@ -23,12 +23,6 @@ def generated_set(tmp_path_factory) -> Path:
         for name, start, goal in (("q0", (2, 2), (27, 25)), ("q1", (27, 3), (4, 26)))
     ]
     return write_map_set(tmp_path_factory.mktemp("sets") / "gen", maps, queries)
-
-
-def one_error_line(capsys) -> str:
-    err = capsys.readouterr().err
-    assert err.startswith("error: ") and err.count("\n") == 1, err
-    return err
 
 
 def test_the_chosen_queries_get_path_search_and_profile_figures(generated_set, tmp_path):

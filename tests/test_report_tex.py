@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import re
 
-import numpy as np
+from conftest import one_query_set
 
 from bench.report.paper import comparison_table
 from bench.report.tables import (
@@ -21,8 +21,7 @@ from bench.report.tables import (
     write_table,
 )
 from bench.run import main
-from terrain.maps import TerrainMap
-from terrain.mapsets import Query, write_map_set
+from terrain.mapsets import Query
 
 
 def test_escaper_leaves_no_character_that_pdflatex_misreads():
@@ -76,8 +75,7 @@ def test_planners_are_named_with_the_parameters_a_run_changed():
 
 
 def test_a_run_with_a_weight_names_its_astar_with_it(tmp_path):
-    terrain = TerrainMap(np.random.default_rng(0).uniform(0, 20, (12, 12)), 100.0, name="m")
-    maps = write_map_set(tmp_path / "s", [terrain], [Query("m", "q", (0, 0), (11, 11))])
+    maps = one_query_set(tmp_path / "s", 0, 20.0, 12, Query("m", "q", (0, 0), (11, 11)))
     argv = ["--maps", str(maps), "--planners", "astar,h3dm", "--param", "astar.weight=2", "--no-figures"]
     assert main([*argv, "--out", str(tmp_path / "out"), "--no-progress"]) == 0
     summary = (tmp_path / "out" / "tables" / "summary.md").read_text()

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+from conftest import one_query_set
 
 from bench.studies.sensitivity import main, stability, study_models, with_ranks
 from terrain.cost_models import model_label
-from terrain.maps import TerrainMap
-from terrain.mapsets import Query, write_map_set
+from terrain.mapsets import Query
 
 
 def lines(model: str, success: list[float], ratio: list[float]) -> pd.DataFrame:
@@ -54,9 +54,7 @@ def test_the_study_sweeps_each_paper_parameter_once_each_way():
 
 
 def test_a_run_on_a_tiny_set_writes_its_tables_and_figure(tmp_path):
-    rng = np.random.default_rng(5)
-    terrain = TerrainMap(rng.uniform(0.0, 30.0, size=(12, 12)), 100.0, name="m")
-    sets = write_map_set(tmp_path / "tiny", [terrain], [Query("m", "q0", (1, 1), (10, 9))])
+    sets = one_query_set(tmp_path / "tiny", 5, 30.0, 12, Query("m", "q0", (1, 1), (10, 9)))
     out = tmp_path / "out"
     argv = ["--families", str(sets), "--planners", "astar,straight", "--queries", "q0"]
     argv += ["--models", "paper,energy,paper max_slope_deg=20"]

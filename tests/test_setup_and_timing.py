@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import query_job
 
 import planners  # noqa: F401 (registers the built-in planners)
 from bench.harness.records import UNSPLIT_COLUMNS, RecordsError, RunStore, csv_text
-from bench.harness.runner import MapSetups, PlannerSpec, QueryJob, query_events
+from bench.harness.runner import MapSetups, query_events
 from bench.report.tables import clear_lowest
 from planners.base import PlanOptions
 from planners.registry import get_planner
@@ -23,23 +24,6 @@ def hilly_map() -> TerrainMap:
     nogo = np.zeros((24, 24), dtype=bool)
     nogo[5:9, 10] = True
     return TerrainMap(elevation, 100.0, nogo=nogo, name="hilly")
-
-
-def job(terrain: TerrainMap, query: str, start, goal, planners_: tuple[str, ...]) -> QueryJob:
-    specs = tuple(PlannerSpec(name) for name in planners_)
-    return QueryJob(
-        set_name="s",
-        terrain=terrain,
-        map_name=terrain.name,
-        query=query,
-        start=start,
-        goal=goal,
-        tasks=tuple((name, 0) for name in planners_),
-        planners=specs,
-        seed=0,
-        time_limit=60.0,
-        cost_model=PaperCost(),
-    )
 
 
 def rows_of(events) -> list:
@@ -59,10 +43,10 @@ def test_a_second_query_on_the_same_map_pays_no_pricing(monkeypatch):
     setups = MapSetups()
     monkeypatch.setattr("bench.harness.runner._SETUPS", setups)
     terrain = hilly_map()
-    first = rows_of(query_events(job(terrain, "q0", (0, 0), (23, 23), ("astar", "h3dm", "lopa"))))
+    first = rows_of(query_events(query_job(terrain, "q0", (0, 0), (23, 23), ("astar", "h3dm", "lopa"))))
     assert priced == ["hilly"]  # once, for the optimum and both search planners
     graph = setups.reverse
-    second = rows_of(query_events(job(terrain, "q1", (23, 0), (0, 23), ("astar", "h3dm", "lopa"))))
+    second = rows_of(query_events(query_job(terrain, "q1", (23, 0), (0, 23), ("astar", "h3dm", "lopa"))))
     assert priced == ["hilly"] and setups.reverse is graph  # the second query reused both
     for a, b in zip(first, second, strict=True):
         assert a.setup_s == b.setup_s  # the set-up's one measurement, on every row of the map
@@ -70,7 +54,7 @@ def test_a_second_query_on_the_same_map_pays_no_pricing(monkeypatch):
     assert by_planner["astar"].success and by_planner["h3dm"].success
     assert by_planner["astar"].setup_s > 0 and by_planner["lopa"].setup_s < 1e-3  # lopa prices nothing
     other = TerrainMap(terrain.elevation + 1.0, 100.0, name="other")
-    rows_of(query_events(job(other, "q0", (0, 0), (23, 23), ("astar",))))
+    rows_of(query_events(query_job(other, "q0", (0, 0), (23, 23), ("astar",))))
     assert priced == ["hilly", "other"]
 
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 import pytest
+from conftest import one_query_set
 
 from bench.studies.lopa_profile import profile
 from bench.studies.same_paths import compare_folder, main
@@ -47,12 +47,9 @@ def test_same_paths_finds_none_on_a_committed_row_and_names_a_changed_one(tmp_pa
 
 def test_same_paths_replans_with_the_runs_parameters_seed_and_cost_model(tmp_path):
     from bench.run import main as run_main
-    from terrain.maps import TerrainMap
-    from terrain.mapsets import Query, write_map_set
+    from terrain.mapsets import Query
 
-    rng = np.random.default_rng(2)
-    terrain = TerrainMap(rng.uniform(0.0, 40.0, size=(20, 20)), 100.0, name="m")
-    sets = write_map_set(tmp_path / "hilly", [terrain], [Query("m", "q1", (0, 0), (19, 17))])
+    sets = one_query_set(tmp_path / "hilly", 2, 40.0, 20, Query("m", "q1", (0, 0), (19, 17)))
     out = tmp_path / "run"
     params = ["--param", "astar.weight=3", "--param", "rrt.range=300"]
     options = [*params, "--cost-model", "distance", "--seed", "5"]
