@@ -106,9 +106,13 @@ def _crops(terrain: TerrainMap, side: int, path: Path) -> list[TerrainMap]:
             metadata = {"generator": {**terrain.metadata["generator"], "crop": crop}}
             out.append(
                 TerrainMap(
-                    terrain.elevation[window], terrain.cell_size, name=f"{terrain.name}_r{i}c{j}",
-                    metadata=metadata, source=terrain.source, nogo=nogo.copy(),
-                )  # fmt: skip
+                    terrain.elevation[window],
+                    terrain.cell_size,
+                    name=f"{terrain.name}_r{i}c{j}",
+                    metadata=metadata,
+                    source=terrain.source,
+                    nogo=nogo.copy(),
+                )
             )
     if not out:
         raise MapError(f"{path}: every {side} x {side} crop is entirely NODATA")
