@@ -6,10 +6,11 @@ import numpy as np
 import pandas as pd
 
 from bench.studies.experiments import experiment1_progress
-from lopa.evaluation.rollout import greedy_rollouts
+from lopa.evaluation.rollout import QueryEvaluator, greedy_rollouts
 from lopa.model.spec import MapTable, state_columns
 from terrain.cost import PaperCost, path_metrics, validate_path
 from terrain.maps import TerrainMap
+from terrain.mapsets import Query, load_map_set, write_map_set
 
 EAST, WEST = 2, 6
 
@@ -35,6 +36,16 @@ def test_without_loop_protection_a_looping_policy_fails_at_the_step_limit() -> N
     assert plain.walk[:4] == [(1, 0), (1, 1), (1, 0), (1, 1)] and len(plain.walk) == 21
     (protected,) = greedy_rollouts(east_then_back, table, [passable], [0], [(1, 0)], [(1, 5)], max_steps=20)
     assert protected.success and protected.path[-1] == (1, 5)
+
+
+def test_the_evaluator_passes_the_paper_rollout_through(tmp_path) -> None:
+    flat = TerrainMap(np.zeros((3, 6)), 100.0, name="flat")
+    folder = write_map_set(tmp_path / "set", [flat], [Query("flat", "q0", (1, 0), (1, 5))])
+    evaluator = QueryEvaluator(load_map_set(folder))
+    protected = evaluator.evaluate(east_then_back, max_steps=20)
+    assert protected.success_rate == 1.0
+    plain = evaluator.evaluate(east_then_back, max_steps=20, loop_protection=False)
+    assert plain.success_rate == 0.0 and plain.rows[0]["error"] == "step limit of 20 moves reached"
 
 
 def test_without_loop_protection_the_path_keeps_its_loops_and_pays_for_them() -> None:
@@ -67,6 +78,12 @@ def test_progress_reads_c1_off_the_paper_rollout_when_it_was_logged(tmp_path) ->
     evals.to_csv(run / "eval.csv", index=False)
     (old,) = experiment1_progress(tmp_path, ["lopa"], [0], episodes=10).to_dict("records")
     assert old["paper rollout: success >= 0.9 from episode"] == "not logged"
+    assert old["paper rollout: mean ratio <= 1.5 from episode"] == "not logged"
+    resumed = evals.assign(paper_success_rate=[np.nan, np.nan, 1.0, 1.0], paper_mean_ratio=np.nan)
+    resumed.to_csv(run / "eval.csv", index=False)  # an old run resumed with the paper rollout
+    (row,) = experiment1_progress(tmp_path, ["lopa"], [0], episodes=10).to_dict("records")
+    assert row["paper rollout: success >= 0.9 from episode"] == "6"
+    assert row["paper rollout: mean ratio <= 1.25 from episode"] == "never"
     evals.assign(paper_success_rate=[0.2, 0.95, 0.8, 0.9], paper_mean_ratio=[3.0, 1.2, 1.3, 1.2]).to_csv(
         run / "eval.csv", index=False
     )
@@ -74,3 +91,10 @@ def test_progress_reads_c1_off_the_paper_rollout_when_it_was_logged(tmp_path) ->
     assert row["greedy success >= 0.9 from episode"] == "2"
     assert row["paper rollout: success >= 0.9 from episode"] == "8"
     assert row["paper rollout: mean ratio <= 1.25 from episode"] == "8"
+    assert row["paper rollout: mean ratio <= 1.5 from episode"] == "4"
+
+
+def test_a_run_not_started_is_not_started_on_the_paper_rollout_too(tmp_path) -> None:
+    (row,) = experiment1_progress(tmp_path, ["lopa"], [0], episodes=10).to_dict("records")
+    assert row["paper rollout: success >= 0.9 from episode"] == "not started"
+    assert row["greedy success >= 0.9 from episode"] == "not started"

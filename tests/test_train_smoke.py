@@ -11,6 +11,7 @@ import torch
 from conftest import TINY_RUN, read_csv, small_map_set
 
 from lopa.planner.agents import agent_spec
+from lopa.train import dqn
 from lopa.train.config import PRESETS, ConfigError, TrainConfig
 from lopa.train.dqn import Trainer, main
 
@@ -41,10 +42,19 @@ def sets(tmp_path_factory):
     return small_map_set(root / "train", "t", [1, 2]), small_map_set(root / "val", "v", [3])
 
 
-def test_training_writes_everything_and_resumes(sets, tmp_path):
+def test_training_writes_everything_and_resumes(sets, tmp_path, monkeypatch):
     train, val = sets
     out = tmp_path / "run"
+    calls, evaluate_network = [], dqn.evaluate_network
+
+    def spy(*args, **kwargs):  # the trainer's evaluations, passed through
+        calls.append(kwargs)
+        return evaluate_network(*args, **kwargs)
+
+    monkeypatch.setattr(dqn, "evaluate_network", spy)
     progress = Trainer(TINY, str(train), str(val), out, seed=1, spec=LDQN, command="test").run()
+    # each evaluation: the planner's rollout, then the paper's (no loop protection, 25 moves)
+    assert calls[:2] == [{}, {"max_steps": 25, "loop_protection": False}]
     assert progress.episode == TINY.episodes
     for name in ("checkpoint.pt", "episodes.csv", "eval.csv", "curve.png", "ldqn.safetensors", "ldqn.json"):
         assert (out / name).is_file(), name
@@ -57,7 +67,7 @@ def test_training_writes_everything_and_resumes(sets, tmp_path):
     assert sidecar["config"]["episodes"] == TINY.episodes and sidecar["command"] == "test"
     assert len(sidecar["train_manifest_sha256"]) == 64
     evals = read_csv(out / "eval.csv")
-    assert all(0 <= float(r["paper_success_rate"]) <= 1 and "paper_mean_ratio" in r for r in evals)
+    assert all(0 <= float(r["paper_success_rate"]) <= 1 and r["paper_mean_ratio"] for r in evals)
     best = [r for r in evals if r["best"] == "True"][-1]  # the weights kept
     assert sidecar["episodes"] == int(best["episode"])
     for key in ("success_rate", "mean_ratio", "worst_ratio"):

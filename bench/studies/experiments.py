@@ -7,10 +7,13 @@
     one run per (method, seed) with the same :class:`lopa.train.dqn.Trainer`, config preset,
     replay and exploration. Every run lives in ``OUT/runs/<method>_seed<k>/`` (its
     ``episodes.csv``, ``eval.csv``, checkpoint and best weights); a rerun resumes each run from
-    its checkpoint. ``OUT/episodes.csv`` gathers all runs' per-episode rows and
-    ``OUT/fig4_training.png`` draws reward, steps and failed episodes per window. The map
-    (with 20 random queries that the trainer's periodic greedy evaluation uses) is written to
-    ``OUT/map/`` as a map set: in this experiment the training map is the evaluation map.
+    its checkpoint. Each greedy evaluation rolls out twice: as the planner does (loop protection,
+    :func:`lopa.evaluation.rollout.step_limit`), and as the paper does (no loop protection, the
+    episode's step limit: ``eval.csv``'s ``paper_*`` columns), so claim C1 is read off both.
+    ``OUT/episodes.csv`` gathers all runs' per-episode rows and ``OUT/fig4_training.png`` draws
+    reward, steps and failed episodes per window. The map (with 20 random queries that the
+    trainer's periodic greedy evaluation uses) is written to ``OUT/map/`` as a map set: in this
+    experiment the training map is the evaluation map.
 
 ``exp2`` (Figs. 5-8, globality)
     :func:`bench.run.run_benchmark` on the test set with ``lopa,ldqn,dijkstra``: its
@@ -223,18 +226,18 @@ def experiment1_progress(
 
 
 def _paper_criterion(table: pd.DataFrame, done: int, episodes: int) -> dict[str, str]:
-    """C1's verdicts on the paper's rollout (no loop protection, the episode's step limit)."""
-    limit = C1_RATIO_LIMITS[0]
-    names = (
-        "paper rollout: success >= 0.9 from episode",
-        f"paper rollout: mean ratio <= {limit:g} from episode",
-    )
-    if "paper_success_rate" not in table.columns:
+    """C1's verdicts on the paper's rollout (no loop protection, the episode's step limit), as the
+    protected rollout's columns; "not logged" for a run evaluated before the paper rollout was."""
+    names = ["paper rollout: success >= 0.9 from episode"]
+    names += [f"paper rollout: mean ratio <= {limit:g} from episode" for limit in C1_RATIO_LIMITS]
+    if len(table) and "paper_success_rate" not in table.columns:
         return dict.fromkeys(names, "not logged")
-    verdicts = (
-        sustained_success_episode(table, column="paper_success_rate"),
-        sustained_ratio_episode(table, limit, column="paper_mean_ratio"),
-    )
+    if not len(table):
+        return dict.fromkeys(names, _from_episode(None, done, episodes))
+    # a resumed old run has evaluations without the paper rollout: they do not hold
+    paper = table.fillna({"paper_success_rate": 0.0})
+    verdicts = [sustained_success_episode(paper, column="paper_success_rate")]
+    verdicts += [sustained_ratio_episode(paper, x, column="paper_mean_ratio") for x in C1_RATIO_LIMITS]
     return {name: _from_episode(v, done, episodes) for name, v in zip(names, verdicts, strict=True)}
 
 

@@ -1,4 +1,5 @@
-"""The one evaluation path of learned weights: the planner's own greedy rollout on val queries.
+"""The one evaluation path of learned weights: the planner's own greedy rollout on val queries
+(or, for experiment 1's second reading of claim C1, the paper's rollout without loop protection).
 
 Training (both trainers' periodic evaluations, DAgger's rollouts), the choice of the shipped
 weights (:mod:`lopa.train.select`), the studies (:mod:`bench.studies.ablation`) and the

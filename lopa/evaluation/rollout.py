@@ -48,7 +48,8 @@ def step_limit(rows: int, cols: int) -> int:
 @dataclass
 class Rollout:
     """One greedy rollout: ``walk`` (every cell the agent stood on, start first), ``path`` (the walk
-    with its loops erased: a simple path, what the planner returns) and ``error`` ("" on success)."""
+    with its loops erased, a simple path, what the planner returns; the walk itself for a rollout
+    without loop protection) and ``error`` ("" on success)."""
 
     walk: list[Cell]
     error: str = ""
@@ -82,7 +83,9 @@ def greedy_rollouts(
     with ``revisit`` it steps back to the least-visited neighbour (highest Q among those), so a dead
     end is left the way it was entered, and the loops this makes are erased from the returned path;
     without ``revisit`` it fails there. Without ``loop_protection`` each step takes the passable move
-    of highest Q value (the paper's greedy policy) and the path is the walk, loops included.
+    of highest Q value (the paper's greedy policy; ``revisit`` does not apply) and the path is the
+    walk, loops included. Both keep to passable moves: in training an impassable move is allowed
+    and leaves the agent where it is.
     ``passable[m]`` is ``CostModel.edge_costs(map m).passable``, shape (8, rows, cols), or anything
     indexed the same way ``[:, row, col]`` (:class:`terrain.local_moves.LocalMoves` prices only the
     cells the walk visits).
@@ -114,9 +117,8 @@ def greedy_rollouts(
             elif revisit and len(moves):
                 allowed = moves[count == count.min()]
             else:
-                rollouts[
-                    i
-                ].error = f"stuck at {(int(r), int(c))}: every move is impassable or revisits a cell"
+                why = "every move is impassable" + (" or revisits a cell" if loop_protection else "")
+                rollouts[i].error = f"stuck at {(int(r), int(c))}: {why}"
                 continue
             a = int(allowed[np.argmax(q[k, allowed])])
             cell = (int(r + MOVE_ARRAY[a, 0]), int(c + MOVE_ARRAY[a, 1]))

@@ -49,8 +49,10 @@ HEURISTICS = ("greedy", "expert")
 class TrainConfig:
     """Every hyper-parameter of a LOPA training run."""
 
-    RESUMABLE: ClassVar[tuple[str, ...]] = ("episodes", "num_threads", "checkpoint_every_s")
-    """Fields a resumed run may change: the length of the run and how it uses the machine."""
+    RESUMABLE: ClassVar[tuple[str, ...]] = (
+        "episodes", "num_threads", "checkpoint_every_s", "paper_eval_steps",
+    )  # fmt: skip
+    """Fields a resumed run may change: the length of the run, how it uses the machine, what it logs."""
 
     # --- episodes
     episodes: int = 50_000
@@ -118,7 +120,8 @@ class TrainConfig:
     paper_eval_steps: int = 0
     """When > 0, each evaluation also rolls the greedy policy out as the paper does: no loop
     protection and at most this many moves (``eval.csv``'s ``paper_success_rate`` and
-    ``paper_mean_ratio``; the checkpoint choice still uses the planner's rollout)."""
+    ``paper_mean_ratio``; the checkpoint choice still uses the planner's rollout). It only adds
+    logging, so a resume may change it (evaluations before it have empty paper columns)."""
     checkpoint_every_s: float = 240.0
     """Wall-clock seconds between checkpoints (a checkpoint also follows every evaluation)."""
     num_threads: int = 1

@@ -13,7 +13,8 @@ The loop of :meth:`Trainer.run` reads top to bottom, as CleanRL's ``dqn.py`` doe
    replay as priorities.
 4. **evaluate**: every ``eval_every_episodes``, greedy rollouts on the validation queries; the
    best score (success rate, then mean Cost/optimum) is kept as ``DIR/<agent>.safetensors`` +
-   ``.json``. The test set is never read.
+   ``.json``. With ``paper_eval_steps`` the same queries are also rolled out as the paper does (no
+   loop protection), for the log only. The test set is never read.
 
 Files in ``DIR`` (written by :mod:`lopa.train.runlog`): ``checkpoint.pt`` (networks, optimizer,
 counters, RNG states and the replay, every ``checkpoint_every_s`` and after each evaluation),
@@ -261,7 +262,8 @@ class Trainer:
         )  # fmt: skip
 
     def evaluate(self) -> None:
-        """Greedy rollouts on val; keeps the weights when they beat the best so far."""
+        """Greedy rollouts on val; keeps the weights when they beat the best so far. With
+        ``paper_eval_steps``, also the paper's rollout (no loop protection), logged beside them."""
         result = evaluate_network(self.spec, self.agent.online, {"val": self.evaluator})["val"]
         best = list(result.score()) > self.progress.best_score
         if best:
