@@ -38,8 +38,8 @@ def check_cell(terrain: TerrainMap, cell: Cell, label: str) -> None:
     """Raise :class:`QueryError` if ``cell``, the query's ``label`` (``start`` or ``goal``), is
     outside the map or a no-go cell (the check of one end, which the environment makes alone
     when it draws the other)."""
-    rows, cols = terrain.shape
-    if len(cell) != 2 or not (0 <= cell[0] < rows and 0 <= cell[1] < cols):
+    if len(cell) != 2 or not terrain.contains(cell):
+        rows, cols = terrain.shape
         raise QueryError(f"{map_label(terrain)}: {label} {_shown(cell)} is outside the {rows}x{cols} map")
     if terrain.is_nogo(cell):
         raise QueryError(f"{map_label(terrain)}: {label} {_shown(cell)} is a no-go cell")
