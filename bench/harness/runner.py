@@ -205,7 +205,7 @@ class MapSetups:
             self.pricing = (edges, time.perf_counter() - t0)
         return self.pricing
 
-    def setup(self, job: QueryJob, spec: PlannerSpec, planner: Planner) -> MapSetup:
+    def setup(self, job: QueryJob, planner: Planner) -> MapSetup:
         """``planner``'s set-up of the job's map (done on its first query there)."""
         self._on(job)
         if id(planner) not in self.planners:
@@ -379,7 +379,7 @@ def prepare_task(job: QueryJob, planner: str) -> PreparedTask:
     spec = job.spec(planner)
     try:
         built = build_planner(spec)
-        setup = _SETUPS.setup(job, spec, built)
+        setup = _SETUPS.setup(job, built)
         if id(built) not in _WARMED:
             _WARMED.add(id(built))
             built.run(job.terrain, job.start, job.goal, options, setup)

@@ -202,22 +202,22 @@ def experiment1_progress(
             log, evals = run / "episodes.csv", run / "eval.csv"
             done = episodes_done(log)
             table = pd.read_csv(evals) if evals.is_file() else pd.DataFrame()
-            found = len(table) > 0
-            last = table.iloc[-1] if found else None
+            last = table.iloc[-1] if len(table) else None
+            paper_logged = not len(table) or "paper_success_rate" in table.columns
             rows.append(
                 {
                     "run": run.name,
                     "episodes done": min(done, episodes),
-                    "greedy success >= 0.9 from episode": _from_episode(
-                        sustained_success_episode(table) if found else None, done, episodes
-                    ),
-                    **{
-                        f"mean ratio <= {limit:g} from episode": _from_episode(
-                            sustained_ratio_episode(table, limit) if found else None, done, episodes
-                        )
-                        for limit in C1_RATIO_LIMITS
-                    },
-                    **_paper_criterion(table, done, episodes),
+                    **_c1_verdicts(table, done, episodes, "", "success_rate", "mean_ratio"),
+                    **_c1_verdicts(
+                        table,
+                        done,
+                        episodes,
+                        "paper rollout: ",
+                        "paper_success_rate",
+                        "paper_mean_ratio",
+                        logged=paper_logged,
+                    ),  # fmt: skip
                     "last success": "" if last is None else f"{last['success_rate']:.2f}",
                     "last mean ratio": "" if last is None else f"{last['mean_ratio']:.3f}",
                 }
@@ -225,19 +225,20 @@ def experiment1_progress(
     return pd.DataFrame(rows)
 
 
-def _paper_criterion(table: pd.DataFrame, done: int, episodes: int) -> dict[str, str]:
-    """C1's verdicts on the paper's rollout (no loop protection, the episode's step limit), as the
-    protected rollout's columns; "not logged" for a run evaluated before the paper rollout was."""
-    names = ["paper rollout: success >= 0.9 from episode"]
-    names += [f"paper rollout: mean ratio <= {limit:g} from episode" for limit in C1_RATIO_LIMITS]
-    if len(table) and "paper_success_rate" not in table.columns:
+def _c1_verdicts(
+    table: pd.DataFrame, done: int, episodes: int, prefix: str, success: str, ratio: str, logged: bool = True
+) -> dict[str, str]:
+    """C1's verdicts read off one rollout's columns of ``eval.csv`` (``success`` and ``ratio``),
+    named with ``prefix``; "not logged" for every one when the run never logged that rollout. An
+    evaluation without a value (a resumed run's earlier rows) does not hold."""
+    success_name = "greedy success" if not prefix else "success"
+    names = [f"{prefix}{success_name} >= 0.9 from episode"]
+    names += [f"{prefix}mean ratio <= {limit:g} from episode" for limit in C1_RATIO_LIMITS]
+    if not logged:
         return dict.fromkeys(names, "not logged")
-    if not len(table):
-        return dict.fromkeys(names, _from_episode(None, done, episodes))
-    # a resumed old run has evaluations without the paper rollout: they do not hold
-    paper = table.fillna({"paper_success_rate": 0.0})
-    verdicts = [sustained_success_episode(paper, column="paper_success_rate")]
-    verdicts += [sustained_ratio_episode(paper, x, column="paper_mean_ratio") for x in C1_RATIO_LIMITS]
+    found = len(table) > 0
+    verdicts = [sustained_success_episode(table, column=success) if found else None]
+    verdicts += [sustained_ratio_episode(table, x, column=ratio) if found else None for x in C1_RATIO_LIMITS]
     return {name: _from_episode(v, done, episodes) for name, v in zip(names, verdicts, strict=True)}
 
 

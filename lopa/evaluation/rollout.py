@@ -107,16 +107,15 @@ def greedy_rollouts(
         for k, i in enumerate(active):
             r, c = agents[k]
             moves = np.flatnonzero(passable[map_ids[i]][:, r, c])
-            nxt = np.array([r, c]) + MOVE_ARRAY[moves]
-            count = visits[i][nxt[:, 0], nxt[:, 1]] if len(moves) else np.zeros(0, np.int32)
-            fresh = count == 0
-            if not loop_protection and len(moves):
-                allowed = moves
-            elif fresh.any():
-                allowed = moves[fresh]
-            elif revisit and len(moves):
-                allowed = moves[count == count.min()]
-            else:
+            allowed = moves
+            if loop_protection and len(moves):
+                nxt = np.array([r, c]) + MOVE_ARRAY[moves]
+                count = visits[i][nxt[:, 0], nxt[:, 1]]
+                fresh = count == 0
+                allowed = (
+                    moves[fresh] if fresh.any() else moves[count == count.min()] if revisit else moves[:0]
+                )
+            if not len(allowed):
                 why = "every move is impassable" + (" or revisits a cell" if loop_protection else "")
                 rollouts[i].error = f"stuck at {(int(r), int(c))}: {why}"
                 continue

@@ -32,9 +32,11 @@ Downsampling (maps larger than the canvas, "plan arbitrarily")
     sampling, so a narrow ridge between samples is not lost. Heights are then divided by the
     effective cell size ``s * cell_size``, so neighbouring view pixels still differ by a slope.
     The agent and target marks go to the blocks that contain their cells. For ``s = 1`` this is
-    the exact paper view. A rollout reads the block means from the map's summed-area tables
-    (:class:`BlockSums`, built once per query), so a step's view costs one lookup per pixel, not a
-    pass over the window; a single view sums its window directly.
+    the exact paper view. The planner's rollout (:mod:`lopa.model.inference`) reads the block
+    means from the map's summed-area tables (:class:`BlockSums`, built once per query), so a step's
+    view costs one lookup per pixel, not a pass over the window; the batched views of training and
+    evaluation (:func:`batch_views`) still sum each window directly, which costs only on maps wider
+    than the canvas.
 
 Local window
     ``size`` even: the agent sits at index ``(size // 2, size // 2)``, i.e. ``(10, 10)`` for 20,
