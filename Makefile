@@ -33,9 +33,9 @@ $(STAMP): pyproject.toml constraints.txt
 bench: $(STAMP)
 	$(BIN)/python -m bench.run --maps $(FAMILY_TESTS) --planners lopa,astar,h3dm,rrt,straight --workers 2
 
-## Regenerate every committed canonical run: the families, every planner on the paper test set,
-## and the scaling study.
-results: families test_all seeds scaling
+## Regenerate every committed canonical run: the families (with the seeds study), every planner on
+## the paper test set, and the scaling study.
+results: families test_all scaling
 
 ## Every registered planner on the paper test set, with the calibration baseline straight (2 workers, as families).
 ## The canonical runs time every row $(REPEAT) times (the median is reported, the spread kept).
@@ -47,18 +47,21 @@ test_all: $(STAMP)
 		--planners dijkstra,astar,wastar,h3dm,rrt,rrtstar,straight,lopa,lopa-wide,ldqn,dqn,lopa-drl,ldqn-drl
 
 ## Regenerate the committed cross-family run in results/families/ from scratch (paper, rugged,
-## canyon and real test sets; one subfolder per set, families.{csv,tex,md} and figures/ at the top).
+## canyon and real test sets; one subfolder per set, families.{csv,tex,md} and figures/ at the top),
+## then the seeds study, which adds the learned planners over their training seeds to families.md.
 families: $(STAMP)
 	$(CLEAN_CODE)
 	rm -rf results/families
 	$(BIN)/python -m bench.run --maps $(FAMILY_TESTS) --repeat $(REPEAT) \
 		--planners lopa,lopa-wide,astar,h3dm,rrt,ldqn,dqn,lopa-drl,ldqn-drl,straight --workers 2 --out results/families
+	$(MAKE) seeds
 
 ## Every training seed of the learned planners on the test families, and claim C2 with the seed
-## variance (seed 0 is the shipped weights; seeds k >= 1 are in results/seeds/<planner>/seed<k>/).
+## variance (seed 0 is the shipped weights; seeds k >= 1 are in results/seeds/<planner>/seed<k>/);
+## results/families/families.{md,tex} get its seeds table under the families table.
 seeds: $(STAMP)
 	$(CLEAN_CODE)
-	$(BIN)/python -m bench.studies.seeds --out results/seeds --workers 2
+	$(BIN)/python -m bench.studies.seeds --out results/seeds --workers 2 --families results/families
 
 ## Regenerate the committed scaling study in results/scaling/ (large-test; its maps are generated
 ## on first use; the rows are kept under runs/scaling/, so a rerun resumes).

@@ -6,16 +6,18 @@ folder and then renamed over the target (``os.replace``, atomic on one file syst
 leaves the old file or the new one, never a torn one; two writers of the same file never share
 a temporary file; an interrupted write removes its temporary file.
 
-:func:`sha256_file` is the one way the suite hashes a file (maps against their manifest, model
-files, DEM sources).
+:func:`csv_text` renders a whole CSV file for it. :func:`sha256_file` is the one way the suite
+hashes a file (maps against their manifest, model files, DEM sources).
 """
 
 from __future__ import annotations
 
+import csv
 import hashlib
+import io
 import os
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -75,6 +77,16 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
 def atomic_write_text(path: str | Path, text: str) -> Path:
     """:func:`atomic_write_bytes` for UTF-8 text."""
     return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def csv_text(header: Sequence[str], rows: Iterable[Sequence[Any]], line_end: str = "\n") -> str:
+    """A CSV document from a header and rows of cells (``line_end`` after every line), for
+    :func:`atomic_write_text`: the one way the suite renders a whole CSV file before writing it."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator=line_end)
+    writer.writerow(header)
+    writer.writerows(rows)
+    return buffer.getvalue()
 
 
 def save_figure(fig: Any, path: str | Path, dpi: int = 110) -> list[Path]:

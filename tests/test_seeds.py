@@ -8,7 +8,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import tiny_set
 
+from bench.run import BenchConfig, execute
 from bench.studies.seeds import SeedsError, find_seeds, hierarchical_difference, run_study, verdict
 from lopa.planner.agents import WEIGHTS_DIR
 
@@ -67,3 +69,30 @@ def test_the_study_writes_seed_and_c2_tables(tmp_path: Path) -> None:
     runs = pd.read_csv(out / "runs" / "lopa" / "seed0" / "runs.csv")
     expected = runs["ratio"].clip(upper=3.0).where(runs["success"], 3.0).mean()
     assert table[table["planner"] == "lopa"].iloc[0]["penalised"] == pytest.approx(expected)
+
+
+def test_the_families_report_gets_the_seeds_table_once_seed_0_matches_it(tmp_path: Path) -> None:
+    sets = [tiny_set(tmp_path, name="fam1"), tiny_set(tmp_path, bump=9.0, name="fam2")]
+    maps = ",".join(str(s) for s in sets)
+    run = tmp_path / "families"
+    execute(
+        BenchConfig(maps=maps, planners=("lopa", "ldqn", "astar"), out=run, figures=False, progress=False)
+    )
+    families_csv = (run / "families.csv").read_bytes()
+    out = tmp_path / "out"
+    out.mkdir()
+    with pytest.raises(
+        SeedsError, match="8 queries differ from this study's seed 0 .first: ldqn on fam1 a q2"
+    ):
+        run_study(out, tmp_path / "none", maps, ["lopa", "ldqn"], queries="q1", families=run)
+    assert "training seeds" not in (run / "families.md").read_text()
+    run_study(out, tmp_path / "none", maps, ["lopa", "ldqn"], families=run)
+    families_md, seeds_md = (run / "families.md").read_text(), (out / "seeds.md").read_text()
+    assert families_md.startswith("**Planners across terrain families**")
+    block = families_md[families_md.index("**Learned planners over training seeds**") :]
+    assert block.replace(block.split("\n")[2], "") == seeds_md.replace(
+        seeds_md.split("\n")[2], ""
+    )  # notes aside
+    assert "Rows from " in block and "| lopa | fam2 | 1 |" in block
+    assert (run / "families.csv").read_bytes() == families_csv  # the CSV is the families table alone
+    assert r"\label{tab:families-seeds}" in (run / "families.tex").read_text()

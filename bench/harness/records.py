@@ -31,7 +31,7 @@ import math
 import os
 import sys
 import tempfile
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -39,7 +39,7 @@ from typing import Any
 import pandas as pd
 
 from terrain.errors import LopaBenchError
-from terrain.files import atomic_write_text
+from terrain.files import atomic_write_text, csv_text
 
 RUN_COLUMNS: tuple[str, ...] = (
     "map",
@@ -190,15 +190,6 @@ def _parse_row(record: dict[str, str], where: str) -> RunRow:
         )
     except (KeyError, TypeError, ValueError) as exc:
         raise RecordsError(f"{where}: unreadable row {record!r}: {exc}") from exc
-
-
-def csv_text(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
-    """A CSV document (``\\n`` line ends) from a header and rows of cells."""
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(header)
-    writer.writerows(rows)
-    return buffer.getvalue()
 
 
 def _csv_records(path: Path, lines: list[str]) -> list[tuple[int, dict[str, str]]]:

@@ -155,13 +155,16 @@ def write_families(
     planners: list[str],
     seed: int = 0,
     figures: bool = True,
+    seeds: Table | None = None,
 ) -> list[Path]:
-    """Write ``families.csv/.tex/.md`` and (``figures``) the two figures under ``out``."""
+    """Write ``families.csv/.tex/.md`` and (``figures``) the two figures under ``out``; ``seeds``
+    (:func:`bench.report.seeds.seeds_table`) is shown under the families table in ``.md`` and ``.tex``."""
     out = Path(out)
     present = {p for _, runs in sets for p in runs["planner"].unique()}
     planners = [p for p in planners if p in present] + sorted(present - set(planners))
     lines = family_lines(sets, planners, seed)
-    written = write_table(out, FAMILIES_STEM, families_table(lines))
+    after = [("seeds", seeds)] if seeds is not None else []
+    written = write_table(out, FAMILIES_STEM, families_table(lines), after)
     if figures and planners:
         from terrain.files import save_figure
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -307,15 +307,21 @@ def formatted_frame_table(
     return Table(columns, cells, tuple(frame.columns), frame.values.tolist(), align, title=title, note=note)
 
 
-def write_table(folder: str | Path, stem: str, table: Table) -> list[Path]:
+def write_table(
+    folder: str | Path, stem: str, table: Table, after: Sequence[tuple[str, Table]] = ()
+) -> list[Path]:
     """Write ``<stem>.csv``, ``<stem>.tex`` (labelled ``tab:<stem>``) and ``<stem>.md`` into
-    ``folder``; returns the files."""
+    ``folder``; returns the files. ``after``: ``(key, table)`` pairs shown below ``table`` in the
+    ``.md`` and ``.tex`` (labelled ``tab:<stem>-<key>``), whose numbers have a CSV file of their own."""
     folder = Path(folder)
     rows = [[csv_cell(v) for v in row] for row in table.csv_rows]
+    tex = [render_tex(table, tex_label(stem))]
+    tex += [render_tex(extra, tex_label(f"{stem}-{key}")) for key, extra in after]
+    markdown = [render_markdown(table)] + [render_markdown(extra) for _, extra in after]
     return [
         atomic_write_text(folder / f"{stem}.csv", csv_text(table.csv_columns, rows)),
-        atomic_write_text(folder / f"{stem}.tex", render_tex(table, tex_label(stem))),
-        atomic_write_text(folder / f"{stem}.md", render_markdown(table)),
+        atomic_write_text(folder / f"{stem}.tex", "\n".join(tex)),
+        atomic_write_text(folder / f"{stem}.md", "\n".join(markdown)),
     ]
 
 

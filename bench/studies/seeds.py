@@ -27,11 +27,16 @@ Outputs in ``OUT``:
   replacement (independently: seed ``k`` of one planner has nothing to do with seed ``k`` of the
   other), then the queries with replacement (the same draw for both planners, which keeps the
   pairing by query); and the verdict the interval supports.
+
+With ``--families RUN`` (``make families`` passes its run), ``RUN/families.{md,tex}`` are written
+again with the seeds table under the families table, once seed 0 here is checked to have solved
+RUN's queries as RUN did; ``families.csv`` and the figures stay as the run wrote them.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -39,8 +44,11 @@ import numpy as np
 import pandas as pd
 
 from bench.harness.meta import portable_path
+from bench.harness.records import RunStore
+from bench.report.families import write_families
+from bench.report.seeds import FAIL_RATIO, seeds_table
 from bench.report.tables import Table, formatted_frame_table, write_table
-from bench.run import BenchConfig, run_benchmark, run_command
+from bench.run import BenchConfig, execute, run_command
 from lopa.evaluation.scores import penalised_ratios
 from lopa.planner.agents import WEIGHTS_DIR
 from terrain.errors import LopaBenchError
@@ -49,8 +57,6 @@ from terrain.text import split_commas
 FAMILY_TESTS = ("test", "rugged-test", "canyon-test", "real-test")
 PAIRS = (("lopa", "ldqn"), ("lopa-drl", "ldqn-drl"))
 """C2's comparisons: LOPA against LDQN, cloned and trained the paper's way."""
-FAIL_RATIO = 3.0
-"""A failed query's penalised ratio (and the cap of a solved one's)."""
 RESAMPLES = 4000
 
 
@@ -100,9 +106,7 @@ def evaluate(runs: list[SeedRun], maps: str, out: Path, workers: int, queries: s
             figures=False,
             progress=False,
         )
-        run_benchmark(config)
-        for family in split_commas(maps):
-            where = folder / family if len(split_commas(maps)) > 1 else folder  # one set: runs.csv at the top
+        for family, where, _, _ in execute(config).sets:  # a family is a set, by its name
             frames.append(pd.read_csv(where / "runs.csv").assign(family=family, seed=run.seed))
     return pd.concat(frames, ignore_index=True)
 
@@ -185,32 +189,6 @@ def c2_table(values: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _spread(mean: float, low: float, high: float, digits: int) -> str:
-    return f"{mean:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"
-
-
-def seeds_report(table: pd.DataFrame) -> Table:
-    rows = [
-        [
-            row.planner, row.family, str(row.seeds),
-            _spread(100 * row.success, 100 * row.success_low, 100 * row.success_high, 1),
-            _spread(row.ratio, row.ratio_low, row.ratio_high, 4),
-            _spread(row.penalised, row.penalised_low, row.penalised_high, 4),
-        ]
-        for row in table.itertuples()
-    ]  # fmt: skip
-    columns = ("Planner", "Family", "Seeds", "Success % [seeds]", "Mean ratio [seeds]", "Penalised [seeds]")
-    return formatted_frame_table(
-        table, columns, rows, "lllrrr",
-        title="Learned planners over training seeds",
-        note=(
-            "Each value is the mean over seeds of the seed's value on the family's test queries, with the "
-            f"lowest and highest seed in brackets. Mean ratio is over solved queries; penalised counts a "
-            f"failure as {FAIL_RATIO:g} (and caps a ratio there)."
-        ),
-    )  # fmt: skip
-
-
 def c2_report(table: pd.DataFrame) -> Table:
     rows = [
         [row.pair, row.family, row.seeds, str(row.queries), f"{row.difference:+.4f}",
@@ -229,14 +207,64 @@ def c2_report(table: pd.DataFrame) -> Table:
 
 
 def run_study(
-    out: Path, seeds_dir: Path, maps: str, planners: list[str], workers: int = 1, queries: str = "all"
+    out: Path,
+    seeds_dir: Path,
+    maps: str,
+    planners: list[str],
+    workers: int = 1,
+    queries: str = "all",
+    families: Path | None = None,
 ) -> list[Path]:
-    """Evaluate every seed of ``planners`` on ``maps`` and write the two tables; returns their files."""
+    """Evaluate every seed of ``planners`` on ``maps`` and write the two tables; with ``families``
+    (a several-set bench.run folder), write its families report again with the seeds table under
+    it (:func:`refresh_families`). Returns the files written."""
     runs = [run for planner in planners for run in find_seeds(planner, seeds_dir)]
     values = query_values(evaluate(runs, maps, out, workers, queries))
     table, c2 = seed_table(values), c2_table(values)
     table.to_csv(out / "seeds_values.csv", index=False)
-    return write_table(out, "seeds", seeds_report(table)) + write_table(out, "c2", c2_report(c2))
+    written = write_table(out, "seeds", seeds_table(table)) + write_table(out, "c2", c2_report(c2))
+    if families is not None:
+        written += refresh_families(families, values, table, portable_path(out / "seeds.csv"))
+    return written
+
+
+def refresh_families(run: Path, values: pd.DataFrame, table: pd.DataFrame, source: str) -> list[Path]:
+    """Write the families report of the several-set run ``run`` again, with the seeds ``table``
+    under it, after checking that each planner's seed 0 here solved every query of ``run`` as
+    ``run`` did, at the same ratio (both are the shipped weights: the block must speak of the
+    networks the table above it measured)."""
+    families = list(dict.fromkeys(table["family"]))
+    try:  # the run's sets in its order, and the options it ran with
+        names = list(dict.fromkeys(pd.read_csv(run / "families.csv")["family"]))
+        options = json.loads((run / names[0] / "meta.json").read_text())["options"]
+    except (OSError, ValueError, KeyError, IndexError) as exc:
+        raise SeedsError(f"{run}: not a several-set bench.run folder ({exc})") from exc
+    sets = [(name, RunStore(run / name).frame()) for name in names]
+    frames = dict(sets)
+    for family in families:
+        if family not in frames:
+            raise SeedsError(f"{run}: has no set {family!r}, which the seeds table reports on")
+    planners = list(dict.fromkeys(table["planner"]))
+    theirs = pd.concat([frames[f].assign(family=f, seed=0) for f in families], ignore_index=True)
+    theirs = query_values(theirs[theirs["planner"].isin(planners)])
+    keys = ["planner", "family", "map", "query"]
+    ours = values.loc[values["seed"] == 0, [*keys, "solved", "ratio"]]
+    both = ours.merge(
+        theirs[[*keys, "solved", "ratio"]], on=keys, how="outer", suffixes=("", "_run"), indicator=True
+    )
+    same_ratio = np.isclose(both["ratio"], both["ratio_run"], rtol=1e-9, atol=0.0, equal_nan=True)
+    differ = both[(both["_merge"] != "both") | (both["solved"] != both["solved_run"]) | ~same_ratio]
+    if len(differ):
+        first = differ.iloc[0]
+        raise SeedsError(
+            f"{run}: {len(differ)} queries differ from this study's seed 0 (first: {first['planner']} on "
+            f"{first['family']} {first['map']} {first['query']}); rerun one of them so both use the same "
+            "weights on the same queries"
+        )
+    return write_families(
+        run, sets, list(options["planners"]), seed=int(options["seed"]), figures=False,
+        seeds=seeds_table(table, source),
+    )  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -249,12 +277,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--planners", default="lopa,ldqn,lopa-drl,ldqn-drl", help="learned planners")
     parser.add_argument("--queries", default="all", help="query ids, as bench.run's --queries")
     parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument(
+        "--families", type=Path, help="a several-set bench.run folder whose families.md gets the seeds table"
+    )
     args = parser.parse_args(argv)
 
     def body() -> None:
         args.out.mkdir(parents=True, exist_ok=True)
         planners = split_commas(args.planners)
-        for path in run_study(args.out, args.seeds, args.maps, planners, args.workers, args.queries):
+        study = (args.out, args.seeds, args.maps, planners, args.workers, args.queries, args.families)
+        for path in run_study(*study):
             print(path)
 
     return run_command(body)

@@ -19,11 +19,15 @@ import numpy as np
 import torch
 
 from terrain.errors import LopaBenchError
-from terrain.files import atomic_write, save_figure
+from terrain.files import atomic_write, atomic_write_text, csv_text, save_figure
 
 if TYPE_CHECKING:
     import pandas as pd
     from matplotlib.figure import Figure
+
+
+LOG_LINE_END = "\r\n"
+"""How training's CSV files end a line: the csv module's default, which every committed log has."""
 
 
 class CsvLog:
@@ -36,21 +40,20 @@ class CsvLog:
     def append(self, row: dict[str, Any]) -> None:
         new = not self.path.exists()
         with self.path.open("a", newline="") as fh:
-            writer = csv.DictWriter(fh, fieldnames=self.fields)
+            writer = csv.DictWriter(fh, fieldnames=self.fields, lineterminator=LOG_LINE_END)
             if new:
                 writer.writeheader()
             writer.writerow({k: _fmt(row.get(k, "")) for k in self.fields})
 
     def keep_until(self, column: str, limit: float) -> None:
-        """Drop the rows whose ``column`` is above ``limit`` (they were logged after a checkpoint)."""
+        """Drop the rows whose ``column`` is above ``limit`` (they were logged after a checkpoint),
+        rewriting the log atomically: a kill during a resume leaves the whole log."""
         if not self.path.exists():
             return
         with self.path.open(newline="") as fh:
             rows = list(csv.DictReader(fh))
-        with self.path.open("w", newline="") as fh:
-            writer = csv.DictWriter(fh, fieldnames=self.fields)
-            writer.writeheader()
-            writer.writerows(r for r in rows if float(r[column]) <= limit)
+        kept = ([r[k] for k in self.fields] for r in rows if float(r[column]) <= limit)
+        atomic_write_text(self.path, csv_text(self.fields, kept, line_end=LOG_LINE_END))
 
     def remove(self) -> None:
         self.path.unlink(missing_ok=True)

@@ -18,7 +18,6 @@ The test sets are never read.
 from __future__ import annotations
 
 import argparse
-import csv
 import shlex
 import sys
 from pathlib import Path
@@ -32,8 +31,9 @@ from lopa.evaluation.scores import combined_score
 from lopa.model.weights import load_weights, save_weights
 from lopa.planner.agents import LEARNED_NAMES, agent_spec
 from lopa.train.common import checkpoint_config
-from lopa.train.runlog import load_checkpoint
+from lopa.train.runlog import LOG_LINE_END, load_checkpoint
 from terrain.errors import LopaBenchError
+from terrain.files import atomic_write_text, csv_text
 from terrain.mapsets import load_map_set
 from terrain.text import split_commas
 
@@ -135,10 +135,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
-    with path.open("w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
+    """Write dict ``rows`` (the first row's keys are the header) to ``path`` atomically."""
+    cells = [list(row.values()) for row in rows]
+    atomic_write_text(path, csv_text(list(rows[0]), cells, line_end=LOG_LINE_END))
 
 
 if __name__ == "__main__":

@@ -19,7 +19,6 @@ random queries come from :mod:`terrain.sampling`, a set made from a user's DEM f
 from __future__ import annotations
 
 import csv
-import io
 import json
 import os
 from collections.abc import Sequence
@@ -28,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from terrain.errors import ManifestError, MapError, QueryError
-from terrain.files import sha256_file
+from terrain.files import atomic_write_text, csv_text, sha256_file
 from terrain.generator import GeneratorParams, generate_map
 from terrain.maps import TerrainMap, load_map, save_map
 from terrain.query import Query, check_query
@@ -165,7 +164,9 @@ def load_map_set(name_or_path: str | Path) -> MapSet:
 def write_map_set(
     root: str | Path, maps: list[TerrainMap], queries: list[Query], generate_above: int | None = None
 ) -> Path:
-    """Write maps, manifest and queries into ``root``, deterministically (sorted, fixed format).
+    """Write maps, manifest and queries into ``root``, deterministically (sorted, fixed format),
+    each file atomically: a process reading the set while another rewrites it (runs of one study
+    started side by side) sees the old files or the new ones, never an empty manifest.
 
     Every query is checked on its map first (inside it, start != goal, neither a no-go cell).
     With ``generate_above`` (bytes), a larger map file goes to the cache folder instead, and
@@ -178,15 +179,13 @@ def write_map_set(
         if not terrain.name or terrain.name in by_name or "/" in terrain.name:
             raise MapError(f"{root}: every map needs a unique file-safe name, got {terrain.name!r}")
         by_name[terrain.name] = terrain
-    manifest = io.StringIO()
-    writer = csv.writer(manifest, lineterminator="\n")
-    writer.writerow(MANIFEST_COLUMNS)
+    manifest_rows = []
     generated: dict[str, dict[str, object]] = {}
     for name in sorted(by_name):
         terrain = by_name[name]
         path = save_map(terrain, root / f"{name}.npz")
         digest = sha256_file(path)
-        writer.writerow([name, path.name, terrain.rows, terrain.cols, repr(terrain.cell_size), digest])
+        manifest_rows.append([name, path.name, terrain.rows, terrain.cols, repr(terrain.cell_size), digest])
         if generate_above is not None and path.stat().st_size > generate_above:
             if "seed" not in terrain.metadata or "generator" not in terrain.metadata:
                 raise MapError(f"{path}: a map made on first use needs a seed and generator parameters")
@@ -198,18 +197,16 @@ def write_map_set(
             cached = _cache_path(path.name, digest)
             cached.parent.mkdir(parents=True, exist_ok=True)
             path.replace(cached)
-    query_rows = io.StringIO()
-    writer = csv.writer(query_rows, lineterminator="\n")
-    writer.writerow(QUERY_COLUMNS)
+    query_rows = []
     for q in sorted(queries, key=lambda q: (q.map, q.query)):
         if q.map not in by_name:
             raise QueryError(f"{root}: query {q.query!r} names map {q.map!r}, which is not in the set")
         check_query(by_name[q.map], q.start, q.goal)
-        writer.writerow([q.map, q.query, q.start[0], q.start[1], q.goal[0], q.goal[1]])
-    _write_text(root / MANIFEST_FILE, manifest.getvalue())
-    _write_text(root / QUERIES_FILE, query_rows.getvalue())
+        query_rows.append([q.map, q.query, q.start[0], q.start[1], q.goal[0], q.goal[1]])
+    atomic_write_text(root / MANIFEST_FILE, csv_text(MANIFEST_COLUMNS, manifest_rows))
+    atomic_write_text(root / QUERIES_FILE, csv_text(QUERY_COLUMNS, query_rows))
     if generated:
-        _write_text(root / GENERATED_FILE, json.dumps(generated, indent=1, sort_keys=True) + "\n")
+        atomic_write_text(root / GENERATED_FILE, json.dumps(generated, indent=1, sort_keys=True) + "\n")
     elif (root / GENERATED_FILE).exists():
         (root / GENERATED_FILE).unlink()
     _read_queries(root / QUERIES_FILE, _read_manifest(root / MANIFEST_FILE))  # the same checks as a reader
@@ -270,11 +267,6 @@ def _check_sha256(path: Path, row: _ManifestRow, manifest: Path, note: str = "")
     digest = sha256_file(path)
     if digest != row.sha256:
         raise ManifestError(f"{path}: sha256 {digest} does not match {row.sha256} in {manifest}{note}")
-
-
-def _write_text(path: Path, text: str) -> None:
-    with open(path, "w", encoding="utf-8", newline="") as handle:
-        handle.write(text)
 
 
 def _read_csv(path: Path, columns: tuple[str, ...]) -> list[dict[str, str]]:

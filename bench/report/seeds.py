@@ -1,0 +1,55 @@
+"""The learned planners over training seeds, as a table: one row per planner and family.
+
+A row holds the number of seeds, the mean over seeds of each seed's success rate, mean ratio
+(over solved queries) and penalised ratio (a failure counts :data:`FAIL_RATIO`), and each one's
+lowest and highest seed. :mod:`bench.studies.seeds` computes the rows (``seeds.csv``); this module
+renders them, for that study's own ``seeds.md`` and as the block under the families table
+(the study's ``--families RUN``), so both show one table the same way.
+"""
+
+from __future__ import annotations
+
+import pandas as pd
+
+from bench.report.tables import Table, formatted_frame_table
+
+FAIL_RATIO = 3.0
+"""A failed query's penalised ratio (and the cap of a solved one's)."""
+
+SEEDS_COLUMNS = (
+    "planner", "family", "seeds",
+    "success", "success_low", "success_high",
+    "ratio", "ratio_low", "ratio_high",
+    "penalised", "penalised_low", "penalised_high",
+)  # fmt: skip
+"""``seeds.csv``'s columns: for each measure its mean over seeds, then the lowest and highest seed."""
+
+SEEDS_TITLE = "Learned planners over training seeds"
+
+
+def _spread(mean: float, low: float, high: float, digits: int) -> str:
+    return f"{mean:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"
+
+
+def seeds_table(frame: pd.DataFrame, source: str = "") -> Table:
+    """``frame`` (:data:`SEEDS_COLUMNS`) as a table: each measure as ``mean [lowest, highest]``;
+    ``source`` (a file name) is said in the note where the rows come from elsewhere."""
+    rows = [
+        [
+            row.planner, row.family, str(row.seeds),
+            _spread(100 * row.success, 100 * row.success_low, 100 * row.success_high, 1),
+            _spread(row.ratio, row.ratio_low, row.ratio_high, 4),
+            _spread(row.penalised, row.penalised_low, row.penalised_high, 4),
+        ]
+        for row in frame.itertuples()
+    ]  # fmt: skip
+    columns = ("Planner", "Family", "Seeds", "Success % [seeds]", "Mean ratio [seeds]", "Penalised [seeds]")
+    note = (
+        "Each value is the mean over seeds of the seed's value on the family's test queries, with the "
+        "lowest and highest seed in brackets. Mean ratio is over solved queries; penalised counts a "
+        f"failure as {FAIL_RATIO:g} (and caps a ratio there)."
+    )
+    if source:
+        note += f" Rows from {source} (the seeds study); seed 0 is the shipped weights of the table above."
+    return formatted_frame_table(frame, columns, rows, "lllrrr", title=SEEDS_TITLE, note=note)
+
