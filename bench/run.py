@@ -50,7 +50,14 @@ from bench.harness.cluster import connect, run_on_cluster
 from bench.harness.fingerprint import PLANNER_FIELDS, SHARED_FIELDS, first_change, plain, row_inputs
 from bench.harness.meta import build_meta, portable_path, source_files, write_meta
 from bench.harness.records import FolderLock, RunRow, RunStore
-from bench.harness.runner import BenchConfigError, PlannerSpec, QueryJob, build_planner, import_plugins
+from bench.harness.runner import (
+    TIME_LIMIT,
+    BenchConfigError,
+    PlannerSpec,
+    QueryJob,
+    build_planner,
+    import_plugins,
+)
 from bench.report.figures import query_stem, save_figure_data, write_figures
 from bench.report.paper import write_comparison
 from bench.report.summary import write_summary
@@ -87,6 +94,8 @@ class BenchConfig:
         figures: draw ``figures/`` (False: tables only).
         figure_queries: ``(map, query)`` pairs (or ``"test_000/q0,test_001/q3"``) whose path, search
             and profile figures are drawn as well as the case queries' (``--figure-queries``).
+        retry_time_limits: compute again the stored rows that failed at the time limit
+            (``--retry-time-limits``): a stall of a loaded machine is not the planner's answer.
         progress: show a tqdm progress bar on stderr.
         cost_model: the cost model every row is priced with (``--cost-model``, ``--cost``).
         command: the command line, recorded in ``meta.json``.
@@ -105,6 +114,7 @@ class BenchConfig:
     params: tuple[tuple[str, str, str], ...] = ()
     figures: bool = True
     figure_queries: str | tuple[tuple[str, str], ...] = ()
+    retry_time_limits: bool = False
     progress: bool = True
     cost_model: CostModel = field(default_factory=PaperCost)
     command: tuple[str, ...] = ()
@@ -402,6 +412,10 @@ def plan(config: BenchConfig) -> RunPlan:
         for map_set, queries, folder in zip(sets, selected, folders, strict=True):
             run = SetRun(map_set, folder, RunStore(folder))
             _check_stored(run, planners, config)
+            if config.retry_time_limits:
+                stalled = [key for key, row in run.store.rows.items() if row.error.startswith(TIME_LIMIT)]
+                if run.store.discard(stalled):
+                    print(f"{folder}: {len(stalled)} rows stopped at the time limit; computing them again")
             run.resumed = len(run.store)
             run.jobs = _jobs(run, queries, planners, config)
             runs.append(run)
@@ -544,6 +558,7 @@ def _options(config: BenchConfig) -> dict:
         "plugins": list(config.plugins),
         "params": [f"{p}.{n}={v}" for p, n, v in config.params],
         "figure_queries": [f"{m}/{q}" for m, q in config.figure_pairs()],
+        "retry_time_limits": config.retry_time_limits,
         "cost_model": asdict(config.cost_model),
     }
 
@@ -675,6 +690,7 @@ def config_from_args(args: argparse.Namespace, command: Sequence[str]) -> BenchC
         params=parse_params(args.param, planners),
         figures=not args.no_figures,
         figure_queries=parse_figure_queries(args.figure_queries),
+        retry_time_limits=args.retry_time_limits,
         progress=not args.no_progress,
         cost_model=get_cost_model(args.cost_model, parse_cost_params(args.cost)),
         command=tuple(command),

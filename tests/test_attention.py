@@ -86,18 +86,21 @@ def test_block_sums_give_every_block_mean_and_the_half_no_go_rule() -> None:
                 assert blocked[i, j] == (nogo[block].mean() >= 0.5)
 
 
-def test_global_view_from_a_maps_block_sums_equals_the_view_from_its_window() -> None:
+def test_training_batches_show_a_wide_map_as_the_planner_does() -> None:
+    """The views training and evaluation rebuild (batch_views) are the planner's views, bit for
+    bit, on a map wider than the canvas: one block mean, from the map's summed-area tables."""
     rng = np.random.default_rng(4)
     z = rng.uniform(0, 500, size=(260, 240))
     nogo = rng.random(z.shape) < 0.3
-    sums = BlockSums(z, nogo)
-    for agent, target in [((0, 0), (259, 239)), ((40, 200), (250, 10)), ((100, 100), (120, 130))]:
-        direct = np.zeros((3, GLOBAL_SIZE, GLOBAL_SIZE), dtype=np.float32)
-        tabled = np.zeros_like(direct)
-        fill_global(direct, z, 50.0, agent, target, 10, nogo)
-        fill_global(tabled, z, 50.0, agent, target, 10, nogo, sums)
-        np.testing.assert_allclose(tabled, direct, rtol=1e-6, atol=1e-6)
-        assert ((tabled[0] == 0) == (direct[0] == 0)).all()
+    sums = BlockSums(z, nogo)  # what the planner's rollout keeps for the query
+    cases = [((0, 0), (259, 239)), ((40, 200), (250, 10)), ((100, 100), (120, 130))]
+    agents, targets = np.array([a for a, _ in cases]), np.array([t for _, t in cases])
+    batch, _ = batch_views([z], [50.0], np.zeros(len(cases)), agents, targets, margin=10, nogo=[nogo])
+    for (agent, target), view in zip(cases, batch, strict=True):
+        planner = np.zeros((3, GLOBAL_SIZE, GLOBAL_SIZE), dtype=np.float32)
+        fill_global(planner, z, 50.0, agent, target, 10, nogo, sums)
+        np.testing.assert_array_equal(view, planner)
+    assert (batch[0, 0] != 0).sum() > 1000  # a downsampled view, not an empty one
 
 
 def test_local_view_centres_agent_and_pads_with_wall() -> None:

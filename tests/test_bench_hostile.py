@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -295,3 +296,43 @@ def test_what_a_planner_prints_stays_with_its_row_not_in_the_harness_output(tiny
     assert all(r["output"].endswith("to stderr, the end of it all\n") for r in records)
     assert all(len(r["output"].encode()) <= 4096 for r in records)
     assert all(row["success"] == "True" for row in rows(out))
+
+
+# ------------------------------------------------------------------ a stall of the machine
+
+
+@register_planner("test_stalls_while_marked")
+class StallingPlanner(Planner):
+    """Dijkstra's path, but first a stall while the file named by ``$LOPA_TEST_STALL`` exists."""
+
+    def solve(self, problem):
+        while Path(os.environ["LOPA_TEST_STALL"]).exists():
+            time.sleep(0.05)
+        return get_planner("dijkstra").solve(problem)
+
+
+def test_rows_stopped_at_the_time_limit_are_computed_again_when_asked(tiny, tmp_path, monkeypatch, capsys):
+    marker = tmp_path / "stall"
+    marker.touch()
+    monkeypatch.setenv("LOPA_TEST_STALL", str(marker))
+    config = BenchConfig(maps=str(tiny), planners=("test_stalls_while_marked", "dijkstra"), queries="q1",
+                         out=tmp_path / "out", time_limit=0.5, plugins=CLASSICAL, figures=False,
+                         progress=False)  # fmt: skip
+    out = run_benchmark(config)
+
+    def stalling() -> list[dict[str, str]]:
+        return [r for r in rows(out) if r["planner"] == "test_stalls_while_marked"]
+
+    stalled = stalling()
+    assert len(stalled) == 2 and all(r["error"].startswith("time limit: ") for r in stalled)
+    dijkstra = {(r["map"], r["query"]): r for r in rows(out) if r["planner"] == "dijkstra"}
+    marker.unlink()
+    run_benchmark(config)  # a plain resume keeps what is stored
+    assert stalling() == stalled
+    capsys.readouterr()
+    run_benchmark(replace(config, retry_time_limits=True))
+    assert "2 rows stopped at the time limit; computing them again" in capsys.readouterr().out
+    again = {(r["map"], r["query"]): r for r in stalling()}
+    assert all(r["success"] == "True" and not r["error"] for r in again.values())
+    assert {k: r["cost"] for k, r in again.items()} == {k: r["cost"] for k, r in dijkstra.items()}
+    assert {(r["map"], r["query"]) for r in rows(out) if r["planner"] == "dijkstra"} == set(dijkstra)

@@ -93,6 +93,11 @@ def build_parser() -> argparse.ArgumentParser:
         "columns of the set's queries.csv), e.g. test_000/q0,test_001/q3; the case1..case4 queries "
         "are always drawn",
     )
+    parser.add_argument(
+        "--retry-time-limits",
+        action="store_true",
+        help="compute again the stored rows that failed at the time limit (a stall is not an answer)",
+    )
     parser.add_argument("--no-figures", action="store_true", help="write tables but no figures")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser

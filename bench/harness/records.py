@@ -338,6 +338,14 @@ class RunStore:
             _append_line(self.runs_path, csv_text(RUN_COLUMNS, []))
         _append_line(self.runs_path, csv_line)
 
+    def discard(self, keys: Iterable[RowKey]) -> int:
+        """Forget the rows of ``keys`` and rewrite the files without them, so that the run computes
+        them again; returns how many were stored."""
+        dropped = [key for key in keys if self.rows.pop(key, None) is not None]
+        if dropped:
+            self.rewrite()
+        return len(dropped)
+
     def rewrite(self, order: Callable[[RunRow], Any] | None = None) -> None:
         """Rewrite the three files atomically, rows sorted by ``order`` (default: the row key)."""
         rows = sorted(self.rows.values(), key=order or (lambda row: row.key))

@@ -52,4 +52,3 @@ def seeds_table(frame: pd.DataFrame, source: str = "") -> Table:
     if source:
         note += f" Rows from {source} (the seeds study); seed 0 is the shipped weights of the table above."
     return formatted_frame_table(frame, columns, rows, "lllrrr", title=SEEDS_TITLE, note=note)
-

@@ -90,8 +90,11 @@ def find_seeds(planner: str, seeds_dir: Path) -> list[SeedRun]:
     return found
 
 
-def evaluate(runs: list[SeedRun], maps: str, out: Path, workers: int, queries: str = "all") -> pd.DataFrame:
-    """Run (or resume) each seed on ``maps``; one row per (planner, seed, family, map, query)."""
+def evaluate(
+    runs: list[SeedRun], maps: str, out: Path, workers: int, queries: str = "all", retry: bool = False
+) -> pd.DataFrame:
+    """Run (or resume) each seed on ``maps``; one row per (planner, seed, family, map, query).
+    ``retry``: compute again the stored rows that stopped at the time limit."""
     frames = []
     for run in runs:
         folder = out / "runs" / run.planner / f"seed{run.seed}"
@@ -104,6 +107,7 @@ def evaluate(runs: list[SeedRun], maps: str, out: Path, workers: int, queries: s
             # every seed names its file (relative to the checkout when inside it: no machine path)
             params=((run.planner, "weights", portable_path(run.weights)),),
             figures=False,
+            retry_time_limits=retry,
             progress=False,
         )
         for family, where, _, _ in execute(config).sets:  # a family is a set, by its name
@@ -214,12 +218,13 @@ def run_study(
     workers: int = 1,
     queries: str = "all",
     families: Path | None = None,
+    retry: bool = False,
 ) -> list[Path]:
     """Evaluate every seed of ``planners`` on ``maps`` and write the two tables; with ``families``
     (a several-set bench.run folder), write its families report again with the seeds table under
     it (:func:`refresh_families`). Returns the files written."""
     runs = [run for planner in planners for run in find_seeds(planner, seeds_dir)]
-    values = query_values(evaluate(runs, maps, out, workers, queries))
+    values = query_values(evaluate(runs, maps, out, workers, queries, retry))
     table, c2 = seed_table(values), c2_table(values)
     table.to_csv(out / "seeds_values.csv", index=False)
     written = write_table(out, "seeds", seeds_table(table)) + write_table(out, "c2", c2_report(c2))
@@ -280,13 +285,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--families", type=Path, help="a several-set bench.run folder whose families.md gets the seeds table"
     )
+    parser.add_argument(
+        "--retry-time-limits", action="store_true", help="as bench.run's: compute stalled rows again"
+    )
     args = parser.parse_args(argv)
 
     def body() -> None:
         args.out.mkdir(parents=True, exist_ok=True)
-        planners = split_commas(args.planners)
-        study = (args.out, args.seeds, args.maps, planners, args.workers, args.queries, args.families)
-        for path in run_study(*study):
+        written = run_study(
+            args.out, args.seeds, args.maps, split_commas(args.planners), args.workers, args.queries,
+            families=args.families, retry=args.retry_time_limits,
+        )  # fmt: skip
+        for path in written:
             print(path)
 
     return run_command(body)

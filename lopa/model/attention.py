@@ -32,11 +32,11 @@ Downsampling (maps larger than the canvas, "plan arbitrarily")
     sampling, so a narrow ridge between samples is not lost. Heights are then divided by the
     effective cell size ``s * cell_size``, so neighbouring view pixels still differ by a slope.
     The agent and target marks go to the blocks that contain their cells. For ``s = 1`` this is
-    the exact paper view. The planner's rollout (:mod:`lopa.model.inference`) reads the block
-    means from the map's summed-area tables (:class:`BlockSums`, built once per query), so a step's
-    view costs one lookup per pixel, not a pass over the window; the batched views of training and
-    evaluation (:func:`batch_views`) still sum each window directly, which costs only on maps wider
-    than the canvas.
+    the exact paper view. Every block mean is read from the map's summed-area tables
+    (:class:`BlockSums`): the planner's rollout (:mod:`lopa.model.inference`) builds them once per
+    query, the batched views of training and evaluation (:func:`batch_views`) once per batch, so a
+    step's view costs one lookup per pixel, not a pass over the window, and the network sees the
+    same numbers in training, in evaluation and in the planner.
 
 Local window
     ``size`` even: the agent sits at index ``(size // 2, size // 2)``, i.e. ``(10, 10)`` for 20,
@@ -122,18 +122,6 @@ class BlockSums:
         return means, blocked
 
 
-def _block_mean(window: np.ndarray, scale: int) -> np.ndarray:
-    """Mean of the ``scale x scale`` blocks of ``window`` (partial last blocks average what they have),
-    summed directly: one pass over the window, for a view built once (a rollout uses :class:`BlockSums`)."""
-    starts_r = np.arange(0, window.shape[0], scale)
-    starts_c = np.arange(0, window.shape[1], scale)
-    window = np.asarray(window, dtype=np.float64)
-    sums = np.add.reduceat(np.add.reduceat(window, starts_r, axis=0), starts_c, axis=1)
-    counts_r = np.diff(np.append(starts_r, window.shape[0]))
-    counts_c = np.diff(np.append(starts_c, window.shape[1]))
-    return sums / np.outer(counts_r, counts_c)
-
-
 def _summed_area(values: np.ndarray) -> np.ndarray:
     """``table[i, j]`` = sum of ``values[:i, :j]`` (one row and column of zeros in front)."""
     table = np.zeros((values.shape[0] + 1, values.shape[1] + 1), dtype=values.dtype)
@@ -190,20 +178,19 @@ def fill_global(
     sums: BlockSums | None = None,
 ) -> GlobalWindow:
     """Write the global view into the zeroed ``out`` of shape (3, size, size) and return its window
-    (no checks: callers check). ``sums``: the map's :class:`BlockSums` (with its no-go table where
-    ``nogo`` is given), which make a downsampled view cost one lookup per pixel; without them the
-    window is summed directly, one pass over it."""
+    (no checks: callers check). A window wider than the canvas is shown as the block means of
+    the map's :class:`BlockSums` ``sums`` (with its no-go table where ``nogo`` is given; built here
+    when not given), one lookup per pixel: the only block mean, so training's views, the
+    evaluator's and the planner's are the same numbers."""
     ar, ac = agent
     win = global_window(elevation.shape, agent, target, out.shape[1], margin)
     r0, r1, c0, c1, scale, top, left = win.r0, win.r1, win.c0, win.c1, win.scale, win.top, win.left
     if scale == 1:
         window = elevation[r0 : r1 + 1, c0 : c1 + 1]
         blocked = None if nogo is None else nogo[r0 : r1 + 1, c0 : c1 + 1]
-    elif sums is not None:
+    else:
+        sums = sums if sums is not None else BlockSums(elevation, nogo)
         window, blocked = sums.block_means(r0, r1, c0, c1, scale)
-    else:  # one view of this map: summing its window once is cheaper than building the tables
-        window = _block_mean(elevation[r0 : r1 + 1, c0 : c1 + 1], scale)
-        blocked = None if nogo is None else _block_mean(nogo[r0 : r1 + 1, c0 : c1 + 1], scale) >= 0.5
     h, w = window.shape
     terrain = out[0, top : top + h, left : left + w]
     terrain[:] = (window - elevation[ar, ac]) / (cell_size * scale)
@@ -329,11 +316,17 @@ def batch_views(
     when given) with the agent at ``agents[i]`` and the target at ``targets[i]`` (both
     ``(row, col)``). Used by the trainer to rebuild views from the compact integer states of
     the replay buffer; outputs are preallocated and filled by slicing, so a batch of 128 costs
-    a few milliseconds. Maps are checked once per call.
+    a few milliseconds. Maps are checked once per call; a map wider than the canvas gets its
+    :class:`BlockSums` once per call too.
     """
     map_ids, maps, masks, (agents, targets) = _checked_batch(
         elevations, cell_sizes, map_ids, (agents, targets), nogo
     )
+    sums = {
+        m: BlockSums(maps[m], masks[m])
+        for m in np.unique(map_ids).tolist()
+        if max(maps[m].shape) > global_size
+    }
     n = len(map_ids)
     glob = np.zeros((n, 3, global_size, global_size), dtype=np.float32)
     loc = np.empty((n, 1, local_size, local_size), dtype=np.float32)
@@ -341,7 +334,7 @@ def batch_views(
         m = map_ids[i]
         a = (int(agents[i, 0]), int(agents[i, 1]))
         t = (int(targets[i, 0]), int(targets[i, 1]))
-        fill_global(glob[i], maps[m], float(cell_sizes[m]), a, t, margin, masks[m])
+        fill_global(glob[i], maps[m], float(cell_sizes[m]), a, t, margin, masks[m], sums.get(int(m)))
         fill_local(loc[i], maps[m], float(cell_sizes[m]), a, masks[m])
     return glob, loc
 
