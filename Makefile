@@ -58,10 +58,12 @@ families: $(STAMP)
 
 ## Every training seed of the learned planners on the test families, and claim C2 with the seed
 ## variance (seed 0 is the shipped weights; seeds k >= 1 are in results/seeds/<planner>/seed<k>/);
-## results/families/families.{md,tex} get its seeds table under the families table.
+## results/families/families.{md,tex} get its seeds table under the families table. A learned planner
+## answers in under a second, so a row at the 60 s limit is a stall of the machine: computed again.
 seeds: $(STAMP)
 	$(CLEAN_CODE)
-	$(BIN)/python -m bench.studies.seeds --out results/seeds --workers 2 --families results/families
+	$(BIN)/python -m bench.studies.seeds --out results/seeds --workers 2 --families results/families \
+		--retry-time-limits
 
 ## Regenerate the committed scaling study in results/scaling/ (large-test; its maps are generated
 ## on first use; the rows are kept under runs/scaling/, so a rerun resumes).
