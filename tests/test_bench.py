@@ -280,6 +280,20 @@ def test_interrupted_run_keeps_its_rows_stops_its_workers_and_resumes(map_set, t
     assert len(rows) == 4 and all(r["planner"] == "test_interrupting" for r in rows)
 
 
+def test_opening_a_folder_leaves_its_files_as_they_are_unless_a_line_is_torn(map_set, tmp_path):
+    """Reading a finished run (a report, the seeds study) must not rewrite it: its rows stay in the
+    run's order, not re-sorted by key; only a torn last line is mended, in that order too."""
+    run_benchmark(config(map_set, tmp_path, ("dijkstra", "astar"), queries="case1,case2"))
+    files = {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.suffix in (".csv", ".jsonl")}
+    assert [r["planner"] for r in read_runs(tmp_path)][:2] == ["dijkstra", "astar"]  # not the key order
+    RunStore(tmp_path)
+    assert {name: (tmp_path / name).read_bytes() for name in files} == files
+    with open(tmp_path / "runs.csv", "a") as handle:
+        handle.write("test_000,case1,dijk")
+    RunStore(tmp_path)
+    assert {name: (tmp_path / name).read_bytes() for name in files} == files
+
+
 def test_resume_with_another_seed_is_refused(map_set, tmp_path, capsys):
     run_benchmark(config(map_set, tmp_path, ("astar",), queries="case1"))
     argv = [

@@ -208,6 +208,15 @@ def _csv_records(path: Path, lines: list[str]) -> list[tuple[int, dict[str, str]
         csv.field_size_limit(limit)
 
 
+def _is_torn(path: Path) -> bool:
+    """Whether ``path`` ends in a line without its newline (a crash mid-append)."""
+    if not path.exists() or path.stat().st_size == 0:
+        return False
+    with path.open("rb") as handle:
+        handle.seek(-1, os.SEEK_END)
+        return handle.read(1) != b"\n"
+
+
 def _complete_lines(path: Path) -> list[str]:
     """The file's lines that end in a newline; a torn last line (a crash mid-write) is dropped."""
     if not path.exists():
@@ -267,22 +276,27 @@ class RunStore:
                     )
                 line_of[row.key] = line
                 self.rows[row.key] = row
+        orphans = False  # a side record of a row that runs.csv lacks (its line was torn)
         for key, record in _keyed_records(self.paths_path):
+            orphans |= key not in self.rows
             if key in self.rows:
                 self.rows[key].path = record.get("path")
         checksums = {}
         for key, record in _keyed_records(self.inputs_path):
+            orphans |= key not in self.rows
             if key in self.rows:
                 self.rows[key].inputs = record.get("inputs")
                 checksums[key] = record.get("row_sha256")
         for key, record in _keyed_records(self.output_path):
+            orphans |= key not in self.rows
             if key in self.rows:
                 self.rows[key].output = str(record.get("output") or "")
         self._check_complete()
         self._check_checksums(checksums)
         files = (self.runs_path, self.paths_path, self.inputs_path, self.output_path)
-        if any(path.exists() for path in files):
-            self.rewrite()  # drops a torn last line before anything is appended after it
+        if orphans or any(_is_torn(path) for path in files):
+            # before anything is appended after a torn line; the rows keep their order
+            self._write(list(self.rows.values()))
 
     def _check_complete(self) -> None:
         for what, path, missing in (
@@ -348,7 +362,9 @@ class RunStore:
 
     def rewrite(self, order: Callable[[RunRow], Any] | None = None) -> None:
         """Rewrite the three files atomically, rows sorted by ``order`` (default: the row key)."""
-        rows = sorted(self.rows.values(), key=order or (lambda row: row.key))
+        self._write(sorted(self.rows.values(), key=order or (lambda row: row.key)))
+
+    def _write(self, rows: list[RunRow]) -> None:
         atomic_write_text(self.inputs_path, "".join(_json_line(row.inputs_record()) for row in rows))
         atomic_write_text(self.paths_path, "".join(_json_line(row.path_record()) for row in rows))
         atomic_write_text(self.runs_path, csv_text(RUN_COLUMNS, [row.csv_values() for row in rows]))
@@ -380,7 +396,8 @@ def _keyed_records(path: Path) -> Iterable[tuple[RowKey, dict[str, Any]]]:
 
 def read_paths(out: str | Path) -> dict[RowKey, list[list[int]]]:
     """The paths of a finished output folder's ``paths.jsonl`` by row key, read only (a report
-    must not rewrite a folder that a benchmark may still be appending to, as :class:`RunStore` does)."""
+    must not mend a folder that a benchmark may still be appending to, as :class:`RunStore` mends
+    a half-written last line)."""
     return {
         key: record["path"] for key, record in _keyed_records(Path(out) / "paths.jsonl") if record.get("path")
     }
