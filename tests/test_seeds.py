@@ -64,6 +64,8 @@ def test_the_study_writes_seed_and_c2_tables(tmp_path: Path) -> None:
     table = pd.read_csv(out / "seeds.csv")
     ldqn = table[table["planner"] == "ldqn"].iloc[0]
     assert ldqn["seeds"] == 2 and ldqn["penalised_low"] == ldqn["penalised_high"]  # identical seeds
+    assert ldqn["training"] == "cloned, 22500 steps or 105 min"  # both sidecars say so: said once
+    assert "| ldqn | test | 2 | cloned, 22500 steps or 105 min |" in (out / "seeds.md").read_text()
     c2 = pd.read_csv(out / "c2.csv")
     assert list(c2["family"]) == ["test", "all"] and (c2["queries"] == 2).all()
     runs = pd.read_csv(out / "runs" / "lopa" / "seed0" / "runs.csv")

@@ -1,10 +1,10 @@
 """The learned planners over training seeds, as a table: one row per planner and family.
 
-A row holds the number of seeds, the mean over seeds of each seed's success rate, mean ratio
-(over solved queries) and penalised ratio (a failure counts :data:`FAIL_RATIO`), and each one's
-lowest and highest seed. :mod:`bench.studies.seeds` computes the rows (``seeds.csv``); this module
-renders them, for that study's own ``seeds.md`` and as the block under the families table
-(the study's ``--families RUN``), so both show one table the same way.
+A row holds the number of seeds, their training budgets, the mean over seeds of each seed's
+success rate, mean ratio (over solved queries) and penalised ratio (a failure counts
+:data:`FAIL_RATIO`), and each one's lowest and highest seed. :mod:`bench.studies.seeds` computes
+the rows (``seeds.csv``); this module renders them, for that study's own ``seeds.md`` and as the
+block under the families table (the study's ``--families RUN``), so both show one table one way.
 """
 
 from __future__ import annotations
@@ -17,12 +17,13 @@ FAIL_RATIO = 3.0
 """A failed query's penalised ratio (and the cap of a solved one's)."""
 
 SEEDS_COLUMNS = (
-    "planner", "family", "seeds",
+    "planner", "family", "seeds", "training",
     "success", "success_low", "success_high",
     "ratio", "ratio_low", "ratio_high",
     "penalised", "penalised_low", "penalised_high",
 )  # fmt: skip
-"""``seeds.csv``'s columns: for each measure its mean over seeds, then the lowest and highest seed."""
+"""``seeds.csv``'s columns: the seeds' training budgets (from their sidecars), then for each measure
+its mean over seeds and the lowest and highest seed."""
 
 SEEDS_TITLE = "Learned planners over training seeds"
 
@@ -36,19 +37,23 @@ def seeds_table(frame: pd.DataFrame, source: str = "") -> Table:
     ``source`` (a file name) is said in the note where the rows come from elsewhere."""
     rows = [
         [
-            row.planner, row.family, str(row.seeds),
+            row.planner, row.family, str(row.seeds), row.training,
             _spread(100 * row.success, 100 * row.success_low, 100 * row.success_high, 1),
             _spread(row.ratio, row.ratio_low, row.ratio_high, 4),
             _spread(row.penalised, row.penalised_low, row.penalised_high, 4),
         ]
         for row in frame.itertuples()
     ]  # fmt: skip
-    columns = ("Planner", "Family", "Seeds", "Success % [seeds]", "Mean ratio [seeds]", "Penalised [seeds]")
+    columns = (
+        "Planner", "Family", "Seeds", "Training budget", "Success % [seeds]", "Mean ratio [seeds]",
+        "Penalised [seeds]",
+    )  # fmt: skip
     note = (
-        "Each value is the mean over seeds of the seed's value on the family's test queries, with the "
-        "lowest and highest seed in brackets. Mean ratio is over solved queries; penalised counts a "
-        f"failure as {FAIL_RATIO:g} (and caps a ratio there)."
+        "Training budget: each seed's run length (DQN's episodes; cloning's step and clock limits, "
+        "whichever came first ended it). Each value is the mean over seeds of the seed's value on "
+        "the family's test queries, with the lowest and highest seed in brackets. Mean ratio is "
+        f"over solved queries; penalised counts a failure as {FAIL_RATIO:g} (and caps a ratio there)."
     )
     if source:
         note += f" Rows from {source} (the seeds study); seed 0 is the shipped weights of the table above."
-    return formatted_frame_table(frame, columns, rows, "lllrrr", title=SEEDS_TITLE, note=note)
+    return formatted_frame_table(frame, columns, rows, "llllrrr", title=SEEDS_TITLE, note=note)

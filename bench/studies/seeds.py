@@ -50,6 +50,7 @@ from bench.report.seeds import FAIL_RATIO, seeds_table
 from bench.report.tables import Table, formatted_frame_table, write_table
 from bench.run import BenchConfig, execute, run_command
 from lopa.evaluation.scores import penalised_ratios
+from lopa.model.weights import sidecar_path
 from lopa.planner.agents import WEIGHTS_DIR
 from terrain.errors import LopaBenchError
 from terrain.text import split_commas
@@ -127,15 +128,36 @@ def query_values(rows: pd.DataFrame) -> pd.DataFrame:
     return rows.assign(solved=success, value=value, ratio=ratio.where(success))
 
 
-def seed_table(values: pd.DataFrame) -> pd.DataFrame:
+def training_budget(run: SeedRun) -> str:
+    """How a seed was trained and for how long, from its weights' sidecar: DQN's episodes, or
+    cloning's step and clock limits (whichever came first ended the run)."""
+    path = sidecar_path(run.weights)
+    try:
+        config = json.loads(path.read_text())["config"]
+        if config.get("episodes"):
+            return f"DQN, {config['episodes']} episodes"
+        return f"cloned, {config['max_steps']} steps or {config['time_budget_s'] / 60:.0f} min"
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise SeedsError(f"{path}: no training budget in the weights' sidecar ({exc})") from exc
+
+
+def budgets(runs: list[SeedRun]) -> dict[str, str]:
+    """Per planner, its seeds' distinct training budgets in seed order, ``; ``-joined."""
+    per_planner: dict[str, list[str]] = {}
+    for run in runs:
+        per_planner.setdefault(run.planner, []).append(training_budget(run))
+    return {planner: "; ".join(dict.fromkeys(found)) for planner, found in per_planner.items()}
+
+
+def seed_table(values: pd.DataFrame, training: dict[str, str]) -> pd.DataFrame:
     """Per planner and family: the mean over seeds of each seed's success, ratio and penalised ratio,
-    and the lowest and highest seed."""
+    and the lowest and highest seed; ``training``: each planner's budgets (:func:`budgets`)."""
     per_seed = values.groupby(["planner", "family", "seed"], sort=False).agg(
         success=("solved", "mean"), ratio=("ratio", "mean"), penalised=("value", "mean")
     )
     rows = []
     for (planner, family), seeds in per_seed.groupby(level=[0, 1], sort=False):
-        row = {"planner": planner, "family": family, "seeds": len(seeds)}
+        row = {"planner": planner, "family": family, "seeds": len(seeds), "training": training[planner]}
         for column in ("success", "ratio", "penalised"):
             row[column] = seeds[column].mean()
             row[f"{column}_low"], row[f"{column}_high"] = seeds[column].min(), seeds[column].max()
@@ -225,7 +247,7 @@ def run_study(
     it (:func:`refresh_families`). Returns the files written."""
     runs = [run for planner in planners for run in find_seeds(planner, seeds_dir)]
     values = query_values(evaluate(runs, maps, out, workers, queries, retry))
-    table, c2 = seed_table(values), c2_table(values)
+    table, c2 = seed_table(values, budgets(runs)), c2_table(values)
     table.to_csv(out / "seeds_values.csv", index=False)
     written = write_table(out, "seeds", seeds_table(table)) + write_table(out, "c2", c2_report(c2))
     if families is not None:
