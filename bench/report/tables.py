@@ -278,6 +278,12 @@ def csv_cell(value: Any) -> str:
     return _cell_text(value, lambda number: repr(float(number)))
 
 
+def frame_rows(frame: pd.DataFrame) -> list[list[Any]]:
+    """``frame``'s rows as the ``.csv`` of a :class:`Table` holds them: as objects, so that an
+    integer column keeps its integers beside float columns (``frame.values`` would make them floats)."""
+    return frame.astype(object).values.tolist()
+
+
 def frame_table(frame: pd.DataFrame, title: str = "", note: str = "", digits: int = 3) -> Table:
     """A data frame as a :class:`Table`: floats shown to ``digits`` places (NaN empty), numbers
     right-aligned, the ``.csv`` in full precision."""
@@ -285,7 +291,7 @@ def frame_table(frame: pd.DataFrame, title: str = "", note: str = "", digits: in
     def shown(value: Any) -> str:
         return _cell_text(value, lambda number: f"{number:.{digits}f}")
 
-    rows = frame.astype(object).values.tolist()  # object: integer columns keep their integers
+    rows = frame_rows(frame)
     align = "".join("r" if pd.api.types.is_numeric_dtype(kind) else "l" for kind in frame.dtypes)
     columns = tuple(str(c) for c in frame.columns)
     return Table(
@@ -304,7 +310,7 @@ def formatted_frame_table(
     """``frame`` as a :class:`Table` whose ``.md``/``.tex`` show ``cells`` (formatted by the caller)
     under ``columns``, and whose ``.csv`` is the frame itself: its column names and its values as
     pandas holds them. For a study whose numbers are a frame and whose display is its own."""
-    return Table(columns, cells, tuple(frame.columns), frame.values.tolist(), align, title=title, note=note)
+    return Table(columns, cells, tuple(frame.columns), frame_rows(frame), align, title=title, note=note)
 
 
 def write_table(
