@@ -104,10 +104,8 @@ def _register_planners(metas: list[dict]) -> None:
     here only costs its planners that: they are labelled with every parameter)."""
     from bench.harness.runner import import_plugins
 
-    import_plugins(())
-    for module in dict.fromkeys(m for meta in metas for m in meta.get("options", {}).get("plugins", [])):
-        with contextlib.suppress(LopaBenchError):  # a plug-in of another machine: labels show every parameter
-            import_plugins((module,))
+    plugins = dict.fromkeys(m for meta in metas for m in meta.get("options", {}).get("plugins", []))
+    import_plugins(tuple(plugins), skip_broken=True)
 
 
 def _label(planner: str, params: dict) -> str:

@@ -55,12 +55,18 @@ class BenchConfigError(LopaBenchError):
     """The benchmark cannot start: bad option, unknown plugin, results of other inputs in --out."""
 
 
-def import_plugins(modules: Sequence[str]) -> None:
-    """Import the user's modules that register planners (``--plugin``), then the built-in ones."""
+def import_plugins(modules: Sequence[str], skip_broken: bool = False) -> None:
+    """Import the user's modules that register planners (``--plugin``), then the built-in ones.
+
+    A module that fails to import is a one-line :class:`BenchConfigError`, or with ``skip_broken``
+    is passed over (for a reader of a run made elsewhere, whose plug-ins need not import here).
+    """
     for module in modules:
         try:
             importlib.import_module(module)
         except Exception as exc:  # any failure of a user's module is a bad option, said in one line
+            if skip_broken:
+                continue
             raise BenchConfigError(
                 f"cannot import plugin module {module!r}: {type(exc).__name__}: {exc}"
             ) from exc
