@@ -28,7 +28,7 @@ from terrain.graph import grid_graph
 from terrain.hillshade import NOGO_RGB, hillshade
 from terrain.maps import TerrainMap
 from terrain.moves import MOVES, N_ACTIONS, Cell
-from terrain.query import check_cell, map_label
+from terrain.query import check_cell, check_query, map_label
 
 _PIXELS_PER_CELL = 4
 _MAX_DRAWS = 1000
@@ -426,8 +426,10 @@ class TerrainEnv(gymnasium.Env):
             )
 
     def _check_query(self, cache: _MapCache, start: Cell, goal: Cell) -> None:
-        if start == goal:
-            raise self._query_error(f"start and goal are the same cell {start}")
+        """Refuse a given start and goal that no path joins: the planners' own check of a query
+        (:func:`terrain.query.check_query`), then the goal's moves and the two cells' component."""
+        assert self.terrain is not None
+        check_query(self.terrain, start, goal)
         self._check_has_moves(cache, goal, "goal")
         if cache.component[start] != cache.component[goal]:
             raise self._query_error(f"goal {goal} is unreachable from start {start} (no valid path)")
