@@ -75,7 +75,8 @@ class BenchConfig:
     Arguments:
         maps: a map-set folder or the name of a shipped set; several, comma-separated.
         planners: registry names, in the order tables list them.
-        queries: ``"all"``, ids such as ``"case1,case2"``, or a list of ids (in every set).
+        queries: ``"all"``, ids such as ``"case1,case2"``, or a list of ids (in every set); held as
+            that text (a list is joined), the form ``--queries`` gives and ``meta.json`` records.
         out: output folder; default ``runs/<set>/`` (``runs/<set1>+<set2>+.../`` for several).
         repeat: timing repeats per (query, planner); rows get repeat 0..repeat-1.
         seed: base seed; each row's planner seed is derived from it and the row's key.
@@ -86,7 +87,8 @@ class BenchConfig:
         params: ``(planner, name, value)`` triples, the ``--param PLANNER.NAME=VALUE`` options.
         figures: draw ``figures/`` (False: tables only).
         figure_queries: ``(map, query)`` pairs (or ``"test_000/q0,test_001/q3"``) whose path, search
-            and profile figures are drawn as well as the case queries' (``--figure-queries``).
+            and profile figures are drawn as well as the case queries' (``--figure-queries``); held as
+            pairs, each once (a bad ``MAP/QUERY`` text is a one-line error when the config is made).
         progress: show a tqdm progress bar on stderr.
         cost_model: the cost model every row is priced with (``--cost-model``, ``--cost``).
         command: the command line, recorded in ``meta.json``.
@@ -109,14 +111,19 @@ class BenchConfig:
     cost_model: CostModel = field(default_factory=PaperCost)
     command: tuple[str, ...] = ()
 
+    def __post_init__(self) -> None:
+        """Hold :attr:`queries` and :attr:`figure_queries` in one form each, whichever was given, so
+        that every reader of the config reads that form."""
+        if not isinstance(self.queries, str):
+            object.__setattr__(self, "queries", ",".join(self.queries))
+        if isinstance(self.figure_queries, str):
+            pairs = parse_figure_queries(self.figure_queries)
+        else:
+            pairs = tuple(dict.fromkeys((str(m), str(q)) for m, q in self.figure_queries))
+        object.__setattr__(self, "figure_queries", pairs)
+
     def set_names(self) -> list[str]:
         return split_commas(self.maps)
-
-    def figure_pairs(self) -> tuple[tuple[str, str], ...]:
-        """:attr:`figure_queries` as ``(map, query)`` pairs (a bad ``MAP/QUERY`` is a one-line error)."""
-        if isinstance(self.figure_queries, str):
-            return parse_figure_queries(self.figure_queries)
-        return tuple(dict.fromkeys((str(m), str(q)) for m, q in self.figure_queries))
 
 
 class BenchInterrupted(KeyboardInterrupt):
@@ -316,7 +323,7 @@ def _jobs(
 ) -> list[QueryJob]:
     jobs = []
     specs = tuple(p.spec for p in planners.values())
-    chosen = set(config.figure_pairs())
+    chosen = set(config.figure_queries)
     for q in queries:
         tasks = tuple(
             (name, repeat)
@@ -375,10 +382,7 @@ def plan(config: BenchConfig) -> RunPlan:
     import_plugins(config.plugins)
     planners = _planners(config)
     sets = _load_sets(config)
-    selected = [
-        m.queries_for(config.queries if isinstance(config.queries, str) else list(config.queries))
-        for m in sets
-    ]
+    selected = [m.queries_for(config.queries) for m in sets]
     for map_set, queries in zip(sets, selected, strict=True):
         if not queries:
             raise BenchConfigError(
@@ -415,7 +419,7 @@ def _check_figure_queries(config: BenchConfig, sets: list[MapSet], selected: lis
     """Refuse a ``--figure-queries`` pair that no set of the run has, or that this run does not run,
     and two pairs whose figures would have one file name (``<map>_<query>``)."""
     named: dict[str, str] = {}
-    for map_name, query in config.figure_pairs():
+    for map_name, query in config.figure_queries:
         stem = query_stem(map_name, query)
         other = named.setdefault(stem, f"{map_name}/{query}")
         if other != f"{map_name}/{query}":
@@ -423,7 +427,6 @@ def _check_figure_queries(config: BenchConfig, sets: list[MapSet], selected: lis
                 f"--figure-queries {other} and {map_name}/{query}: their figures would share the name "
                 f"{stem}; draw them in two runs"
             )
-    for map_name, query in config.figure_pairs():
         item = f"--figure-queries {map_name}/{query}"
         owners = [m for m in sets if any(q.map == map_name and q.query == query for q in m.queries)]
         if not owners:
@@ -441,7 +444,7 @@ def _check_figure_queries(config: BenchConfig, sets: list[MapSet], selected: lis
         if not any(q.map == map_name and q.query == query for queries in selected for q in queries):
             raise BenchConfigError(
                 f"{item}: map set {owners[0].name!r} has it, but --queries "
-                f"{_queries_text(config.queries)!r} leaves it out; add {query} to --queries"
+                f"{config.queries!r} leaves it out; add {query} to --queries"
             )
 
 
@@ -449,10 +452,6 @@ def _some(names: list[str], most: int = 8) -> str:
     """The first ``most`` names, comma-separated, and how many more."""
     shown = ", ".join(names[:most])
     return shown if len(names) <= most else f"{shown}, ... ({len(names) - most} more)"
-
-
-def _queries_text(queries: str | tuple[str, ...]) -> str:
-    return queries if isinstance(queries, str) else ",".join(queries)
 
 
 def _check_nogo(map_set: MapSet, queries: list) -> None:
@@ -535,7 +534,7 @@ def _options(config: BenchConfig) -> dict:
     return {
         "maps": config.maps,
         "planners": list(config.planners),
-        "queries": config.queries if isinstance(config.queries, str) else list(config.queries),
+        "queries": config.queries,
         "repeat": config.repeat,
         "seed": config.seed,
         "time_limit": config.time_limit,
@@ -543,7 +542,7 @@ def _options(config: BenchConfig) -> dict:
         "scheduler": config.scheduler,
         "plugins": list(config.plugins),
         "params": [f"{p}.{n}={v}" for p, n, v in config.params],
-        "figure_queries": [f"{m}/{q}" for m, q in config.figure_pairs()],
+        "figure_queries": [f"{m}/{q}" for m, q in config.figure_queries],
         "cost_model": asdict(config.cost_model),
     }
 
@@ -584,7 +583,7 @@ def write_reports(
         write_comparison(runs, planners, out / "tables")
     if config.figures:
         own = {(q.map, q.query) for q in map_set.queries}
-        chosen = [pair for pair in config.figure_pairs() if pair in own]
+        chosen = [pair for pair in config.figure_queries if pair in own]
         write_figures(out, runs, store.rows, planners, map_set.load, config.cost_model, chosen)
 
 
@@ -674,7 +673,7 @@ def config_from_args(args: argparse.Namespace, command: Sequence[str]) -> BenchC
         plugins=tuple(args.plugin),
         params=parse_params(args.param, planners),
         figures=not args.no_figures,
-        figure_queries=parse_figure_queries(args.figure_queries),
+        figure_queries=args.figure_queries,
         progress=not args.no_progress,
         cost_model=get_cost_model(args.cost_model, parse_cost_params(args.cost)),
         command=tuple(command),
