@@ -57,10 +57,11 @@ from bench.report.summary import write_summary
 from bench.report.tables import CASE_QUERIES
 from terrain.cost import CostModel, PaperCost
 from terrain.cost_models import describe_cost_models, get_cost_model, parse_cost_params
-from terrain.errors import LopaBenchError
+from terrain.errors import LopaBenchError, QueryError
 from terrain.files import sha256_file
 from terrain.mapsets import SHIPPED_SETS_DIR, MapSet, load_map_set
 from terrain.mapsets.imported import import_map_set
+from terrain.query import check_query
 from terrain.text import split_commas
 
 DEFAULT_RUNS = Path("runs")
@@ -390,7 +391,7 @@ def plan(config: BenchConfig) -> RunPlan:
             )
         for name in dict.fromkeys(q.map for q in queries):
             map_set.load(name)  # checks each map file against the manifest before any work
-        _check_nogo(map_set, queries)
+        _check_queries(map_set, queries)
     _check_figure_queries(config, sets, selected)
     root = Path(config.out) if config.out is not None else default_out([m.name for m in sets])
     check_out(root)
@@ -454,16 +455,15 @@ def _some(names: list[str], most: int = 8) -> str:
     return shown if len(names) <= most else f"{shown}, ... ({len(names) - most} more)"
 
 
-def _check_nogo(map_set: MapSet, queries: list) -> None:
-    """Refuse a query that starts or ends on a no-go cell (no planner could run it)."""
+def _check_queries(map_set: MapSet, queries: list) -> None:
+    """Refuse a query that no planner could run, by the check every planner makes
+    (:func:`terrain.query.check_query`); the set's reader checks all but its no-go cells, which it
+    cannot see without loading the maps, so a query on a no-go cell is what this finds."""
     for q in queries:
-        terrain = map_set.load(q.map)
-        for label, cell in (("start", q.start), ("goal", q.goal)):
-            if terrain.is_nogo(tuple(cell)):
-                raise BenchConfigError(
-                    f"{map_set.root / 'queries.csv'}: query {q.query!r} on map {q.map!r} has its {label} "
-                    f"({cell[0]}, {cell[1]}) on a no-go cell"
-                )
+        try:
+            check_query(map_set.load(q.map), tuple(q.start), tuple(q.goal))
+        except QueryError as exc:
+            raise BenchConfigError(f"{map_set.root / 'queries.csv'}: query {q.query!r}: {exc}") from exc
 
 
 # ----------------------------------------------------------------------------------- 2. compute

@@ -196,7 +196,7 @@ def test_a_query_on_a_no_go_cell_is_refused_before_work(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(cli("--maps", str(root), "--planners", "dijkstra", "--out", str(out))) == 2
     error = one_error_line(capsys)
-    assert "queries.csv" in error and "'q1'" in error and "goal (5, 5) on a no-go cell" in error
+    assert "queries.csv" in error and "'q1'" in error and "goal (5, 5) is a no-go cell" in error
     assert not (out / "runs.csv").exists()
 
 
