@@ -43,6 +43,7 @@ from bench.harness.cli import (
     check_out,
     check_values,
     make_folder,
+    parse_command,
     parse_figure_queries,
     parse_params,
 )
@@ -707,8 +708,7 @@ def _describe(name: str, plugins: Sequence[str]) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     """The command line; bad input prints one ``error: ...`` line to stderr and returns 2, Ctrl-C 130."""
     startup.started()
-    argv = list(sys.argv[1:] if argv is None else argv)
-    args = build_parser().parse_args(argv)
+    args, command = parse_command(build_parser(), "bench.run", argv)
 
     def body() -> None:
         if args.describe:
@@ -725,7 +725,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise BenchConfigError(
                 f"{' and '.join(missing)} required (or --describe PLANNER, --describe-cost)"
             )
-        print_report(execute(config_from_args(args, ["python", "-m", "bench.run", *argv])))
+        print_report(execute(config_from_args(args, command)))
 
     return run_command(body)
 

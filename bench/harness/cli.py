@@ -98,6 +98,16 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def parse_command(
+    parser: argparse.ArgumentParser, module: str, argv: Sequence[str] | None = None
+) -> tuple[argparse.Namespace, list[str]]:
+    """The parsed arguments of the command ``python -m module`` (``argv``, default ``sys.argv[1:]``)
+    and its command line as ``meta.json`` records it: ``["python", "-m", module, *argv]``. The
+    prologue of every command that records how it was run (``bench.run`` and the studies)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    return parser.parse_args(argv), ["python", "-m", module, *argv]
+
+
 def add_repeatable(parser: argparse.ArgumentParser, flag: str, metavar: str, help_text: str) -> None:
     """A flag that may be given many times: its values in order, an empty list when it is not given."""
     parser.add_argument(flag, action="append", default=[], metavar=metavar, help=f"{help_text}; repeatable")

@@ -48,10 +48,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from bench.harness.cli import parse_command
 from bench.harness.records import csv_text, read_paths
 from bench.report.summary import paired_comparison
 from bench.report.tables import csv_cell, display_name, frame_table, render_markdown, write_table
-from bench.run import BenchConfig, run_benchmark
+from bench.run import BenchConfig, run_benchmark, run_command
 from bench.studies.ablation import run_ablation
 from bench.studies.cli import add_harness_options, is_choice_of
 from bench.studies.figures import draw_training_curves
@@ -507,11 +508,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """The command line; bad input prints one ``error: ...`` line and returns 2."""
-    argv = list(sys.argv[1:] if argv is None else argv)
-    args = build_parser().parse_args(argv)
-    command = ["python", "-m", "bench.studies.experiments", *argv]
-    try:
+    """The command line; bad input prints one ``error: ...`` line and returns 2, Ctrl-C 130
+    (:func:`bench.run.run_command`)."""
+    args, command = parse_command(build_parser(), "bench.studies.experiments", argv)
+
+    def body() -> None:
         if args.experiment == "exp1":
             figure = run_experiment1(
                 args.out, args.episodes, _ints(args.seeds), split_commas(args.methods), args.map_size,
@@ -519,7 +520,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 args.window, args.note, shlex.join(command), train=not args.report_only,
             )  # fmt: skip
             print(f"figure in {figure}")
-            return 0
+            return
         if args.experiment == "ablation":
             sets = split_commas(args.sets)
             if len(sets) != 3:
@@ -530,18 +531,16 @@ def main(argv: Sequence[str] | None = None) -> int:
                 shlex.join(command), train=not args.report_only, sets=sets,
             )  # fmt: skip
             print(f"report in {files[2]}")
-            return 0
+            return
         out, _ = run_bench_experiment(
             args.experiment, args.maps, split_commas(args.planners), args.out, args.queries, args.workers,
             args.seed, not args.no_progress, command,
         )  # fmt: skip
         if args.experiment == "exp2":
             write_globality_table(out, split_commas(args.planners))
-    except LopaBenchError as exc:
-        print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
-        return 2
-    print(f"results in {out}")
-    return 0
+        print(f"results in {out}")
+
+    return run_command(body)
 
 
 if __name__ == "__main__":

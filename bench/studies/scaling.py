@@ -296,13 +296,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the study (resuming its rows) and write its outputs; one-line errors exit 2."""
+    from bench.harness.cli import parse_command
     from bench.run import BenchConfig, execute, run_command
     from bench.studies.cli import print_written
     from terrain.mapsets import load_map_set
 
-    argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, command = parse_command(parser, "bench.studies.scaling", argv)
     planners = split_commas(args.planners)
     sides = split_commas(args.sides)
     if not sides or not all(side.isdigit() and int(side) >= 8 for side in sides):
@@ -315,7 +315,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         config = BenchConfig(
             maps=maps, planners=tuple(planners), out=args.runs, seed=args.seed, time_limit=args.time_limit,
             workers=args.workers, repeat=args.repeat, figures=False, progress=not args.no_progress,
-            command=("python", "-m", "bench.studies.scaling", *argv),
+            command=tuple(command),
         )  # fmt: skip
         report = execute(config)
         written = write_scaling(report.out, args.out, load_map_set(maps), planners, args.seed)

@@ -250,15 +250,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the study (resuming its rows) and write its outputs; one-line errors exit 2."""
+    from bench.harness.cli import parse_command
     from bench.run import BenchConfig, execute, run_command
     from bench.studies.cli import print_written
 
-    argv = list(sys.argv[1:] if argv is None else argv)
-    args = build_parser().parse_args(argv)
+    args, command = parse_command(build_parser(), "bench.studies.sensitivity", argv)
     planners = tuple(split_commas(args.planners))
     queries = tuple(split_commas(args.queries))
     families = split_commas(args.families)
-    command = ("python", "-m", "bench.studies.sensitivity", *argv)
 
     def body() -> None:
         folders = []
@@ -268,10 +267,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                 maps=",".join(families), planners=planners, queries=queries,
                 out=args.runs / folder_name(model), seed=args.seed, time_limit=args.time_limit,
                 workers=args.workers, figures=False, progress=not args.no_progress, cost_model=model,
-                command=command,
+                command=tuple(command),
             )  # fmt: skip
             folders += [(model, name, folder) for name, folder, _, _ in execute(config).sets]
-        meta = {"command": list(command), "families": families, "planners": list(planners),
+        meta = {"command": command, "families": families, "planners": list(planners),
                 "queries": list(queries), "seed": args.seed, "time_limit": args.time_limit}  # fmt: skip
         written = write_sensitivity(folders, args.out, planners, meta)
         print_written(args.out / "stability.md", written, args.out, args.runs)
