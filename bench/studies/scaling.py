@@ -35,7 +35,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pandas as pd
 
-from bench.harness.records import csv_text
+from bench.harness.records import RUN_COLUMNS, csv_text
 from bench.report.tables import Table, csv_cell, display_name, write_table
 from terrain.files import atomic_write_text, save_figure
 from terrain.text import split_commas
@@ -57,11 +57,10 @@ SCALING_COLUMNS: tuple[str, ...] = (
     "map",
     "query",
     "success",
-    "ratio",
-    "time_s",
-    "setup_s",
-    "expanded",
+    *RUN_COLUMNS[RUN_COLUMNS.index("ratio") : RUN_COLUMNS.index("expanded") + 1],
 )
+"""``scaling.csv``'s columns: a query's planner, map side, map, id and success, then its ratio, times
+and expansions as ``runs.csv`` names and orders them (:data:`bench.harness.records.RUN_COLUMNS`)."""
 
 
 @dataclass(frozen=True)
