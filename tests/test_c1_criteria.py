@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+from conftest import exp1_run
 
 from bench.studies.experiments import experiment1_progress
 from lopa.train.runlog import sustained_ratio_episode
@@ -19,12 +20,10 @@ def test_the_ratio_verdict_is_the_first_episode_after_the_last_breach() -> None:
 
 
 def test_progress_reports_both_criteria(tmp_path) -> None:
-    run = tmp_path / "runs" / "lopa_seed0"
-    run.mkdir(parents=True)
-    pd.DataFrame({"episode": range(10)}).to_csv(run / "episodes.csv", index=False)
-    pd.DataFrame(
+    evals = pd.DataFrame(
         {"episode": [2, 4, 6, 8], "success_rate": [0.95, 1.0, 1.0, 1.0], "mean_ratio": [4.1, 1.4, 1.3, 1.2]}
-    ).to_csv(run / "eval.csv", index=False)
+    )
+    exp1_run(tmp_path, evals)
     (row,) = experiment1_progress(tmp_path, ["lopa"], [0], episodes=10).to_dict("records")
     assert row["greedy success >= 0.9 from episode"] == "2"
     assert row["mean ratio <= 1.5 from episode"] == "4"

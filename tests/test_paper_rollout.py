@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+from conftest import exp1_run
 
 from bench.studies.experiments import experiment1_progress
 from lopa.evaluation.rollout import QueryEvaluator, greedy_rollouts
@@ -25,21 +26,26 @@ def east_then_back(table, states):
     return q
 
 
-def test_without_loop_protection_a_looping_policy_fails_at_the_step_limit() -> None:
+def flat_corridor() -> tuple[TerrainMap, MapTable, list[np.ndarray]]:
+    """The 3 x 6 flat map the rollouts walk along row 1, from (1, 0) to (1, 5): the map, its
+    :class:`MapTable` and its passable moves, as :func:`greedy_rollouts` takes them."""
     terrain = TerrainMap(np.zeros((3, 6)), 100.0, name="flat")
-    passable = PaperCost().edge_costs(terrain).passable
-    table = MapTable.from_maps([terrain])
+    return terrain, MapTable.from_maps([terrain]), [PaperCost().edge_costs(terrain).passable]
+
+
+def test_without_loop_protection_a_looping_policy_fails_at_the_step_limit() -> None:
+    _, table, passable = flat_corridor()
     (plain,) = greedy_rollouts(
-        east_then_back, table, [passable], [0], [(1, 0)], [(1, 5)], max_steps=20, loop_protection=False
+        east_then_back, table, passable, [0], [(1, 0)], [(1, 5)], max_steps=20, loop_protection=False
     )
     assert plain.error == "step limit of 20 moves reached"
     assert plain.walk[:4] == [(1, 0), (1, 1), (1, 0), (1, 1)] and len(plain.walk) == 21
-    (protected,) = greedy_rollouts(east_then_back, table, [passable], [0], [(1, 0)], [(1, 5)], max_steps=20)
+    (protected,) = greedy_rollouts(east_then_back, table, passable, [0], [(1, 0)], [(1, 5)], max_steps=20)
     assert protected.success and protected.path[-1] == (1, 5)
 
 
 def test_the_evaluator_passes_the_paper_rollout_through(tmp_path) -> None:
-    flat = TerrainMap(np.zeros((3, 6)), 100.0, name="flat")
+    flat, _, _ = flat_corridor()
     folder = write_map_set(tmp_path / "set", [flat], [Query("flat", "q0", (1, 0), (1, 5))])
     evaluator = QueryEvaluator(load_map_set(folder))
     protected = evaluator.evaluate(east_then_back, max_steps=20)
@@ -49,9 +55,7 @@ def test_the_evaluator_passes_the_paper_rollout_through(tmp_path) -> None:
 
 
 def test_without_loop_protection_the_path_keeps_its_loops_and_pays_for_them() -> None:
-    terrain = TerrainMap(np.zeros((3, 6)), 100.0, name="flat")
-    passable = PaperCost().edge_costs(terrain).passable
-    table = MapTable.from_maps([terrain])
+    terrain, table, passable = flat_corridor()
 
     def one_detour(table, states):  # west once from column 2 (back to 1), then east from 1 on
         _, agents, _ = state_columns(states)
@@ -62,7 +66,7 @@ def test_without_loop_protection_the_path_keeps_its_loops_and_pays_for_them() ->
         return q
 
     one_detour.done = np.zeros(1, bool)
-    (plain,) = greedy_rollouts(one_detour, table, [passable], [0], [(1, 0)], [(1, 5)], loop_protection=False)
+    (plain,) = greedy_rollouts(one_detour, table, passable, [0], [(1, 0)], [(1, 5)], loop_protection=False)
     assert plain.success and plain.path == plain.walk
     assert plain.path == [(1, 0), (1, 1), (1, 2), (1, 1), (1, 2), (1, 3), (1, 4), (1, 5)]
     validate_path(terrain, plain.path, (1, 0), (1, 5))
@@ -71,11 +75,8 @@ def test_without_loop_protection_the_path_keeps_its_loops_and_pays_for_them() ->
 
 
 def test_progress_reads_c1_off_the_paper_rollout_when_it_was_logged(tmp_path) -> None:
-    run = tmp_path / "runs" / "lopa_seed0"
-    run.mkdir(parents=True)
-    pd.DataFrame({"episode": range(10)}).to_csv(run / "episodes.csv", index=False)
     evals = pd.DataFrame({"episode": [2, 4, 6, 8], "success_rate": [1.0] * 4, "mean_ratio": [1.1] * 4})
-    evals.to_csv(run / "eval.csv", index=False)
+    run = exp1_run(tmp_path, evals)
     (old,) = experiment1_progress(tmp_path, ["lopa"], [0], episodes=10).to_dict("records")
     assert old["paper rollout: success >= 0.9 from episode"] == "not logged"
     assert old["paper rollout: mean ratio <= 1.5 from episode"] == "not logged"
