@@ -26,7 +26,7 @@ import sys
 import time
 import traceback
 from collections.abc import Iterator, Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -317,14 +317,10 @@ def score_result(
         planner,
         repeat,
         success=True,
-        energy_kj=metrics.energy_kj,
-        distance_m=metrics.distance_m,
-        sum=metrics.sum,
-        cost=metrics.cost,
         optimum=optimum,
         ratio=cost_ratio(metrics.cost, optimum),
-        steps=metrics.steps,
         path=path,
+        **asdict(metrics),  # the contract's path metrics are runs.csv's columns of the same names
         **timing,
     )
     return RowResult(row, job.set_name, _figure_data(job, repeat, result.extras))
