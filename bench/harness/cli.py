@@ -1,4 +1,5 @@
-"""``bench.run``'s command line: the parser, and the checks of every value before any work.
+"""``bench.run``'s command line: the parser, and the checks of every value before any work; and the
+prologue of every command that records its command line (:func:`parse_command`, the studies' too).
 
 Every bad value is one ``error: ...`` line and exit status 2 (argparse's own errors included,
 without its usage block), so a script or a user sees at once what to fix.
