@@ -43,6 +43,7 @@ from bench.harness.cli import (
     check_out,
     check_values,
     make_folder,
+    parse_command,
     parse_figure_queries,
     parse_params,
 )
@@ -64,10 +65,11 @@ from bench.report.summary import write_summary
 from bench.report.tables import CASE_QUERIES
 from terrain.cost import CostModel, PaperCost
 from terrain.cost_models import describe_cost_models, get_cost_model, parse_cost_params
-from terrain.errors import LopaBenchError
+from terrain.errors import LopaBenchError, QueryError
 from terrain.files import sha256_file
 from terrain.mapsets import SHIPPED_SETS_DIR, MapSet, load_map_set
 from terrain.mapsets.imported import import_map_set
+from terrain.query import check_query
 from terrain.text import split_commas
 
 DEFAULT_RUNS = Path("runs")
@@ -82,7 +84,8 @@ class BenchConfig:
     Arguments:
         maps: a map-set folder or the name of a shipped set; several, comma-separated.
         planners: registry names, in the order tables list them.
-        queries: ``"all"``, ids such as ``"case1,case2"``, or a list of ids (in every set).
+        queries: ``"all"``, ids such as ``"case1,case2"``, or a list of ids (in every set); held as
+            that text (a list is joined), the form ``--queries`` gives and ``meta.json`` records.
         out: output folder; default ``runs/<set>/`` (``runs/<set1>+<set2>+.../`` for several).
         repeat: timing repeats per (query, planner); rows get repeat 0..repeat-1.
         seed: base seed; each row's planner seed is derived from it and the row's key.
@@ -93,7 +96,8 @@ class BenchConfig:
         params: ``(planner, name, value)`` triples, the ``--param PLANNER.NAME=VALUE`` options.
         figures: draw ``figures/`` (False: tables only).
         figure_queries: ``(map, query)`` pairs (or ``"test_000/q0,test_001/q3"``) whose path, search
-            and profile figures are drawn as well as the case queries' (``--figure-queries``).
+            and profile figures are drawn as well as the case queries' (``--figure-queries``); held as
+            pairs, each once (a bad ``MAP/QUERY`` text is a one-line error when the config is made).
         retry_time_limits: compute again the stored rows that failed at the time limit
             (``--retry-time-limits``): a stall of a loaded machine is not the planner's answer.
         progress: show a tqdm progress bar on stderr.
@@ -119,14 +123,19 @@ class BenchConfig:
     cost_model: CostModel = field(default_factory=PaperCost)
     command: tuple[str, ...] = ()
 
+    def __post_init__(self) -> None:
+        """Hold :attr:`queries` and :attr:`figure_queries` in one form each, whichever was given, so
+        that every reader of the config reads that form."""
+        if not isinstance(self.queries, str):
+            object.__setattr__(self, "queries", ",".join(self.queries))
+        if isinstance(self.figure_queries, str):
+            pairs = parse_figure_queries(self.figure_queries)
+        else:
+            pairs = tuple(dict.fromkeys((str(m), str(q)) for m, q in self.figure_queries))
+        object.__setattr__(self, "figure_queries", pairs)
+
     def set_names(self) -> list[str]:
         return split_commas(self.maps)
-
-    def figure_pairs(self) -> tuple[tuple[str, str], ...]:
-        """:attr:`figure_queries` as ``(map, query)`` pairs (a bad ``MAP/QUERY`` is a one-line error)."""
-        if isinstance(self.figure_queries, str):
-            return parse_figure_queries(self.figure_queries)
-        return tuple(dict.fromkeys((str(m), str(q)) for m, q in self.figure_queries))
 
 
 class BenchInterrupted(KeyboardInterrupt):
@@ -326,7 +335,7 @@ def _jobs(
 ) -> list[QueryJob]:
     jobs = []
     specs = tuple(p.spec for p in planners.values())
-    chosen = set(config.figure_pairs())
+    chosen = set(config.figure_queries)
     for q in queries:
         tasks = tuple(
             (name, repeat)
@@ -385,10 +394,7 @@ def plan(config: BenchConfig) -> RunPlan:
     import_plugins(config.plugins)
     planners = _planners(config)
     sets = _load_sets(config)
-    selected = [
-        m.queries_for(config.queries if isinstance(config.queries, str) else list(config.queries))
-        for m in sets
-    ]
+    selected = [m.queries_for(config.queries) for m in sets]
     for map_set, queries in zip(sets, selected, strict=True):
         if not queries:
             raise BenchConfigError(
@@ -396,7 +402,7 @@ def plan(config: BenchConfig) -> RunPlan:
             )
         for name in dict.fromkeys(q.map for q in queries):
             map_set.load(name)  # checks each map file against the manifest before any work
-        _check_nogo(map_set, queries)
+        _check_queries(map_set, queries)
     _check_figure_queries(config, sets, selected)
     root = Path(config.out) if config.out is not None else default_out([m.name for m in sets])
     check_out(root)
@@ -429,7 +435,7 @@ def _check_figure_queries(config: BenchConfig, sets: list[MapSet], selected: lis
     """Refuse a ``--figure-queries`` pair that no set of the run has, or that this run does not run,
     and two pairs whose figures would have one file name (``<map>_<query>``)."""
     named: dict[str, str] = {}
-    for map_name, query in config.figure_pairs():
+    for map_name, query in config.figure_queries:
         stem = query_stem(map_name, query)
         other = named.setdefault(stem, f"{map_name}/{query}")
         if other != f"{map_name}/{query}":
@@ -437,7 +443,6 @@ def _check_figure_queries(config: BenchConfig, sets: list[MapSet], selected: lis
                 f"--figure-queries {other} and {map_name}/{query}: their figures would share the name "
                 f"{stem}; draw them in two runs"
             )
-    for map_name, query in config.figure_pairs():
         item = f"--figure-queries {map_name}/{query}"
         owners = [m for m in sets if any(q.map == map_name and q.query == query for q in m.queries)]
         if not owners:
@@ -455,7 +460,7 @@ def _check_figure_queries(config: BenchConfig, sets: list[MapSet], selected: lis
         if not any(q.map == map_name and q.query == query for queries in selected for q in queries):
             raise BenchConfigError(
                 f"{item}: map set {owners[0].name!r} has it, but --queries "
-                f"{_queries_text(config.queries)!r} leaves it out; add {query} to --queries"
+                f"{config.queries!r} leaves it out; add {query} to --queries"
             )
 
 
@@ -465,20 +470,15 @@ def _some(names: list[str], most: int = 8) -> str:
     return shown if len(names) <= most else f"{shown}, ... ({len(names) - most} more)"
 
 
-def _queries_text(queries: str | tuple[str, ...]) -> str:
-    return queries if isinstance(queries, str) else ",".join(queries)
-
-
-def _check_nogo(map_set: MapSet, queries: list) -> None:
-    """Refuse a query that starts or ends on a no-go cell (no planner could run it)."""
+def _check_queries(map_set: MapSet, queries: list) -> None:
+    """Refuse a query that no planner could run, by the check every planner makes
+    (:func:`terrain.query.check_query`); the set's reader checks all but its no-go cells, which it
+    cannot see without loading the maps, so a query on a no-go cell is what this finds."""
     for q in queries:
-        terrain = map_set.load(q.map)
-        for label, cell in (("start", q.start), ("goal", q.goal)):
-            if terrain.is_nogo(tuple(cell)):
-                raise BenchConfigError(
-                    f"{map_set.root / 'queries.csv'}: query {q.query!r} on map {q.map!r} has its {label} "
-                    f"({cell[0]}, {cell[1]}) on a no-go cell"
-                )
+        try:
+            check_query(map_set.load(q.map), tuple(q.start), tuple(q.goal))
+        except QueryError as exc:
+            raise BenchConfigError(f"{map_set.root / 'queries.csv'}: query {q.query!r}: {exc}") from exc
 
 
 # ----------------------------------------------------------------------------------- 2. compute
@@ -549,7 +549,7 @@ def _options(config: BenchConfig) -> dict:
     return {
         "maps": config.maps,
         "planners": list(config.planners),
-        "queries": config.queries if isinstance(config.queries, str) else list(config.queries),
+        "queries": config.queries,
         "repeat": config.repeat,
         "seed": config.seed,
         "time_limit": config.time_limit,
@@ -557,7 +557,7 @@ def _options(config: BenchConfig) -> dict:
         "scheduler": config.scheduler,
         "plugins": list(config.plugins),
         "params": [f"{p}.{n}={v}" for p, n, v in config.params],
-        "figure_queries": [f"{m}/{q}" for m, q in config.figure_pairs()],
+        "figure_queries": [f"{m}/{q}" for m, q in config.figure_queries],
         "retry_time_limits": config.retry_time_limits,
         "cost_model": asdict(config.cost_model),
     }
@@ -599,7 +599,7 @@ def write_reports(
         write_comparison(runs, planners, out / "tables")
     if config.figures:
         own = {(q.map, q.query) for q in map_set.queries}
-        chosen = [pair for pair in config.figure_pairs() if pair in own]
+        chosen = [pair for pair in config.figure_queries if pair in own]
         write_figures(out, runs, store.rows, planners, map_set.load, config.cost_model, chosen)
 
 
@@ -689,7 +689,7 @@ def config_from_args(args: argparse.Namespace, command: Sequence[str]) -> BenchC
         plugins=tuple(args.plugin),
         params=parse_params(args.param, planners),
         figures=not args.no_figures,
-        figure_queries=parse_figure_queries(args.figure_queries),
+        figure_queries=args.figure_queries,
         retry_time_limits=args.retry_time_limits,
         progress=not args.no_progress,
         cost_model=get_cost_model(args.cost_model, parse_cost_params(args.cost)),
@@ -724,8 +724,7 @@ def _describe(name: str, plugins: Sequence[str]) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     """The command line; bad input prints one ``error: ...`` line to stderr and returns 2, Ctrl-C 130."""
     startup.started()
-    argv = list(sys.argv[1:] if argv is None else argv)
-    args = build_parser().parse_args(argv)
+    args, command = parse_command(build_parser(), "bench.run", argv)
 
     def body() -> None:
         if args.describe:
@@ -742,7 +741,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise BenchConfigError(
                 f"{' and '.join(missing)} required (or --describe PLANNER, --describe-cost)"
             )
-        print_report(execute(config_from_args(args, ["python", "-m", "bench.run", *argv])))
+        print_report(execute(config_from_args(args, command)))
 
     return run_command(body)
 

@@ -26,7 +26,7 @@ import sys
 import time
 import traceback
 from collections.abc import Iterator, Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -55,12 +55,18 @@ class BenchConfigError(LopaBenchError):
     """The benchmark cannot start: bad option, unknown plugin, results of other inputs in --out."""
 
 
-def import_plugins(modules: Sequence[str]) -> None:
-    """Import the user's modules that register planners (``--plugin``), then the built-in ones."""
+def import_plugins(modules: Sequence[str], skip_broken: bool = False) -> None:
+    """Import the user's modules that register planners (``--plugin``), then the built-in ones.
+
+    A module that fails to import is a one-line :class:`BenchConfigError`, or with ``skip_broken``
+    is passed over (for a reader of a run made elsewhere, whose plug-ins need not import here).
+    """
     for module in modules:
         try:
             importlib.import_module(module)
         except Exception as exc:  # any failure of a user's module is a bad option, said in one line
+            if skip_broken:
+                continue
             raise BenchConfigError(
                 f"cannot import plugin module {module!r}: {type(exc).__name__}: {exc}"
             ) from exc
@@ -315,14 +321,10 @@ def score_result(
         planner,
         repeat,
         success=True,
-        energy_kj=metrics.energy_kj,
-        distance_m=metrics.distance_m,
-        sum=metrics.sum,
-        cost=metrics.cost,
         optimum=optimum,
         ratio=cost_ratio(metrics.cost, optimum),
-        steps=metrics.steps,
         path=path,
+        **asdict(metrics),  # the contract's path metrics are runs.csv's columns of the same names
         **timing,
     )
     return RowResult(row, job.set_name, _figure_data(job, repeat, result.extras))
