@@ -330,6 +330,20 @@ def _check_stored(run: SetRun, planners: dict[str, PlannedPlanner], config: Benc
         )
 
 
+def _retry_time_limits(run: SetRun, queries: list, config: BenchConfig) -> None:
+    """Forget the stored rows of this run's planners and queries that stopped at the time limit,
+    so that they are computed again (rows the run does not name stay as they are)."""
+    named = {(q.map, q.query) for q in queries}
+    stalled = [
+        key for key, row in run.store.rows.items()
+        if row.error.startswith(TIME_LIMIT) and row.planner in config.planners and key[:2] in named
+    ]  # fmt: skip
+    dropped = run.store.discard(stalled)
+    if dropped:
+        rows = "row" if dropped == 1 else "rows"
+        print(f"{run.out}: {dropped} {rows} stopped at the time limit; computing them again")
+
+
 def _jobs(
     run: SetRun, queries: list, planners: dict[str, PlannedPlanner], config: BenchConfig
 ) -> list[QueryJob]:
@@ -415,16 +429,15 @@ def plan(config: BenchConfig) -> RunPlan:
         for folder in dict.fromkeys([root, *folders]):
             make_folder(folder)
             locks.append(FolderLock(folder))
-        for map_set, queries, folder in zip(sets, selected, folders, strict=True):
+        for map_set, folder in zip(sets, folders, strict=True):
             run = SetRun(map_set, folder, RunStore(folder))
             _check_stored(run, planners, config)
+            runs.append(run)
+        for run, queries in zip(runs, selected, strict=True):  # every set checked: now the work
             if config.retry_time_limits:
-                stalled = [key for key, row in run.store.rows.items() if row.error.startswith(TIME_LIMIT)]
-                if run.store.discard(stalled):
-                    print(f"{folder}: {len(stalled)} rows stopped at the time limit; computing them again")
+                _retry_time_limits(run, queries, config)
             run.resumed = len(run.store)
             run.jobs = _jobs(run, queries, planners, config)
-            runs.append(run)
     except BaseException:
         RunPlan(config, root, planners, runs, locks, client=client).release()
         raise

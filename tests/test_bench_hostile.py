@@ -329,6 +329,8 @@ def test_rows_stopped_at_the_time_limit_are_computed_again_when_asked(tiny, tmp_
     marker.unlink()
     run_benchmark(config)  # a plain resume keeps what is stored
     assert stalling() == stalled
+    run_benchmark(replace(config, planners=("dijkstra",), retry_time_limits=True))
+    assert stalling() == stalled  # a retry forgets only the rows it will compute again
     capsys.readouterr()
     run_benchmark(replace(config, retry_time_limits=True))
     assert "2 rows stopped at the time limit; computing them again" in capsys.readouterr().out

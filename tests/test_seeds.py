@@ -64,8 +64,13 @@ def test_the_study_writes_seed_and_c2_tables(tmp_path: Path) -> None:
     table = pd.read_csv(out / "seeds.csv")
     ldqn = table[table["planner"] == "ldqn"].iloc[0]
     assert ldqn["seeds"] == 2 and ldqn["penalised_low"] == ldqn["penalised_high"]  # identical seeds
-    assert ldqn["training"] == "cloned, 22500 steps or 105 min"  # both sidecars say so: said once
-    assert "| ldqn | test | 2 | cloned, 22500 steps or 105 min |" in (out / "seeds.md").read_text()
+    assert ldqn["training"] == "seeds 0, 1: cloned, <= 22500 steps, <= 105 min"  # both sidecars
+    assert (
+        "| LDQN | test | 2 | seeds 0, 1: cloned, <= 22500 steps, <= 105 min |"
+        in (out / "seeds.md").read_text()
+    )
+    lopa = table[table["planner"] == "lopa"].iloc[0]  # its sidecar notes that it was stopped by hand
+    assert lopa["training"] == "seed 0: cloned, <= 60000 steps, <= 105 min*"
     c2 = pd.read_csv(out / "c2.csv")
     assert list(c2["family"]) == ["test", "all"] and (c2["queries"] == 2).all()
     runs = pd.read_csv(out / "runs" / "lopa" / "seed0" / "runs.csv")
@@ -77,10 +82,11 @@ def test_the_families_report_gets_the_seeds_table_once_seed_0_matches_it(tmp_pat
     sets = [tiny_set(tmp_path, name="fam1"), tiny_set(tmp_path, bump=9.0, name="fam2")]
     maps = ",".join(str(s) for s in sets)
     run = tmp_path / "families"
+    planners, weighted = ("lopa", "ldqn", "wastar"), (("wastar", "weight", "3"),)
     execute(
-        BenchConfig(maps=maps, planners=("lopa", "ldqn", "astar"), out=run, figures=False, progress=False)
+        BenchConfig(maps=maps, planners=planners, out=run, params=weighted, figures=False, progress=False)
     )
-    families_csv = (run / "families.csv").read_bytes()
+    families_csv, runs_csv = (run / "families.csv").read_bytes(), (run / "fam1" / "runs.csv").read_bytes()
     out = tmp_path / "out"
     out.mkdir()
     with pytest.raises(
@@ -95,6 +101,8 @@ def test_the_families_report_gets_the_seeds_table_once_seed_0_matches_it(tmp_pat
     assert block.replace(block.split("\n")[2], "") == seeds_md.replace(
         seeds_md.split("\n")[2], ""
     )  # notes aside
-    assert "Rows from " in block and "| lopa | fam2 | 1 |" in block
+    assert "Rows from " in block and "| LOPA | fam2 | 1 |" in block
+    assert "| fam1 | WA* (w=3) |" in families_md  # the run's labels kept
     assert (run / "families.csv").read_bytes() == families_csv  # the CSV is the families table alone
+    assert (run / "fam1" / "runs.csv").read_bytes() == runs_csv  # the run is only read
     assert r"\label{tab:families-seeds}" in (run / "families.tex").read_text()

@@ -7,13 +7,14 @@ import pytest
 from conftest import query_job
 
 import planners  # noqa: F401 (registers the built-in planners)
-from bench.harness.records import UNSPLIT_COLUMNS, RecordsError, RunStore, csv_text
+from bench.harness.records import UNSPLIT_COLUMNS, RecordsError, RunStore
 from bench.harness.runner import MapSetups, query_events
 from bench.report.tables import clear_lowest
 from planners.base import PlanOptions
 from planners.registry import get_planner
 from planners.search import best_first_search
 from terrain.cost import CostModel, PaperCost
+from terrain.files import csv_text
 from terrain.local_moves import LocalMoves
 from terrain.maps import TerrainMap
 

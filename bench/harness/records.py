@@ -6,10 +6,11 @@
 Why appending plus a final rewrite: a long run must keep every row it has computed when it
 is interrupted, so each row is appended (one ``write`` of a whole line, flushed) the moment it
 exists: its inputs record first, then its path, then its ``runs.csv`` line, so a row on disk
-always has the other two. A crash can at worst leave a last line without its newline; :class:`RunStore` drops
-such a line when it reopens the files. At the end (and on reopening) all three files are rewritten
-atomically, in a canonical order, so that two runs of the same work give the same files
-whatever order the workers finished in.
+always has the other two. A crash can at worst leave a last line without its newline, or side
+records of a row whose ``runs.csv`` line never came; :class:`RunStore` drops those when it reopens
+the files (rewriting them in their order; a folder with neither is only read). At the end all
+three files are rewritten atomically, in a canonical order, so that two runs of the same work
+give the same files whatever order the workers finished in.
 
 Each row's ``inputs.jsonl`` record also holds ``row_sha256``, the checksum of the row as written
 (its ``runs.csv`` cells, its path and its inputs): a reopened folder whose rows do not match
@@ -365,9 +366,11 @@ class RunStore:
         self._write(sorted(self.rows.values(), key=order or (lambda row: row.key)))
 
     def _write(self, rows: list[RunRow]) -> None:
+        """``runs.csv`` first: a crash between the files leaves side records without a row, which
+        the next open drops, never a row without its records (which could not be resumed)."""
+        atomic_write_text(self.runs_path, csv_text(RUN_COLUMNS, [row.csv_values() for row in rows]))
         atomic_write_text(self.inputs_path, "".join(_json_line(row.inputs_record()) for row in rows))
         atomic_write_text(self.paths_path, "".join(_json_line(row.path_record()) for row in rows))
-        atomic_write_text(self.runs_path, csv_text(RUN_COLUMNS, [row.csv_values() for row in rows]))
         printed = [row for row in rows if row.output]
         if printed or self.output_path.exists():
             atomic_write_text(self.output_path, "".join(_json_line(row.output_record()) for row in printed))
@@ -401,6 +404,17 @@ def read_paths(out: str | Path) -> dict[RowKey, list[list[int]]]:
     return {
         key: record["path"] for key, record in _keyed_records(Path(out) / "paths.jsonl") if record.get("path")
     }
+
+
+def read_rows(out: str | Path) -> pd.DataFrame:
+    """The rows of a finished output folder's ``runs.csv`` as :meth:`RunStore.frame` gives them,
+    read only (for a report on a run; :class:`RunStore` may mend files as it opens them)."""
+    path = Path(out) / "runs.csv"
+    if not path.is_file():
+        raise RecordsError(f"{path}: no such file, so {out} holds no run")
+    lines = _complete_lines(path)
+    rows = [_parse_row(record, f"{path}, line {line}") for line, record in _csv_records(path, lines)]
+    return rows_frame(rows)
 
 
 def rows_frame(rows: Iterable[RunRow]) -> pd.DataFrame:

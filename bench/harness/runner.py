@@ -255,13 +255,13 @@ def one_line(text: str) -> str:
     return " ".join(str(text).split()) or "no reason given"
 
 
-TIME_LIMIT = "time limit"
-"""How the ``error`` of a row past ``--time-limit`` begins."""
+TIME_LIMIT = "time limit:"
+"""How the ``error`` of a row past ``--time-limit`` begins (a planner's own "time limit ..." does not)."""
 
 
 def time_limit_error(elapsed: float, limit: float, what: str) -> str:
     """The ``error`` of a row past ``--time-limit``."""
-    return f"{TIME_LIMIT}: {what} after {elapsed:.3g} s (limit {limit:g} s)"
+    return f"{TIME_LIMIT} {what} after {elapsed:.3g} s (limit {limit:g} s)"
 
 
 def malformed(result: Any) -> str | None:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import pandas as pd
 
-from bench.report.tables import Table, formatted_frame_table
+from bench.report.tables import Table, display_name, formatted_frame_table
 
 FAIL_RATIO = 3.0
 """A failed query's penalised ratio (and the cap of a solved one's)."""
@@ -37,7 +37,7 @@ def seeds_table(frame: pd.DataFrame, source: str = "") -> Table:
     ``source`` (a file name) is said in the note where the rows come from elsewhere."""
     rows = [
         [
-            row.planner, row.family, str(row.seeds), row.training,
+            display_name(row.planner), row.family, str(row.seeds), row.training,
             _spread(100 * row.success, 100 * row.success_low, 100 * row.success_high, 1),
             _spread(row.ratio, row.ratio_low, row.ratio_high, 4),
             _spread(row.penalised, row.penalised_low, row.penalised_high, 4),
@@ -49,8 +49,9 @@ def seeds_table(frame: pd.DataFrame, source: str = "") -> Table:
         "Penalised [seeds]",
     )  # fmt: skip
     note = (
-        "Training budget: each seed's run length (DQN's episodes; cloning's step and clock limits, "
-        "whichever came first ended it). Each value is the mean over seeds of the seed's value on "
+        "Training budget: each seed's limits (DQN's episodes; cloning's step and clock limits, the "
+        "first reached ends the run; * where the weights' sidecar notes how the run really ended, "
+        "such as a stop by hand). Each value is the mean over seeds of the seed's value on "
         "the family's test queries, with the lowest and highest seed in brackets. Mean ratio is "
         f"over solved queries; penalised counts a failure as {FAIL_RATIO:g} (and caps a ratio there)."
     )

@@ -49,7 +49,7 @@ import numpy as np
 import pandas as pd
 
 from bench.harness.cli import parse_command
-from bench.harness.records import csv_text, read_paths
+from bench.harness.records import read_paths
 from bench.report.summary import paired_comparison
 from bench.report.tables import csv_cell, display_name, frame_table, render_markdown, write_table
 from bench.run import BenchConfig, run_benchmark, run_command
@@ -61,7 +61,7 @@ from lopa.planner.agents import LEARNED_NAMES, agent_spec
 from lopa.train.common import add_set_option, parse_set_options
 from lopa.train.runlog import episodes_done, sustained_ratio_episode, sustained_success_episode
 from terrain.errors import LopaBenchError
-from terrain.files import atomic_write_text, save_figure
+from terrain.files import atomic_write_text, csv_text, save_figure
 from terrain.generator import GeneratorParams, generate_map
 from terrain.maps import TerrainMap
 from terrain.mapsets import write_map_set

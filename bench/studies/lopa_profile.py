@@ -30,7 +30,7 @@ from pathlib import Path
 import pandas as pd
 
 from bench.harness.meta import cpu_model
-from bench.harness.records import atomic_write_text, csv_text
+from terrain.files import atomic_write_text, csv_text
 
 PARTS = ("views", "network", "python")
 

@@ -35,9 +35,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pandas as pd
 
-from bench.harness.records import RUN_COLUMNS, csv_text
+from bench.harness.records import RUN_COLUMNS
 from bench.report.tables import Table, csv_cell, display_name, write_table
-from terrain.files import atomic_write_text, save_figure
+from terrain.files import atomic_write_text, csv_text, save_figure
 from terrain.text import split_commas
 
 if TYPE_CHECKING:

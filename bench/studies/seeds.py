@@ -11,17 +11,19 @@ explicitly, so a ``$LOPA_WEIGHTS``-style variable cannot stand in for them); see
 sidecar, trained with the shipped weights' command and another ``--seed``, chosen on val the same
 way). ``SEEDS`` defaults to ``results/seeds``.
 
-Runs. Each (planner, seed) is one harness run (:func:`bench.run.run_benchmark`, ``--param
-PLANNER.weights=FILE``) into ``OUT/runs/<planner>/seed<k>/``; a rerun resumes them.
+Runs. Each (planner, seed) is one harness run (:func:`bench.run.execute`, ``--param
+PLANNER.weights=FILE``) into ``OUT/runs/<planner>/seed<k>/``; a rerun resumes them
+(``--retry-time-limits``: and computes again the rows that stopped at the time limit).
 
 The value compared is a query's penalised ratio: Cost/optimum, capped at :data:`FAIL_RATIO`, and
 :data:`FAIL_RATIO` for a failure, over the queries whose goal is reachable.
 
 Outputs in ``OUT``:
 
-- ``seeds.{csv,tex,md}``: per planner and family, the number of seeds, the mean over seeds of the
-  success rate, of the mean ratio on solved queries and of the penalised ratio, and each one's
-  spread across seeds (lowest and highest seed);
+- ``seeds.{csv,tex,md}``: per planner and family, the number of seeds, which seeds had which
+  training limits (from the weights' sidecars), the mean over seeds of the success rate, of the
+  mean ratio on solved queries and of the penalised ratio, and each one's spread across seeds
+  (lowest and highest seed);
 - ``c2.{csv,tex,md}``: LOPA minus LDQN (the cloned pair and the DRL pair) per family and over all
   families, with a hierarchical bootstrap interval: each resample draws each planner's seeds with
   replacement (independently: seed ``k`` of one planner has nothing to do with seed ``k`` of the
@@ -30,7 +32,8 @@ Outputs in ``OUT``:
 
 With ``--families RUN`` (``make families`` passes its run), ``RUN/families.{md,tex}`` are written
 again with the seeds table under the families table, once seed 0 here is checked to have solved
-RUN's queries as RUN did; ``families.csv`` and the figures stay as the run wrote them.
+RUN's queries as RUN did (RUN is only read: its rows, and its planners' labels from its
+``meta.json``, so ``families.csv`` is written again byte for byte); the figures are left as they are.
 """
 
 from __future__ import annotations
@@ -44,14 +47,16 @@ import numpy as np
 import pandas as pd
 
 from bench.harness.meta import portable_path
-from bench.harness.records import RunStore
+from bench.harness.records import read_rows
+from bench.harness.runner import import_plugins
 from bench.report.families import write_families
-from bench.report.seeds import FAIL_RATIO, seeds_table
-from bench.report.tables import Table, formatted_frame_table, write_table
+from bench.report.seeds import FAIL_RATIO, SEEDS_COLUMNS, seeds_table
+from bench.report.tables import Table, formatted_frame_table, labelled_methods, write_table
 from bench.run import BenchConfig, execute, run_command
 from lopa.evaluation.scores import penalised_ratios
 from lopa.model.weights import sidecar_path
 from lopa.planner.agents import WEIGHTS_DIR
+from planners.registry import changed_params
 from terrain.errors import LopaBenchError
 from terrain.text import split_commas
 
@@ -129,24 +134,34 @@ def query_values(rows: pd.DataFrame) -> pd.DataFrame:
 
 
 def training_budget(run: SeedRun) -> str:
-    """How a seed was trained and for how long, from its weights' sidecar: DQN's episodes, or
-    cloning's step and clock limits (whichever came first ended the run)."""
+    """A seed's training limits, from its weights' sidecar: DQN's episodes, or cloning's step and
+    clock limits; ``*`` where the sidecar carries a training note (how the run really ended, such
+    as a stop by hand before either limit)."""
     path = sidecar_path(run.weights)
     try:
-        config = json.loads(path.read_text())["config"]
+        sidecar = json.loads(path.read_text())
+        config = sidecar["config"]
         if config.get("episodes"):
-            return f"DQN, {config['episodes']} episodes"
-        return f"cloned, {config['max_steps']} steps or {config['time_budget_s'] / 60:.0f} min"
+            budget = f"DQN, {config['episodes']} episodes"
+        else:
+            budget = f"cloned, <= {config['max_steps']} steps, <= {config['time_budget_s'] / 60:.0f} min"
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise SeedsError(f"{path}: no training budget in the weights' sidecar ({exc})") from exc
+    return budget + ("*" if sidecar.get("training_note") else "")
 
 
 def budgets(runs: list[SeedRun]) -> dict[str, str]:
-    """Per planner, its seeds' distinct training budgets in seed order, ``; ``-joined."""
-    per_planner: dict[str, list[str]] = {}
+    """Per planner, which seeds had which training limits: ``seeds 0, 1, 2: DQN, 5000 episodes``."""
+    per_planner: dict[str, dict[str, list[int]]] = {}
     for run in runs:
-        per_planner.setdefault(run.planner, []).append(training_budget(run))
-    return {planner: "; ".join(dict.fromkeys(found)) for planner, found in per_planner.items()}
+        per_planner.setdefault(run.planner, {}).setdefault(training_budget(run), []).append(run.seed)
+    return {
+        planner: "; ".join(
+            f"seed{'s' if len(seeds) > 1 else ''} {', '.join(map(str, seeds))}: {budget}"
+            for budget, seeds in found.items()
+        )
+        for planner, found in per_planner.items()
+    }
 
 
 def seed_table(values: pd.DataFrame, training: dict[str, str]) -> pd.DataFrame:
@@ -162,7 +177,7 @@ def seed_table(values: pd.DataFrame, training: dict[str, str]) -> pd.DataFrame:
             row[column] = seeds[column].mean()
             row[f"{column}_low"], row[f"{column}_high"] = seeds[column].min(), seeds[column].max()
         rows.append(row)
-    return pd.DataFrame(rows)
+    return pd.DataFrame(rows, columns=list(SEEDS_COLUMNS))
 
 
 def hierarchical_difference(a: np.ndarray, b: np.ndarray, seed: int = 0) -> tuple[float, float, float]:
@@ -248,7 +263,6 @@ def run_study(
     runs = [run for planner in planners for run in find_seeds(planner, seeds_dir)]
     values = query_values(evaluate(runs, maps, out, workers, queries, retry))
     table, c2 = seed_table(values, budgets(runs)), c2_table(values)
-    table.to_csv(out / "seeds_values.csv", index=False)
     written = write_table(out, "seeds", seeds_table(table)) + write_table(out, "c2", c2_report(c2))
     if families is not None:
         written += refresh_families(families, values, table, portable_path(out / "seeds.csv"))
@@ -261,12 +275,13 @@ def refresh_families(run: Path, values: pd.DataFrame, table: pd.DataFrame, sourc
     ``run`` did, at the same ratio (both are the shipped weights: the block must speak of the
     networks the table above it measured)."""
     families = list(dict.fromkeys(table["family"]))
-    try:  # the run's sets in its order, and the options it ran with
+    try:  # the run's sets in its order, the options it ran with and its planners' parameters
         names = list(dict.fromkeys(pd.read_csv(run / "families.csv")["family"]))
-        options = json.loads((run / names[0] / "meta.json").read_text())["options"]
-    except (OSError, ValueError, KeyError, IndexError) as exc:
+        meta = json.loads((run / names[0] / "meta.json").read_text())
+        options, params = meta["options"], {name: p["params"] for name, p in meta["planners"].items()}
+    except (OSError, ValueError, KeyError, IndexError, TypeError) as exc:
         raise SeedsError(f"{run}: not a several-set bench.run folder ({exc})") from exc
-    sets = [(name, RunStore(run / name).frame()) for name in names]
+    sets = [(name, read_rows(run / name)) for name in names]
     frames = dict(sets)
     for family in families:
         if family not in frames:
@@ -288,10 +303,12 @@ def refresh_families(run: Path, values: pd.DataFrame, table: pd.DataFrame, sourc
             f"{first['family']} {first['map']} {first['query']}); rerun one of them so both use the same "
             "weights on the same queries"
         )
-    return write_families(
-        run, sets, list(options["planners"]), seed=int(options["seed"]), figures=False,
-        seeds=seeds_table(table, source),
-    )  # fmt: skip
+    import_plugins(options["plugins"])  # a plug-in's planner has its defaults there
+    with labelled_methods({name: changed_params(name, given) for name, given in params.items()}):
+        return write_families(  # the families table as the run wrote it (its labels too), and the seeds
+            run, sets, list(options["planners"]), seed=int(options["seed"]), figures=False,
+            seeds=seeds_table(table, source),
+        )  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:

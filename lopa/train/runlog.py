@@ -52,7 +52,7 @@ class CsvLog:
             return
         with self.path.open(newline="") as fh:
             rows = list(csv.DictReader(fh))
-        kept = ([r[k] for k in self.fields] for r in rows if float(r[column]) <= limit)
+        kept = ([r.get(k, "") for k in self.fields] for r in rows if float(r[column]) <= limit)
         atomic_write_text(self.path, csv_text(self.fields, kept, line_end=LOG_LINE_END))
 
     def remove(self) -> None:
