@@ -117,7 +117,7 @@ def evaluate(
             progress=False,
         )
         for family, where, _, _ in execute(config).sets:  # a family is a set, by its name
-            frames.append(pd.read_csv(where / "runs.csv").assign(family=family, seed=run.seed))
+            frames.append(read_rows(where).assign(family=family, seed=run.seed))
     return pd.concat(frames, ignore_index=True)
 
 
