@@ -63,6 +63,7 @@ from bench.report.figures import query_stem, save_figure_data, write_figures
 from bench.report.paper import write_comparison
 from bench.report.summary import write_summary
 from bench.report.tables import CASE_QUERIES
+from terrain.command import exit_status
 from terrain.cost import CostModel, PaperCost
 from terrain.cost_models import describe_cost_models, get_cost_model, parse_cost_params
 from terrain.errors import LopaBenchError, QueryError
@@ -685,25 +686,23 @@ def run_benchmark(config: BenchConfig) -> Path:
 # ----------------------------------------------------------------------------------- the CLI
 
 
+OPTIONS_AS_GIVEN = (
+    "maps", "queries", "out", "repeat", "seed", "time_limit", "workers", "scheduler", "figure_queries",
+    "retry_time_limits",
+)  # fmt: skip
+"""The :class:`BenchConfig` fields that the option of the same name gives as it is."""
+
+
 def config_from_args(args: argparse.Namespace, command: Sequence[str]) -> BenchConfig:
     """The :class:`BenchConfig` of parsed command-line arguments (``--param`` values checked)."""
     planners = tuple(split_commas(args.planners))
     import_plugins(args.plugin)  # a plug-in may register the cost model named below
     return BenchConfig(
-        maps=args.maps,
+        **{name: getattr(args, name) for name in OPTIONS_AS_GIVEN},
         planners=planners,
-        queries=args.queries,
-        out=args.out,
-        repeat=args.repeat,
-        seed=args.seed,
-        time_limit=args.time_limit,
-        workers=args.workers,
-        scheduler=args.scheduler,
         plugins=tuple(args.plugin),
         params=parse_params(args.param, planners),
         figures=not args.no_figures,
-        figure_queries=args.figure_queries,
-        retry_time_limits=args.retry_time_limits,
         progress=not args.no_progress,
         cost_model=get_cost_model(args.cost_model, parse_cost_params(args.cost)),
         command=tuple(command),
@@ -734,45 +733,22 @@ def _describe(name: str, plugins: Sequence[str]) -> None:
     print(describe_planner(name))
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """The command line; bad input prints one ``error: ...`` line to stderr and returns 2, Ctrl-C 130."""
+@exit_status
+def main(argv: Sequence[str] | None = None) -> None:
+    """The command line (exit status and error lines: :mod:`terrain.command`)."""
     startup.started()
     args, command = parse_command(build_parser(), "bench.run", argv)
-
-    def body() -> None:
-        if args.describe:
-            _describe(args.describe, args.plugin)
-            return
-        if args.describe_cost:
-            import_plugins(args.plugin)
-            print(describe_cost_models())
-            return
-        missing = [
-            flag for flag, value in (("--maps", args.maps), ("--planners", args.planners)) if not value
-        ]
-        if missing:
-            raise BenchConfigError(
-                f"{' and '.join(missing)} required (or --describe PLANNER, --describe-cost)"
-            )
-        print_report(execute(config_from_args(args, command)))
-
-    return run_command(body)
-
-
-def run_command(body: Callable[[], None]) -> int:
-    """Run a command's ``body``: 0; a bad input is one ``error: ...`` line and 2; Ctrl-C one line and 130."""
-    try:
-        body()
-    except LopaBenchError as exc:
-        print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
-        return 2
-    except BenchInterrupted as exc:
-        print(exc, file=sys.stderr)
-        return 130
-    except KeyboardInterrupt:
-        print("interrupted; rerun the same command to resume", file=sys.stderr)
-        return 130
-    return 0
+    if args.describe:
+        _describe(args.describe, args.plugin)
+        return
+    if args.describe_cost:
+        import_plugins(args.plugin)
+        print(describe_cost_models())
+        return
+    missing = [flag for flag, value in (("--maps", args.maps), ("--planners", args.planners)) if not value]
+    if missing:
+        raise BenchConfigError(f"{' and '.join(missing)} required (or --describe PLANNER, --describe-cost)")
+    print_report(execute(config_from_args(args, command)))
 
 
 if __name__ == "__main__":

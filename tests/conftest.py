@@ -5,9 +5,8 @@ that need a map at import time (``from conftest import rough_map``); the fixture
 ``small_map_set`` writes the tiny map sets that the training tests build their module-scoped fixtures
 from, ``made_on_first_use_set`` a set whose map files are generated on first use, ``tiny_set`` (and the
 ``tiny`` fixture) the two-map set of the harness tests and ``one_query_set`` a set of one random map
-and one query. ``query_job`` is a harness job for the runner's tests, ``exp1_run`` a started run of
-experiment 1 for the tests of its progress report, ``read_csv`` reads the CSV files the suite writes,
-and ``one_error_line`` checks that a command failed with a one-line error.
+and one query. ``query_job`` is a harness job for the runner's tests, ``read_csv`` reads the CSV
+files the suite writes, and ``one_error_line`` checks that a command failed with a one-line error.
 """
 
 import csv
@@ -15,7 +14,6 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import pytest
 import scipy.ndimage
 
@@ -142,16 +140,6 @@ def query_job(
         time_limit=time_limit,
         cost_model=PaperCost(),
     )
-
-
-def exp1_run(root: Path, evals: pd.DataFrame, episodes: int = 10) -> Path:
-    """A started experiment-1 run of lopa, seed 0, where the progress report looks for it
-    (``root/runs/lopa_seed0``): ``episodes`` logged episodes and the evaluation log ``evals``."""
-    run = root / "runs" / "lopa_seed0"
-    run.mkdir(parents=True)
-    pd.DataFrame({"episode": range(episodes)}).to_csv(run / "episodes.csv", index=False)
-    evals.to_csv(run / "eval.csv", index=False)
-    return run
 
 
 @pytest.fixture

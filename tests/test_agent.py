@@ -8,18 +8,10 @@ import torch
 from torch import nn
 
 from lopa.model.spec import AgentSpec, LopaEncoder, MapTable, compact_states
+from lopa.train import exploration
 from lopa.train.config import PRESETS, ConfigError, TrainConfig
 from lopa.train.dqn_agent import DQNAgent, double_dqn_targets
-from lopa.train.exploration import (
-    HEURISTIC,
-    NETWORK,
-    RANDOM,
-    ExplorationProbs,
-    expert_action,
-    exploration_probs,
-    greedy_action,
-    hybrid_actions,
-)
+from lopa.train.exploration import HEURISTIC, NETWORK, RANDOM, ExplorationProbs, hybrid_actions
 from lopa.train.replay import ReplaySample
 from terrain.cost import PaperCost
 from terrain.graph import best_moves, cost_to_go
@@ -109,13 +101,13 @@ def test_lopa_encoder_gives_the_networks_views():
 
 def test_exploration_anneals_linearly_then_holds():
     config = PRESETS["paper"]
-    start = exploration_probs(config, 0)
+    start = exploration.exploration_probs(config, 0)
     assert (start.random, start.heuristic, start.network) == (0.4, 0.4, 0.2)
     end_episode = int(config.anneal_fraction * config.episodes)
-    mid = exploration_probs(config, end_episode // 2)
+    mid = exploration.exploration_probs(config, end_episode // 2)
     assert mid.network == pytest.approx((0.2 + 0.99) / 2)
     for episode in (end_episode, config.episodes - 1):
-        end = exploration_probs(config, episode)
+        end = exploration.exploration_probs(config, episode)
         assert end.network == pytest.approx(0.99)
         assert end.random + end.heuristic == pytest.approx(0.01)
 
@@ -136,10 +128,10 @@ def test_greedy_heuristic_moves_toward_target_and_breaks_ties_by_cost():
     edges = PaperCost().edge_costs(terrain)
     agent, target = (0, 1), (2, 1)
     assert not edges.passable[4, 0, 1]
-    assert greedy_action(edges.passable[:, 0, 1], edges.cost[:, 0, 1], agent, target) == 3  # SE
+    assert exploration.greedy_action(edges.passable[:, 0, 1], edges.cost[:, 0, 1], agent, target) == 3  # SE
     flat = PaperCost().edge_costs(flat_map())
-    assert greedy_action(flat.passable[:, 2, 2], flat.cost[:, 2, 2], (2, 2), (0, 4)) == 1  # NE
-    assert greedy_action(np.zeros(8, bool), flat.cost[:, 2, 2], (2, 2), (0, 4)) == -1
+    assert exploration.greedy_action(flat.passable[:, 2, 2], flat.cost[:, 2, 2], (2, 2), (0, 4)) == 1  # NE
+    assert exploration.greedy_action(np.zeros(8, bool), flat.cost[:, 2, 2], (2, 2), (0, 4)) == -1
 
 
 def test_expert_heuristic_is_the_optimal_next_move():
@@ -147,9 +139,9 @@ def test_expert_heuristic_is_the_optimal_next_move():
     z[1:4, 2] = 1000.0  # a wall in the middle column: the optimum goes round it
     terrain = TerrainMap(z, 100.0)
     best = best_moves(terrain, cost_to_go(terrain, (2, 4)))
-    action = expert_action(best, (2, 0))
+    action = exploration.expert_action(best, (2, 0))
     assert action in (1, 3)  # NE or SE, round the wall; greedy would try E into it
-    assert expert_action(best, (2, 4)) == -1
+    assert exploration.expert_action(best, (2, 4)) == -1
 
 
 def test_hybrid_actions_use_each_source():

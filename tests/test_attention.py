@@ -8,6 +8,7 @@ from lopa.model.attention import (
     LOCAL_SIZE,
     OUTSIDE_WALL,
     BlockSums,
+    ViewMap,
     batch_views,
     fill_global,
     global_view,
@@ -92,13 +93,13 @@ def test_training_batches_show_a_wide_map_as_the_planner_does() -> None:
     rng = np.random.default_rng(4)
     z = rng.uniform(0, 500, size=(260, 240))
     nogo = rng.random(z.shape) < 0.3
-    sums = BlockSums(z, nogo)  # what the planner's rollout keeps for the query
     cases = [((0, 0), (259, 239)), ((40, 200), (250, 10)), ((100, 100), (120, 130))]
     agents, targets = np.array([a for a, _ in cases]), np.array([t for _, t in cases])
-    batch, _ = batch_views([z], [50.0], np.zeros(len(cases)), agents, targets, margin=10, nogo=[nogo])
+    batch, _ = batch_views([ViewMap(z, 50.0, nogo)], np.zeros(len(cases)), agents, targets, margin=10)
+    query = ViewMap(z, 50.0, nogo)  # the planner's map of the query, with its own block sums
     for (agent, target), view in zip(cases, batch, strict=True):
         planner = np.zeros((3, GLOBAL_SIZE, GLOBAL_SIZE), dtype=np.float32)
-        fill_global(planner, z, 50.0, agent, target, 10, nogo, sums)
+        fill_global(planner, query, agent, target, 10)
         np.testing.assert_array_equal(view, planner)
     assert (batch[0, 0] != 0).sum() > 1000  # a downsampled view, not an empty one
 
@@ -132,7 +133,8 @@ def test_batch_views_match_single_views() -> None:
     shape = np.array([m.shape for m in maps])[ids]
     agents = (rng.random((n, 2)) * shape).astype(np.int64)
     targets = (rng.random((n, 2)) * shape).astype(np.int64)
-    glob, loc = batch_views(maps, sizes, ids, agents, targets)
+    views = [ViewMap(m, size) for m, size in zip(maps, sizes, strict=True)]
+    glob, loc = batch_views(views, ids, agents, targets)
     assert glob.shape == (n, 3, GLOBAL_SIZE, GLOBAL_SIZE) and loc.shape == (n, 1, LOCAL_SIZE, LOCAL_SIZE)
     for i in range(0, n, 17):
         m = ids[i]
@@ -152,9 +154,9 @@ def test_bad_input_raises_package_errors() -> None:
     with pytest.raises(MapError, match="2-D"):
         global_view(np.zeros(5), 1.0, (0, 0), (0, 0))
     with pytest.raises(QueryError, match="outside map"):
-        batch_views([z], [1.0], np.array([0]), np.array([[0, 0]]), np.array([[3, 10]]))
+        batch_views([ViewMap(z, 1.0)], np.array([0]), np.array([[0, 0]]), np.array([[3, 10]]))
     with pytest.raises(MapError, match="map ids"):
-        batch_views([z], [1.0], np.array([1]), np.array([[0, 0]]), np.array([[3, 3]]))
+        batch_views([ViewMap(z, 1.0)], np.array([1]), np.array([[0, 0]]), np.array([[3, 3]]))
 
 
 def test_nogo_cells_look_like_outside_the_map() -> None:
@@ -172,7 +174,7 @@ def test_nogo_cells_look_like_outside_the_map() -> None:
     np.testing.assert_array_equal(view[~lake], plain[~lake])
     loc = local_view(z, 1.0, agent, nogo=nogo)  # view index (i, j) shows cell (i, j)
     assert (loc[0, 12:15, 14:17] == OUTSIDE_WALL).all() and (loc[0, 11, 14] != OUTSIDE_WALL)
-    glob, locs = batch_views([z], [1.0], np.array([0]), np.array([agent]), np.array([target]), nogo=[nogo])
+    glob, locs = batch_views([ViewMap(z, 1.0, nogo)], np.array([0]), np.array([agent]), np.array([target]))
     np.testing.assert_array_equal(glob[0], view)
     np.testing.assert_array_equal(locs[0], loc)
 
@@ -190,7 +192,7 @@ def test_downsampled_block_is_nogo_when_half_its_cells_are() -> None:
 
 def test_lopa_wide_sees_30_cells_beside_the_rectangle_where_lopa_sees_10():
     z = np.random.default_rng(0).uniform(0, 200, size=(100, 100))
-    table = MapTable([z], [100.0])
+    table = MapTable([ViewMap(z, 100.0)])
     state = compact_states(np.zeros(1), np.array([[50, 40]]), np.array([[50, 60]]))
     for spec, side in ((lopa_spec(), 21), (lopa_wide_spec(), 61)):
         terrain = spec.encoder(table, state)[0][0, 0].numpy()

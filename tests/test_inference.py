@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from lopa.model.attention import AGENT_LAYER, MARGIN, TARGET_LAYER
+from lopa.model.attention import AGENT_LAYER, MARGIN, TARGET_LAYER, ViewMap
 from lopa.model.inference import FastLopaQ
 from lopa.model.spec import AgentSpec, MapTable, compact_states, lopa_spec
 
@@ -14,11 +14,11 @@ def assert_fast_q_is_the_forward_pass(
 ) -> tuple[np.ndarray, np.ndarray]:
     """FastLopaQ's Q values of ``states`` on the one map ``z`` (100 m cells) equal ``network``'s forward
     pass through ``spec``'s encoder, to float32 rounding. Returns both, FastLopaQ's first."""
-    table = MapTable([z], [100.0], [nogo])
+    table = MapTable([ViewMap(z, 100.0, nogo)])
     fast = FastLopaQ(network, MARGIN)
     with torch.inference_mode():
         expected = network(*spec.encoder(table, states)).numpy()
-    got = np.stack([fast(z, 100.0, tuple(s[1:3]), tuple(s[3:5]), nogo) for s in states])
+    got = np.stack([fast(table.maps[0], tuple(s[1:3]), tuple(s[3:5])) for s in states])
     np.testing.assert_allclose(got, expected, rtol=1e-4, atol=1e-4 * np.abs(expected).max())
     return got, expected
 

@@ -11,7 +11,6 @@ import pytest
 
 from terrain.errors import ManifestError, QueryError
 from terrain.families import SHIPPED_RECIPES, build_shipped_sets
-from terrain.generator import GeneratorParams, generate_map
 from terrain.graph import cost_to_go
 from terrain.mapsets import (
     SHIPPED_SETS_DIR,
@@ -33,19 +32,6 @@ def generated_files(root) -> set[str]:
 
 def distance_m(terrain, q: Query) -> float:
     return terrain.cell_size * float(np.hypot(q.start[0] - q.goal[0], q.start[1] - q.goal[1]))
-
-
-@pytest.fixture
-def tiny_set(tmp_path):
-    """A two-map set of 10 x 10 maps with three queries, written to tmp_path/tiny."""
-    params = GeneratorParams(rows=10, cols=10)
-    maps = [generate_map(s, params, name=f"m{s}") for s in (1, 2)]
-    queries = [
-        Query("m1", "a", (0, 0), (9, 9)),
-        Query("m2", "a", (1, 2), (3, 4)),
-        Query("m1", "b", (5, 5), (0, 9)),
-    ]
-    return write_map_set(tmp_path / "tiny", maps, queries)
 
 
 GENERATED = [f"{family}{part}" for family in ("", "rugged-", "canyon-") for part in ("train", "val", "test")]
@@ -148,58 +134,60 @@ def test_rebuild_reproduces_the_shipped_files(tmp_path, names):
             ).read_bytes()
 
 
-def test_write_map_set_is_sorted_and_deterministic(tiny_set, tmp_path):
-    lines = (tiny_set / "queries.csv").read_text().splitlines()
+def test_write_map_set_is_sorted_and_deterministic(tiny, tmp_path):
+    lines = (tiny / "queries.csv").read_text().splitlines()
     assert lines == [
         "map,query,start_row,start_col,goal_row,goal_col",
-        "m1,a,0,0,9,9",
-        "m1,b,5,5,0,9",
-        "m2,a,1,2,3,4",
+        "a,q1,1,1,14,13",
+        "a,q2,14,2,2,12",
+        "b,q1,0,0,15,15",
+        "b,q2,15,0,3,9",
     ]
-    manifest = (tiny_set / "manifest.csv").read_bytes()
-    assert manifest.startswith(b"map,file,rows,cols,cell_size,sha256\nm1,m1.npz,10,10,100.0,")
+    manifest = (tiny / "manifest.csv").read_bytes()
+    assert manifest.startswith(b"map,file,rows,cols,cell_size,sha256\na,a.npz,16,16,100.0,")
     assert b"\r" not in manifest
-    map_set = MapSet(tiny_set)
+    map_set = MapSet(tiny)
     again = write_map_set(
-        tmp_path / "again", [map_set.load("m2"), map_set.load("m1")], list(reversed(map_set.queries))
+        tmp_path / "again", [map_set.load("b"), map_set.load("a")], list(reversed(map_set.queries))
     )
     assert (again / "manifest.csv").read_bytes() == manifest
+    assert (again / "queries.csv").read_bytes() == (tiny / "queries.csv").read_bytes()
 
 
-def test_load_map_set_by_path_and_name(tiny_set):
-    assert load_map_set(tiny_set).name == "tiny"
-    assert load_map_set(str(tiny_set) + "/").map_names() == ["m1", "m2"]
+def test_load_map_set_by_path_and_name(tiny):
+    assert load_map_set(tiny).name == "tiny"
+    assert load_map_set(str(tiny) + "/").map_names() == ["a", "b"]
     assert load_map_set("test/").name == "test"
     with pytest.raises(ManifestError, match=r"nowhere: no such map-set folder .*shipped: .*test, train, val"):
         load_map_set("nowhere")
 
 
-def test_queries_for(tiny_set):
-    map_set = load_map_set(tiny_set)
+def test_queries_for(tiny):
+    map_set = load_map_set(tiny)
     assert map_set.queries_for("all") == map_set.queries
-    assert [(q.map, q.query) for q in map_set.queries_for("a")] == [("m1", "a"), ("m2", "a")]
-    assert [q.query for q in map_set.queries_for(["b"])] == ["b"]
-    assert map_set.queries_for(" a , b ") == map_set.queries
-    with pytest.raises(QueryError, match=r"unknown query ids \['zz'\].*has: a, b"):
-        map_set.queries_for("a,zz")
+    assert [(q.map, q.query) for q in map_set.queries_for("q1")] == [("a", "q1"), ("b", "q1")]
+    assert [(q.map, q.query) for q in map_set.queries_for(["q2"])] == [("a", "q2"), ("b", "q2")]
+    assert map_set.queries_for(" q1 , q2 ") == map_set.queries
+    with pytest.raises(QueryError, match=r"unknown query ids \['zz'\].*has: q1, q2"):
+        map_set.queries_for("q1,zz")
 
 
 @pytest.mark.parametrize(
     ("row", "message"),
     [
-        ("m1,x,0,0,10,0", r"row 5: goal \(10, 0\) of query 'x' is outside the 10x10 map"),
-        ("m1,x,-1,0,3,3", r"row 5: start \(-1, 0\) .* outside"),
-        ("m1,x,4,4,4,4", "row 5: query 'x' has start == goal"),
-        ("m1,x,a,0,3,3", "row 5: start and goal must be integer cells"),
-        ("m9,x,0,0,3,3", "row 5: map 'm9' is not in the manifest"),
-        ("m1,a,1,1,3,3", "row 5: query id 'a' is empty or repeated"),
+        ("a,x,0,0,16,0", r"row 6: goal \(16, 0\) of query 'x' is outside the 16x16 map"),
+        ("a,x,-1,0,3,3", r"row 6: start \(-1, 0\) .* outside"),
+        ("a,x,4,4,4,4", "row 6: query 'x' has start == goal"),
+        ("a,x,a,0,3,3", "row 6: start and goal must be integer cells"),
+        ("m9,x,0,0,3,3", "row 6: map 'm9' is not in the manifest"),
+        ("a,q1,1,1,3,3", "row 6: query id 'q1' is empty or repeated"),
     ],
 )
-def test_bad_queries_name_the_file(tiny_set, row, message):
-    path = tiny_set / "queries.csv"
+def test_bad_queries_name_the_file(tiny, row, message):
+    path = tiny / "queries.csv"
     path.write_text(path.read_text() + row + "\n")
     with pytest.raises(QueryError, match=message) as info:
-        load_map_set(tiny_set)
+        load_map_set(tiny)
     assert str(path) in str(info.value)
 
 
@@ -207,30 +195,30 @@ def test_bad_queries_name_the_file(tiny_set, row, message):
     ("file_name", "text", "message"),
     [
         ("manifest.csv", "map,file\n", "header must be map,file,rows,cols,cell_size,sha256"),
-        ("manifest.csv", "map,file,rows,cols,cell_size,sha256\nm1,m1.npz,ten,10,100.0,ab\n", "row 2"),
+        ("manifest.csv", "map,file,rows,cols,cell_size,sha256\na,a.npz,ten,16,100.0,ab\n", "row 2"),
         ("manifest.csv", "map,file,rows,cols,cell_size,sha256\n", "lists no maps"),
-        ("queries.csv", "map,query\nm1,a\n", "header must be"),
-        ("queries.csv", "map,query,start_row,start_col,goal_row,goal_col\nm1,a,1\n", "row 2 has 3 fields"),
+        ("queries.csv", "map,query\na,q1\n", "header must be"),
+        ("queries.csv", "map,query,start_row,start_col,goal_row,goal_col\na,q1,1\n", "row 2 has 3 fields"),
     ],
 )
-def test_malformed_files(tiny_set, file_name, text, message):
-    (tiny_set / file_name).write_text(text)
+def test_malformed_files(tiny, file_name, text, message):
+    (tiny / file_name).write_text(text)
     with pytest.raises(ManifestError, match=message) as info:
-        load_map_set(tiny_set)
-    assert str(tiny_set / file_name) in str(info.value)
+        load_map_set(tiny)
+    assert str(tiny / file_name) in str(info.value)
 
 
-def test_missing_files(tiny_set):
-    (tiny_set / "m2.npz").unlink()
-    with pytest.raises(ManifestError, match="m2.npz: listed in .* but missing"):
-        load_map_set(tiny_set).load("m2")
-    (tiny_set / "queries.csv").unlink()
+def test_missing_files(tiny):
+    (tiny / "b.npz").unlink()
+    with pytest.raises(ManifestError, match="b.npz: listed in .* but missing"):
+        load_map_set(tiny).load("b")
+    (tiny / "queries.csv").unlink()
     with pytest.raises(ManifestError, match="queries.csv: missing"):
-        load_map_set(tiny_set)
+        load_map_set(tiny)
 
 
-def test_summary_command(tiny_set, capsys):
-    assert main(["summary", str(tiny_set)]) == 0
+def test_summary_command(tiny, capsys):
+    assert main(["summary", str(tiny)]) == 0
     out = capsys.readouterr().out.splitlines()
     assert [c.strip() for c in out[0].strip("|").split("|")] == [
         "set",
@@ -246,8 +234,8 @@ def test_summary_command(tiny_set, capsys):
         "straight_hard",
         "unreachable",
     ]
-    assert [c.strip() for c in out[2].strip("|").split("|")][:5] == ["tiny", "2", "10x10x100m", "3", "200"]
-    assert main(["summary", "--sets", f"{tiny_set},{tiny_set}"]) == 0
+    assert [c.strip() for c in out[2].strip("|").split("|")][:5] == ["tiny", "2", "16x16x100m", "4", "15"]
+    assert main(["summary", "--sets", f"{tiny},{tiny}"]) == 0
     assert len(capsys.readouterr().out.splitlines()) == 4
 
 
@@ -289,9 +277,9 @@ def test_write_map_set_rejects_a_no_go_query(lake_map, tmp_path):
     assert load_map_set(root).load("lake").nogo_mask.sum() == 19 * 6
 
 
-def test_picture_command_writes_a_small_png(tiny_set, tmp_path, capsys):
-    out = tmp_path / "pics" / "m1.png"
-    assert main(["picture", str(tiny_set), "m1", str(out), "--query", "b"]) == 0
+def test_picture_command_writes_a_small_png(tiny, tmp_path, capsys):
+    out = tmp_path / "pics" / "a.png"
+    assert main(["picture", str(tiny), "a", str(out), "--query", "q2"]) == 0
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size < 300_000
-    assert main(["picture", str(tiny_set), "m1", str(out), "--query", "zz"]) == 2
-    assert "map 'm1' has no query 'zz'" in capsys.readouterr().err
+    assert main(["picture", str(tiny), "a", str(out), "--query", "zz"]) == 2
+    assert "map 'a' has no query 'zz'" in capsys.readouterr().err

@@ -3,10 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-import pandas as pd
-from conftest import exp1_run
 
-from bench.studies.experiments import experiment1_progress
 from lopa.evaluation.rollout import QueryEvaluator, greedy_rollouts
 from lopa.model.spec import MapTable, state_columns
 from terrain.cost import PaperCost, path_metrics, validate_path
@@ -72,30 +69,3 @@ def test_without_loop_protection_the_path_keeps_its_loops_and_pays_for_them() ->
     validate_path(terrain, plain.path, (1, 0), (1, 5))
     straight = [(1, c) for c in range(6)]
     assert path_metrics(terrain, plain.path).cost > path_metrics(terrain, straight).cost
-
-
-def test_progress_reads_c1_off_the_paper_rollout_when_it_was_logged(tmp_path) -> None:
-    evals = pd.DataFrame({"episode": [2, 4, 6, 8], "success_rate": [1.0] * 4, "mean_ratio": [1.1] * 4})
-    run = exp1_run(tmp_path, evals)
-    (old,) = experiment1_progress(tmp_path, ["lopa"], [0], episodes=10).to_dict("records")
-    assert old["paper rollout: success >= 0.9 from episode"] == "not logged"
-    assert old["paper rollout: mean ratio <= 1.5 from episode"] == "not logged"
-    resumed = evals.assign(paper_success_rate=[np.nan, np.nan, 1.0, 1.0], paper_mean_ratio=np.nan)
-    resumed.to_csv(run / "eval.csv", index=False)  # an old run resumed with the paper rollout
-    (row,) = experiment1_progress(tmp_path, ["lopa"], [0], episodes=10).to_dict("records")
-    assert row["paper rollout: success >= 0.9 from episode"] == "6"
-    assert row["paper rollout: mean ratio <= 1.25 from episode"] == "never"
-    evals.assign(paper_success_rate=[0.2, 0.95, 0.8, 0.9], paper_mean_ratio=[3.0, 1.2, 1.3, 1.2]).to_csv(
-        run / "eval.csv", index=False
-    )
-    (row,) = experiment1_progress(tmp_path, ["lopa"], [0], episodes=10).to_dict("records")
-    assert row["greedy success >= 0.9 from episode"] == "2"
-    assert row["paper rollout: success >= 0.9 from episode"] == "8"
-    assert row["paper rollout: mean ratio <= 1.25 from episode"] == "8"
-    assert row["paper rollout: mean ratio <= 1.5 from episode"] == "4"
-
-
-def test_a_run_not_started_is_not_started_on_the_paper_rollout_too(tmp_path) -> None:
-    (row,) = experiment1_progress(tmp_path, ["lopa"], [0], episodes=10).to_dict("records")
-    assert row["paper rollout: success >= 0.9 from episode"] == "not started"
-    assert row["greedy success >= 0.9 from episode"] == "not started"

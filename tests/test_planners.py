@@ -8,15 +8,8 @@ from conftest import LAKE_GOAL, LAKE_START, rough_map
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from planners import (
-    Param,
-    PlannerError,
-    PlanOptions,
-    available_planners,
-    describe_planner,
-    get_planner,
-    planner_parameters,
-)
+import planners
+from planners import Param, PlannerError, PlanOptions, get_planner
 from planners.astar import AStarPlanner
 from terrain.cost import path_metrics, validate_path
 from terrain.errors import QueryError
@@ -99,8 +92,8 @@ def test_unknown_planner_lists_the_names():
     with pytest.raises(PlannerError, match="unknown planner 'nope'") as info:
         get_planner("nope")
     for name in ALL_CLASSICAL:
-        assert name in str(info.value) and name in available_planners()
-    assert "straight" in available_planners()
+        assert name in str(info.value) and name in planners.available_planners()
+    assert "straight" in planners.available_planners()
 
 
 @pytest.mark.parametrize(("start", "goal"), [((0, 0), (0, 0)), ((0, 0), (30, 3)), ((-1, 0), (5, 5))])
@@ -161,7 +154,7 @@ def test_wastar_is_astar_with_weight_one_and_a_half():
     wastar, astar = get_planner("wastar"), get_planner("astar")
     assert isinstance(wastar, AStarPlanner) and wastar.name == "wastar" and astar.name == "astar"
     assert wastar.params == {"weight": 1.5} and astar.params == {"weight": 1.0}
-    assert [p.default for p in planner_parameters("wastar")] == [1.5]
+    assert [p.default for p in planners.planner_parameters("wastar")] == [1.5]
     same = get_planner("astar", {"weight": 1.5})
     for start, goal in queries(MAPS[1], 4, seed=5):
         options = PlanOptions()
@@ -196,7 +189,7 @@ def test_unknown_parameter_is_a_one_line_error_listing_the_parameters():
 def test_parameter_values_are_parsed_by_kind():
     rrt = get_planner("rrt", {"iterations": "500", "goal_bias": "0.2"})
     assert rrt.params["iterations"] == 500 and rrt.params["goal_bias"] == 0.2
-    assert set(rrt.params) == {p.name for p in planner_parameters("rrt")}
+    assert set(rrt.params) == {p.name for p in planners.planner_parameters("rrt")}
     with pytest.raises(PlannerError, match="'astar': parameter 'weight': 'heavy' is not float"):
         get_planner("astar", {"weight": "heavy"})
     with pytest.raises(PlannerError, match="'iterations': 2.5 is a float, not int"):
@@ -217,12 +210,12 @@ def test_bool_parameter_rejects_other_text():
 
 
 def test_describe_lists_summary_and_every_parameter_with_default():
-    text = describe_planner("h3dm")
+    text = planners.describe_planner("h3dm")
     first, *lines = text.splitlines()
     assert first.startswith("h3dm: ")
     assert [line.split()[0] for line in lines] == ["blend", "weight", "samples", "stride"]
     assert "default 1.1" in text and "inflation of the blended heuristic" in text
-    assert "(no parameters)" in describe_planner("dijkstra")
+    assert "(no parameters)" in planners.describe_planner("dijkstra")
 
 
 def test_straight_line_is_optimal_on_flat_ground_and_fails_on_a_wall():
@@ -240,7 +233,7 @@ def test_lazy_planner_is_imported_when_first_built():
     from planners.registry import register_lazy_planner
 
     register_lazy_planner("test_lazy_line", "planners.straight:StraightLinePlanner")
-    assert "test_lazy_line" in available_planners()
+    assert "test_lazy_line" in planners.available_planners()
     planner = get_planner("test_lazy_line")
     assert planner.name == "test_lazy_line" and type(planner).__name__ == "StraightLinePlanner"
     register_lazy_planner("test_lazy_missing", "no_such_module_here:Planner")

@@ -12,6 +12,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from terrain.command import exit_status
+
 DEFAULT_SCEN_OUT = Path("runs") / "scen"
 
 
@@ -29,28 +31,24 @@ def build_parser():
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+@exit_status
+def main(argv: Sequence[str] | None = None) -> None:
     """Run one export; a bad input is one ``error: ...`` line and exit status 2."""
-    from bench.run import run_command
-
     args = build_parser().parse_args(list(sys.argv[1:] if argv is None else argv))
 
-    def body() -> None:
-        if args.command == "ompl-db":
-            from bench.export.ompl_db import export_ompl_db
+    if args.command == "ompl-db":
+        from bench.export.ompl_db import export_ompl_db
 
-            print(f"wrote {export_ompl_db(args.run_dir, args.out)}")
-            return
-        from bench.export.movingai import export_scen
-        from terrain.mapsets import load_map_set
+        print(f"wrote {export_ompl_db(args.run_dir, args.out)}")
+        return
+    from bench.export.movingai import export_scen
+    from terrain.mapsets import load_map_set
 
-        map_set = load_map_set(args.map_set)
-        out = args.out or DEFAULT_SCEN_OUT / map_set.name
-        written, unreachable = export_scen(map_set, out)
-        left_out = f"; {unreachable} unreachable queries left out" if unreachable else ""
-        print(f"wrote {len(written)} files ({len(written) // 2} maps) to {out}/{left_out}")
-
-    return run_command(body)
+    map_set = load_map_set(args.map_set)
+    out = args.out or DEFAULT_SCEN_OUT / map_set.name
+    written, unreachable = export_scen(map_set, out)
+    left_out = f"; {unreachable} unreachable queries left out" if unreachable else ""
+    print(f"wrote {len(written)} files ({len(written) // 2} maps) to {out}/{left_out}")
 
 
 if __name__ == "__main__":

@@ -36,6 +36,7 @@ from bench.report.summary import PairedComparison, paired_comparison
 from bench.report.tables import Table, formatted_frame_table, render_markdown, write_table
 from lopa.evaluation.scores import penalised_ratios
 from lopa.train.runlog import draw_val_curves, val_sets
+from terrain.command import exit_status
 from terrain.errors import LopaBenchError
 from terrain.files import save_figure
 
@@ -160,7 +161,8 @@ def _run_option(text: str) -> tuple[str, Path]:
     return label, Path(folder)
 
 
-def main(argv: list[str] | None = None) -> int:
+@exit_status
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
         prog="python -m bench.studies.compare_runs", description=__doc__.splitlines()[0]
     )
@@ -173,19 +175,15 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     if (args.queries is None) != (args.baseline is None):
         parser.error("--queries and --baseline go together")
-    try:
-        print(render_markdown(best_table(compare(dict(args.run), args.out, args.title))))
-        if args.queries:
-            if not args.queries.is_file():
-                raise CompareError(f"{args.queries}: queries file not found")
-            table = paired_table(
-                paired_val(pd.read_csv(args.queries), args.baseline, args.fail_ratio), args.baseline
-            )
-            write_table(args.out, "val_paired", table)
-            print(render_markdown(table))
-    except LopaBenchError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    print(render_markdown(best_table(compare(dict(args.run), args.out, args.title))))
+    if args.queries:
+        if not args.queries.is_file():
+            raise CompareError(f"{args.queries}: queries file not found")
+        table = paired_table(
+            paired_val(pd.read_csv(args.queries), args.baseline, args.fail_ratio), args.baseline
+        )
+        write_table(args.out, "val_paired", table)
+        print(render_markdown(table))
     return 0
 
 

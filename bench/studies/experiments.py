@@ -52,7 +52,7 @@ from bench.harness.cli import parse_command
 from bench.harness.records import read_paths
 from bench.report.summary import paired_comparison
 from bench.report.tables import csv_cell, display_name, frame_table, render_markdown, write_table
-from bench.run import BenchConfig, run_benchmark, run_command
+from bench.run import BenchConfig, run_benchmark
 from bench.studies.ablation import run_ablation
 from bench.studies.cli import add_harness_options, is_choice_of
 from bench.studies.figures import draw_training_curves
@@ -60,6 +60,7 @@ from lopa.model.attention import MARGIN
 from lopa.planner.agents import LEARNED_NAMES, agent_spec
 from lopa.train.common import add_set_option, parse_set_options
 from lopa.train.runlog import episodes_done, sustained_ratio_episode, sustained_success_episode
+from terrain.command import exit_status
 from terrain.errors import LopaBenchError
 from terrain.files import atomic_write_text, csv_text, save_figure
 from terrain.generator import GeneratorParams, generate_map
@@ -507,40 +508,37 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """The command line; bad input prints one ``error: ...`` line and returns 2, Ctrl-C 130
-    (:func:`bench.run.run_command`)."""
+@exit_status
+def main(argv: Sequence[str] | None = None) -> None:
+    """The command line (exit status and error lines: :mod:`terrain.command`)."""
     args, command = parse_command(build_parser(), "bench.studies.experiments", argv)
 
-    def body() -> None:
-        if args.experiment == "exp1":
-            figure = run_experiment1(
-                args.out, args.episodes, _ints(args.seeds), split_commas(args.methods), args.map_size,
-                args.map_seed, args.max_steps, args.config, parse_set_options(args.set),
-                args.window, args.note, shlex.join(command), train=not args.report_only,
-            )  # fmt: skip
-            print(f"figure in {figure}")
-            return
-        if args.experiment == "ablation":
-            sets = split_commas(args.sets)
-            if len(sets) != 3:
-                raise ExperimentError(f"--sets takes train,val,test map sets, got {args.sets!r}")
-            overrides = parse_set_options(args.set)
-            files = run_ablation(
-                args.out, args.episodes, _ints(args.seeds), split_commas(args.variants), overrides,
-                shlex.join(command), train=not args.report_only, sets=sets,
-            )  # fmt: skip
-            print(f"report in {files[2]}")
-            return
-        out, _ = run_bench_experiment(
-            args.experiment, args.maps, split_commas(args.planners), args.out, args.queries, args.workers,
-            args.seed, not args.no_progress, command,
+    if args.experiment == "exp1":
+        figure = run_experiment1(
+            args.out, args.episodes, _ints(args.seeds), split_commas(args.methods), args.map_size,
+            args.map_seed, args.max_steps, args.config, parse_set_options(args.set),
+            args.window, args.note, shlex.join(command), train=not args.report_only,
         )  # fmt: skip
-        if args.experiment == "exp2":
-            write_globality_table(out, split_commas(args.planners))
-        print(f"results in {out}")
-
-    return run_command(body)
+        print(f"figure in {figure}")
+        return
+    if args.experiment == "ablation":
+        sets = split_commas(args.sets)
+        if len(sets) != 3:
+            raise ExperimentError(f"--sets takes train,val,test map sets, got {args.sets!r}")
+        overrides = parse_set_options(args.set)
+        files = run_ablation(
+            args.out, args.episodes, _ints(args.seeds), split_commas(args.variants), overrides,
+            shlex.join(command), train=not args.report_only, sets=sets,
+        )  # fmt: skip
+        print(f"report in {files[2]}")
+        return
+    out, _ = run_bench_experiment(
+        args.experiment, args.maps, split_commas(args.planners), args.out, args.queries, args.workers,
+        args.seed, not args.no_progress, command,
+    )  # fmt: skip
+    if args.experiment == "exp2":
+        write_globality_table(out, split_commas(args.planners))
+    print(f"results in {out}")
 
 
 if __name__ == "__main__":

@@ -37,6 +37,7 @@ import pandas as pd
 
 from bench.harness.records import RUN_COLUMNS
 from bench.report.tables import Table, csv_cell, display_name, write_table
+from terrain.command import exit_status
 from terrain.files import atomic_write_text, csv_text, save_figure
 from terrain.text import split_commas
 
@@ -293,10 +294,11 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+@exit_status
+def main(argv: Sequence[str] | None = None) -> None:
     """Run the study (resuming its rows) and write its outputs; one-line errors exit 2."""
     from bench.harness.cli import parse_command
-    from bench.run import BenchConfig, execute, run_command
+    from bench.run import BenchConfig, execute
     from bench.studies.cli import print_written
     from terrain.mapsets import load_map_set
 
@@ -309,18 +311,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.queries < 1:
         parser.error(f"--queries must be >= 1, got {args.queries}")
 
-    def body() -> None:
-        maps = args.maps or str(scaling_maps(args.map_dir, [int(side) for side in sides], args.queries))
-        config = BenchConfig(
-            maps=maps, planners=tuple(planners), out=args.runs, seed=args.seed, time_limit=args.time_limit,
-            workers=args.workers, repeat=args.repeat, figures=False, progress=not args.no_progress,
-            command=tuple(command),
-        )  # fmt: skip
-        report = execute(config)
-        written = write_scaling(report.out, args.out, load_map_set(maps), planners, args.seed)
-        print_written(args.out / "scaling_fit.md", written, args.out, report.out)
-
-    return run_command(body)
+    maps = args.maps or str(scaling_maps(args.map_dir, [int(side) for side in sides], args.queries))
+    config = BenchConfig(
+        maps=maps, planners=tuple(planners), out=args.runs, seed=args.seed, time_limit=args.time_limit,
+        workers=args.workers, repeat=args.repeat, figures=False, progress=not args.no_progress,
+        command=tuple(command),
+    )  # fmt: skip
+    report = execute(config)
+    written = write_scaling(report.out, args.out, load_map_set(maps), planners, args.seed)
+    print_written(args.out / "scaling_fit.md", written, args.out, report.out)
 
 
 if __name__ == "__main__":

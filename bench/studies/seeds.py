@@ -52,11 +52,12 @@ from bench.harness.runner import import_plugins
 from bench.report.families import write_families
 from bench.report.seeds import FAIL_RATIO, SEEDS_COLUMNS, seeds_table
 from bench.report.tables import Table, formatted_frame_table, labelled_methods, write_table
-from bench.run import BenchConfig, execute, run_command
+from bench.run import BenchConfig, execute
 from lopa.evaluation.scores import penalised_ratios
 from lopa.model.weights import sidecar_path
 from lopa.planner.agents import WEIGHTS_DIR
 from planners.registry import changed_params
+from terrain.command import exit_status
 from terrain.errors import LopaBenchError
 from terrain.text import split_commas
 
@@ -311,7 +312,8 @@ def refresh_families(run: Path, values: pd.DataFrame, table: pd.DataFrame, sourc
         )  # fmt: skip
 
 
-def main(argv: list[str] | None = None) -> int:
+@exit_status
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
         prog="python -m bench.studies.seeds", description=__doc__.splitlines()[0]
     )
@@ -329,16 +331,13 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
 
-    def body() -> None:
-        args.out.mkdir(parents=True, exist_ok=True)
-        written = run_study(
-            args.out, args.seeds, args.maps, split_commas(args.planners), args.workers, args.queries,
-            families=args.families, retry=args.retry_time_limits,
-        )  # fmt: skip
-        for path in written:
-            print(path)
-
-    return run_command(body)
+    args.out.mkdir(parents=True, exist_ok=True)
+    written = run_study(
+        args.out, args.seeds, args.maps, split_commas(args.planners), args.workers, args.queries,
+        families=args.families, retry=args.retry_time_limits,
+    )  # fmt: skip
+    for path in written:
+        print(path)
 
 
 if __name__ == "__main__":

@@ -24,7 +24,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +32,7 @@ import pandas as pd
 import scipy.stats
 
 from bench.report.tables import Table, display_name, formatted_frame_table, write_table
+from terrain.command import exit_status
 from terrain.cost import CostModel
 from terrain.cost_models import get_cost_model, model_label
 from terrain.text import split_commas
@@ -80,31 +81,27 @@ def folder_name(model: CostModel) -> str:
     return model_label(model).replace(" ", "_")
 
 
-@dataclass(frozen=True)
-class Line:
-    """One planner under one model on one family."""
-
-    family: str
-    model: str
-    planner: str
-    transfer: bool
-    n_reachable: int
-    n_success: int
-    success_rate: float
-    mean_ratio: float
+LINE_FIELDS = ("n_reachable", "n_success", "success_rate", "mean_ratio")
+"""What a line keeps of the planner's :class:`bench.report.summary.PlannerSummary`."""
 
 
-def family_lines(family: str, model: str, runs: pd.DataFrame, planners: Sequence[str], learned: set[str]):
-    """A :class:`Line` per planner with rows in ``runs`` (one family's ``runs.csv`` under ``model``)."""
+def family_lines(
+    family: str, model: str, runs: pd.DataFrame, planners: Sequence[str], learned: set[str]
+) -> list[dict]:
+    """A line per planner with rows in ``runs`` (one family's ``runs.csv`` under ``model``): family,
+    model, planner, ``transfer`` (a learned planner under a model it was not trained for) and
+    :data:`LINE_FIELDS`."""
     from bench.report.summary import summarize
 
     present = [p for p in planners if p in set(runs["planner"])]
-    transfer = model != REFERENCE
-    return [
-        Line(family, model, s.planner, transfer and s.planner in learned, s.n_reachable, s.n_success,
-             s.success_rate, s.mean_ratio)
-        for s in summarize(runs, present)
-    ]  # fmt: skip
+    lines = []
+    for line in summarize(runs, present):
+        transfer = model != REFERENCE and line.planner in learned
+        kept = {name: getattr(line, name) for name in LINE_FIELDS}
+        lines.append(
+            {"family": family, "model": model, "planner": line.planner, "transfer": transfer, **kept}
+        )
+    return lines
 
 
 def with_ranks(lines: pd.DataFrame) -> pd.DataFrame:
@@ -213,7 +210,7 @@ def write_sensitivity(
     lines = []
     for model, family, folder in folders:
         lines += family_lines(family, model_label(model), RunStore(folder).frame(), planners, learned)
-    table = with_ranks(pd.DataFrame([asdict(line) for line in lines]))
+    table = with_ranks(pd.DataFrame(lines))
     written = write_table(out, "sensitivity", sensitivity_table(table))
     written += write_table(out, "stability", stability_table(stability(table)))
     models = list({model_label(m): m for m, _, _ in folders}.items())
@@ -248,10 +245,11 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+@exit_status
+def main(argv: Sequence[str] | None = None) -> None:
     """Run the study (resuming its rows) and write its outputs; one-line errors exit 2."""
     from bench.harness.cli import parse_command
-    from bench.run import BenchConfig, execute, run_command
+    from bench.run import BenchConfig, execute
     from bench.studies.cli import print_written
 
     args, command = parse_command(build_parser(), "bench.studies.sensitivity", argv)
@@ -259,23 +257,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     queries = tuple(split_commas(args.queries))
     families = split_commas(args.families)
 
-    def body() -> None:
-        folders = []
-        for model in chosen_models(args.models):
-            print(f"cost model {model_label(model)}", file=sys.stderr)
-            config = BenchConfig(
-                maps=",".join(families), planners=planners, queries=queries,
-                out=args.runs / folder_name(model), seed=args.seed, time_limit=args.time_limit,
-                workers=args.workers, figures=False, progress=not args.no_progress, cost_model=model,
-                command=tuple(command),
-            )  # fmt: skip
-            folders += [(model, name, folder) for name, folder, _, _ in execute(config).sets]
-        meta = {"command": command, "families": families, "planners": list(planners),
-                "queries": list(queries), "seed": args.seed, "time_limit": args.time_limit}  # fmt: skip
-        written = write_sensitivity(folders, args.out, planners, meta)
-        print_written(args.out / "stability.md", written, args.out, args.runs)
-
-    return run_command(body)
+    folders = []
+    for model in chosen_models(args.models):
+        print(f"cost model {model_label(model)}", file=sys.stderr)
+        config = BenchConfig(
+            maps=",".join(families), planners=planners, queries=queries,
+            out=args.runs / folder_name(model), seed=args.seed, time_limit=args.time_limit,
+            workers=args.workers, figures=False, progress=not args.no_progress, cost_model=model,
+            command=tuple(command),
+        )  # fmt: skip
+        folders += [(model, name, folder) for name, folder, _, _ in execute(config).sets]
+    meta = {"command": command, "families": families, "planners": list(planners),
+            "queries": list(queries), "seed": args.seed, "time_limit": args.time_limit}  # fmt: skip
+    written = write_sensitivity(folders, args.out, planners, meta)
+    print_written(args.out / "stability.md", written, args.out, args.runs)
 
 
 if __name__ == "__main__":

@@ -92,12 +92,13 @@ def greedy_rollouts(
     """
     n = len(map_ids)
     rollouts = [Rollout([tuple(map(int, s))], erase=loop_protection) for s in starts]
+    shapes = [table.maps[m].elevation.shape for m in map_ids]
     visits = []
-    for m, s in zip(map_ids, starts, strict=True):
-        grid = np.zeros(table.elevations[m].shape, dtype=np.int32)
+    for shape, s in zip(shapes, starts, strict=True):
+        grid = np.zeros(shape, dtype=np.int32)
         grid[s[0], s[1]] = 1
         visits.append(grid)
-    limits = [max_steps if max_steps is not None else step_limit(*table.elevations[m].shape) for m in map_ids]
+    limits = [max_steps if max_steps is not None else step_limit(*shape) for shape in shapes]
     goal_array = np.asarray(goals, dtype=np.int64).reshape(-1, 2)
     active = [i for i in range(n) if tuple(starts[i]) != tuple(goals[i])]
     while active:

@@ -33,10 +33,10 @@ Downsampling (maps larger than the canvas, "plan arbitrarily")
     effective cell size ``s * cell_size``, so neighbouring view pixels still differ by a slope.
     The agent and target marks go to the blocks that contain their cells. For ``s = 1`` this is
     the exact paper view. Every block mean is read from the map's summed-area tables
-    (:class:`BlockSums`): the planner's rollout (:mod:`lopa.model.inference`) builds them once per
-    query, the batched views of training and evaluation (:func:`batch_views`) once per batch, so a
-    step's view costs one lookup per pixel, not a pass over the window, and the network sees the
-    same numbers in training, in evaluation and in the planner.
+    (:class:`BlockSums`), which its :class:`ViewMap` builds on the first downsampled view and keeps
+    (the planner makes its maps per query, so no query inherits another's work): a step's view
+    costs one lookup per pixel, not a pass over the window, and the network sees the same numbers
+    in training, in evaluation and in the planner.
 
 Local window
     ``size`` even: the agent sits at index ``(size // 2, size // 2)``, i.e. ``(10, 10)`` for 20,
@@ -57,6 +57,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -136,6 +137,22 @@ def _block_sums(table: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.nda
     return corners[1:, 1:] - corners[:-1, 1:] - corners[1:, :-1] + corners[:-1, :-1]
 
 
+@dataclass(frozen=True, eq=False)
+class ViewMap:
+    """One map as the views read it: its elevation (metres), cell size (metres) and no-go mask
+    (``None``: no no-go cells), unchecked (:func:`global_view` and :func:`batch_views` check), and
+    the :class:`BlockSums` of its downsampled global views, built on the first such view and kept
+    with the map."""
+
+    elevation: np.ndarray
+    cell_size: float
+    nogo: np.ndarray | None = None
+
+    @cached_property
+    def sums(self) -> BlockSums:
+        return BlockSums(self.elevation, self.nogo)
+
+
 @dataclass(frozen=True)
 class GlobalWindow:
     """Where the global view's window lies: map rows ``r0..r1`` and cols ``c0..c1`` (inclusive),
@@ -167,21 +184,11 @@ def global_window(shape: tuple[int, int], agent: Cell, target: Cell, size: int, 
     return GlobalWindow(r0, r1, c0, c1, scale, (size - h) // 2, (size - w) // 2, h, w)
 
 
-def fill_global(
-    out: np.ndarray,
-    elevation: np.ndarray,
-    cell_size: float,
-    agent: tuple[int, int],
-    target: tuple[int, int],
-    margin: int,
-    nogo: np.ndarray | None = None,
-    sums: BlockSums | None = None,
-) -> GlobalWindow:
-    """Write the global view into the zeroed ``out`` of shape (3, size, size) and return its window
-    (no checks: callers check). A window wider than the canvas is shown as the block means of
-    the map's :class:`BlockSums` ``sums`` (with its no-go table where ``nogo`` is given; built here
-    when not given), one lookup per pixel: the only block mean, so training's views, the
-    evaluator's and the planner's are the same numbers."""
+def fill_global(out: np.ndarray, view: ViewMap, agent: Cell, target: Cell, margin: int) -> GlobalWindow:
+    """Write the global view of ``view``'s map into the zeroed ``out`` of shape (3, size, size) and
+    return its window (no checks: callers check). A window wider than the canvas is shown as the
+    block means of the map's :attr:`ViewMap.sums`, one lookup per pixel."""
+    elevation, nogo = view.elevation, view.nogo
     ar, ac = agent
     win = global_window(elevation.shape, agent, target, out.shape[1], margin)
     r0, r1, c0, c1, scale, top, left = win.r0, win.r1, win.c0, win.c1, win.scale, win.top, win.left
@@ -189,11 +196,10 @@ def fill_global(
         window = elevation[r0 : r1 + 1, c0 : c1 + 1]
         blocked = None if nogo is None else nogo[r0 : r1 + 1, c0 : c1 + 1]
     else:
-        sums = sums if sums is not None else BlockSums(elevation, nogo)
-        window, blocked = sums.block_means(r0, r1, c0, c1, scale)
+        window, blocked = view.sums.block_means(r0, r1, c0, c1, scale)
     h, w = window.shape
     terrain = out[0, top : top + h, left : left + w]
-    terrain[:] = (window - elevation[ar, ac]) / (cell_size * scale)
+    terrain[:] = (window - elevation[ar, ac]) / (view.cell_size * scale)
     if blocked is not None:
         terrain[blocked] = 0.0
     out[(AGENT_LAYER, *win.pixel(agent))] = 1.0
@@ -201,14 +207,10 @@ def fill_global(
     return win
 
 
-def fill_local(
-    out: np.ndarray,
-    elevation: np.ndarray,
-    cell_size: float,
-    agent: tuple[int, int],
-    nogo: np.ndarray | None = None,
-) -> None:
-    """Write the local view into ``out`` of shape (1, size, size); any prior content is overwritten."""
+def fill_local(out: np.ndarray, view: ViewMap, agent: Cell) -> None:
+    """Write the local view of ``view``'s map into ``out`` of shape (1, size, size); any prior content
+    is overwritten."""
+    elevation, nogo = view.elevation, view.nogo
     size = out.shape[1]
     rows, cols = elevation.shape
     ar, ac = agent
@@ -218,7 +220,7 @@ def fill_local(
     cs, ce = max(c0, 0), min(c0 + size, cols)
     out[0].fill(OUTSIDE_WALL)
     inside = out[0, rs - r0 : re - r0, cs - c0 : ce - c0]
-    inside[:] = (elevation[rs:re, cs:ce] - elevation[ar, ac]) / cell_size
+    inside[:] = (elevation[rs:re, cs:ce] - elevation[ar, ac]) / view.cell_size
     if nogo is not None:
         inside[nogo[rs:re, cs:ce]] = OUTSIDE_WALL
 
@@ -243,7 +245,7 @@ def global_view(
     a = _check_cell(elevation, agent, "agent")
     t = _check_cell(elevation, target, "target")
     out = np.zeros((3, size, size), dtype=np.float32)
-    fill_global(out, elevation, float(cell_size), a, t, margin, nogo)
+    fill_global(out, ViewMap(elevation, float(cell_size), nogo), a, t, margin)
     return out
 
 
@@ -264,43 +266,32 @@ def local_view(
     _check_map(elevation, cell_size, nogo)
     a = _check_cell(elevation, agent, "agent")
     out = np.empty((1, size, size), dtype=np.float32)
-    fill_local(out, elevation, float(cell_size), a, nogo)
+    fill_local(out, ViewMap(elevation, float(cell_size), nogo), a)
     return out
 
 
 def _checked_batch(
-    elevations: Sequence[np.ndarray],
-    cell_sizes: Sequence[float],
-    map_ids: np.ndarray,
-    cells: Sequence[np.ndarray],
-    nogo: Sequence[np.ndarray | None] | None,
-) -> tuple[np.ndarray, list[np.ndarray], list[np.ndarray | None], list[np.ndarray]]:
-    """Check a batch once: ids, maps, masks, and that every cell lies inside its map."""
+    maps: Sequence[ViewMap], map_ids: np.ndarray, cells: Sequence[np.ndarray]
+) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Check a batch once: ids, the maps they name, and that every cell lies inside its map."""
     map_ids = np.asarray(map_ids, dtype=np.int64).reshape(-1)
     cells = [np.asarray(c, dtype=np.int64).reshape(-1, 2) for c in cells]
     n = len(map_ids)
     if any(len(c) != n for c in cells):
         raise QueryError(f"batch_views: {n} map ids but {[len(c) for c in cells]} agents/targets")
-    if len(elevations) != len(cell_sizes):
-        raise MapError(f"batch_views: {len(elevations)} elevation arrays but {len(cell_sizes)} cell sizes")
-    if n and (map_ids.min() < 0 or map_ids.max() >= len(elevations)):
-        raise MapError(f"batch_views: map ids must lie in 0..{len(elevations) - 1}")
-    maps = [np.asarray(e) for e in elevations]
-    masks = list(nogo) if nogo is not None else [None] * len(maps)
-    if len(masks) != len(maps):
-        raise MapError(f"batch_views: {len(maps)} elevation arrays but {len(masks)} no-go masks")
+    if n and (map_ids.min() < 0 or map_ids.max() >= len(maps)):
+        raise MapError(f"batch_views: map ids must lie in 0..{len(maps) - 1}")
     for m in np.unique(map_ids):
-        _check_map(maps[m], cell_sizes[m], masks[m])
-        rows, cols = maps[m].shape
+        _check_map(maps[m].elevation, maps[m].cell_size, maps[m].nogo)
+        rows, cols = maps[m].elevation.shape
         here = np.concatenate([c[map_ids == m] for c in cells])
         if (here < 0).any() or (here[:, 0] >= rows).any() or (here[:, 1] >= cols).any():
             raise QueryError(f"batch_views: an agent or target cell is outside map {m} ({rows}x{cols})")
-    return map_ids, maps, masks, cells
+    return map_ids, cells
 
 
 def batch_views(
-    elevations: Sequence[np.ndarray],
-    cell_sizes: Sequence[float],
+    maps: Sequence[ViewMap],
     map_ids: np.ndarray,
     agents: np.ndarray,
     targets: np.ndarray,
@@ -308,49 +299,32 @@ def batch_views(
     global_size: int = GLOBAL_SIZE,
     local_size: int = LOCAL_SIZE,
     margin: int = MARGIN,
-    nogo: Sequence[np.ndarray | None] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Global and local views for a batch: ``(B, 3, G, G)`` and ``(B, 1, L, L)``, float32.
 
-    Sample ``i`` shows map ``elevations[map_ids[i]]`` (with its no-go mask ``nogo[map_ids[i]]``
-    when given) with the agent at ``agents[i]`` and the target at ``targets[i]`` (both
-    ``(row, col)``). Used by the trainer to rebuild views from the compact integer states of
-    the replay buffer; outputs are preallocated and filled by slicing, so a batch of 128 costs
-    a few milliseconds. Maps are checked once per call; a map wider than the canvas gets its
-    :class:`BlockSums` once per call too.
+    Sample ``i`` shows map ``maps[map_ids[i]]`` with the agent at ``agents[i]`` and the target at
+    ``targets[i]`` (both ``(row, col)``). Used by the trainer to rebuild views from the compact
+    integer states of the replay buffer; outputs are preallocated and filled by slicing, so a batch
+    of 128 costs a few milliseconds. Maps are checked once per call.
     """
-    map_ids, maps, masks, (agents, targets) = _checked_batch(
-        elevations, cell_sizes, map_ids, (agents, targets), nogo
-    )
-    sums = {
-        m: BlockSums(maps[m], masks[m])
-        for m in np.unique(map_ids).tolist()
-        if max(maps[m].shape) > global_size
-    }
+    map_ids, (agents, targets) = _checked_batch(maps, map_ids, (agents, targets))
     n = len(map_ids)
     glob = np.zeros((n, 3, global_size, global_size), dtype=np.float32)
     loc = np.empty((n, 1, local_size, local_size), dtype=np.float32)
     for i in range(n):
-        m = map_ids[i]
+        view = maps[map_ids[i]]
         a = (int(agents[i, 0]), int(agents[i, 1]))
-        t = (int(targets[i, 0]), int(targets[i, 1]))
-        fill_global(glob[i], maps[m], float(cell_sizes[m]), a, t, margin, masks[m], sums.get(int(m)))
-        fill_local(loc[i], maps[m], float(cell_sizes[m]), a, masks[m])
+        fill_global(glob[i], view, a, (int(targets[i, 0]), int(targets[i, 1])), margin)
+        fill_local(loc[i], view, a)
     return glob, loc
 
 
 def batch_local_views(
-    elevations: Sequence[np.ndarray],
-    cell_sizes: Sequence[float],
-    map_ids: np.ndarray,
-    agents: np.ndarray,
-    *,
-    local_size: int = LOCAL_SIZE,
-    nogo: Sequence[np.ndarray | None] | None = None,
+    maps: Sequence[ViewMap], map_ids: np.ndarray, agents: np.ndarray, *, local_size: int = LOCAL_SIZE
 ) -> np.ndarray:
     """The local views alone, ``(B, 1, L, L)`` float32, as :func:`batch_views` makes them."""
-    map_ids, maps, masks, (agents,) = _checked_batch(elevations, cell_sizes, map_ids, (agents,), nogo)
+    map_ids, (agents,) = _checked_batch(maps, map_ids, (agents,))
     loc = np.empty((len(map_ids), 1, local_size, local_size), dtype=np.float32)
     for i, m in enumerate(map_ids):
-        fill_local(loc[i], maps[m], float(cell_sizes[m]), (int(agents[i, 0]), int(agents[i, 1])), masks[m])
+        fill_local(loc[i], maps[m], (int(agents[i, 0]), int(agents[i, 1])))
     return loc

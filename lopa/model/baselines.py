@@ -131,14 +131,7 @@ class LocalTargetEncoder:
 
     def __call__(self, table: MapTable, states: np.ndarray) -> tuple[torch.Tensor, ...]:
         map_ids, agents, _ = state_columns(states)
-        views = batch_local_views(
-            table.elevations,
-            table.cell_sizes,
-            map_ids,
-            agents,
-            local_size=self.local_size,
-            nogo=table.nogo,
-        )
+        views = batch_local_views(table.maps, map_ids, agents, local_size=self.local_size)
         return torch.as_tensor(views), torch.as_tensor(target_scalars(states))
 
 

@@ -38,9 +38,10 @@ import torch
 from torch.nn import functional as F  # noqa: N812 (the usual name)
 
 from lopa.evaluation.rollout import QFunction
-from lopa.model.attention import AGENT_LAYER, TARGET_LAYER, BlockSums, fill_global, fill_local
+from lopa.model.attention import AGENT_LAYER, TARGET_LAYER, ViewMap, fill_global, fill_local
 from lopa.model.network import POOL_SIZE, POOL_STRIDE, DualChannelQNetwork
 from lopa.model.spec import AgentSpec, LopaEncoder, MapTable
+from terrain.moves import Cell
 
 
 def q_function(spec: AgentSpec, network: torch.nn.Module) -> QFunction:
@@ -101,8 +102,6 @@ class FastLopaQ:
         self.local_view = np.empty((1, 1, self.local_size, self.local_size), dtype=np.float32)
         self.canvas_t = torch.from_numpy(self.canvas)  # shares memory with the numpy canvas
         self.local_t = torch.from_numpy(self.local_view)
-        self._table: MapTable | None = None
-        self._table_sums: dict[int, BlockSums] = {}
 
     def _global_features(self, terrain: torch.Tensor, marks: list[Mark]) -> torch.Tensor:
         """The global channel before its flatten, ``(16, n, n)``, of a canvas crop given as its
@@ -120,27 +119,8 @@ class FastLopaQ:
 
     def q_values(self, table: MapTable, states: np.ndarray) -> np.ndarray:
         """Q values ``(B, 8)`` of compact states, one at a time (a rollout's ``QFunction``)."""
-        nogo = table.nogo or [None] * len(table.elevations)
         states = np.asarray(states, dtype=np.int64).tolist()
-        return np.stack(
-            [
-                self(table.elevations[m], table.cell_sizes[m], (r, c), (t, u), nogo[m], self._sums(table, m))
-                for m, r, c, t, u in states
-            ]
-        )
-
-    def _sums(self, table: MapTable, m: int) -> BlockSums | None:
-        """Map ``m``'s :class:`BlockSums` where its global view can be downsampled (a side over the
-        canvas's), built on the table's first ask and kept while the rollout asks about the same
-        table (one per query: the planner builds a table per query, so no query inherits work)."""
-        elevation = table.elevations[m]
-        if max(elevation.shape) <= self.size:
-            return None
-        if self._table is not table:
-            self._table, self._table_sums = table, {}
-        if m not in self._table_sums:
-            self._table_sums[m] = BlockSums(elevation, table.nogo[m] if table.nogo else None)
-        return self._table_sums[m]
+        return np.stack([self(table.maps[m], (r, c), (t, u)) for m, r, c, t, u in states])
 
     def _span(self, start: int, length: int) -> tuple[int, int]:
         """Output cells ``i0..i1`` whose receptive field meets canvas cells ``start .. start+length-1``."""
@@ -148,20 +128,11 @@ class FastLopaQ:
         i1 = min(self.n - 1, (start + length - 1) // POOL_STRIDE)
         return i0, i1
 
-    def __call__(
-        self,
-        elevation: np.ndarray,
-        cell_size: float,
-        agent: tuple[int, int],
-        target: tuple[int, int],
-        nogo: np.ndarray | None,
-        sums: BlockSums | None = None,
-    ) -> np.ndarray:
-        """The 8 Q values of the agent at ``agent`` heading for ``target`` on this map (``sums``: the
-        map's :class:`BlockSums`, for a quick downsampled view)."""
+    def __call__(self, view: ViewMap, agent: Cell, target: Cell) -> np.ndarray:
+        """The 8 Q values of the agent at ``agent`` heading for ``target`` on ``view``'s map."""
         self.canvas.fill(0.0)
-        win = fill_global(self.canvas, elevation, cell_size, agent, target, self.margin, nogo, sums)
-        fill_local(self.local_view[0], elevation, cell_size, agent, nogo)
+        win = fill_global(self.canvas, view, agent, target, self.margin)
+        fill_local(self.local_view[0], view, agent)
         i0, i1 = self._span(win.top, win.h)
         j0, j1 = self._span(win.left, win.w)
         r0, c0 = POOL_STRIDE * i0, POOL_STRIDE * j0

@@ -20,7 +20,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from lopa.model.attention import GLOBAL_SIZE, LOCAL_SIZE, MARGIN, batch_views
+from lopa.model.attention import GLOBAL_SIZE, LOCAL_SIZE, MARGIN, ViewMap, batch_views
 from lopa.model.network import DualChannelQNetwork
 from terrain.maps import TerrainMap
 from terrain.moves import N_ACTIONS
@@ -31,18 +31,14 @@ STATE_DIM = 5
 
 @dataclass(frozen=True)
 class MapTable:
-    """The maps that compact states' ``map_id`` refers to (index into these lists).
+    """The maps that compact states' ``map_id`` refers to (an index into :attr:`maps`), as the
+    views read them."""
 
-    ``nogo[m]`` is map ``m``'s no-go mask, or ``None`` where it has none.
-    """
-
-    elevations: list[np.ndarray]
-    cell_sizes: list[float]
-    nogo: list[np.ndarray | None] | None = None
+    maps: list[ViewMap]
 
     @classmethod
     def from_maps(cls, maps: Sequence[TerrainMap]) -> MapTable:
-        return cls([m.elevation for m in maps], [m.cell_size for m in maps], [m.nogo for m in maps])
+        return cls([ViewMap(m.elevation, m.cell_size, m.nogo) for m in maps])
 
 
 def compact_states(map_ids: np.ndarray, agents: np.ndarray, targets: np.ndarray) -> np.ndarray:
@@ -79,16 +75,9 @@ class LopaEncoder:
     def __call__(self, table: MapTable, states: np.ndarray) -> tuple[torch.Tensor, ...]:
         map_ids, agents, targets = state_columns(states)
         global_views, local_views = batch_views(
-            table.elevations,
-            table.cell_sizes,
-            map_ids,
-            agents,
-            targets,
-            global_size=self.global_size,
-            local_size=self.local_size,
-            margin=self.margin,
-            nogo=table.nogo,
-        )
+            table.maps, map_ids, agents, targets,
+            global_size=self.global_size, local_size=self.local_size, margin=self.margin,
+        )  # fmt: skip
         return torch.as_tensor(global_views), torch.as_tensor(local_views)
 
 

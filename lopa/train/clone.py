@@ -70,6 +70,7 @@ from lopa.train.demonstrations import Demos, DemoSampler, SamplerConfig, label_c
 from lopa.train.dqfd import expert_actions, margin_loss, td_loss, transitions
 from lopa.train.replay import RingCursor
 from lopa.train.runlog import CsvLog, draw_val_curves
+from terrain.command import exit_status
 from terrain.cost import PaperCost
 from terrain.files import save_figure
 from terrain.mapsets import load_map_set
@@ -514,7 +515,8 @@ def build_parser() -> argparse.ArgumentParser:
     return common.trainer_parser("lopa.train.clone", __doc__, "sets, comma-separated")
 
 
-def main(argv: list[str] | None = None) -> int:
+@exit_status
+def main(argv: list[str] | None = None) -> None:
     def train(args: argparse.Namespace, overrides: dict[str, str], command: str) -> dict[str, Any]:
         config = CloneConfig().with_overrides(overrides)
         maps, val = split_commas(args.maps), split_commas(args.val)
@@ -522,7 +524,7 @@ def main(argv: list[str] | None = None) -> int:
         return {"steps": progress.step, "train_s": round(progress.train_s, 1), "score": progress.best_score,
                 "val": progress.best_val}  # fmt: skip
 
-    return common.run_trainer("lopa.train.clone", build_parser(), argv, train)
+    common.run_trainer("lopa.train.clone", build_parser(), argv, train)
 
 
 if __name__ == "__main__":

@@ -1,10 +1,11 @@
 """What both trainers (:mod:`lopa.train.dqn`, :mod:`lopa.train.clone`) share around their loops.
 
 * **the command line**: ``--maps``, ``--val``, ``--out``, ``--seed``, ``--set KEY=VALUE`` and
-  ``--resume`` (:func:`trainer_parser`; :func:`run_trainer` prints the result or a one-line
-  error), the ``--set`` values read into a config (:func:`apply_overrides`: ``KEY`` is a field,
-  ``SECTION.KEY`` a field of a nested config; values are parsed to the field's type) and the
-  command recorded in the weights' sidecar (:func:`command_line`);
+  ``--resume`` (:func:`trainer_parser`; :func:`run_trainer` prints the result, and errors are
+  one line as in every command, :mod:`terrain.command`), the ``--set`` values read into a config
+  (:func:`apply_overrides`: ``KEY`` is a field, ``SECTION.KEY`` a field of a nested config;
+  values are parsed to the field's type) and the command recorded in the weights' sidecar
+  (:func:`command_line`);
 * **checkpoints in one format**: the run's counters (its ``Progress`` dataclass, field by field),
   ``config`` (a dict), ``seed``, the numpy and torch RNG states, plus what the algorithm adds
   (networks, optimizer, replay). :func:`load_run` refuses a checkpoint whose config differs in a
@@ -72,20 +73,14 @@ def run_trainer(
     parser: argparse.ArgumentParser,
     argv: Sequence[str] | None,
     train: Callable[[argparse.Namespace, dict[str, str], str], dict[str, Any]],
-) -> int:
-    """A trainer CLI (``python -m module``): parse ``argv`` (default: the process's arguments), call
+) -> None:
+    """A trainer CLI (``python -m module``, its ``main`` decorated with
+    :func:`terrain.command.exit_status`): parse ``argv`` (default: the process's arguments), call
     ``train(args, overrides, command)`` with the ``--set`` values (:func:`parse_set_options`) and the
-    sidecar's command (:func:`command_line`), print what it returns as JSON and exit 0, or print a
-    one-line error and exit 2."""
+    sidecar's command (:func:`command_line`) and print what it returns as JSON."""
     argv = sys.argv[1:] if argv is None else argv
     args = parser.parse_args(argv)
-    try:
-        summary = train(args, parse_set_options(args.set), command_line(module, argv))
-    except LopaBenchError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    print(json.dumps(summary))
-    return 0
+    print(json.dumps(train(args, parse_set_options(args.set), command_line(module, argv))))
 
 
 def parse_set_options(items: Sequence[str]) -> dict[str, str]:

@@ -57,6 +57,7 @@ from lopa.train.exploration import (
 )
 from lopa.train.replay import TargetMixReplay
 from lopa.train.runlog import CsvLog, plot_episode_curve
+from terrain.command import exit_status
 from terrain.cost import PaperCost
 from terrain.env import TerrainEnv
 from terrain.graph import best_moves, cost_to_go
@@ -317,7 +318,8 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
+@exit_status
+def main(argv: list[str] | None = None) -> None:
     def train(args: argparse.Namespace, overrides: dict[str, str], command: str) -> dict[str, Any]:
         config = get_config(args.config).with_overrides(overrides)
         spec = agent_spec(args.agent)
@@ -325,7 +327,7 @@ def main(argv: list[str] | None = None) -> int:
         progress = trainer.run(resume=args.resume)
         return {"episodes": progress.episode, "wall_s": round(progress.wall_s, 1), **progress.best_val}
 
-    return common.run_trainer("lopa.train.dqn", build_parser(), argv, train)
+    common.run_trainer("lopa.train.dqn", build_parser(), argv, train)
 
 
 if __name__ == "__main__":

@@ -32,6 +32,7 @@ from lopa.model.weights import load_weights, save_weights
 from lopa.planner.agents import LEARNED_NAMES, agent_spec
 from lopa.train.common import checkpoint_config
 from lopa.train.runlog import LOG_LINE_END, load_checkpoint
+from terrain.command import exit_status
 from terrain.errors import LopaBenchError
 from terrain.files import atomic_write_text, csv_text
 from terrain.mapsets import load_map_set
@@ -62,7 +63,8 @@ def candidate_state(path: Path, agent: str) -> tuple[dict[str, torch.Tensor], di
     return tensors, info
 
 
-def main(argv: list[str] | None = None) -> int:
+@exit_status
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m lopa.train.select", description=__doc__.splitlines()[0])
     parser.add_argument(
         "candidates", nargs="+", type=Path, help="checkpoints (.pt) or weights (.safetensors)"
@@ -80,38 +82,32 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
-    try:
-        run_weights = args.run / f"{args.agent}.safetensors"
-        _, run_sidecar = load_weights(run_weights)
-        if run_sidecar.get("planner", "lopa") != args.agent:
-            raise SelectError(
-                f"{run_weights}: the run trained {run_sidecar.get('planner')!r}, not {args.agent!r}"
-            )
-        spec = agent_spec(args.agent, **run_sidecar.get("network_kwargs", {}))
-        config = run_sidecar["config"]
-        names = split_commas(args.val)
-        evaluators = {name: QueryEvaluator(load_map_set(name)) for name in names}
-        rows, query_rows, best = [], [], None
-        for path in args.candidates:
-            tensors, info = candidate_state(path, args.agent)
-            results = evaluate_tensors(spec, tensors, evaluators, args.max_steps, where=str(path))
-            score = combined_score(results, config["fail_ratio"], config["worst_weight"])
-            for name, result in results.items():
-                rows.append(
-                    {"candidate": str(path), **info, "val_set": name, **result.summary(), "score": score}
-                )
-                query_rows += [
-                    {"candidate": str(path), "val_set": name, **{k: row.get(k) for k in QUERY_FIELDS}}
-                    for row in result.rows
-                ]
-            print(f"{path}: score {score:.4f} " + " ".join(
-                f"{n} {r.success_rate:.2f}/{r.mean_ratio:.4f}/{r.worst_ratio:.3f}" for n, r in results.items()
-            ), flush=True)  # fmt: skip
-            if best is None or score < best[0]:
-                best = (score, path, tensors, info, results)
-    except LopaBenchError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    run_weights = args.run / f"{args.agent}.safetensors"
+    _, run_sidecar = load_weights(run_weights)
+    if run_sidecar.get("planner", "lopa") != args.agent:
+        raise SelectError(
+            f"{run_weights}: the run trained {run_sidecar.get('planner')!r}, not {args.agent!r}"
+        )
+    spec = agent_spec(args.agent, **run_sidecar.get("network_kwargs", {}))
+    config = run_sidecar["config"]
+    names = split_commas(args.val)
+    evaluators = {name: QueryEvaluator(load_map_set(name)) for name in names}
+    rows, query_rows, best = [], [], None
+    for path in args.candidates:
+        tensors, info = candidate_state(path, args.agent)
+        results = evaluate_tensors(spec, tensors, evaluators, args.max_steps, where=str(path))
+        score = combined_score(results, config["fail_ratio"], config["worst_weight"])
+        for name, result in results.items():
+            rows.append({"candidate": str(path), **info, "val_set": name, **result.summary(), "score": score})
+            query_rows += [
+                {"candidate": str(path), "val_set": name, **{k: row.get(k) for k in QUERY_FIELDS}}
+                for row in result.rows
+            ]
+        print(f"{path}: score {score:.4f} " + " ".join(
+            f"{n} {r.success_rate:.2f}/{r.mean_ratio:.4f}/{r.worst_ratio:.3f}" for n, r in results.items()
+        ), flush=True)  # fmt: skip
+        if best is None or score < best[0]:
+            best = (score, path, tensors, info, results)
     for path, table in ((args.table, rows), (args.queries, query_rows)):
         if path:
             _write_csv(path, table)
@@ -131,7 +127,6 @@ def main(argv: list[str] | None = None) -> int:
     }
     save_weights(args.out, tensors, sidecar)
     print(f"chose {path} (score {score:.4f}) -> {args.out}")
-    return 0
 
 
 def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:

@@ -18,7 +18,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from terrain.errors import LopaBenchError
+from terrain.command import exit_status
 from terrain.families import build_shipped_sets, set_names
 from terrain.importers import SUPPORTED_SUFFIXES
 from terrain.mapsets import SHIPPED_SETS_DIR, load_map_set, shipped_sets
@@ -28,33 +28,29 @@ from terrain.summary import markdown_table, summarize
 from terrain.text import split_commas
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+@exit_status
+def main(argv: Sequence[str] | None = None) -> None:
     """``build``, ``summary``, ``picture`` or ``import``; bad input: one ``error:`` line, returns 2."""
     parser = _parser()
     args = parser.parse_args(argv)
-    try:
-        if args.command == "build":
-            for root in build_shipped_sets(args.out, _split(args.sets)):
-                print(f"wrote {root}")
-        elif args.command == "picture":
-            print(f"wrote {draw_map(load_map_set(args.set), args.map, args.out, args.query)}")
-        elif args.command == "import":
-            map_set = import_map_set(
-                args.dems, args.out, args.queries, names=args.name, crop=args.crop,
-                min_distance_m=args.min_distance, seed=args.seed,
-            )  # fmt: skip
-            print(
-                f"wrote {map_set.root}: {len(map_set.map_names())} maps, {len(map_set.queries)} queries, "
-                f"pictures in {map_set.root / 'pictures'}"
-            )
-        else:
-            names = list(args.sets) + (_split(args.set_list) or [])
-            rows = [summarize(load_map_set(name)).row() for name in (names or _family_order())]
-            print(markdown_table(rows), end="")
-    except LopaBenchError as exc:
-        print(f"error: {exc}".replace("\n", " "), file=sys.stderr)
-        return 2
-    return 0
+    if args.command == "build":
+        for root in build_shipped_sets(args.out, _split(args.sets)):
+            print(f"wrote {root}")
+    elif args.command == "picture":
+        print(f"wrote {draw_map(load_map_set(args.set), args.map, args.out, args.query)}")
+    elif args.command == "import":
+        map_set = import_map_set(
+            args.dems, args.out, args.queries, names=args.name, crop=args.crop,
+            min_distance_m=args.min_distance, seed=args.seed,
+        )  # fmt: skip
+        print(
+            f"wrote {map_set.root}: {len(map_set.map_names())} maps, {len(map_set.queries)} queries, "
+            f"pictures in {map_set.root / 'pictures'}"
+        )
+    else:
+        names = list(args.sets) + (_split(args.set_list) or [])
+        rows = [summarize(load_map_set(name)).row() for name in (names or _family_order())]
+        print(markdown_table(rows), end="")
 
 
 def _parser() -> argparse.ArgumentParser:

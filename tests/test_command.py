@@ -1,0 +1,43 @@
+"""Every command ends the same way: exit status 0, 2 with one ``error:`` line, or 130 on Ctrl-C."""
+
+from __future__ import annotations
+
+import pytest
+
+from terrain.command import INTERRUPTED, exit_status
+from terrain.errors import MapError
+
+
+@exit_status
+def command(argv: list[str] | None = None) -> None:
+    """Fail as ``argv[0]`` says: ``map`` a bad input (two lines), ``stop``/``stop-quietly`` Ctrl-C."""
+    what = (argv or [""])[0]
+    if what == "map":
+        raise MapError("maps/a.npz: elevation holds NaN\n(3 cells)")
+    if what == "stop":
+        raise KeyboardInterrupt("interrupted after 3 of 4 runs")
+    if what == "stop-quietly":
+        raise KeyboardInterrupt
+    if what == "bug":
+        raise ZeroDivisionError("not a bad input: a bug, with its traceback")
+    print("done")
+
+
+@pytest.mark.parametrize(
+    ("argv", "status", "out", "err"),
+    [
+        ([], 0, "done\n", ""),
+        (["map"], 2, "", "error: maps/a.npz: elevation holds NaN (3 cells)\n"),
+        (["stop"], 130, "", "interrupted after 3 of 4 runs\n"),
+        (["stop-quietly"], 130, "", f"{INTERRUPTED}\n"),
+    ],
+)
+def test_exit_status_and_its_one_line(argv, status, out, err, capsys) -> None:
+    assert command(argv) == status
+    assert capsys.readouterr() == (out, err)
+
+
+def test_an_error_that_is_not_a_bad_input_is_not_hidden() -> None:
+    with pytest.raises(ZeroDivisionError):
+        command(["bug"])
+    assert command.__name__ == "command" and "Fail as" in command.__doc__
