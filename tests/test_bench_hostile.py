@@ -1,4 +1,4 @@
-"""The harness against a hostile user (issue 25): a planner's children, huge messages, no-go queries,
+"""The harness against a hostile user: a planner's children, huge messages, no-go queries,
 early Ctrl-C, changed plug-in code and hand edits, non-numbers, planners that print."""
 
 from __future__ import annotations

@@ -1,9 +1,11 @@
-"""Every command ends the same way: exit status 0, 2 with one ``error:`` line, or 130 on Ctrl-C."""
+"""Every command ends the same way: exit status 0, 2 with one ``error:`` line, or 130 on Ctrl-C; and
+the ``lopa-bench`` console script dispatches to ``bench.run`` and ``bench.export``."""
 
 from __future__ import annotations
 
 import pytest
 
+from bench.console import main as console_main
 from terrain.command import INTERRUPTED, exit_status
 from terrain.errors import MapError
 
@@ -41,3 +43,11 @@ def test_an_error_that_is_not_a_bad_input_is_not_hidden() -> None:
     with pytest.raises(ZeroDivisionError):
         command(["bug"])
     assert command.__name__ == "command" and "Fail as" in command.__doc__
+
+
+def test_console_script_runs_bench_run_and_names_a_bad_command(capsys):
+    assert console_main(["run", "--describe", "astar"]) == 0
+    assert capsys.readouterr().out.startswith("astar: A*")
+    assert console_main(["plan"]) == 2
+    assert "unknown command 'plan'" in capsys.readouterr().err
+    assert console_main([]) == 2

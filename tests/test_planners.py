@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 import planners
 from planners import Param, PlannerError, PlanOptions, get_planner
 from planners.astar import AStarPlanner
+from planners.registry import changed_params, plain_text
 from terrain.cost import path_metrics, validate_path
 from terrain.errors import QueryError
 from terrain.graph import cost_to_go
@@ -257,3 +258,17 @@ def test_no_go_lake_is_avoided(name, lake_map):
         assert path_metrics(terrain, result.path).cost == pytest.approx(optimum, rel=1e-6)
     straight = get_planner("straight").run(terrain, start, goal, PlanOptions())
     assert straight.path is None
+
+
+def test_describe_prints_plain_text_not_restructuredtext():
+    assert plain_text("uses :class:`lopa.model.Q` and ``weight >= 1``, :func:`~a.b.run`") == (
+        "uses lopa.model.Q and weight >= 1, run"
+    )
+    for text in map(planners.describe_planner, ("lopa", "astar", "wastar")):
+        assert "``" not in text and ":class:" not in text
+
+
+def test_changed_params_keep_only_values_off_the_registered_defaults():
+    assert changed_params("astar", {"weight": 2.0}) == {"weight": 2.0}
+    assert changed_params("astar", {"weight": 1.0}) == {}
+    assert changed_params("wastar", {"weight": 1.5}) == {}  # wastar's own default

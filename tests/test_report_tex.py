@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import re
 
+import pandas as pd
 from conftest import one_query_set
 
 from bench.report.paper import comparison_table
@@ -14,6 +15,7 @@ from bench.report.tables import (
     best_mask,
     case_table,
     display_name,
+    formatted_frame_table,
     labelled_methods,
     method_label,
     render_tex,
@@ -80,3 +82,13 @@ def test_a_run_with_a_weight_names_its_astar_with_it(tmp_path):
     assert main([*argv, "--out", str(tmp_path / "out"), "--no-progress"]) == 0
     summary = (tmp_path / "out" / "tables" / "summary.md").read_text()
     assert "| A* (w=2) |" in summary and "| H3DM |" in summary
+
+
+def test_formatted_frame_table_shows_the_cells_and_keeps_the_frame_for_the_csv() -> None:
+    frame = pd.DataFrame({"planner": ["astar", "lopa"], "ratio": [1.0, 1.0123456]})
+    cells = [["A*", "1.00"], ["LOPA", "1.01"]]
+    table = formatted_frame_table(frame, ("Method", "Ratio"), cells, "lr", title="T", note="N")
+    assert (table.columns, table.cells, table.align) == (("Method", "Ratio"), cells, "lr")
+    assert table.csv_columns == ("planner", "ratio")
+    assert table.csv_rows == [["astar", 1.0], ["lopa", 1.0123456]]
+    assert (table.title, table.note, table.bold) == ("T", "N", frozenset())

@@ -1,4 +1,4 @@
-"""Per-map set-up apart from the query, and the timing protocol (issue 21, items 2 and 3)."""
+"""Per-map set-up apart from the query, and the timing protocol (docs/contract.md section 5)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""bench.studies.same_paths and bench.studies.lopa_profile on a few queries."""
+"""bench.studies.same_paths and bench.studies.lopa_profile on a few queries, and the studies' check
+of a choice option (:func:`bench.studies.cli.is_choice_of`)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import pandas as pd
 import pytest
 from conftest import one_query_set
 
+from bench.studies.cli import is_choice_of
 from bench.studies.lopa_profile import profile
 from bench.studies.same_paths import compare_folder, main
 
@@ -68,3 +70,10 @@ def test_lopa_profile_splits_each_query_into_its_parts():
     parts = frame[["views_s", "network_s", "python_s"]]
     assert (parts > 0).all().all()
     assert parts.sum(axis=1).to_numpy() == pytest.approx(frame["total_s"].to_numpy())
+
+
+def test_is_choice_of_wants_some_known_names_and_no_other() -> None:
+    assert is_choice_of(["greedy"], {"greedy": {}, "expert": {}})
+    assert is_choice_of(("lopa", "ldqn"), ("lopa", "ldqn", "dqn"))
+    assert not is_choice_of([], ("lopa",))
+    assert not is_choice_of(["lopa", "ppo"], ("lopa", "ldqn"))

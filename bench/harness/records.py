@@ -354,11 +354,11 @@ class RunStore:
         _append_line(self.runs_path, csv_line)
 
     def discard(self, keys: Iterable[RowKey]) -> int:
-        """Forget the rows of ``keys`` and rewrite the files without them, so that the run computes
-        them again; returns how many were stored."""
+        """Forget the rows of ``keys`` and rewrite the files without them, the others in their order,
+        so that the run computes them again; returns how many were stored."""
         dropped = [key for key in keys if self.rows.pop(key, None) is not None]
         if dropped:
-            self.rewrite()
+            self._write(list(self.rows.values()))
         return len(dropped)
 
     def rewrite(self, order: Callable[[RunRow], Any] | None = None) -> None:
