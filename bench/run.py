@@ -63,7 +63,7 @@ from bench.report.figures import query_stem, save_figure_data, write_figures
 from bench.report.paper import write_comparison
 from bench.report.summary import write_summary
 from bench.report.tables import CASE_QUERIES
-from terrain.command import exit_status
+from terrain.command import RESUME, exit_status
 from terrain.cost import CostModel, PaperCost
 from terrain.cost_models import describe_cost_models, get_cost_model, parse_cost_params
 from terrain.errors import LopaBenchError, QueryError
@@ -733,7 +733,7 @@ def _describe(name: str, plugins: Sequence[str]) -> None:
     print(describe_planner(name))
 
 
-@exit_status
+@exit_status(interrupted=RESUME)
 def main(argv: Sequence[str] | None = None) -> None:
     """The command line (exit status and error lines: :mod:`terrain.command`)."""
     startup.started()

@@ -1,13 +1,16 @@
 """How every command of the suite ends: its exit status, and one line on stderr when it fails.
 
-A command's ``main(argv)`` does its work and returns nothing; :func:`exit_status` turns it into the
-function that ``python -m ...`` and the tests call, so every command (``bench.run``, the studies, the
-exports, the trainers, ``terrain.mapsets``) reports in the same way:
+A command's ``main(argv)`` does its work and returns nothing (or, for an outcome that is neither
+success nor an error, a status of its own: ``bench.studies.same_paths`` returns 1 when paths
+differ, as ``diff`` does); :func:`exit_status` turns it into the function that ``python -m ...``
+and the tests call, so every command (``bench.run``, the studies, the exports, the trainers,
+``terrain.mapsets``) reports in the same way:
 
 - it ends: exit status 0;
 - a bad input (any :class:`terrain.errors.LopaBenchError`): one ``error: ...`` line, exit status 2;
-- Ctrl-C: one line (the interruption's own message where it has one, e.g. how many rows a run kept),
-  exit status 130.
+- Ctrl-C: one line, exit status 130: the interruption's own message where it has one (a run's says
+  how many rows it kept), else the command's ``interrupted`` line (a command that resumes says how:
+  :data:`RESUME`, :data:`RESUME_TRAINING`).
 
 Argument errors are argparse's (exit status 2) before ``main`` gets that far.
 """
@@ -17,27 +20,51 @@ from __future__ import annotations
 import functools
 import sys
 from collections.abc import Callable, Sequence
+from typing import overload
 
 from terrain.errors import LopaBenchError
 
+Main = Callable[[Sequence[str] | None], int | None]
+"""A command's work: ``main(argv)``, returning nothing or a status of its own."""
+Command = Callable[[Sequence[str] | None], int]
+"""A command: ``main(argv)`` returning its exit status."""
+
 INTERRUPTED = "interrupted"
-"""The Ctrl-C line of an interruption without a message of its own."""
+"""The Ctrl-C line of a command that does not resume."""
+RESUME = "interrupted; rerun the same command to resume"
+"""The Ctrl-C line of a command that keeps what it computed (``bench.run`` and the studies)."""
+RESUME_TRAINING = "interrupted; rerun with --resume to continue from the last checkpoint"
+"""The Ctrl-C line of a trainer."""
 
 
-def exit_status(main: Callable[[Sequence[str] | None], None]) -> Callable[[Sequence[str] | None], int]:
-    """``main`` as a command: 0 when it ends, 2 and one ``error: ...`` line (white space folded) on
-    a :class:`LopaBenchError`, 130 and one line on Ctrl-C (module docstring)."""
+@overload
+def exit_status(main: Main) -> Command: ...
 
-    @functools.wraps(main)
-    def command(argv: Sequence[str] | None = None) -> int:
-        try:
-            main(argv)
-        except LopaBenchError as exc:
-            print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
-            return 2
-        except KeyboardInterrupt as exc:
-            print(str(exc) or INTERRUPTED, file=sys.stderr)
-            return 130
-        return 0
 
-    return command
+@overload
+def exit_status(*, interrupted: str) -> Callable[[Main], Command]: ...
+
+
+def exit_status(
+    main: Main | None = None, *, interrupted: str = INTERRUPTED
+) -> Command | Callable[[Main], Command]:
+    """``main`` as a command: 0 when it ends (or the status it returns), 2 and one ``error: ...``
+    line (white space folded) on a :class:`LopaBenchError`, 130 and one line on Ctrl-C (module
+    docstring). ``@exit_status`` or ``@exit_status(interrupted=RESUME)``."""
+
+    def decorate(main: Main) -> Command:
+        @functools.wraps(main)
+        def command(argv: Sequence[str] | None = None) -> int:
+            try:
+                status = main(argv)
+            except LopaBenchError as exc:
+                print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
+                return 2
+            except KeyboardInterrupt as exc:
+                print(str(exc) or interrupted, file=sys.stderr)
+                return 130
+            return status or 0
+
+        return command
+
+    return decorate if main is None else decorate(main)

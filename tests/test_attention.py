@@ -88,8 +88,8 @@ def test_block_sums_give_every_block_mean_and_the_half_no_go_rule() -> None:
 
 
 def test_training_batches_show_a_wide_map_as_the_planner_does() -> None:
-    """The views training and evaluation rebuild (batch_views) are the planner's views, bit for
-    bit, on a map wider than the canvas: one block mean, from the map's summed-area tables."""
+    """On a map wider than the canvas, a batch's views (training's and evaluation's) are the views
+    the planner fills one state at a time from its own map of the query, bit for bit."""
     rng = np.random.default_rng(4)
     z = rng.uniform(0, 500, size=(260, 240))
     nogo = rng.random(z.shape) < 0.3

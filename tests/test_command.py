@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from bench.console import main as console_main
-from terrain.command import INTERRUPTED, exit_status
+from terrain.command import INTERRUPTED, RESUME, exit_status
 from terrain.errors import MapError
 
 
@@ -37,6 +37,17 @@ def command(argv: list[str] | None = None) -> None:
 def test_exit_status_and_its_one_line(argv, status, out, err, capsys) -> None:
     assert command(argv) == status
     assert capsys.readouterr() == (out, err)
+
+
+def test_a_command_that_resumes_says_so_and_a_status_of_its_own_passes_through(capsys) -> None:
+    @exit_status(interrupted=RESUME)
+    def resumable(argv: list[str] | None = None) -> int:
+        if argv == ["stop"]:
+            raise KeyboardInterrupt
+        return 1  # e.g. "the paths differ"
+
+    assert resumable(["stop"]) == 130 and capsys.readouterr().err == f"{RESUME}\n"
+    assert resumable([]) == 1
 
 
 def test_an_error_that_is_not_a_bad_input_is_not_hidden() -> None:

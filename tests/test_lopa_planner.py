@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from lopa.evaluation.rollout import greedy_rollouts
+from lopa.model import attention
 from lopa.model.spec import MapTable, lopa_spec
 from lopa.model.weights import save_weights
 from lopa.planner.learned import LopaPlanner
@@ -75,6 +76,26 @@ def test_maps_of_any_size_are_planned_on(random_weights, shape):
     result = LopaPlanner(weights=str(random_weights)).run(terrain, start, goal, PlanOptions())
     validate_path(terrain, result.path, start, goal)
     assert result.expanded == long_side - 1
+
+
+def test_each_query_builds_its_own_block_sums_once(random_weights, monkeypatch):
+    """A map wider than the canvas is downsampled from its block sums: built once per query, at every
+    step of that query read again, and never handed to the next query (each query pays for its own)."""
+    built = []
+
+    class CountedSums(attention.BlockSums):
+        def __init__(self, elevation, nogo=None) -> None:
+            built.append(elevation.shape)
+            super().__init__(elevation, nogo)
+
+    monkeypatch.setattr(attention, "BlockSums", CountedSums)
+    z = np.full((3, 250), 1000.0)
+    z[1] = np.linspace(0, 20, 250)
+    terrain = TerrainMap(z, 100.0, name="corridor")
+    planner = LopaPlanner(weights=str(random_weights))
+    for query in range(2):
+        result = planner.run(terrain, (1, 0), (1, 249), PlanOptions())
+        assert result.expanded == 249 and built == [(3, 250)] * (query + 1)
 
 
 def test_a_walled_in_start_fails_at_the_step_limit(random_weights):

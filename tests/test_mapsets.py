@@ -163,12 +163,15 @@ def test_load_map_set_by_path_and_name(tiny):
 
 
 def test_queries_for(tiny):
+    queries = tiny / "queries.csv"
+    queries.write_text(queries.read_text() + "a,q3,2,2,5,5\n")  # an id of one map only
     map_set = load_map_set(tiny)
+    assert [(q.map, q.query) for q in map_set.queries_for("q3")] == [("a", "q3")]
     assert map_set.queries_for("all") == map_set.queries
     assert [(q.map, q.query) for q in map_set.queries_for("q1")] == [("a", "q1"), ("b", "q1")]
     assert [(q.map, q.query) for q in map_set.queries_for(["q2"])] == [("a", "q2"), ("b", "q2")]
-    assert map_set.queries_for(" q1 , q2 ") == map_set.queries
-    with pytest.raises(QueryError, match=r"unknown query ids \['zz'\].*has: q1, q2"):
+    assert map_set.queries_for(" q1 , q2 , q3 ") == map_set.queries
+    with pytest.raises(QueryError, match=r"unknown query ids \['zz'\].*has: q1, q2, q3"):
         map_set.queries_for("q1,zz")
 
 

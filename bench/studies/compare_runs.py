@@ -184,7 +184,6 @@ def main(argv: list[str] | None = None) -> None:
         )
         write_table(args.out, "val_paired", table)
         print(render_markdown(table))
-    return 0
 
 
 if __name__ == "__main__":

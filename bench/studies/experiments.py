@@ -60,7 +60,7 @@ from lopa.model.attention import MARGIN
 from lopa.planner.agents import LEARNED_NAMES, agent_spec
 from lopa.train.common import add_set_option, parse_set_options
 from lopa.train.runlog import episodes_done, sustained_ratio_episode, sustained_success_episode
-from terrain.command import exit_status
+from terrain.command import RESUME, exit_status
 from terrain.errors import LopaBenchError
 from terrain.files import atomic_write_text, csv_text, save_figure
 from terrain.generator import GeneratorParams, generate_map
@@ -508,7 +508,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-@exit_status
+@exit_status(interrupted=RESUME)
 def main(argv: Sequence[str] | None = None) -> None:
     """The command line (exit status and error lines: :mod:`terrain.command`)."""
     args, command = parse_command(build_parser(), "bench.studies.experiments", argv)

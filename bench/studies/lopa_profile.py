@@ -30,6 +30,7 @@ from pathlib import Path
 import pandas as pd
 
 from bench.harness.meta import cpu_model
+from terrain.command import exit_status
 from terrain.files import atomic_write_text, csv_text
 
 PARTS = ("views", "network", "python")
@@ -124,7 +125,9 @@ def readme(frame: pd.DataFrame, map_set_name: str) -> str:
     return "\n".join(lines)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+@exit_status
+def main(argv: Sequence[str] | None = None) -> None:
+    """Profile the queries and write ``profile.csv`` and ``README.md`` into ``--out``."""
     parser = argparse.ArgumentParser(
         prog="python -m bench.studies.lopa_profile", description=__doc__.split("\n\n")[0]
     )
@@ -141,7 +144,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     text = readme(frame, args.maps)
     atomic_write_text(args.out / "README.md", text)
     print(text)
-    return 0
 
 
 if __name__ == "__main__":

@@ -27,10 +27,12 @@ import pandas as pd
 from bench.harness.runner import row_seed
 from planners.base import PlanOptions
 from planners.registry import get_planner
+from terrain.command import exit_status
 from terrain.cost import path_metrics
 from terrain.cost_models import get_cost_model
 from terrain.errors import ManifestError
 from terrain.mapsets import load_map_set
+from terrain.text import split_commas
 
 RELATIVE_TOLERANCE = 1e-9
 """Recorded and replanned Costs closer than this (relative) are equal: the csv keeps 17 digits."""
@@ -101,7 +103,9 @@ def compare_folder(folder: Path, planners: Sequence[str], set_name: str | None =
     return differences
 
 
+@exit_status
 def main(argv: Sequence[str] | None = None) -> int:
+    """Compare the folders' paths with the planners' paths now: exit status 1 when any differs."""
     parser = argparse.ArgumentParser(
         prog="python -m bench.studies.same_paths", description=__doc__.split("\n\n")[0]
     )
@@ -109,7 +113,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--planners", required=True, help="comma-separated planner names")
     parser.add_argument("--set", dest="set_name", help="map set of every folder (default: the folder's name)")
     args = parser.parse_args(argv)
-    planners = [name.strip() for name in args.planners.split(",") if name.strip()]
+    planners = split_commas(args.planners)
     total = 0
     for folder in args.folders:
         differences = compare_folder(folder, planners, args.set_name)

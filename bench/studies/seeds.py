@@ -57,7 +57,7 @@ from lopa.evaluation.scores import penalised_ratios
 from lopa.model.weights import sidecar_path
 from lopa.planner.agents import WEIGHTS_DIR
 from planners.registry import changed_params
-from terrain.command import exit_status
+from terrain.command import RESUME, exit_status
 from terrain.errors import LopaBenchError
 from terrain.text import split_commas
 
@@ -312,7 +312,7 @@ def refresh_families(run: Path, values: pd.DataFrame, table: pd.DataFrame, sourc
         )  # fmt: skip
 
 
-@exit_status
+@exit_status(interrupted=RESUME)
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
         prog="python -m bench.studies.seeds", description=__doc__.splitlines()[0]

@@ -32,7 +32,7 @@ import pandas as pd
 import scipy.stats
 
 from bench.report.tables import Table, display_name, formatted_frame_table, write_table
-from terrain.command import exit_status
+from terrain.command import RESUME, exit_status
 from terrain.cost import CostModel
 from terrain.cost_models import get_cost_model, model_label
 from terrain.text import split_commas
@@ -245,7 +245,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-@exit_status
+@exit_status(interrupted=RESUME)
 def main(argv: Sequence[str] | None = None) -> None:
     """Run the study (resuming its rows) and write its outputs; one-line errors exit 2."""
     from bench.harness.cli import parse_command

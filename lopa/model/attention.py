@@ -148,6 +148,9 @@ class ViewMap:
     cell_size: float
     nogo: np.ndarray | None = None
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "cell_size", float(self.cell_size))  # a numpy scalar would round otherwise
+
     @cached_property
     def sums(self) -> BlockSums:
         return BlockSums(self.elevation, self.nogo)

@@ -70,7 +70,7 @@ from lopa.train.demonstrations import Demos, DemoSampler, SamplerConfig, label_c
 from lopa.train.dqfd import expert_actions, margin_loss, td_loss, transitions
 from lopa.train.replay import RingCursor
 from lopa.train.runlog import CsvLog, draw_val_curves
-from terrain.command import exit_status
+from terrain.command import RESUME_TRAINING, exit_status
 from terrain.cost import PaperCost
 from terrain.files import save_figure
 from terrain.mapsets import load_map_set
@@ -515,7 +515,7 @@ def build_parser() -> argparse.ArgumentParser:
     return common.trainer_parser("lopa.train.clone", __doc__, "sets, comma-separated")
 
 
-@exit_status
+@exit_status(interrupted=RESUME_TRAINING)
 def main(argv: list[str] | None = None) -> None:
     def train(args: argparse.Namespace, overrides: dict[str, str], command: str) -> dict[str, Any]:
         config = CloneConfig().with_overrides(overrides)

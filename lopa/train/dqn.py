@@ -57,7 +57,7 @@ from lopa.train.exploration import (
 )
 from lopa.train.replay import TargetMixReplay
 from lopa.train.runlog import CsvLog, plot_episode_curve
-from terrain.command import exit_status
+from terrain.command import RESUME_TRAINING, exit_status
 from terrain.cost import PaperCost
 from terrain.env import TerrainEnv
 from terrain.graph import best_moves, cost_to_go
@@ -318,7 +318,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-@exit_status
+@exit_status(interrupted=RESUME_TRAINING)
 def main(argv: list[str] | None = None) -> None:
     def train(args: argparse.Namespace, overrides: dict[str, str], command: str) -> dict[str, Any]:
         config = get_config(args.config).with_overrides(overrides)
