@@ -83,3 +83,31 @@ def best_moves(
     action = np.argmin(total, axis=0)
     stuck = ~np.isfinite(np.min(total, axis=0)) | (to_go == 0)
     return np.where(stuck, -1, action)
+
+
+def follow_moves(actions: np.ndarray, start: Cell, goal: Cell, max_moves: int | None = None) -> list[Cell]:
+    """The cells from ``start`` along ``actions`` (each cell's action id, as :func:`best_moves`
+    gives them; -1: no move) up to ``goal``, included: the walk stops there, at a cell without a
+    move, or after ``max_moves`` moves."""
+    path, goal = [(int(start[0]), int(start[1]))], (int(goal[0]), int(goal[1]))
+    while path[-1] != goal and (max_moves is None or len(path) <= max_moves):
+        action = int(actions[path[-1]])
+        if action < 0:
+            break
+        path.append((path[-1][0] + int(MOVE_ARRAY[action, 0]), path[-1][1] + int(MOVE_ARRAY[action, 1])))
+    return path
+
+
+def optimal_path(
+    terrain: TerrainMap,
+    start: Cell,
+    goal: Cell,
+    model: CostModel | None = None,
+    edges: EdgeCosts | None = None,
+) -> list[Cell]:
+    """An optimal path from ``start`` to ``goal`` (empty if the goal is unreachable): :func:`best_moves`
+    followed from the start. ``model`` and ``edges`` as in :func:`grid_graph`."""
+    to_go = cost_to_go(terrain, goal, model, edges)
+    if not np.isfinite(to_go[start]):
+        return []
+    return follow_moves(best_moves(terrain, to_go, model, edges), start, goal)

@@ -13,25 +13,12 @@ from pathlib import Path
 import numpy as np
 
 from terrain.errors import QueryError
-from terrain.graph import best_moves, cost_to_go
+from terrain.graph import optimal_path
 from terrain.hillshade import hillshade
 from terrain.maps import TerrainMap
 from terrain.mapsets import MapSet
-from terrain.moves import MOVES, Cell, line_cells
+from terrain.moves import line_cells
 from terrain.query import Query
-
-
-def optimal_path(terrain: TerrainMap, start: Cell, goal: Cell) -> list[Cell]:
-    """An optimal path from ``start`` to ``goal`` (empty if the goal is unreachable)."""
-    to_go = cost_to_go(terrain, goal)
-    if not np.isfinite(to_go[start]):
-        return []
-    moves = best_moves(terrain, to_go)
-    path = [start]
-    while path[-1] != goal:
-        dr, dc = MOVES[moves[path[-1]]]
-        path.append((path[-1][0] + dr, path[-1][1] + dc))
-    return path
 
 
 def draw_map(

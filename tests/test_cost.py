@@ -196,7 +196,7 @@ def test_validate_path_rejects_entering_a_no_go_cell(lake_map):
 def test_optimal_path_goes_round_the_lake(lake_map):
     from conftest import LAKE_GOAL, LAKE_START
 
-    from terrain.pictures import optimal_path
+    from terrain.graph import optimal_path
 
     to_go = cost_to_go(lake_map, LAKE_GOAL)
     path = optimal_path(lake_map, LAKE_START, LAKE_GOAL)  # best_moves followed from the start

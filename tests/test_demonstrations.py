@@ -6,9 +6,9 @@ import pytest
 from lopa.train.demonstrations import (
     DemoSampler,
     SamplerConfig,
+    expert_path,
     flat_move_cost,
     label_cells,
-    optimal_path,
     soft_targets,
 )
 from terrain.cost import PaperCost
@@ -37,7 +37,7 @@ def test_labels_follow_the_exact_cost_to_go(small_map):
         assert demos.regret[k, best[r, c]] == 0.0 and demos.targets[k].argmax() == best[r, c]
         assert (demos.regret[k][~demos.passable[k]] == np.inf).all()
     np.testing.assert_array_equal(demos.states[:, 3:], [goal] * 3)
-    path = optimal_path(values, (3, 4), goal, limit=1000)
+    path = expert_path(np.argmin(values, axis=0), (3, 4), goal, limit=1000)
     assert path[0] == (3, 4) and goal not in path
     assert max(abs(path[-1][0] - goal[0]), abs(path[-1][1] - goal[1])) == 1  # one move before the goal
 

@@ -26,9 +26,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from terrain.cost import CostModel, EdgeCosts
-from terrain.graph import cost_to_go, move_values
+from terrain.graph import cost_to_go, follow_moves, move_values
 from terrain.maps import TerrainMap
-from terrain.moves import MOVE_ARRAY, Cell
+from terrain.moves import Cell
 
 
 @dataclass(frozen=True)
@@ -106,14 +106,10 @@ def label_cells(
     return Demos(states, soft_targets(regret, temperature), passable, regret)
 
 
-def optimal_path(values: np.ndarray, start: Cell, goal: Cell, limit: int) -> list[Cell]:
-    """The cells of an optimal path from ``start`` toward ``goal`` (goal excluded), at most ``limit``."""
-    path, cell = [], (int(start[0]), int(start[1]))
-    while cell != tuple(goal) and len(path) < limit:
-        path.append(cell)
-        a = int(np.argmin(values[:, cell[0], cell[1]]))
-        cell = (cell[0] + int(MOVE_ARRAY[a, 0]), cell[1] + int(MOVE_ARRAY[a, 1]))
-    return path
+def expert_path(actions: np.ndarray, start: Cell, goal: Cell, limit: int) -> list[Cell]:
+    """The cells of the expert's path from ``start`` toward ``goal`` (goal excluded), at most
+    ``limit``: ``actions`` (each cell's best move, the argmin of the move values) followed."""
+    return [cell for cell in follow_moves(actions, start, goal, limit)[:limit] if cell != tuple(goal)]
 
 
 class DemoSampler:
@@ -175,14 +171,9 @@ class DemoSampler:
             return label_cells(
                 m, goal, np.zeros((0, 2)), values, self.edges[m], self.units[m], cfg.temperature
             )
-        limit = 4 * (rows + cols)
-        path = [
-            c
-            for _ in range(cfg.starts)
-            for c in optimal_path(
-                values, self.far_start(rng, m, to_go, goal, cfg.min_start_cells), goal, limit
-            )
-        ]
+        limit, actions = 4 * (rows + cols), np.argmin(values, axis=0)
+        starts = [self.far_start(rng, m, to_go, goal, cfg.min_start_cells) for _ in range(cfg.starts)]
+        path = [c for start in starts for c in expert_path(actions, start, goal, limit)]
         path_cells = np.asarray(path, dtype=np.int64).reshape(-1, 2)
         picks = [path_cells[rng.integers(len(path_cells), size=cfg.on_path)]] if len(path_cells) else []
         if len(path_cells):
