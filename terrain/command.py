@@ -12,15 +12,17 @@ and the tests call, so every command (``bench.run``, the studies, the exports, t
   how many rows it kept), else the command's ``interrupted`` line (a command that resumes says how:
   :data:`RESUME`, :data:`RESUME_TRAINING`).
 
-Argument errors are argparse's (exit status 2) before ``main`` gets that far.
+A bad argument is one such line too, before ``main`` gets that far: every command's parser is a
+:class:`OneLineParser`.
 """
 
 from __future__ import annotations
 
+import argparse
 import functools
 import sys
 from collections.abc import Callable, Sequence
-from typing import overload
+from typing import NoReturn, overload
 
 from terrain.errors import LopaBenchError
 
@@ -35,6 +37,15 @@ RESUME = "interrupted; rerun the same command to resume"
 """The Ctrl-C line of a command that keeps what it computed (``bench.run`` and the studies)."""
 RESUME_TRAINING = "interrupted; rerun with --resume to continue from the last checkpoint"
 """The Ctrl-C line of a trainer."""
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one ``error: ...`` line (exit status 2), without argparse's
+    usage block: a script or a user sees at once what to fix."""
+
+    def error(self, message: str) -> NoReturn:
+        print(f"error: {' '.join(message.split())} (see {self.prog} --help)", file=sys.stderr)
+        sys.exit(2)
 
 
 @overload

@@ -3,6 +3,8 @@ the ``lopa-bench`` console script dispatches to ``bench.run`` and ``bench.export
 
 from __future__ import annotations
 
+import importlib
+
 import pytest
 
 from bench.console import main as console_main
@@ -62,3 +64,20 @@ def test_console_script_runs_bench_run_and_names_a_bad_command(capsys):
     assert console_main(["plan"]) == 2
     assert "unknown command 'plan'" in capsys.readouterr().err
     assert console_main([]) == 2
+
+
+COMMANDS = (
+    "bench.run", "bench.export.__main__", "bench.studies.seeds", "bench.studies.lopa_profile",
+    "bench.studies.compare_runs", "bench.studies.experiments", "bench.studies.scaling",
+    "bench.studies.sensitivity", "bench.studies.same_paths", "lopa.train.dqn", "lopa.train.clone",
+    "lopa.train.select", "terrain.mapsets.__main__",
+)  # fmt: skip
+
+
+@pytest.mark.parametrize("module", COMMANDS)
+def test_every_command_refuses_a_bad_argument_in_one_line(module, capsys) -> None:
+    main = importlib.import_module(module).main
+    with pytest.raises(SystemExit) as info:
+        main(["--no-such-option"])
+    err = capsys.readouterr().err
+    assert info.value.code == 2 and err.startswith("error: ") and err.count("\n") == 1, err

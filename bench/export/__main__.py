@@ -12,13 +12,12 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from terrain.command import exit_status
+from terrain.command import OneLineParser, exit_status
 
 DEFAULT_SCEN_OUT = Path("runs") / "scen"
 
 
 def build_parser():
-    from bench.harness.cli import OneLineParser
 
     parser = OneLineParser(prog="python -m bench.export", description=__doc__.split("\n\n")[0])
     commands = parser.add_subparsers(dest="command", required=True)

@@ -13,21 +13,13 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import NoReturn
 
 from bench.harness.runner import BenchConfigError
+from terrain.command import OneLineParser
 from terrain.text import split_commas
 
 MAX_SEED = 2**63 - 1
 MAX_WORKERS = 256
-
-
-class OneLineParser(argparse.ArgumentParser):
-    """An ArgumentParser whose errors are one ``error: ...`` line (exit status 2)."""
-
-    def error(self, message: str) -> NoReturn:
-        print(f"error: {' '.join(message.split())} (see {self.prog} --help)", file=sys.stderr)
-        sys.exit(2)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -36,7 +36,7 @@ from bench.report.summary import PairedComparison, paired_comparison
 from bench.report.tables import Table, formatted_frame_table, render_markdown, write_table
 from lopa.evaluation.scores import penalised_ratios
 from lopa.train.runlog import draw_val_curves, val_sets
-from terrain.command import exit_status
+from terrain.command import OneLineParser, exit_status
 from terrain.errors import LopaBenchError
 from terrain.files import save_figure
 
@@ -163,9 +163,7 @@ def _run_option(text: str) -> tuple[str, Path]:
 
 @exit_status
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(
-        prog="python -m bench.studies.compare_runs", description=__doc__.splitlines()[0]
-    )
+    parser = OneLineParser(prog="python -m bench.studies.compare_runs", description=__doc__.splitlines()[0])
     parser.add_argument("--run", action="append", type=_run_option, required=True, metavar="LABEL=RUN_FOLDER")
     parser.add_argument("--out", type=Path, required=True, help="folder for val_compare.{png,csv,tex,md}")
     parser.add_argument("--title", default="val during training")

@@ -60,7 +60,7 @@ from lopa.model.attention import MARGIN
 from lopa.planner.agents import LEARNED_NAMES, agent_spec
 from lopa.train.common import add_set_option, parse_set_options
 from lopa.train.runlog import episodes_done, sustained_ratio_episode, sustained_success_episode
-from terrain.command import RESUME, exit_status
+from terrain.command import RESUME, OneLineParser, exit_status
 from terrain.errors import LopaBenchError
 from terrain.files import atomic_write_text, csv_text, save_figure
 from terrain.generator import GeneratorParams, generate_map
@@ -462,9 +462,7 @@ def _ints(text: str) -> list[int]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="python -m bench.studies.experiments", description=__doc__.splitlines()[0]
-    )
+    parser = OneLineParser(prog="python -m bench.studies.experiments", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="experiment", required=True)
     exp1 = sub.add_parser("exp1", help="Fig. 4: LOPA vs dueling-DQN training on one map")
     exp1.add_argument("--episodes", type=int, default=5000)

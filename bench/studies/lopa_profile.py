@@ -20,7 +20,6 @@ so the timers' own cost (a few hundred nanoseconds a step) lands in "python".
 
 from __future__ import annotations
 
-import argparse
 import platform
 import sys
 import time
@@ -30,7 +29,7 @@ from pathlib import Path
 import pandas as pd
 
 from bench.harness.meta import cpu_model
-from terrain.command import exit_status
+from terrain.command import OneLineParser, exit_status
 from terrain.files import atomic_write_text, csv_text
 
 PARTS = ("views", "network", "python")
@@ -128,9 +127,7 @@ def readme(frame: pd.DataFrame, map_set_name: str) -> str:
 @exit_status
 def main(argv: Sequence[str] | None = None) -> None:
     """Profile the queries and write ``profile.csv`` and ``README.md`` into ``--out``."""
-    parser = argparse.ArgumentParser(
-        prog="python -m bench.studies.lopa_profile", description=__doc__.split("\n\n")[0]
-    )
+    parser = OneLineParser(prog="python -m bench.studies.lopa_profile", description=__doc__.split("\n\n")[0])
     parser.add_argument("--maps", default="test", help="map set (default test)")
     parser.add_argument("--queries", type=int, default=20, help="queries profiled (default 20)")
     parser.add_argument("--out", type=Path, default=Path("results/lopa_profile"))

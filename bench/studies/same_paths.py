@@ -15,7 +15,6 @@ parameters its ``meta.json`` records.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
@@ -27,7 +26,7 @@ import pandas as pd
 from bench.harness.runner import row_seed
 from planners.base import PlanOptions
 from planners.registry import get_planner
-from terrain.command import exit_status
+from terrain.command import OneLineParser, exit_status
 from terrain.cost import path_metrics
 from terrain.cost_models import get_cost_model
 from terrain.errors import ManifestError
@@ -106,9 +105,7 @@ def compare_folder(folder: Path, planners: Sequence[str], set_name: str | None =
 @exit_status
 def main(argv: Sequence[str] | None = None) -> int:
     """Compare the folders' paths with the planners' paths now: exit status 1 when any differs."""
-    parser = argparse.ArgumentParser(
-        prog="python -m bench.studies.same_paths", description=__doc__.split("\n\n")[0]
-    )
+    parser = OneLineParser(prog="python -m bench.studies.same_paths", description=__doc__.split("\n\n")[0])
     parser.add_argument("folders", nargs="+", type=Path, help="run folders (one map set each)")
     parser.add_argument("--planners", required=True, help="comma-separated planner names")
     parser.add_argument("--set", dest="set_name", help="map set of every folder (default: the folder's name)")

@@ -37,7 +37,7 @@ import pandas as pd
 
 from bench.harness.records import RUN_COLUMNS
 from bench.report.tables import Table, csv_cell, display_name, write_table
-from terrain.command import RESUME, exit_status
+from terrain.command import RESUME, OneLineParser, exit_status
 from terrain.files import atomic_write_text, csv_text, save_figure
 from terrain.text import split_commas
 
@@ -269,7 +269,6 @@ def scaling_maps(where: Path, sides: Sequence[int], n_queries: int) -> Path:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from bench.harness.cli import OneLineParser
     from bench.studies.cli import add_harness_options, add_study_folders
 
     parser = OneLineParser(prog="python -m bench.studies.scaling", description=__doc__.split("\n\n")[0])

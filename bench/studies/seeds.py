@@ -38,7 +38,6 @@ RUN's queries as RUN did (RUN is only read: its rows, and its planners' labels f
 
 from __future__ import annotations
 
-import argparse
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -57,7 +56,7 @@ from lopa.evaluation.scores import penalised_ratios
 from lopa.model.weights import sidecar_path
 from lopa.planner.agents import WEIGHTS_DIR
 from planners.registry import changed_params
-from terrain.command import RESUME, exit_status
+from terrain.command import RESUME, OneLineParser, exit_status
 from terrain.errors import LopaBenchError
 from terrain.text import split_commas
 
@@ -314,9 +313,7 @@ def refresh_families(run: Path, values: pd.DataFrame, table: pd.DataFrame, sourc
 
 @exit_status(interrupted=RESUME)
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(
-        prog="python -m bench.studies.seeds", description=__doc__.splitlines()[0]
-    )
+    parser = OneLineParser(prog="python -m bench.studies.seeds", description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, required=True, help="output folder (runs are kept there)")
     parser.add_argument("--seeds", type=Path, default=Path("results/seeds"), help="folder of seeds k >= 1")
     parser.add_argument("--maps", default=",".join(FAMILY_TESTS), help="test sets, comma-separated")

@@ -32,7 +32,7 @@ import pandas as pd
 import scipy.stats
 
 from bench.report.tables import Table, display_name, formatted_frame_table, write_table
-from terrain.command import RESUME, exit_status
+from terrain.command import RESUME, OneLineParser, exit_status
 from terrain.cost import CostModel
 from terrain.cost_models import get_cost_model, model_label
 from terrain.text import split_commas
@@ -224,7 +224,6 @@ def write_sensitivity(
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from bench.harness.cli import OneLineParser
     from bench.studies.cli import add_harness_options, add_study_folders
 
     parser = OneLineParser(prog="python -m bench.studies.sensitivity", description=__doc__.split("\n\n")[0])

@@ -35,6 +35,7 @@ from torch import nn
 
 from lopa.model.spec import AgentSpec
 from lopa.train.runlog import load_checkpoint, save_checkpoint
+from terrain.command import OneLineParser
 from terrain.errors import LopaBenchError
 from terrain.text import parse_bool
 
@@ -58,7 +59,7 @@ def add_set_option(parser: argparse.ArgumentParser, example: str = "") -> None:
 def trainer_parser(module: str, doc: str, sets: str, set_example: str = "") -> argparse.ArgumentParser:
     """The command line every trainer shares: ``--maps`` and ``--val`` (``sets`` says how many),
     ``--out``, ``--seed``, ``--set`` and ``--resume``; ``doc``'s first line describes it."""
-    parser = argparse.ArgumentParser(prog=f"python -m {module}", description=doc.splitlines()[0])
+    parser = OneLineParser(prog=f"python -m {module}", description=doc.splitlines()[0])
     parser.add_argument("--maps", default="train", help=f"training map {sets}")
     parser.add_argument("--val", default="val", help=f"validation map {sets}, for picking the best weights")
     parser.add_argument("--out", required=True, help="output folder")

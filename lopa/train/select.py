@@ -17,7 +17,6 @@ The test sets are never read.
 
 from __future__ import annotations
 
-import argparse
 import shlex
 import sys
 from pathlib import Path
@@ -32,7 +31,7 @@ from lopa.model.weights import load_weights, save_weights
 from lopa.planner.agents import LEARNED_NAMES, agent_spec
 from lopa.train.common import checkpoint_config
 from lopa.train.runlog import LOG_LINE_END, load_checkpoint
-from terrain.command import exit_status
+from terrain.command import OneLineParser, exit_status
 from terrain.errors import LopaBenchError
 from terrain.files import atomic_write_text, csv_text
 from terrain.mapsets import load_map_set
@@ -65,7 +64,7 @@ def candidate_state(path: Path, agent: str) -> tuple[dict[str, torch.Tensor], di
 
 @exit_status
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m lopa.train.select", description=__doc__.splitlines()[0])
+    parser = OneLineParser(prog="python -m lopa.train.select", description=__doc__.splitlines()[0])
     parser.add_argument(
         "candidates", nargs="+", type=Path, help="checkpoints (.pt) or weights (.safetensors)"
     )

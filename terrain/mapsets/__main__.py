@@ -18,7 +18,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from terrain.command import exit_status
+from terrain.command import OneLineParser, exit_status
 from terrain.families import build_shipped_sets, set_names
 from terrain.importers import SUPPORTED_SUFFIXES
 from terrain.mapsets import SHIPPED_SETS_DIR, load_map_set, shipped_sets
@@ -54,7 +54,7 @@ def main(argv: Sequence[str] | None = None) -> None:
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m terrain.mapsets", description=__doc__.split("\n")[0])
+    parser = OneLineParser(prog="python -m terrain.mapsets", description=__doc__.split("\n")[0])
     commands = parser.add_subparsers(dest="command", required=True)
     build = commands.add_parser("build", help="rebuild the shipped sets of every family, byte for byte")
     build.add_argument("--out", type=Path, default=SHIPPED_SETS_DIR, help="folder for the sets")
