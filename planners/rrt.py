@@ -346,6 +346,7 @@ class OmplProblem:
     si: ob.SpaceInformation
     problem: ob.ProblemDefinition
     validator: ob.MotionValidator
+    """Held while the query runs: OMPL keeps only a C++ reference to this Python object."""
 
 
 def ompl_problem(

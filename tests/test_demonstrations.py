@@ -7,7 +7,6 @@ from lopa.train.demonstrations import (
     DemoSampler,
     SamplerConfig,
     expert_path,
-    flat_move_cost,
     label_cells,
     soft_targets,
 )
@@ -31,7 +30,7 @@ def test_labels_follow_the_exact_cost_to_go(small_map):
     to_go = cost_to_go(small_map, goal, model, edges)
     values = move_values(edges, to_go)
     cells = np.array([[3, 4], [10, 20], [24, 25]])
-    demos = label_cells(0, goal, cells, values, edges, flat_move_cost(small_map, model), 0.03)
+    demos = label_cells(0, goal, cells, values, edges, model.flat_move_cost(small_map.cell_size), 0.03)
     best = best_moves(small_map, to_go, model, edges)
     for k, (r, c) in enumerate(cells):
         assert demos.regret[k, best[r, c]] == 0.0 and demos.targets[k].argmax() == best[r, c]

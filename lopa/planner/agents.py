@@ -1,4 +1,5 @@
-"""The learned agents of the suite, listed once: ``lopa``, ``lopa-wide``, ``dqn`` and ``ldqn``.
+"""The learned agents of the suite, listed once: ``lopa``, ``lopa-wide``, ``dqn``, ``ldqn``, ``lopa-drl``
+and ``ldqn-drl``.
 
 Everything that needs to know which learned agents exist reads :data:`LEARNED_AGENTS`: the
 planner registry (:mod:`lopa` registers each one lazily), the trainer's ``--agent`` choices,
@@ -26,41 +27,35 @@ WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "weights"
 
 @dataclass(frozen=True)
 class LearnedAgent:
-    """One learned agent: its planner class and spec factory (``"module:attr"``) and weights variable."""
+    """One learned agent: its planner class and spec factory (``"module:attr"``) and weights variable
+    (what the agent is, its planner class's docstring says: ``--describe`` prints it)."""
 
     name: str
     planner: str
     spec: str
     weights_env: str
-    summary: str
 
 
 LEARNED_AGENTS: tuple[LearnedAgent, ...] = (
     LearnedAgent(
         "lopa", "lopa.planner.learned:LopaPlanner", "lopa.model.spec:lopa_spec", "LOPA_WEIGHTS",
-        "attention views (global 100x100x3, local 20x20) into the dual-channel dueling network",
     ),
     LearnedAgent(
         "lopa-wide", "lopa.planner.learned:LopaWidePlanner", "lopa.model.spec:lopa_wide_spec",
         "LOPA_WIDE_WEIGHTS",
-        "ablation of the view's reach: lopa with a 30-cell global-view margin instead of 10",
     ),
     LearnedAgent(
         "dqn", "lopa.planner.learned:DuelingDQNPlanner", "lopa.model.baselines:dqn_spec", "DQN_WEIGHTS",
-        "dueling DQN on the whole map (paper experiment 1)",
     ),
     LearnedAgent(
         "ldqn", "lopa.planner.learned:LDQNPlanner", "lopa.model.baselines:ldqn_spec", "LDQN_WEIGHTS",
-        "local 20x20 view and the target's distance and bearing (paper experiment 2)",
     ),
     LearnedAgent(
         "lopa-drl", "lopa.planner.learned:LopaDrlPlanner", "lopa.model.spec:lopa_spec", "LOPA_DRL_WEIGHTS",
-        "lopa's network trained the paper's way: Double DQN, prioritized replay, greedy hybrid exploration",
     ),
     LearnedAgent(
         "ldqn-drl", "lopa.planner.learned:LDQNDrlPlanner", "lopa.model.baselines:ldqn_spec",
         "LDQN_DRL_WEIGHTS",
-        "ldqn's network trained the paper's way, on equal terms with lopa-drl",
     ),
 )  # fmt: skip
 LEARNED_NAMES: tuple[str, ...] = tuple(agent.name for agent in LEARNED_AGENTS)

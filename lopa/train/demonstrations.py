@@ -70,11 +70,6 @@ class SamplerConfig:
     """Soft-label temperature, flat moves."""
 
 
-def flat_move_cost(terrain: TerrainMap, model: CostModel) -> float:
-    """Cost of one straight move on flat ground of ``terrain``: the unit of regret."""
-    return model.flat_move_cost(terrain.cell_size)
-
-
 def soft_targets(regret: np.ndarray, temperature: float) -> np.ndarray:
     """``softmax(-regret / temperature)`` over the finite entries of each row; (N, 8) float32."""
     finite = np.isfinite(regret)
@@ -133,15 +128,13 @@ class DemoSampler:
         self.weights = np.asarray(weights, dtype=np.float64) / np.sum(weights)
         self.config = config
         self.model = model
-        self.units = [flat_move_cost(m, model) for m in self.maps]
+        self.units = [model.flat_move_cost(m.cell_size) for m in self.maps]  # the unit of regret
         self.free = [~m.nogo_mask for m in maps]
 
-    def goal(
-        self, rng: np.random.Generator, map_id: int | None = None
-    ) -> tuple[int, Cell, np.ndarray, np.ndarray]:
-        """A random map (unless given), a goal on it whose reachable region is not a tiny pocket,
+    def goal(self, rng: np.random.Generator) -> tuple[int, Cell, np.ndarray, np.ndarray]:
+        """A random map, a goal on it whose reachable region is not a tiny pocket,
         the cost-to-go ``V*`` and the move values ``Q*``."""
-        m = int(rng.choice(len(self.maps), p=self.weights)) if map_id is None else map_id
+        m = int(rng.choice(len(self.maps), p=self.weights))
         terrain = self.maps[m]
         free = np.argwhere(self.free[m])
         for _ in range(20):

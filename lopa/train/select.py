@@ -1,8 +1,8 @@
 """Pick the weights to ship: every candidate rolled out as the planner rolls out, scored on the val sets.
 
 ``python -m lopa.train.select --run runs/lopa_clone --val val,rugged-val,canyon-val
---out lopa/weights/lopa.safetensors CANDIDATE ...`` (``--agent lopa-wide``, ``ldqn``, ``dqn`` for
-the other learned agents; ``lopa`` by default)
+--out lopa/weights/lopa.safetensors CANDIDATE ...`` (``--agent`` names any other learned
+agent; ``lopa`` by default)
 
 A candidate is a training checkpoint (``checkpoint.pt``, its ``network`` entry) or a weights file
 (``.safetensors``). Each is evaluated on all queries of every val set with the agent's planner
