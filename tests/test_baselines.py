@@ -145,3 +145,15 @@ def test_missing_weights_raise_planner_error_naming_the_file(tmp_path, monkeypat
 def test_weights_of_the_other_network_are_refused(tmp_path):
     with pytest.raises(PlannerError, match="weights are for planner 'dqn'"):
         LDQNPlanner(weights=str(_weights(tmp_path, dqn_spec(16), "mixed")))
+
+
+def test_dqn_trains_on_a_canvas_of_its_maps_side_and_the_others_on_any_map(tmp_path) -> None:
+    from conftest import tiny_set
+
+    from lopa.planner.agents import agent_spec, training_spec
+    from terrain.mapsets import load_map_set
+
+    side = load_map_set(tiny_set(tmp_path)).largest_side()  # two 16 x 16 maps
+    assert side == 16 and training_spec("dqn", side).network_kwargs["map_size"] == 16
+    for name in ("lopa", "ldqn", "lopa-wide"):
+        assert training_spec(name, side).network_kwargs == agent_spec(name).network_kwargs

@@ -9,7 +9,7 @@ import torch
 from conftest import TINY_CLONE as TINY
 from conftest import read_csv
 
-from lopa.evaluation.networks import evaluate_tensors
+from lopa.evaluation.evaluate import evaluate_tensors
 from lopa.evaluation.rollout import QueryEvaluator
 from lopa.model.weights import load_weights, save_weights
 from lopa.planner.learned import LopaPlanner

@@ -8,6 +8,7 @@ from conftest import LAKE_GOAL, LAKE_START, lake_map, made_on_first_use_set
 
 from terrain.canyon import CANYON_PRESET, CanyonParams, generate_canyon
 from terrain.cost import path_metrics
+from terrain.difficulty import move_slopes, summarize
 from terrain.errors import ManifestError, MapError
 from terrain.families import (
     LARGE_SIZES,
@@ -20,7 +21,6 @@ from terrain.graph import cost_to_go
 from terrain.maps import TerrainMap
 from terrain.mapsets import SHIPPED_SETS_DIR, Query, load_map_set, write_map_set
 from terrain.moves import line_cells
-from terrain.summary import move_slopes, summarize
 
 BRAKING = 0.1  # tan of the braking angle atan(mu)
 LIMIT = np.tan(np.radians(30.0))

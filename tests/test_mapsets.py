@@ -263,8 +263,8 @@ def test_cli_as_a_module_exits_2(tmp_path):
 
 
 def test_move_slopes_of_a_ramp():
+    from terrain.difficulty import move_slopes
     from terrain.maps import TerrainMap
-    from terrain.summary import move_slopes
 
     ramp = TerrainMap(np.tile(np.arange(4) * 10.0, (3, 1)), 100.0)  # 10 m per column
     slopes = np.sort(move_slopes(ramp))

@@ -8,6 +8,7 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -17,7 +18,7 @@ from terrain.command import OneLineParser, exit_status
 DEFAULT_SCEN_OUT = Path("runs") / "scen"
 
 
-def build_parser():
+def build_parser() -> argparse.ArgumentParser:
 
     parser = OneLineParser(prog="python -m bench.export", description=__doc__.split("\n\n")[0])
     commands = parser.add_subparsers(dest="command", required=True)

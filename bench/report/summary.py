@@ -20,6 +20,7 @@ below the next best's (:func:`bench.report.tables.clear_lowest`).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
@@ -68,7 +69,7 @@ def bootstrap_mean_ci(
     seed: int,
     resamples: int = BOOTSTRAP_RESAMPLES,
     level: float = 0.95,
-    statistic=np.mean,
+    statistic: Callable[..., np.ndarray] = np.mean,
 ) -> tuple[float, float]:
     """Percentile bootstrap interval of the mean (or ``statistic``, e.g. ``np.median``, called with
     ``axis=1``) of ``values``; ``(nan, nan)`` for no values."""

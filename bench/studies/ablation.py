@@ -223,7 +223,7 @@ def _paired_sentences(queries: pd.DataFrame, variants: Sequence[str], eval_sets:
 def evaluate_weights(weights: Path, sets: Sequence[str]) -> tuple[dict, int | None]:
     """The ``lopa`` planner's rollouts of ``weights`` on every query of each set, and the episode
     the weights were saved at (from their sidecar)."""
-    from lopa.evaluation.networks import evaluate_tensors
+    from lopa.evaluation.evaluate import evaluate_tensors
     from lopa.evaluation.rollout import QueryEvaluator
     from lopa.model.weights import load_weights
     from lopa.planner.agents import agent_spec

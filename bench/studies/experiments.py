@@ -57,7 +57,7 @@ from bench.studies.ablation import run_ablation
 from bench.studies.cli import add_harness_options, is_choice_of
 from bench.studies.figures import draw_training_curves
 from lopa.model.attention import MARGIN
-from lopa.planner.agents import LEARNED_NAMES, agent_spec
+from lopa.planner.agents import LEARNED_NAMES, training_spec
 from lopa.train.common import add_set_option, parse_set_options
 from lopa.train.runlog import episodes_done, sustained_ratio_episode, sustained_success_episode
 from terrain.command import RESUME, OneLineParser, exit_status
@@ -101,10 +101,6 @@ def write_experiment1_map(folder: Path, size: int, seed: int, n_queries: int = E
     return write_map_set(folder, [terrain], queries)
 
 
-def _spec(method: str, map_size: int):
-    return agent_spec(method, map_size=map_size) if method == "dqn" else agent_spec(method)
-
-
 def run_experiment1(
     out: Path,
     episodes: int,
@@ -146,7 +142,7 @@ def run_experiment1(
         for method in methods if train else ():
             run_dir = out / "runs" / f"{method}_seed{seed}"
             trainer = Trainer(
-                config, str(map_dir), str(map_dir), run_dir, seed=seed, spec=_spec(method, map_size),
+                config, str(map_dir), str(map_dir), run_dir, seed=seed, spec=training_spec(method, map_size),
                 command=command,
             )  # fmt: skip
             trainer.run(resume=True)

@@ -26,6 +26,7 @@ import sys
 from collections.abc import Sequence
 from dataclasses import asdict
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -36,6 +37,9 @@ from terrain.command import RESUME, OneLineParser, exit_status
 from terrain.cost import CostModel
 from terrain.cost_models import get_cost_model, model_label
 from terrain.text import split_commas
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 FAMILIES: tuple[str, ...] = ("test", "rugged-test", "real-test", "canyon-test")
 PLANNERS: tuple[str, ...] = ("astar", "h3dm", "rrt", "straight", "lopa", "ldqn")
@@ -172,7 +176,7 @@ def stability_table(frame: pd.DataFrame) -> Table:
     )  # fmt: skip
 
 
-def draw_rank_stability(table: pd.DataFrame, families: Sequence[str], models: Sequence[str]):
+def draw_rank_stability(table: pd.DataFrame, families: Sequence[str], models: Sequence[str]) -> Figure:
     """One panel per family: rank (1 at the top) against the model, one line per planner."""
     import matplotlib.pyplot as plt
 

@@ -24,8 +24,9 @@ import tempfile
 import time
 import urllib.request
 from pathlib import Path
+from typing import Any
 
-from websockets.sync.client import connect
+from websockets.sync.client import ClientConnection, connect
 
 PLOT = "#performance-plot"
 READY = f"""(() => {{
@@ -53,11 +54,11 @@ def choose(family: str | None, attribute: str, log_y: bool) -> str:
 class Page:
     """One Chromium tab driven over the DevTools protocol."""
 
-    def __init__(self, socket) -> None:
+    def __init__(self, socket: ClientConnection) -> None:
         self.socket = socket
         self.ids = itertools.count(1)
 
-    def call(self, method: str, **params):
+    def call(self, method: str, **params: Any) -> dict[str, Any]:
         ident = next(self.ids)
         self.socket.send(json.dumps({"id": ident, "method": method, "params": params}))
         while True:
@@ -67,7 +68,7 @@ class Page:
                     raise RuntimeError(f"{method}: {message['error']}")
                 return message.get("result", {})
 
-    def evaluate(self, expression: str):
+    def evaluate(self, expression: str) -> Any:
         result = self.call("Runtime.evaluate", expression=expression, returnByValue=True)
         return result.get("result", {}).get("value")
 

@@ -110,7 +110,7 @@ class DualChannelQNetwork(nn.Module):
         n_actions: number of actions (the 8 moves of ``terrain.moves``).
     """
 
-    def __init__(self, global_size: int = 100, local_size: int = 20, n_actions: int = 8):
+    def __init__(self, global_size: int = 100, local_size: int = 20, n_actions: int = 8) -> None:
         super().__init__()
         if global_features(global_size) <= 0 or local_features(local_size) <= 0:
             raise ValueError(f"views too small for the network: global {global_size}, local {local_size}")

@@ -95,3 +95,10 @@ def agent_spec(name: str, **network_kwargs: Any) -> AgentSpec:
         return factory(**network_kwargs)
     except TypeError as exc:
         raise PlannerError(f"agent {name!r}: bad network arguments {network_kwargs} ({exc})") from exc
+
+
+def training_spec(name: str, largest_side: int) -> AgentSpec:
+    """The spec agent ``name`` trains with on maps whose longest side is ``largest_side`` cells:
+    ``dqn`` sees the whole map, so its canvas is that side; the other agents' views are the same
+    on any map."""
+    return agent_spec(name, map_size=largest_side) if name == "dqn" else agent_spec(name)

@@ -58,13 +58,13 @@ import pandas as pd
 import torch
 from torch import nn
 
-from lopa.evaluation.networks import evaluate_network
+from lopa.evaluation.evaluate import evaluate_network
 from lopa.evaluation.rollout import QueryEvaluator, greedy_rollouts
 from lopa.evaluation.scores import combined_score
 from lopa.model.inference import q_function
 from lopa.model.spec import AgentSpec, MapTable
 from lopa.model.weights import load_tensors, load_weights, save_weights
-from lopa.planner.agents import LEARNED_NAMES, agent_spec
+from lopa.planner.agents import LEARNED_NAMES, training_spec
 from lopa.train import common
 from lopa.train.demonstrations import Demos, DemoSampler, SamplerConfig, label_cells
 from lopa.train.dqfd import expert_actions, margin_loss, td_loss, transitions
@@ -491,9 +491,7 @@ def clone_spec(agent: str, maps: list) -> AgentSpec:
     if agent not in LEARNED_NAMES:
         known = ", ".join(LEARNED_NAMES)
         raise CloneError(f"config field agent: {agent!r} is not a learned agent; known: {known}")
-    if agent == "dqn":
-        return agent_spec(agent, map_size=max(max(m.elevation.shape) for m in maps))
-    return agent_spec(agent)
+    return training_spec(agent, max(max(m.elevation.shape) for m in maps))
 
 
 def initial_weights(network: nn.Module, path: Path) -> None:

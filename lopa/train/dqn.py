@@ -39,11 +39,11 @@ from typing import Any
 import numpy as np
 from gymnasium.wrappers import TimeLimit
 
-from lopa.evaluation.networks import evaluate_network
+from lopa.evaluation.evaluate import evaluate_network
 from lopa.evaluation.rollout import QueryEvaluator
 from lopa.model.spec import STATE_DIM, AgentSpec, MapTable, compact_states, lopa_spec
 from lopa.model.weights import save_weights
-from lopa.planner.agents import LEARNED_NAMES, agent_spec
+from lopa.planner.agents import LEARNED_NAMES, training_spec
 from lopa.train import common
 from lopa.train.config import TrainConfig, get_config
 from lopa.train.dqn_agent import DQNAgent
@@ -322,7 +322,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> None:
     def train(args: argparse.Namespace, overrides: dict[str, str], command: str) -> dict[str, Any]:
         config = get_config(args.config).with_overrides(overrides)
-        spec = agent_spec(args.agent)
+        spec = training_spec(args.agent, load_map_set(args.maps).largest_side())
         trainer = Trainer(config, args.maps, args.val, args.out, seed=args.seed, spec=spec, command=command)
         progress = trainer.run(resume=args.resume)
         return {"episodes": progress.episode, "wall_s": round(progress.wall_s, 1), **progress.best_val}

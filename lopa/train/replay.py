@@ -38,7 +38,7 @@ class SumTree:
     are recomputed from their children (never by adding deltas), so no rounding drift builds up.
     """
 
-    def __init__(self, capacity: int):
+    def __init__(self, capacity: int) -> None:
         if capacity < 1:
             raise ValueError(f"SumTree capacity must be >= 1, got {capacity}")
         self.capacity = int(capacity)
@@ -165,7 +165,7 @@ class PrioritizedReplayBuffer:
         eps: added to ``|delta|`` so no transition gets zero probability.
     """
 
-    def __init__(self, capacity: int, state_dim: int, alpha: float = 0.6, eps: float = 1e-6):
+    def __init__(self, capacity: int, state_dim: int, alpha: float = 0.6, eps: float = 1e-6) -> None:
         if capacity < 1 or state_dim < 1:
             raise ValueError(f"capacity and state_dim must be >= 1, got {capacity}, {state_dim}")
         if alpha < 0 or eps <= 0:

@@ -24,7 +24,7 @@ from typing import Any
 
 import torch
 
-from lopa.evaluation.networks import evaluate_tensors
+from lopa.evaluation.evaluate import evaluate_tensors
 from lopa.evaluation.rollout import QueryEvaluator
 from lopa.evaluation.scores import combined_score
 from lopa.model.weights import load_weights, save_weights

@@ -85,6 +85,10 @@ class MapSet:
         """The set's map names, in manifest order (sorted)."""
         return list(self._manifest)
 
+    def largest_side(self) -> int:
+        """The longest side, in cells, of the set's maps (from the manifest: no map is read)."""
+        return max(max(row.rows, row.cols) for row in self._manifest.values())
+
     def load(self, map_name: str) -> TerrainMap:
         """The map ``map_name``, checked against the manifest's sha256 and shape (cached)."""
         if map_name in self._cache:
