@@ -10,7 +10,6 @@ from lopa.model.attention import (
     BlockSums,
     ViewMap,
     batch_views,
-    fill_global,
     global_view,
     local_view,
 )
@@ -87,21 +86,25 @@ def test_block_sums_give_every_block_mean_and_the_half_no_go_rule() -> None:
                 assert blocked[i, j] == (nogo[block].mean() >= 0.5)
 
 
-def test_training_batches_show_a_wide_map_as_the_planner_does() -> None:
-    """On a map wider than the canvas, a batch's views (training's and evaluation's) are the views
-    the planner fills one state at a time from its own map of the query, bit for bit."""
+def test_a_batch_over_wide_and_small_maps_shows_each_state_as_the_single_views_do() -> None:
+    """States of two maps wider than the canvas (their own block sums each) and a small one,
+    interleaved in one batch, as :func:`global_view` and :func:`local_view` show them one by one."""
     rng = np.random.default_rng(4)
-    z = rng.uniform(0, 500, size=(260, 240))
-    nogo = rng.random(z.shape) < 0.3
-    cases = [((0, 0), (259, 239)), ((40, 200), (250, 10)), ((100, 100), (120, 130))]
-    agents, targets = np.array([a for a, _ in cases]), np.array([t for _, t in cases])
-    batch, _ = batch_views([ViewMap(z, 50.0, nogo)], np.zeros(len(cases)), agents, targets, margin=10)
-    query = ViewMap(z, 50.0, nogo)  # the planner's map of the query, with its own block sums
-    for (agent, target), view in zip(cases, batch, strict=True):
-        planner = np.zeros((3, GLOBAL_SIZE, GLOBAL_SIZE), dtype=np.float32)
-        fill_global(planner, query, agent, target, 10)
-        np.testing.assert_array_equal(view, planner)
-    assert (batch[0, 0] != 0).sum() > 1000  # a downsampled view, not an empty one
+    shapes = [(260, 240), (40, 50), (130, 310)]
+    maps = [rng.uniform(0, 500, size=shape) for shape in shapes]
+    masks = [rng.random(shape) < 0.3 for shape in shapes]
+    views = [ViewMap(z, 50.0, nogo) for z, nogo in zip(maps, masks, strict=True)]
+    ids = np.array([0, 1, 2, 0, 2, 1, 0])
+    agents = np.array([(0, 0), (3, 4), (10, 300), (40, 200), (129, 0), (39, 49), (100, 100)])
+    targets = np.array([(259, 239), (30, 2), (120, 5), (250, 10), (0, 309), (0, 0), (120, 130)])
+    glob, loc = batch_views(views, ids, agents, targets, margin=10)
+    for i, m in enumerate(ids):
+        a, t = tuple(agents[i]), tuple(targets[i])
+        single = global_view(maps[m], 50.0, a, t, margin=10, nogo=masks[m])
+        np.testing.assert_array_equal(glob[i], single)
+        np.testing.assert_array_equal(loc[i], local_view(maps[m], 50.0, a, nogo=masks[m]))
+    assert (glob[0, 0] != 0).sum() > 1000  # a downsampled view, not an empty one
+    assert isinstance(ViewMap(maps[1], np.float32(50.0)).cell_size, float)
 
 
 def test_local_view_centres_agent_and_pads_with_wall() -> None:

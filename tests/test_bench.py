@@ -313,8 +313,9 @@ def test_resume_with_another_seed_is_refused(map_set, tmp_path, capsys):
 
 
 def test_workers_give_the_same_paths_as_serial(map_set, tmp_path):
-    serial = run_benchmark(config(map_set, tmp_path / "serial", ("dijkstra", "astar")))
-    parallel = run_benchmark(config(map_set, tmp_path / "parallel", ("dijkstra", "astar"), workers=2))
+    planners = ("dijkstra", "astar", "rrt")  # rrt: each row's seed is the row's, whichever worker runs it
+    serial = run_benchmark(config(map_set, tmp_path / "serial", planners))
+    parallel = run_benchmark(config(map_set, tmp_path / "parallel", planners, workers=2))
     assert read_paths(serial) == read_paths(parallel)
 
     def without_time(rows):

@@ -149,3 +149,12 @@ def test_an_infinite_ratio_shows_as_inf_and_keeps_an_interval():
     low, high = line.ratio_ci_low, line.ratio_ci_high
     assert line.mean_ratio == math.inf and not math.isnan(low) and high == math.inf
     assert fmt(line.mean_ratio, 4) == "inf" and interval(low, high).endswith("inf]")
+
+
+def test_wilson_interval_gives_the_textbook_values() -> None:
+    from bench.report.families import wilson_interval
+
+    low, high = wilson_interval(np.array([8, 0, 10, 0]), np.array([10, 10, 10, 0]))
+    np.testing.assert_allclose(low[:3], [0.4902, 0.0, 0.7225], atol=1e-4)  # 8/10, 0/10, 10/10
+    np.testing.assert_allclose(high[:3], [0.9433, 0.2775, 1.0], atol=1e-4)
+    assert np.isnan(low[3]) and np.isnan(high[3])  # no trials, no interval
