@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 from conftest import query_job
@@ -57,6 +59,34 @@ def test_a_second_query_on_the_same_map_pays_no_pricing(monkeypatch):
     other = TerrainMap(terrain.elevation + 1.0, 100.0, name="other")
     rows_of(query_events(query_job(other, "q0", (0, 0), (23, 23), ("astar",))))
     assert priced == ["hilly", "other"]
+
+
+def test_the_setup_time_includes_pricing_the_map_and_a_cost_model_has_its_own_setup(monkeypatch):
+    """``setup_s`` is the planner's set-up with the map's pricing; a job under another cost model on
+    the same map is priced and set up afresh, and its optimum and A*'s path are that model's."""
+    from dataclasses import replace
+
+    from terrain.cost_models import get_cost_model
+    from terrain.graph import cost_to_go
+
+    original = CostModel.edge_costs
+
+    def slow(self, terrain):
+        time.sleep(0.3)
+        return original(self, terrain)
+
+    monkeypatch.setattr(CostModel, "edge_costs", slow)
+    monkeypatch.setattr("bench.harness.runner._SETUPS", MapSetups())
+    terrain = hilly_map()
+    paper = query_job(terrain, "q0", (0, 0), (23, 23), ("astar",))
+    (row,) = rows_of(query_events(paper))
+    assert row.setup_s >= 0.3 and row.time_s < row.setup_s
+    distance = get_cost_model("distance")
+    (other,) = rows_of(query_events(replace(paper, cost_model=distance)))
+    assert other.setup_s >= 0.3  # priced again: another model, another set-up
+    for model, got in ((PaperCost(), row), (distance, other)):
+        assert got.optimum == pytest.approx(cost_to_go(terrain, (23, 23), model)[0, 0], rel=1e-12)
+        assert got.cost == pytest.approx(got.optimum, rel=1e-9)
 
 
 def test_run_without_a_setup_reports_the_setup_apart_from_the_query():
