@@ -272,12 +272,14 @@ def test_interrupted_run_keeps_its_rows_stops_its_workers_and_resumes(map_set, t
     assert err == "interrupted after 3 of 4 runs; rerun the same command to resume\n"
     assert multiprocessing.active_children() == []  # the worker sleeping in the planner is gone
     assert len(read_runs(tmp_path)) == 3  # rows done before "Ctrl-C" ('blocked' needs no call) are on disk
+    assert json.loads((tmp_path / "meta.json").read_text())["complete"] is False  # not a finished run
     with open(tmp_path / "runs.csv", "a") as handle:
         handle.write("a,q2,test_interr")  # and a torn last line, as a crash mid-write would leave
     assert main([*argv, "--no-progress"]) == 0
     assert calls("interrupting") == 4 + 2  # a new worker's warm-up, and only the interrupted row again
     rows = read_runs(tmp_path)
     assert len(rows) == 4 and all(r["planner"] == "test_interrupting" for r in rows)
+    assert json.loads((tmp_path / "meta.json").read_text())["complete"] is True
 
 
 def test_opening_a_folder_leaves_its_files_as_they_are_unless_a_line_is_torn(map_set, tmp_path):
