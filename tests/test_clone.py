@@ -10,8 +10,10 @@ from conftest import TINY_CLONE as TINY
 from conftest import read_csv
 
 from lopa.evaluation.evaluate import evaluate_tensors
-from lopa.evaluation.rollout import QueryEvaluator
+from lopa.evaluation.rollout import EvalResult, QueryEvaluator
+from lopa.evaluation.scores import combined_score
 from lopa.model.weights import load_weights, save_weights
+from lopa.planner.agents import WEIGHTS_DIR, agent_spec
 from lopa.planner.learned import LopaPlanner
 from lopa.train.clone import CloneConfig, CloneError, CloneTrainer, clone_loss, main
 from lopa.train.select import main as select_main
@@ -202,3 +204,41 @@ def test_a_checkpoint_from_before_the_agent_fields_resumes(clone_sets, tmp_path)
     state["best_val"] = json.dumps(state["best_val"])
     torch.save(state, out / "checkpoint.pt")
     assert CloneTrainer(TINY, train, val, out, seed=1).run(resume=True).step == TINY.max_steps
+
+
+def test_select_ships_the_candidate_with_the_lowest_score_under_the_runs_own_config(clone_sets, tmp_path):
+    _, val = clone_sets
+    trained, shipped_sidecar = load_weights(WEIGHTS_DIR / "ldqn.safetensors")  # solves the val query
+    spec = agent_spec("ldqn", **shipped_sidecar["network_kwargs"])
+    torch.manual_seed(0)
+    untrained = save_weights(tmp_path / "untrained.safetensors", spec.build_network().state_dict(),
+                             {"planner": "ldqn"})  # fmt: skip
+    good = save_weights(tmp_path / "trained.safetensors", trained, {"planner": "ldqn"})
+    chosen = {}
+    calls = ((3.0, 0.1, [good, untrained]), (5.0, 0.5, [untrained, good]))
+    for fail_ratio, worst_weight, candidates in calls:
+        run = tmp_path / f"run_{fail_ratio}"
+        config = {**shipped_sidecar["config"], "fail_ratio": fail_ratio, "worst_weight": worst_weight}
+        save_weights(run / "ldqn.safetensors", trained, {**shipped_sidecar, "config": config})
+        out, table, queries = (tmp_path / f"{name}_{fail_ratio}" for name in ("out.safetensors", "t", "q"))
+        assert select_main([*map(str, candidates), "--agent", "ldqn", "--run", str(run), "--val", val[0],
+                            "--out", str(out), "--table", str(table), "--queries", str(queries),
+                            "--max-steps", "40"]) == 0  # fmt: skip
+        scores = {r["candidate"]: float(r["score"]) for r in read_csv(table)}
+        for candidate, score in scores.items():  # the score of the run's fail_ratio and worst_weight
+            rows = [
+                {"success": r["success"] == "True", **({"ratio": float(r["ratio"])} if r["ratio"] else {})}
+                for r in read_csv(queries)
+                if r["candidate"] == candidate
+            ]
+            result = EvalResult(len(rows), 0.0, np.inf, rows)
+            assert score == pytest.approx(combined_score({val[0]: result}, fail_ratio, worst_weight))
+        assert len(set(scores.values())) == 2  # the trained weights solve the val query, the untrained not
+        best = min(scores, key=scores.get)
+        sidecar = json.loads(out.with_suffix(".json").read_text())
+        assert sidecar["selected_from"]["chosen"] == best and sidecar["val_score"] == scores[best]
+        assert sidecar["config"] == config  # the run's sidecar travels with the chosen weights
+        tensors, _ = load_weights(out)
+        assert all(torch.equal(tensors[k], v) for k, v in load_weights(best)[0].items())
+        chosen[fail_ratio] = best
+    assert chosen == {3.0: str(good), 5.0: str(good)}  # first in one call, last in the other

@@ -36,3 +36,16 @@ def test_lower_is_better_fewer_failures_and_shorter_detours():
     assert combined_score(shorter, 3.0, 0.1) < combined_score(longer, 3.0, 0.1)
     with pytest.raises(ValueError, match="at least one"):
         combined_score({}, 3.0, 0.1)
+
+
+def test_the_worst_excess_is_averaged_over_the_val_sets_not_the_largest():
+    results = {"a": result(1.0, 2.0), "b": result(1.0, 1.0)}  # worsts 2 and 1, means 1.5 and 1
+    # mean(1.5, 1) - 1 + 0.5 * (mean(2, 1) - 1): the largest worst would give 0.25 + 0.5 * 1
+    assert combined_score(results, fail_ratio=3.0, worst_weight=0.5) == pytest.approx(0.5)
+
+
+def test_a_val_set_without_queries_counts_as_failed_everywhere():
+    empty = EvalResult(0, 0.0, np.inf, [])
+    assert empty.penalised_ratio(4.0) == (4.0, 4.0)
+    # mean(4, 1) - 1 + 0.1 * (mean(4, 1) - 1)
+    assert combined_score({"a": empty, "b": result(1.0)}, 4.0, 0.1) == pytest.approx(1.5 + 0.15)

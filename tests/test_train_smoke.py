@@ -10,6 +10,7 @@ import pytest
 import torch
 from conftest import TINY_RUN, read_csv, small_map_set
 
+from lopa.model.weights import load_weights
 from lopa.planner.agents import agent_spec
 from lopa.train import dqn
 from lopa.train.config import PRESETS, ConfigError, TrainConfig
@@ -45,11 +46,30 @@ def sets(tmp_path_factory):
 def test_training_writes_everything_and_resumes(sets, tmp_path, monkeypatch):
     train, val = sets
     out = tmp_path / "run"
-    calls, evaluate_network = [], dqn.evaluate_network
+    calls, states, evaluate_network = [], [], dqn.evaluate_network
 
-    def spy(*args, **kwargs):  # the trainer's evaluations, passed through
+    def spy(spec, network, *args, **kwargs):  # the trainer's evaluations, passed through
         calls.append(kwargs)
-        return evaluate_network(*args, **kwargs)
+        if not kwargs:  # the planner's rollout, logged in eval.csv: the network it evaluated
+            states.append({k: v.detach().clone() for k, v in network.state_dict().items()})
+        return evaluate_network(spec, network, *args, **kwargs)
+
+    def assert_the_best_evaluation_is_kept() -> dict[str, str]:
+        """The row of eval.csv with the best score (success, then low mean ratio; the first of equals),
+        whose network the saved weights hold, and the ``best`` flags marking each new best."""
+        evals = read_csv(out / "eval.csv")
+        assert len(evals) == len(states)
+        scores = [(float(r["success_rate"]), -float(r["mean_ratio"])) for r in evals]
+        kept = max(range(len(scores)), key=lambda i: (scores[i], -i))
+        assert [r["best"] == "True" for r in evals] == [
+            all(score > before for before in scores[:i]) for i, score in enumerate(scores)
+        ]
+        assert kept < len(evals) - 1  # a later evaluation, of other weights, was no better
+        assert not all(torch.equal(v, states[-1][k]) for k, v in states[kept].items())
+        tensors, _ = load_weights(out / "ldqn.safetensors")
+        assert set(tensors) == set(states[kept])
+        assert all(torch.equal(tensors[k], v) for k, v in states[kept].items())
+        return evals[kept]
 
     monkeypatch.setattr(dqn, "evaluate_network", spy)
     progress = Trainer(TINY, str(train), str(val), out, seed=1, spec=LDQN, command="test").run()
@@ -68,7 +88,7 @@ def test_training_writes_everything_and_resumes(sets, tmp_path, monkeypatch):
     assert len(sidecar["train_manifest_sha256"]) == 64
     evals = read_csv(out / "eval.csv")
     assert all(0 <= float(r["paper_success_rate"]) <= 1 and r["paper_mean_ratio"] for r in evals)
-    best = [r for r in evals if r["best"] == "True"][-1]  # the weights kept
+    best = assert_the_best_evaluation_is_kept()
     assert sidecar["episodes"] == int(best["episode"])
     for key in ("success_rate", "mean_ratio", "worst_ratio"):
         assert sidecar["val"][key] == pytest.approx(float(best[key]), rel=1e-5)
@@ -85,6 +105,7 @@ def test_training_writes_everything_and_resumes(sets, tmp_path, monkeypatch):
     longer = TrainConfig(**{**TINY.to_dict(), "episodes": 12, "num_threads": 2})
     resumed = Trainer(longer, str(train), str(val), out, seed=1, spec=LDQN).run(resume=True)
     assert resumed.episode == 12
+    assert assert_the_best_evaluation_is_kept() == best  # a resumed run compares with the best before it
     assert [int(r["episode"]) for r in read_csv(out / "episodes.csv")] == list(range(12))
     again = torch.load(out / "checkpoint.pt", weights_only=True)
     assert again["agent"]["updates"] > state["agent"]["updates"]
