@@ -257,6 +257,22 @@ def test_hand_edits_to_the_rows_are_refused_and_named(tiny, tmp_path, capsys):
     assert "lines 2 and 6 hold the same row" in one_error_line(capsys)
 
 
+def test_an_edited_path_is_refused_on_resume(tiny, tmp_path, capsys):
+    out = tmp_path / "out"
+    args = cli("--maps", str(tiny), "--planners", "dijkstra", "--queries", "q1", "--out", str(out))
+    assert main(args) == 0
+    paths = out / "paths.jsonl"
+    lines = paths.read_text().splitlines(keepends=True)
+    record = json.loads(lines[0])
+    record["path"][1][1] += 1  # one cell of the first row's path, by hand
+    paths.write_text("".join([json.dumps(record) + "\n", *lines[1:]]))
+    capsys.readouterr()
+    assert main(args) == 2
+    error = one_error_line(capsys)
+    assert "1 of 2 rows differ from what the harness wrote" in error, error
+    assert f"map {record['map']}, query q1, planner dijkstra, repeat 0" in error
+
+
 # ------------------------------------------------------------------ 7. values that are not numbers
 
 
@@ -338,3 +354,19 @@ def test_rows_stopped_at_the_time_limit_are_computed_again_when_asked(tiny, tmp_
     assert all(r["success"] == "True" and not r["error"] for r in again.values())
     assert {k: r["cost"] for k, r in again.items()} == {k: r["cost"] for k, r in dijkstra.items()}
     assert {(r["map"], r["query"]) for r in rows(out) if r["planner"] == "dijkstra"} == set(dijkstra)
+
+
+def test_a_retry_of_some_queries_keeps_the_time_limit_rows_of_the_others(tiny, tmp_path, capsys):
+    config = BenchConfig(maps=str(tiny), planners=("dijkstra",), out=tmp_path / "out", time_limit=1e-9,
+                         plugins=CLASSICAL, figures=False, progress=False)  # fmt: skip
+    out = run_benchmark(config)  # every row answers after the limit
+    before = {(r["map"], r["query"]): r for r in rows(out)}
+    assert len(before) == 4 and all(r["error"].startswith("time limit: ") for r in before.values())
+    capsys.readouterr()
+    run_benchmark(replace(config, queries="q1", retry_time_limits=True))
+    assert "2 rows stopped at the time limit; computing them again" in capsys.readouterr().out
+    after = {(r["map"], r["query"]): r for r in rows(out)}
+    assert set(after) == set(before)
+    assert [after[m, "q2"] for m in "ab"] == [before[m, "q2"] for m in "ab"]  # not named: untouched
+    meta = json.loads((out / "meta.json").read_text())
+    assert (meta["rows_resumed"], meta["rows_computed"]) == (2, 2)

@@ -45,7 +45,9 @@ class SleepingPlanner(Planner):
 class MalformedPlanner(Planner):
     """Returns what ``kind`` names: a PlanResult with a bad field, or not a PlanResult at all."""
 
-    parameters = (Param("kind", "lots", "lots | nan | extras | list | exit", str),)
+    parameters = (
+        Param("kind", "lots", "lots | nan | error | extras | time_nan | time_negative | list | exit", str),
+    )
 
     def solve(self, problem):
         path = get_planner("dijkstra").solve(problem).path
@@ -59,8 +61,19 @@ class MalformedPlanner(Planner):
             result.expanded = "lots"
         elif kind == "nan":
             result.expanded = math.nan
-        else:
+        elif kind == "error":
+            result.error = None
+        elif kind == "extras":
             result.extras = None
+        return result
+
+    def run(self, *args, **kwargs):
+        """Planner.run sets ``time_s`` after :meth:`solve`: a bad one is set here, after it."""
+        result = super().run(*args, **kwargs)
+        if self.params["kind"] == "time_nan":
+            result.time_s = math.nan
+        elif self.params["kind"] == "time_negative":
+            result.time_s = -1.0
         return result
 
 
@@ -96,6 +109,38 @@ def test_a_rewritten_map_is_not_resumed(tmp_path, capsys):
     assert main(cli("--maps", str(sets / "tiny"), "--planners", "astar", "--out", str(out))) == 2
     err = one_error_line(capsys)
     assert "map a's file changed" in err and "start afresh" in err and str(out) in err
+
+
+@pytest.mark.parametrize(
+    ("cells", "says"),
+    [
+        ("a,q1,2,1,14,13", "query q1 on map a has start (2, 1) now, (1, 1) then"),
+        ("a,q1,1,1,13,13", "query q1 on map a has goal (13, 13) now, (14, 13) then"),
+    ],
+    ids=["start", "goal"],
+)
+def test_a_query_moved_under_the_same_id_is_not_resumed(tiny, tmp_path, capsys, cells, says):
+    base = ("--maps", str(tiny), "--planners", "astar", "--queries", "q1", "--out", str(tmp_path / "out"))
+    assert main(cli(*base)) == 0
+    queries = tiny / "queries.csv"
+    queries.write_text(queries.read_text().replace("a,q1,1,1,14,13", cells))  # same map, same id
+    capsys.readouterr()
+    assert main(cli(*base)) == 2
+    err = one_error_line(capsys)
+    assert f"1 of 2 stored rows were computed from other inputs: {says}" in err, err
+
+
+def test_rows_of_a_planner_the_rerun_does_not_name_are_checked_too(tiny, tmp_path, capsys):
+    out = str(tmp_path / "out")
+    assert main(cli("--maps", str(tiny), "--planners", "astar", "--queries", "q1", "--out", out)) == 0
+    assert main(cli("--maps", str(tiny), "--planners", "dijkstra", "--queries", "q2", "--out", out)) == 0
+    queries = tiny / "queries.csv"
+    queries.write_text(queries.read_text().replace("b,q2,15,0,3,9", "b,q2,15,0,4,9"))  # dijkstra's row only
+    capsys.readouterr()
+    assert main(cli("--maps", str(tiny), "--planners", "astar", "--queries", "q1", "--out", out)) == 2
+    err = one_error_line(capsys)
+    assert "1 of 4 stored rows were computed from other inputs: query q2 on map b has goal (4, 9) now, " \
+           "(3, 9) then (first: map b, query q2, planner dijkstra)" in err, err  # fmt: skip
 
 
 @pytest.mark.parametrize(
@@ -218,7 +263,10 @@ def test_a_planner_that_returns_after_the_limit_fails(tiny, tmp_path):
     [
         ("lots", "expanded is 'lots', not a whole number"),
         ("nan", "expanded is nan, not a whole number"),
+        ("error", "error is NoneType, not a str"),
         ("extras", "extras is NoneType, not a dict"),
+        ("time_nan", "time_s is nan, not a number of seconds >= 0"),
+        ("time_negative", "time_s is -1.0, not a number of seconds >= 0"),
         ("list", "planner returned list, not a PlanResult"),
         ("exit", "planner crashed its worker process (exit code 3)"),
     ],

@@ -8,11 +8,11 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 import pytest
-from conftest import one_query_set
+from conftest import one_query_set, read_csv
 
-from bench.run import main
-from planners.base import PlanOptions
-from planners.registry import get_planner
+from bench.run import BenchConfig, main, run_benchmark
+from planners.base import Planner, PlanOptions
+from planners.registry import get_planner, register_planner
 from terrain.cost import CostModel, CostModelError, PaperCost, path_metrics, validate_path
 from terrain.cost_models import (
     PassageEnergyCost,
@@ -217,3 +217,26 @@ def test_bench_run_refuses_an_unknown_model_in_one_line(tmp_path, capsys):
     assert main(["--maps", tiny_set(tmp_path), "--planners", "astar", "--cost-model", "nope"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: unknown cost model 'nope'") and err.count("\n") == 1
+
+
+@register_planner("test_paper_path")
+class PaperPathPlanner(Planner):
+    """Dijkstra's path under the paper's own model, whatever the run's cost model says."""
+
+    def solve(self, problem):
+        return get_planner("dijkstra").run(problem.terrain, problem.start, problem.goal, PlanOptions())
+
+
+def test_the_harness_validates_a_path_under_the_runs_cost_model(tiny, tmp_path):
+    strict = get_cost_model("paper", {"max_slope_deg": 4.0})  # each paper path of q1 has a steeper move
+    config = BenchConfig(maps=str(tiny), planners=("test_paper_path", "dijkstra"), queries="q1",
+                         out=tmp_path / "out", cost_model=strict, figures=False, progress=False)  # fmt: skip
+    runs = read_csv(run_benchmark(config) / "runs.csv")
+    assert len(runs) == 4
+    for row in runs:
+        if row["planner"] == "dijkstra":  # the strict model's own optimum is a valid path
+            assert row["success"] == "True", row["error"]
+        else:
+            assert row["success"] == "False"
+            assert row["error"].startswith(f"invalid path: map '{row['map']}': step "), row["error"]
+            assert row["error"].endswith("is steeper than 4 degrees"), row["error"]
