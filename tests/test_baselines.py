@@ -151,9 +151,11 @@ def test_dqn_trains_on_a_canvas_of_its_maps_side_and_the_others_on_any_map(tmp_p
     from conftest import tiny_set
 
     from lopa.planner.agents import agent_spec, training_spec
-    from terrain.mapsets import load_map_set
+    from terrain.mapsets import load_map_set, write_map_set
 
     side = load_map_set(tiny_set(tmp_path)).largest_side()  # two 16 x 16 maps
     assert side == 16 and training_spec("dqn", side).network_kwargs["map_size"] == 16
+    wide = write_map_set(tmp_path / "wide", [TerrainMap(np.zeros((12, 30)), 100.0, name="w")], [])
+    assert load_map_set(wide).largest_side() == 30
     for name in ("lopa", "ldqn", "lopa-wide"):
         assert training_spec(name, side).network_kwargs == agent_spec(name).network_kwargs

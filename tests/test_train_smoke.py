@@ -47,29 +47,33 @@ def test_training_writes_everything_and_resumes(sets, tmp_path, monkeypatch):
     train, val = sets
     out = tmp_path / "run"
     calls, states, evaluate_network = [], [], dqn.evaluate_network
+    scripted = [(1.0, 1.2), (1.0, 1.5), (1.0, 1.3)]  # the planner's rollouts at episodes 4, 8 and 12
+    """(success, mean ratio) the spy makes each evaluation report: the first is the best; the second,
+    worse, must not replace its weights, nor the third (after the resume), which beats only the second."""
 
-    def spy(spec, network, *args, **kwargs):  # the trainer's evaluations, passed through
+    def spy(spec, network, *args, **kwargs):  # the trainer's evaluations, with scripted scores
         calls.append(kwargs)
-        if not kwargs:  # the planner's rollout, logged in eval.csv: the network it evaluated
-            states.append({k: v.detach().clone() for k, v in network.state_dict().items()})
-        return evaluate_network(spec, network, *args, **kwargs)
+        results = evaluate_network(spec, network, *args, **kwargs)
+        if kwargs:  # the paper's rollout, logged beside: passed through
+            return results
+        states.append({k: v.detach().clone() for k, v in network.state_dict().items()})
+        success, ratio = scripted[len(states) - 1]
+        return {
+            name: dataclasses.replace(r, success_rate=success, mean_ratio=ratio)
+            for name, r in results.items()
+        }
 
     def assert_the_best_evaluation_is_kept() -> dict[str, str]:
-        """The row of eval.csv with the best score (success, then low mean ratio; the first of equals),
-        whose network the saved weights hold, and the ``best`` flags marking each new best."""
+        """eval.csv's rows say what each evaluation reported and flag the first as the best; the
+        saved weights are the network of that evaluation, not a later one's."""
         evals = read_csv(out / "eval.csv")
-        assert len(evals) == len(states)
-        scores = [(float(r["success_rate"]), -float(r["mean_ratio"])) for r in evals]
-        kept = max(range(len(scores)), key=lambda i: (scores[i], -i))
-        assert [r["best"] == "True" for r in evals] == [
-            all(score > before for before in scores[:i]) for i, score in enumerate(scores)
-        ]
-        assert kept < len(evals) - 1  # a later evaluation, of other weights, was no better
-        assert not all(torch.equal(v, states[-1][k]) for k, v in states[kept].items())
+        assert [(float(r["success_rate"]), float(r["mean_ratio"])) for r in evals] == scripted[: len(states)]
+        assert [r["best"] for r in evals] == ["True"] + ["False"] * (len(evals) - 1)
+        assert not all(torch.equal(v, states[-1][k]) for k, v in states[0].items())  # other weights later
         tensors, _ = load_weights(out / "ldqn.safetensors")
-        assert set(tensors) == set(states[kept])
-        assert all(torch.equal(tensors[k], v) for k, v in states[kept].items())
-        return evals[kept]
+        assert set(tensors) == set(states[0])
+        assert all(torch.equal(tensors[k], v) for k, v in states[0].items())
+        return evals[0]
 
     monkeypatch.setattr(dqn, "evaluate_network", spy)
     progress = Trainer(TINY, str(train), str(val), out, seed=1, spec=LDQN, command="test").run()

@@ -19,7 +19,6 @@ DEFAULT_SCEN_OUT = Path("runs") / "scen"
 
 
 def build_parser() -> argparse.ArgumentParser:
-
     parser = OneLineParser(prog="python -m bench.export", description=__doc__.split("\n\n")[0])
     commands = parser.add_subparsers(dest="command", required=True)
     ompl = commands.add_parser("ompl-db", help="a run folder as OMPL's benchmark database (Planner Arena)")

@@ -15,10 +15,11 @@ Each worker leads its own process group (``setsid``), and stopping a worker ends
 processes a planner started (a fork, a library's helpers) die with it instead of living on with
 the run's files open. A worker's stdout and stderr (Python's and C's) go into a pipe the harness
 drains: the last :data:`OUTPUT_TAIL_BYTES` a row printed stay with the row (``RowResult.output``),
-and nothing a planner prints reaches the harness's own output. Where a row's output begins is
-exact: at each ``start`` the worker waits for the harness's :data:`GO`, sent once the harness
-has read (and dropped) what came before. A pool can be started inside a
-daemonic process (a dask worker): the workers die with it all the same, see :func:`_allow_children`.
+and nothing a planner prints reaches the harness's own output. A row's output begins where its
+query does: at ``start`` the worker waits for the harness's :data:`GO`, sent once the harness has
+read (and dropped) what came before; C's buffered ``stdio`` is flushed with Python's streams.
+A pool can be started inside a daemonic process (a dask worker): the workers die with it all the
+same, see :func:`_allow_children`.
 
 The harness kills a row at ``time_limit + grace_s(time_limit)``: the built-in planners
 honour the budget themselves and return at the limit; the grace lets their answer arrive.
@@ -29,6 +30,7 @@ from __future__ import annotations
 
 import collections
 import contextlib
+import ctypes
 import multiprocessing
 import multiprocessing.connection
 import os
@@ -53,7 +55,7 @@ OUTPUT_TAIL_BYTES = 4096
 """How much of what a row printed is kept with it (its end, where the error usually is)."""
 GO = "go"
 """The supervisor's answer to a worker's ``start``: it has read what the worker printed before the
-row, so what the worker prints from now on is the row's (the worker waits for it)."""
+query, so what the worker prints from now on is the row's (the worker waits for it)."""
 
 
 def grace_s(time_limit: float) -> float:
@@ -128,7 +130,7 @@ def _worker_main(conn: multiprocessing.connection.Connection, parent: int, outpu
             for event in query_events(job):
                 _flush_output()  # what the row printed is in the pipe before the row is reported
                 conn.send(event)
-                if event[0] == "start":  # wait until the supervisor has read what came before
+                if event[0] == "start":  # wait until the supervisor has read what came before the query
                     conn.recv()
         except Exception as exc:  # the query itself failed (its map, its optimum): say so, keep serving
             conn.send(("error", f"{type(exc).__name__}: {exc}"))
@@ -139,6 +141,11 @@ def _flush_output() -> None:
     for stream in (sys.stdout, sys.stderr):
         with contextlib.suppress(Exception):  # a planner may have closed or replaced them
             stream.flush()
+    _LIBC.fflush(None)  # what a C extension printed with stdio, buffered in the process
+
+
+_LIBC = ctypes.CDLL(None)
+"""The C library of this process, whose ``fflush(NULL)`` flushes every ``stdio`` stream."""
 
 
 @dataclass
@@ -313,10 +320,12 @@ class WorkerPool:
         kind = event[0]
         if kind == "optimum":
             worker.optimum, worker.optimum_known = event[1], True
-        elif kind == "start":
+        elif kind in ("prepare", "start"):
+            # what came before belongs to no row (a row killed in its set-up keeps what that printed)
             worker.current, worker.started = event[1], time.monotonic()
-            worker.take_output()  # what came before belongs to no row; the worker waits for this ...
-            worker.conn.send(GO)  # ... so nothing the row prints can be read before, and dropped
+            worker.take_output()
+            if kind == "start":  # the worker waits for GO: nothing the query prints was dropped above
+                worker.conn.send(GO)
         elif kind == "row":
             worker.done.add(event[1])
             worker.current = None

@@ -412,8 +412,9 @@ def run_task(
 
 
 def query_events(job: QueryJob) -> Iterator[tuple]:
-    """Compute a job step by step: ``("optimum", value)``, then per task ``("start", i)`` and
-    ``("row", i, RowResult)``. The steps let a supervisor time each row."""
+    """Compute a job step by step: ``("optimum", value)``, then per task ``("prepare", i)`` (building,
+    set-up and warm-up begin), ``("start", i)`` (the recorded query begins) and ``("row", i,
+    RowResult)``. The steps let a supervisor time each row and tell what it printed."""
     import_plugins(job.plugins)
     pin_threads()
     if job.optimum_known:
@@ -422,7 +423,7 @@ def query_events(job: QueryJob) -> Iterator[tuple]:
         optimum = query_optimum(job.terrain, job.start, job.goal, job.cost_model, _SETUPS.reversed_graph(job))
     yield ("optimum", optimum)
     for index, (planner, repeat) in enumerate(job.tasks):
-        yield ("start", index)  # the kill timer first covers building, set-up and warm-up ...
+        yield ("prepare", index)  # the kill timer first covers building, set-up and warm-up ...
         prepared = prepare_task(job, planner)
         yield ("start", index)  # ... then, afresh, the recorded query alone
         yield ("row", index, run_task(job, planner, repeat, optimum, prepared))

@@ -4,7 +4,8 @@ For a goal, one Dijkstra (:func:`terrain.graph.cost_to_go`) gives the optimal Co
 from every cell, and with it the value of every move ``Q*(s, a) = cost(s, a) + V*(s')``. The
 **regret** of a move is ``Q*(s, a) - min_a' Q*(s, a')`` (0 for an optimal move, ``inf`` for an
 impassable one), measured here in *flat moves* (the Cost of one straight move on flat ground
-of that map, :func:`flat_move_cost`), so one temperature fits maps of any cell size.
+of that map, :meth:`terrain.cost.CostModel.flat_move_cost`), so one temperature fits maps of any
+cell size.
 
 Labels are soft: ``p(a) ~ exp(-regret(a) / temperature)`` over the passable moves. Where the
 expert has near-equal moves (flat ground has many), a hard label would call the second-best
