@@ -98,15 +98,10 @@ def follow_moves(actions: np.ndarray, start: Cell, goal: Cell, max_moves: int | 
     return path
 
 
-def optimal_path(
-    terrain: TerrainMap,
-    start: Cell,
-    goal: Cell,
-    model: CostModel | None = None,
-    edges: EdgeCosts | None = None,
-) -> list[Cell]:
-    """An optimal path from ``start`` to ``goal`` (empty if the goal is unreachable): :func:`best_moves`
-    followed from the start. ``model`` and ``edges`` as in :func:`grid_graph`."""
+def optimal_path(terrain: TerrainMap, start: Cell, goal: Cell, model: CostModel | None = None) -> list[Cell]:
+    """An optimal path from ``start`` to ``goal`` under ``model`` (default: the paper's), empty if the
+    goal is unreachable: :func:`best_moves` followed from the start."""
+    edges = (model or PaperCost()).edge_costs(terrain)
     to_go = cost_to_go(terrain, goal, model, edges)
     if not np.isfinite(to_go[start]):
         return []

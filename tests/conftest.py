@@ -7,6 +7,8 @@ from, ``made_on_first_use_set`` a set whose map files are generated on first use
 ``tiny`` fixture) the two-map set of the harness tests and ``one_query_set`` a set of one random map
 and one query. ``query_job`` is a harness job for the runner's tests, ``read_csv`` reads the CSV
 files the suite writes, and ``one_error_line`` checks that a command failed with a one-line error.
+Stand-in Q functions for the rollout tests: ``east_then_back`` and ``detour_q`` on a corridor row,
+``east_first`` into the dead end of ``dead_end_map``.
 """
 
 import csv
@@ -18,6 +20,7 @@ import pytest
 import scipy.ndimage
 
 from bench.harness.runner import PlannerSpec, QueryJob
+from lopa.model.spec import state_columns
 from lopa.train.clone import CloneConfig
 from lopa.train.demonstrations import SamplerConfig
 from terrain.cost import PaperCost
@@ -200,3 +203,48 @@ def tiny_clone_run(clone_sets, tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("tiny_clone_run") / "lopa"
     CloneTrainer(TINY_CLONE, *clone_sets, out, seed=1).run()
     return out
+
+
+# ----------------------------------------------------------------- stand-in Q functions on a corridor
+EAST, WEST = 2, 6
+"""Action ids of the moves along a corridor row."""
+
+
+def east_then_back(table, states) -> np.ndarray:
+    """A Q function that loops: east from column 0, west from column 1, else east."""
+    _, agents, _ = state_columns(states)
+    q = np.zeros((len(states), 8))
+    at_one = agents[:, 1] == 1
+    q[at_one, WEST] = 1.0
+    q[~at_one, EAST] = 1.0
+    return q
+
+
+def detour_q(detours: int = 1):
+    """A Q function that heads east but turns back west from column 2 the first ``detours`` times
+    it stands there (0: straight east): a walk with that many loops."""
+    turned = [0]
+
+    def q_values(table, states) -> np.ndarray:
+        _, agents, _ = state_columns(states)
+        q = np.zeros((len(states), 8))
+        q[:, EAST] = 1.0
+        at_two = agents[:, 1] == 2
+        if at_two.any() and turned[0] < detours:
+            q[at_two, WEST] = 2.0
+            turned[0] += 1
+        return q
+
+    return q_values
+
+
+def dead_end_map() -> TerrainMap:
+    """Row 2 is a corridor east from the start that ends in a dead end; the goal is reached by row 0."""
+    z = np.zeros((5, 7))
+    z[1, 1:] = z[3, 1:] = z[4, :] = 1000.0
+    return TerrainMap(z, 100.0, name="dead_end")
+
+
+def east_first(table, states):
+    """A stand-in Q function: east best, then north-east, then the rest by action id."""
+    return np.tile(np.array([5.0, 6.0, 7.0, 1.0, 1.0, 1.0, 0.5, 2.0]), (len(states), 1))

@@ -4,25 +4,13 @@ the shipped weights' choice and experiment 1 are computed from)."""
 from __future__ import annotations
 
 import numpy as np
+from conftest import dead_end_map, detour_q, east_first
 
-from lopa.evaluation.rollout import EvalResult, QueryEvaluator
-from lopa.model.spec import state_columns
+from lopa.evaluation.rollout import EvalResult, QueryEvaluator, greedy_rollouts
 from terrain.cost import PaperCost, path_metrics
 from terrain.graph import cost_to_go
 from terrain.maps import TerrainMap
 from terrain.mapsets import Query, load_map_set, write_map_set
-
-EAST, WEST = 2, 6
-
-
-def one_detour(table, states):
-    """East along the row, but west once from column 2 (back to 1): a walk with one loop."""
-    _, agents, _ = state_columns(states)
-    q = np.zeros((len(states), 8))
-    q[:, EAST] = 1.0
-    q[:, WEST] = np.where((agents[:, 1] == 2) & ~one_detour.done, 2.0, 0.0)
-    one_detour.done = one_detour.done | (agents[:, 1] == 2)
-    return q
 
 
 def corridor_evaluator(tmp_path, z: np.ndarray) -> QueryEvaluator:
@@ -32,12 +20,17 @@ def corridor_evaluator(tmp_path, z: np.ndarray) -> QueryEvaluator:
 
 
 def test_a_row_scores_the_loop_erased_path_not_the_walk(tmp_path) -> None:
-    evaluator = corridor_evaluator(tmp_path, np.zeros((3, 6)))
-    one_detour.done = np.zeros(1, bool)
-    (row,) = evaluator.evaluate(one_detour).rows
-    straight = [(1, c) for c in range(6)]
-    assert row["success"] and row["steps"] == 5  # the walk made 7 moves; its loop is erased
-    assert row["cost"] == path_metrics(evaluator.maps[0], straight).cost and row["ratio"] == 1.0
+    """A rollout that backs out of a dead end walks further than its path; the row's steps, Cost and
+    ratio are the path's."""
+    terrain = dead_end_map()
+    folder = write_map_set(tmp_path / "dead_end", [terrain], [Query("dead_end", "q0", (2, 0), (0, 6))])
+    evaluator = QueryEvaluator(load_map_set(folder))
+    (row,) = evaluator.evaluate(east_first).rows
+    (rollout,) = greedy_rollouts(east_first, evaluator.table, evaluator.passable, [0], [(2, 0)], [(0, 6)])
+    assert len(rollout.walk) > len(rollout.path) and row["success"]
+    assert row["steps"] == len(rollout.path) - 1
+    cost = path_metrics(terrain, rollout.path).cost
+    assert row["cost"] == cost and row["ratio"] == cost / cost_to_go(terrain, (0, 6))[2, 0]
 
 
 def test_a_rollout_the_validator_rejects_is_a_failure(tmp_path) -> None:
@@ -45,8 +38,7 @@ def test_a_rollout_the_validator_rejects_is_a_failure(tmp_path) -> None:
     z[:, 3] = 1000.0  # a wall across the corridor: the goal cannot be reached
     evaluator = corridor_evaluator(tmp_path, np.where(z > 0, 0.0, z))  # the queries need an optimum
     evaluator.maps[0] = TerrainMap(z, 100.0, name="row")  # the map the validator checks has the wall
-    one_detour.done = np.ones(1, bool)  # straight east, through the wall
-    result = evaluator.evaluate(one_detour)
+    result = evaluator.evaluate(detour_q(0))  # straight east, through the wall
     (row,) = result.rows
     assert not row["success"] and "steeper" in row["error"] and "ratio" not in row
     assert result.success_rate == 0.0 and result.mean_ratio == float("inf")

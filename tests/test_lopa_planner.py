@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from conftest import dead_end_map, east_first
 
 from lopa.evaluation.rollout import greedy_rollouts
 from lopa.model import attention
@@ -111,18 +112,6 @@ def test_loops_are_erased_from_a_walk():
     walk = [(0, 0), (0, 1), (1, 1), (1, 2), (1, 1), (0, 1), (0, 2), (0, 3), (0, 2), (1, 3)]
     assert erase_loops(walk) == [(0, 0), (0, 1), (0, 2), (1, 3)]
     assert erase_loops([(2, 2)]) == [(2, 2)]
-
-
-def dead_end_map() -> TerrainMap:
-    """Row 2 is a corridor east from the start that ends in a dead end; the goal is reached by row 0."""
-    z = np.zeros((5, 7))
-    z[1, 1:] = z[3, 1:] = z[4, :] = 1000.0
-    return TerrainMap(z, 100.0, name="dead_end")
-
-
-def east_first(table, states):
-    """A stand-in Q function: east best, then north-east, then the rest by action id."""
-    return np.tile(np.array([5.0, 6.0, 7.0, 1.0, 1.0, 1.0, 0.5, 2.0]), (len(states), 1))
 
 
 def test_a_rollout_steps_back_out_of_a_dead_end_and_returns_a_simple_path():

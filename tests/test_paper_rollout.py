@@ -3,24 +3,13 @@
 from __future__ import annotations
 
 import numpy as np
+from conftest import detour_q, east_then_back
 
 from lopa.evaluation.rollout import QueryEvaluator, greedy_rollouts
-from lopa.model.spec import MapTable, state_columns
+from lopa.model.spec import MapTable
 from terrain.cost import PaperCost, path_metrics, validate_path
 from terrain.maps import TerrainMap
 from terrain.mapsets import Query, load_map_set, write_map_set
-
-EAST, WEST = 2, 6
-
-
-def east_then_back(table, states):
-    """A stand-in Q function that loops: east from column 0, west from column 1, else east."""
-    _, agents, _ = state_columns(states)
-    q = np.zeros((len(states), 8))
-    at_one = agents[:, 1] == 1
-    q[at_one, WEST] = 1.0
-    q[~at_one, EAST] = 1.0
-    return q
 
 
 def flat_corridor() -> tuple[TerrainMap, MapTable, list[np.ndarray]]:
@@ -54,15 +43,7 @@ def test_the_evaluator_passes_the_paper_rollout_through(tmp_path) -> None:
 def test_without_loop_protection_the_path_keeps_its_loops_and_pays_for_them() -> None:
     terrain, table, passable = flat_corridor()
 
-    def one_detour(table, states):  # west once from column 2 (back to 1), then east from 1 on
-        _, agents, _ = state_columns(states)
-        q = np.zeros((len(states), 8))
-        q[:, EAST] = 1.0
-        q[:, WEST] = np.where((agents[:, 1] == 2) & ~one_detour.done, 2.0, 0.0)
-        one_detour.done = one_detour.done | (agents[:, 1] == 2)
-        return q
-
-    one_detour.done = np.zeros(1, bool)
+    one_detour = detour_q()
     (plain,) = greedy_rollouts(one_detour, table, passable, [0], [(1, 0)], [(1, 5)], loop_protection=False)
     assert plain.success and plain.path == plain.walk
     assert plain.path == [(1, 0), (1, 1), (1, 2), (1, 1), (1, 2), (1, 3), (1, 4), (1, 5)]
