@@ -41,13 +41,17 @@ class SleepingPlanner(Planner):
         return get_planner("dijkstra").solve(problem)
 
 
+MALFORMED_KINDS = (
+    "lots", "nan", "error", "extras", "time_nan", "time_negative", "understated", "list", "exit"
+)  # fmt: skip
+"""What the malformed planner may return (its ``kind`` parameter)."""
+
+
 @register_planner("test_malformed")
 class MalformedPlanner(Planner):
     """Returns what ``kind`` names: a PlanResult with a bad field, or not a PlanResult at all."""
 
-    parameters = (
-        Param("kind", "lots", "lots | nan | error | extras | time_nan | time_negative | list | exit", str),
-    )
+    parameters = (Param("kind", "lots", " | ".join(MALFORMED_KINDS), str),)
 
     def solve(self, problem):
         path = get_planner("dijkstra").solve(problem).path
@@ -74,6 +78,9 @@ class MalformedPlanner(Planner):
             result.time_s = math.nan
         elif self.params["kind"] == "time_negative":
             result.time_s = -1.0
+        elif self.params["kind"] == "understated":  # 0.3 s spent, a microsecond claimed
+            time.sleep(0.3)
+            result.time_s = 1e-6
         return result
 
 
@@ -253,6 +260,17 @@ def test_a_planner_that_returns_after_the_limit_fails(tiny, tmp_path):
         == 0
     )
     assert all(r["success"] == "False" and "time limit: returned after" in r["error"] for r in rows(out))
+
+
+def test_the_harness_times_a_planner_by_its_own_clock_too(tiny, tmp_path):
+    """A planner that claims a microsecond after spending 0.3 s is past a 0.2 s limit all the same."""
+    out = tmp_path / "out"
+    argv = ("--maps", str(tiny), "--planners", "test_malformed", "--param", "test_malformed.kind=understated")
+    assert main(cli(*argv, "--queries", "q1", "--time-limit", "0.2", "--out", str(out))) == 0
+    result = rows(out)
+    assert len(result) == 2 and all(r["success"] == "False" for r in result)
+    assert all(r["error"].startswith("time limit: returned after") for r in result)
+    assert all(float(r["time_s"]) >= 0.3 for r in result)
 
 
 # ----------------------------------------------------------------------------------- malformed results

@@ -299,8 +299,9 @@ def score_result(
         "expanded": None if result.expanded is None else int(result.expanded),
     }
     spent = max(elapsed, timing["time_s"])
-    if spent > job.time_limit:
+    if spent > job.time_limit:  # the row's time is then the one its error names
         error = time_limit_error(spent, job.time_limit, "returned")
+        timing["time_s"] = spent
         return RowResult(job.failure(planner, repeat, optimum, error, **timing), job.set_name)
     if result.path is None:
         return RowResult(
