@@ -20,7 +20,7 @@ from bench.studies.experiments import (
     reach_table,
     window_excursion,
 )
-from bench.studies.figures import windowed
+from bench.studies.training_curves import windowed
 from lopa.model.baselines import ldqn_spec
 from lopa.model.weights import save_weights
 from lopa.train.dqn import EPISODE_FIELDS

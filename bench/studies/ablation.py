@@ -27,7 +27,7 @@ import pandas as pd
 from bench.report.summary import paired_comparison
 from bench.report.tables import frame_table, write_table
 from bench.studies.cli import is_choice_of
-from bench.studies.figures import draw_training_curves
+from bench.studies.training_curves import draw_training_curves
 from lopa.train.runlog import draw_val_curves, episodes_done, sustained_success_episode
 from terrain.errors import LopaBenchError
 from terrain.files import atomic_write_text, save_figure

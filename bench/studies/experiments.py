@@ -55,7 +55,7 @@ from bench.report.tables import csv_cell, display_name, frame_table, render_mark
 from bench.run import BenchConfig, run_benchmark
 from bench.studies.ablation import run_ablation
 from bench.studies.cli import add_harness_options, is_choice_of
-from bench.studies.figures import draw_training_curves
+from bench.studies.training_curves import draw_training_curves
 from lopa.model.attention import MARGIN
 from lopa.planner.agents import LEARNED_NAMES, training_spec
 from lopa.train.common import add_set_option, parse_set_options
