@@ -222,7 +222,8 @@ def east_then_back(table, states) -> np.ndarray:
 
 def detour_q(detours: int = 1):
     """A Q function that heads east but turns back west from column 2 the first ``detours`` times
-    it stands there (0: straight east): a walk with that many loops."""
+    it stands there (0: straight east): a walk with that many loops. One query at a time: it counts
+    calls, not states."""
     turned = [0]
 
     def q_values(table, states) -> np.ndarray:

@@ -14,13 +14,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import one_error_line, read_csv, tiny_set
+from conftest import one_error_line, query_job, read_csv, tiny_set
 
 from bench.harness.records import FolderLock
-from bench.harness.runner import cost_ratio
+from bench.harness.runner import cost_ratio, score_result
 from bench.run import BenchConfig, main, run_benchmark
 from planners.base import Param, Planner, PlanResult
 from planners.registry import get_planner, register_planner
+from terrain.graph import cost_to_go
 from terrain.maps import TerrainMap
 from terrain.mapsets import Query, write_map_set
 
@@ -262,6 +263,20 @@ def test_a_planner_that_returns_after_the_limit_fails(tiny, tmp_path):
     assert all(r["success"] == "False" and "time limit: returned after" in r["error"] for r in rows(out))
 
 
+def test_a_row_past_the_limit_by_the_harness_clock_records_that_time():
+    """What the harness measured beats what the planner claims, in the error and in ``time_s``."""
+    terrain = TerrainMap(np.zeros((4, 4)), 100.0, name="flat")
+    job = query_job(terrain, "q0", (0, 0), (3, 3), ("test_malformed",), time_limit=0.2)
+    claimed = PlanResult(path=[(0, 0), (1, 1), (2, 2), (3, 3)], time_s=1e-6)
+    optimum = float(cost_to_go(terrain, (3, 3))[0, 0])
+    row = score_result(job, "test_malformed", 0, claimed, optimum, elapsed=0.3).row
+    assert not row.success and row.error == "time limit: returned after 0.3 s (limit 0.2 s)"
+    assert row.time_s == 0.3
+    on_time = score_result(job, "test_malformed", 0, claimed, optimum, elapsed=0.1).row
+    assert on_time.success and on_time.ratio == 1.0
+    assert on_time.time_s == 1e-6  # within the limit, a row's time is the planner's own: the query alone
+
+
 def test_the_harness_times_a_planner_by_its_own_clock_too(tiny, tmp_path):
     """A planner that claims a microsecond after spending 0.3 s is past a 0.2 s limit all the same."""
     out = tmp_path / "out"
@@ -269,7 +284,8 @@ def test_the_harness_times_a_planner_by_its_own_clock_too(tiny, tmp_path):
     assert main(cli(*argv, "--queries", "q1", "--time-limit", "0.2", "--out", str(out))) == 0
     result = rows(out)
     assert len(result) == 2 and all(r["success"] == "False" for r in result)
-    assert all(r["error"].startswith("time limit: returned after") for r in result)
+    # "returned after" (or, on a machine too loaded to wake within the grace, "stopped after")
+    assert all(r["error"].startswith("time limit:") for r in result)
     assert all(float(r["time_s"]) >= 0.3 for r in result)
 
 
