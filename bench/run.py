@@ -43,7 +43,6 @@ from bench.harness.cli import (
     check_out,
     check_values,
     make_folder,
-    parse_command,
     parse_figure_queries,
     parse_params,
 )
@@ -63,7 +62,7 @@ from bench.report.figures import query_stem, save_figure_data, write_figures
 from bench.report.paper import write_comparison
 from bench.report.summary import write_summary
 from bench.report.tables import CASE_QUERIES
-from terrain.command import RESUME, exit_status
+from terrain.command import RESUME, exit_status, parse_command
 from terrain.cost import CostModel, PaperCost
 from terrain.cost_models import describe_cost_models, get_cost_model, parse_cost_params
 from terrain.errors import LopaBenchError, QueryError

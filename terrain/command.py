@@ -1,4 +1,5 @@
-"""How every command of the suite ends: its exit status, and one line on stderr when it fails.
+"""How every command of the suite begins and ends: its parsed arguments and recorded command line
+(:func:`parse_command`), its exit status, and one line on stderr when it fails.
 
 A command's ``main(argv)`` does its work and returns nothing (or, for an outcome that is neither
 success nor an error, a status of its own: ``bench.studies.same_paths`` returns 1 when paths
@@ -37,6 +38,16 @@ RESUME = "interrupted; rerun the same command to resume"
 """The Ctrl-C line of a command that keeps what it computed (``bench.run`` and the studies)."""
 RESUME_TRAINING = "interrupted; rerun with --resume to continue from the last checkpoint"
 """The Ctrl-C line of a trainer."""
+
+
+def parse_command(
+    parser: argparse.ArgumentParser, module: str, argv: Sequence[str] | None = None
+) -> tuple[argparse.Namespace, list[str]]:
+    """The parsed arguments of the command ``python -m module`` (``argv``, default ``sys.argv[1:]``)
+    and its command line as a run records it (``meta.json``, a weights' sidecar):
+    ``["python", "-m", module, *argv]``."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    return parser.parse_args(argv), ["python", "-m", module, *argv]
 
 
 class OneLineParser(argparse.ArgumentParser):

@@ -81,3 +81,16 @@ def test_every_command_refuses_a_bad_argument_in_one_line(module, capsys) -> Non
         main(["--no-such-option"])
     err = capsys.readouterr().err
     assert info.value.code == 2 and err.startswith("error: ") and err.count("\n") == 1, err
+
+
+def test_a_command_line_is_recorded_as_run_and_a_trainer_leaves_out_its_resume() -> None:
+    from lopa.train.common import command_line
+    from terrain.command import OneLineParser, parse_command
+
+    parser = OneLineParser(prog="python -m lopa.train.dqn")
+    parser.add_argument("--out")
+    parser.add_argument("--resume", action="store_true")
+    args, command = parse_command(parser, "lopa.train.dqn", ["--out", "runs/a b", "--resume"])
+    assert args.out == "runs/a b" and args.resume
+    assert command == ["python", "-m", "lopa.train.dqn", "--out", "runs/a b", "--resume"]
+    assert command_line(command) == "python -m lopa.train.dqn --out 'runs/a b'"  # reruns from scratch

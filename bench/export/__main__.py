@@ -33,7 +33,7 @@ def build_parser() -> argparse.ArgumentParser:
 @exit_status
 def main(argv: Sequence[str] | None = None) -> None:
     """Run one export; a bad input is one ``error: ...`` line and exit status 2."""
-    args = build_parser().parse_args(list(sys.argv[1:] if argv is None else argv))
+    args = build_parser().parse_args(argv)
 
     if args.command == "ompl-db":
         from bench.export.ompl_db import export_ompl_db

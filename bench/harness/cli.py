@@ -1,5 +1,4 @@
-"""``bench.run``'s command line: the parser, and the checks of every value before any work; and the
-prologue of every command that records its command line (:func:`parse_command`, the studies' too).
+"""``bench.run``'s command line: the parser, and the checks of every value before any work.
 
 Every bad value is one ``error: ...`` line and exit status 2 (argparse's own errors included,
 without its usage block), so a script or a user sees at once what to fix.
@@ -10,7 +9,6 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import sys
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -94,16 +92,6 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--no-figures", action="store_true", help="write tables but no figures")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
-
-
-def parse_command(
-    parser: argparse.ArgumentParser, module: str, argv: Sequence[str] | None = None
-) -> tuple[argparse.Namespace, list[str]]:
-    """The parsed arguments of the command ``python -m module`` (``argv``, default ``sys.argv[1:]``)
-    and its command line as ``meta.json`` records it: ``["python", "-m", module, *argv]``. The
-    prologue of every command that records how it was run (``bench.run`` and the studies)."""
-    argv = list(sys.argv[1:] if argv is None else argv)
-    return parser.parse_args(argv), ["python", "-m", module, *argv]
 
 
 def add_repeatable(parser: argparse.ArgumentParser, flag: str, metavar: str, help_text: str) -> None:

@@ -27,7 +27,6 @@ sets is a one-line error naming it.
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 import pandas as pd
@@ -170,7 +169,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--queries", type=Path, help="per-query CSV of lopa.train.select --queries")
     parser.add_argument("--baseline", help="the candidate of --queries the others are paired with")
     parser.add_argument("--fail-ratio", type=float, default=3.0, help="a failure's penalised ratio")
-    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    args = parser.parse_args(argv)
     if (args.queries is None) != (args.baseline is None):
         parser.error("--queries and --baseline go together")
     print(render_markdown(best_table(compare(dict(args.run), args.out, args.title))))

@@ -48,7 +48,6 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from bench.harness.cli import parse_command
 from bench.harness.records import read_paths
 from bench.report.summary import paired_comparison
 from bench.report.tables import csv_cell, display_name, frame_table, render_markdown, write_table
@@ -60,7 +59,7 @@ from lopa.model.attention import MARGIN
 from lopa.planner.agents import LEARNED_NAMES, training_spec
 from lopa.train.common import add_set_option, parse_set_options
 from lopa.train.runlog import episodes_done, sustained_ratio_episode, sustained_success_episode
-from terrain.command import RESUME, OneLineParser, exit_status
+from terrain.command import RESUME, OneLineParser, exit_status, parse_command
 from terrain.errors import LopaBenchError
 from terrain.files import atomic_write_text, csv_text, save_figure
 from terrain.generator import GeneratorParams, generate_map

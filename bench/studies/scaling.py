@@ -37,7 +37,7 @@ import pandas as pd
 
 from bench.harness.records import RUN_COLUMNS
 from bench.report.tables import Table, csv_cell, display_name, write_table
-from terrain.command import RESUME, OneLineParser, exit_status
+from terrain.command import RESUME, OneLineParser, exit_status, parse_command
 from terrain.files import atomic_write_text, csv_text, save_figure
 from terrain.text import split_commas
 
@@ -296,7 +296,6 @@ def build_parser() -> argparse.ArgumentParser:
 @exit_status(interrupted=RESUME)
 def main(argv: Sequence[str] | None = None) -> None:
     """Run the study (resuming its rows) and write its outputs; one-line errors exit 2."""
-    from bench.harness.cli import parse_command
     from bench.run import BenchConfig, execute
     from bench.studies.cli import print_written
     from terrain.mapsets import load_map_set

@@ -33,7 +33,7 @@ import pandas as pd
 import scipy.stats
 
 from bench.report.tables import Table, display_name, formatted_frame_table, write_table
-from terrain.command import RESUME, OneLineParser, exit_status
+from terrain.command import RESUME, OneLineParser, exit_status, parse_command
 from terrain.cost import CostModel
 from terrain.cost_models import get_cost_model, model_label
 from terrain.text import split_commas
@@ -251,7 +251,6 @@ def build_parser() -> argparse.ArgumentParser:
 @exit_status(interrupted=RESUME)
 def main(argv: Sequence[str] | None = None) -> None:
     """Run the study (resuming its rows) and write its outputs; one-line errors exit 2."""
-    from bench.harness.cli import parse_command
     from bench.run import BenchConfig, execute
     from bench.studies.cli import print_written
 

@@ -149,7 +149,7 @@ class ViewMap:
     nogo: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "cell_size", float(self.cell_size))  # a numpy scalar would round otherwise
+        object.__setattr__(self, "cell_size", float(self.cell_size))  # one type, whatever was given
 
     @cached_property
     def sums(self) -> BlockSums:
@@ -248,7 +248,7 @@ def global_view(
     a = _check_cell(elevation, agent, "agent")
     t = _check_cell(elevation, target, "target")
     out = np.zeros((3, size, size), dtype=np.float32)
-    fill_global(out, ViewMap(elevation, float(cell_size), nogo), a, t, margin)
+    fill_global(out, ViewMap(elevation, cell_size, nogo), a, t, margin)
     return out
 
 
@@ -269,7 +269,7 @@ def local_view(
     _check_map(elevation, cell_size, nogo)
     a = _check_cell(elevation, agent, "agent")
     out = np.empty((1, size, size), dtype=np.float32)
-    fill_local(out, ViewMap(elevation, float(cell_size), nogo), a)
+    fill_local(out, ViewMap(elevation, cell_size, nogo), a)
     return out
 
 

@@ -24,7 +24,6 @@ import argparse
 import dataclasses
 import json
 import shlex
-import sys
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
@@ -35,7 +34,7 @@ from torch import nn
 
 from lopa.model.spec import AgentSpec
 from lopa.train.runlog import load_checkpoint, save_checkpoint
-from terrain.command import OneLineParser
+from terrain.command import OneLineParser, parse_command
 from terrain.errors import LopaBenchError
 from terrain.text import parse_bool
 
@@ -79,9 +78,8 @@ def run_trainer(
     :func:`terrain.command.exit_status`): parse ``argv`` (default: the process's arguments), call
     ``train(args, overrides, command)`` with the ``--set`` values (:func:`parse_set_options`) and the
     sidecar's command (:func:`command_line`) and print what it returns as JSON."""
-    argv = sys.argv[1:] if argv is None else argv
-    args = parser.parse_args(argv)
-    print(json.dumps(train(args, parse_set_options(args.set), command_line(module, argv))))
+    args, command = parse_command(parser, module, argv)
+    print(json.dumps(train(args, parse_set_options(args.set), command_line(command))))
 
 
 def parse_set_options(items: Sequence[str]) -> dict[str, str]:
@@ -117,9 +115,10 @@ def apply_overrides(config: C, overrides: Mapping[str, str], error: type[Excepti
     return dataclasses.replace(config, **top)
 
 
-def command_line(module: str, argv: Sequence[str]) -> str:
-    """The command that trains these weights from scratch, for the sidecar (``--resume`` left out)."""
-    return shlex.join(["python", "-m", module, *(a for a in argv if a != "--resume")])
+def command_line(command: Sequence[str]) -> str:
+    """The command that trains these weights from scratch, for the sidecar: ``command``
+    (:func:`terrain.command.parse_command`'s) without ``--resume``."""
+    return shlex.join(a for a in command if a != "--resume")
 
 
 # ----------------------------------------------------------------------------------- checkpoints

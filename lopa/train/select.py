@@ -18,7 +18,6 @@ The test sets are never read.
 from __future__ import annotations
 
 import shlex
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +30,7 @@ from lopa.model.weights import load_weights, save_weights
 from lopa.planner.agents import LEARNED_NAMES, agent_spec
 from lopa.train.common import checkpoint_config
 from lopa.train.runlog import LOG_LINE_END, load_checkpoint
-from terrain.command import OneLineParser, exit_status
+from terrain.command import OneLineParser, exit_status, parse_command
 from terrain.errors import LopaBenchError
 from terrain.files import atomic_write_text, csv_text
 from terrain.mapsets import load_map_set
@@ -78,8 +77,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--queries", type=Path, help="CSV of every candidate's result on every val query")
     parser.add_argument("--max-steps", type=int, help="rollout step limit (default: the planner's)")
     parser.add_argument("--threads", type=int, default=1)
-    argv = sys.argv[1:] if argv is None else argv
-    args = parser.parse_args(argv)
+    args, command = parse_command(parser, "lopa.train.select", argv)
     torch.set_num_threads(args.threads)
     run_weights = args.run / f"{args.agent}.safetensors"
     _, run_sidecar = load_weights(run_weights)
@@ -121,7 +119,7 @@ def main(argv: list[str] | None = None) -> None:
         "selected_from": {
             "candidates": [str(p) for p in args.candidates],
             "chosen": str(path),
-            "command": shlex.join(["python", "-m", "lopa.train.select", *argv]),
+            "command": shlex.join(command),
         },
     }
     save_weights(args.out, tensors, sidecar)
