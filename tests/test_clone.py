@@ -183,6 +183,28 @@ def test_select_refuses_candidates_and_runs_of_another_agent(clone_sets, tiny_cl
     assert not (tmp_path / "chosen.safetensors").exists()
 
 
+def test_init_weights_of_other_views_are_refused(clone_sets, tiny_clone_run, tmp_path):
+    train, val = clone_sets
+    tensors, sidecar = load_weights(tiny_clone_run / "lopa.safetensors")
+    legacy = {k: v for k, v in sidecar.items() if k != "view_encoding"}  # no-go at 0, as shipped
+    start = save_weights(tmp_path / "level.safetensors", tensors, legacy)
+    with pytest.raises(CloneError, match=r"level.safetensors: init_weights trained on views .*'level'"):
+        CloneTrainer(dataclasses.replace(TINY, agent="lopa-wide", init_weights=str(start)), train, val,
+                     tmp_path / "w")  # fmt: skip
+
+
+def test_select_refuses_candidates_trained_on_other_views(clone_sets, tiny_clone_run, tmp_path, capsys):
+    _, val = clone_sets
+    run = tiny_clone_run
+    tensors, sidecar = load_weights(run / "lopa.safetensors")
+    tanh = {**sidecar, "view_encoding": {**sidecar["view_encoding"], "terrain": "tanh"}}
+    other = save_weights(tmp_path / "tanh.safetensors", tensors, tanh)
+    base = ["--run", str(run), "--val", val[0], "--out", str(tmp_path / "chosen.safetensors")]
+    assert select_main([*base, "--agent", "lopa", str(run / "lopa.safetensors"), str(other)]) == 2
+    assert "tanh.safetensors: a candidate trained on views" in capsys.readouterr().err
+    assert not (tmp_path / "chosen.safetensors").exists()
+
+
 def test_a_checkpoint_from_before_the_agent_fields_resumes(clone_sets, tmp_path):
     train, val = clone_sets
     out = tmp_path / "run"

@@ -267,7 +267,7 @@ class CloneTrainer:
         self.evaluators = {name: QueryEvaluator(load_map_set(name), limit, self.model) for name in val_sets}
         self.network = self.spec.build_network()
         if config.init_weights:
-            initial_weights(self.network, Path(config.init_weights))
+            initial_weights(self.network, Path(config.init_weights), self.spec.view_encoding)
         self.target_network = copy.deepcopy(self.network).eval() if self.uses_td else None
         self.optimizer = torch.optim.Adam(self.network.parameters(), lr=config.learning_rate)
         self.buffer = DemoBuffer(config.buffer_capacity)
@@ -504,11 +504,20 @@ def clone_spec(agent: str, maps: list, terrain_encoding: str = "relative") -> Ag
     return training_spec(agent, max(max(m.elevation.shape) for m in maps), encoding)
 
 
-def initial_weights(network: nn.Module, path: Path) -> None:
-    """Load ``path``'s tensors into ``network``; :class:`CloneError` naming the file if they do not fit."""
+def initial_weights(network: nn.Module, path: Path, encoding: ViewEncoding | None = None) -> None:
+    """Load ``path``'s tensors into ``network``; :class:`CloneError` naming the file if they do not fit,
+    or if they were trained on other views than ``encoding`` (the run's): fine-tuning weights that
+    read no-go cells as level ground onto views that show them as walls would start the run from a
+    network that has learned the wrong meaning of those inputs, an unstated mix of two encodings."""
     if not path.is_file():
         raise CloneError(f"{path}: init_weights file not found")
-    tensors, _ = load_weights(path)
+    tensors, sidecar = load_weights(path)
+    trained = ViewEncoding.from_sidecar(sidecar)
+    if encoding is not None and trained != encoding:
+        raise CloneError(
+            f"{path}: init_weights trained on views {trained.to_dict()}, this run trains on "
+            f"{encoding.to_dict()}; start from weights of the same encoding"
+        )
     load_tensors(network, tensors, path)
 
 

@@ -42,23 +42,33 @@ QUERY_FIELDS = ("map", "query", "success", "ratio", "steps", "error")
 
 
 class SelectError(LopaBenchError):
-    """A candidate that was trained for another agent than the one selected."""
+    """A candidate that was trained for another agent, or on other views, than the run selected."""
 
 
-def candidate_state(path: Path, agent: str) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
+def candidate_state(
+    path: Path, agent: str, encoding: ViewEncoding | None = None
+) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
     """The network tensors of a ``lopa.train.clone`` checkpoint or a weights file, and what is known of
     its training; :class:`SelectError` when it was trained for another agent than ``agent``
-    (``lopa`` and ``lopa-wide`` share a network, so only the record tells them apart)."""
+    (``lopa`` and ``lopa-wide`` share a network, so only the record tells them apart) or on other
+    views than ``encoding`` (every candidate is scored with the run's views, so one trained on
+    others would be scored on inputs it never saw)."""
     if path.suffix == ".pt":
         state = load_checkpoint(path)
         trained_for = checkpoint_config(state).get("agent", "lopa")
         tensors, info = state["network"], {"step": int(state["step"]), "train_s": float(state["train_s"])}
+        views = state.get("view_encoding")  # checkpoints before 2026-12-22 do not name their views
     else:
         tensors, sidecar = load_weights(path)
         trained_for = sidecar.get("planner", "lopa")
         info = {"step": sidecar.get("steps"), "train_s": sidecar.get("wall_time_s")}
+        views = ViewEncoding.from_sidecar(sidecar).to_dict()
     if trained_for != agent:
         raise SelectError(f"{path}: a candidate for agent {trained_for!r}, not {agent!r}")
+    if encoding is not None and views is not None and dict(views) != encoding.to_dict():
+        raise SelectError(
+            f"{path}: a candidate trained on views {dict(views)}, not the run's {encoding.to_dict()}"
+        )
     return tensors, info
 
 
@@ -93,7 +103,7 @@ def main(argv: list[str] | None = None) -> None:
     evaluators = {name: QueryEvaluator(load_map_set(name)) for name in names}
     rows, query_rows, best = [], [], None
     for path in args.candidates:
-        tensors, info = candidate_state(path, args.agent)
+        tensors, info = candidate_state(path, args.agent, encoding)
         results = evaluate_tensors(spec, tensors, evaluators, args.max_steps, where=str(path))
         score = combined_score(results, config["fail_ratio"], config["worst_weight"])
         for name, result in results.items():
