@@ -19,7 +19,7 @@ select_best = $(SELECT) $(if $(2),--agent $(2) )--run $(1) --out $(1)/selected.s
 CLEAN_CODE = @git diff --quiet HEAD -- . ':(exclude)results' || { \
 	echo "error: uncommitted code changes (git diff HEAD); commit them first, so meta.json names the code"; exit 2; }
 
-.PHONY: bench results test_all families seeds scaling sensitivity test benchmark maps train train_wide train_ldqn train_dqn train_drl train_drl_families train_learned_astar budget lint clean
+.PHONY: bench results test_all families seeds scaling sensitivity test benchmark maps train train_wide train_ldqn train_dqn train_drl train_drl_families train_learned_astar budget nogo_walls lint clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -125,6 +125,15 @@ DRL_RUN = runs/$(AGENT)-drl_seed$(SEED)$(if $(filter-out 5000,$(EPISODES)),_$(EP
 train_drl: $(STAMP)
 	$(BIN)/python -m lopa.train.dqn --maps train --val val --config cpu --agent $(AGENT) --seed $(SEED) \
 		--set heuristic=greedy --set num_threads=1 --set episodes=$(EPISODES) --out $(DRL_RUN) --resume
+
+## What a retraining changed, on the same test queries: claim C2's no-go encoding change (issue 32) as
+## the shipped cloned LOPA (no-go at 0 in its global view) against one retrained with walls (make train).
+BEFORE ?= lopa/weights/lopa.safetensors
+AFTER ?= runs/lopa_clone/selected.safetensors
+nogo_walls: $(STAMP)
+	$(CLEAN_CODE)
+	$(BIN)/python -m bench.studies.before_after --planner lopa --before $(BEFORE) --after $(AFTER) \
+		--workers 2 --out results/nogo_walls
 
 ## The DRL agents' val curves against updates beside the straight line (results/budget/; add longer
 ## runs to BUDGET_RUNS as they finish).

@@ -105,7 +105,7 @@ def find_seeds(planner: str, seeds_dir: Path) -> list[SeedRun]:
     missing = [run.weights for run in found if not run.weights.is_file()]
     if missing:
         raise SeedsError(f"{missing[0]}: weights file not found")
-    encodings = {run.seed: _encoding(run.weights) for run in found}
+    encodings = {run.seed: encoding_text(run.weights) for run in found}
     if len(set(encodings.values())) > 1:  # one recipe's seeds see the map alike, or they are not seeds
         listing = ", ".join(f"seed {k}: {e}" for k, e in encodings.items())
         raise SeedsError(
@@ -115,7 +115,7 @@ def find_seeds(planner: str, seeds_dir: Path) -> list[SeedRun]:
     return found
 
 
-def _encoding(weights: Path) -> str:
+def encoding_text(weights: Path) -> str:
     """The view encoding a weights file was trained with, from its sidecar, as text."""
     try:
         sidecar = json.loads(sidecar_path(weights).read_text())
@@ -130,23 +130,40 @@ def evaluate(
 ) -> pd.DataFrame:
     """Run (or resume) each seed on ``maps``; one row per (planner, seed, family, map, query).
     ``retry``: compute again the stored rows that stopped at the time limit."""
-    frames = []
-    for run in runs:
-        folder = out / "runs" / run.planner / f"seed{run.seed}"
-        config = BenchConfig(
-            maps=maps,
-            planners=(run.planner,),
-            queries=queries,
-            out=folder,
-            workers=workers,
-            # every seed names its file (relative to the checkout when inside it: no machine path)
-            params=() if run.weights is None else ((run.planner, "weights", portable_path(run.weights)),),
-            figures=False,
-            retry_time_limits=retry,
-            progress=False,
-        )
-        for family, where, _, _ in execute(config).sets:  # a family is a set, by its name
-            frames.append(read_rows(where).assign(family=family, seed=run.seed))
+    frames = [
+        evaluate_weights(
+            run.planner, run.weights, maps, out / "runs" / run.planner / f"seed{run.seed}", workers, queries,
+            retry,
+        ).assign(seed=run.seed)
+        for run in runs
+    ]  # fmt: skip
+    return pd.concat(frames, ignore_index=True)
+
+
+def evaluate_weights(
+    planner: str,
+    weights: Path | None,
+    maps: str,
+    folder: Path,
+    workers: int,
+    queries: str = "all",
+    retry: bool = False,
+) -> pd.DataFrame:
+    """Run (or resume) ``planner`` with ``weights`` (``None``: a planner without) on ``maps`` into
+    ``folder``; its rows with a ``family`` column (a family is a set, by its name)."""
+    config = BenchConfig(
+        maps=maps,
+        planners=(planner,),
+        queries=queries,
+        out=folder,
+        workers=workers,
+        # every run names its file (relative to the checkout when inside it: no machine path)
+        params=() if weights is None else ((planner, "weights", portable_path(weights)),),
+        figures=False,
+        retry_time_limits=retry,
+        progress=False,
+    )
+    frames = [read_rows(where).assign(family=family) for family, where, _, _ in execute(config).sets]
     return pd.concat(frames, ignore_index=True)
 
 
