@@ -103,9 +103,12 @@ train: $(STAMP)
 	$(CLONE) --out runs/lopa_clone --set max_steps=22500 --set time_budget_s=86400
 	$(call select_best,runs/lopa_clone)
 
-## The lopa-wide ablation (30-cell margin): 45 min of cloning started from the shipped LOPA weights.
+## The lopa-wide ablation (30-cell margin): 45 min of cloning started from the shipped LOPA weights
+## (which must see the views this run trains on: the shipped ones predate no-go walls, so this refuses
+## until a wall-encoded lopa ships; INIT= names other weights of that encoding).
+INIT ?= lopa/weights/lopa.safetensors
 train_wide: $(STAMP)
-	$(CLONE) --out runs/lopa_wide --set agent=lopa-wide --set init_weights=lopa/weights/lopa.safetensors \
+	$(CLONE) --out runs/lopa_wide --set agent=lopa-wide --set init_weights=$(INIT) \
 		--set learning_rate=3e-4 --set dagger_start=0 --set time_budget_s=2700
 	$(call select_best,runs/lopa_wide,lopa-wide)
 
