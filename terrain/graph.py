@@ -236,12 +236,21 @@ def query_optimum(
     lower bound (:func:`_reverse_astar`; a model without a compiled kernel has no bound here, and
     its search is the reverse Dijkstra) that stops when the start is settled."""
     model = model or PaperCost()
-    kernel = model.kernel()
-    if kernel is None:
+    if model.kernel() is None:
         cols = terrain.shape[1]
         source = int(start[0]) * cols + int(start[1])
         dist, slot = _search(terrain, goal, model, edges, source)
         return float(dist[source]) if slot[source] != 0 else None
+    _, dist, slot, source = _optimum_search(terrain, start, goal, model, edges)
+    return float(dist[source]) if slot[source] == -1 else None
+
+
+def _optimum_search(
+    terrain: TerrainMap, start: Cell, goal: Cell, model: CostModel, edges: EdgeCosts | None
+) -> tuple[tuple, np.ndarray, np.ndarray, int]:
+    """:func:`_reverse_astar` from ``goal`` to ``start`` under ``model`` (which has a kernel): the
+    pricing it used, its ``dist`` and ``slot``, and the start's node."""
+    kernel = model.kernel()
     pricing = map_pricing(terrain, model, edges)
     rows, cols = terrain.shape
     source, target = int(start[0]) * cols + int(start[1]), int(goal[0]) * cols + int(goal[1])
@@ -249,7 +258,33 @@ def query_optimum(
     slot = np.zeros(rows * cols, dtype=np.int32)
     bound = (kernel.kind, np.array(kernel.coef, dtype=np.float64), float(terrain.cell_size))
     _reverse_astar(pricing.args, bound, target, source, dist, slot)
-    return float(dist[source]) if slot[source] == -1 else None
+    return pricing.args, dist, slot, source
+
+
+@numba.njit(cache=True)
+def _walk_settled(pricing: tuple, dist: np.ndarray, slot: np.ndarray, start: int, goal: int) -> np.ndarray:
+    """The nodes of an optimal path from ``start`` to ``goal`` after :func:`_reverse_astar`: from each
+    cell, the move (first in action order) to a settled cell ``v`` that minimises the move's Cost
+    plus ``dist[v]``. A settled cell's Cost to the goal came from a settled next cell, so the walk
+    follows exact values down to the goal; an empty array if it is stuck (it never is)."""
+    moves = pricing[6]
+    cols = pricing[3].shape[1]
+    path = [start]
+    u = start
+    while u != goal and len(path) <= slot.size:
+        best, nxt = np.inf, -1
+        for a in range(8):
+            step = step_cost(pricing, a, u // cols, u % cols)
+            if step == np.inf:
+                continue
+            v = (u // cols + moves[a, 0]) * cols + u % cols + moves[a, 1]
+            if slot[v] == -1 and step + dist[v] < best:
+                best, nxt = step + dist[v], v
+        if nxt < 0:
+            return np.empty(0, dtype=np.int64)
+        path.append(nxt)
+        u = nxt
+    return np.array(path, dtype=np.int64)
 
 
 def move_values(edges: EdgeCosts, to_go: np.ndarray) -> np.ndarray:
@@ -292,8 +327,20 @@ def follow_moves(actions: np.ndarray, start: Cell, goal: Cell, max_moves: int | 
 
 def optimal_path(terrain: TerrainMap, start: Cell, goal: Cell, model: CostModel | None = None) -> list[Cell]:
     """An optimal path from ``start`` to ``goal`` under ``model`` (default: the paper's), empty if the
-    goal is unreachable: :func:`best_moves` followed from the start."""
-    edges = (model or PaperCost()).edge_costs(terrain)
+    goal is unreachable. Under a model with a kernel, :func:`query_optimum`'s search walked down from
+    the start (:func:`_walk_settled`: no cell outside the search is priced); otherwise
+    :func:`best_moves` on the whole map's cost-to-go followed from the start."""
+    model = model or PaperCost()
+    if model.kernel() is not None:
+        pricing, dist, slot, source = _optimum_search(terrain, start, goal, model, None)
+        if slot[source] != -1:
+            return []
+        cols = terrain.shape[1]
+        nodes = _walk_settled(pricing, dist, slot, source, int(goal[0]) * cols + int(goal[1]))
+        if nodes.size == 0:
+            raise RuntimeError(f"map {terrain.name!r}: the optimal path's walk from {start} got stuck")
+        return [(int(n) // cols, int(n) % cols) for n in nodes]
+    edges = model.edge_costs(terrain)
     to_go = cost_to_go(terrain, goal, model, edges)
     if not np.isfinite(to_go[start]):
         return []

@@ -1,21 +1,24 @@
-"""Map importers: GeoTIFF (``.tif``), SRTM ``.hgt``, ESRI ASCII grids (``.asc``) and bare ``.npy``
-arrays, as :class:`TerrainMap`.
+"""Map importers: GeoTIFF (``.tif``), SRTM ``.hgt``, classic netCDF (``.nc``), ESRI ASCII grids
+(``.asc``) and bare ``.npy`` arrays, as :class:`TerrainMap`.
 
 Real elevation models come as GeoTIFF (SRTM, Copernicus, AW3D30, USGS 3DEP), SRTM ``.hgt`` tiles,
-ESRI ASCII grids or raw arrays; these turn them into the same in-memory map that the contract's
-``.npz`` gives (contract section 3), so every planner and the evaluator work on them unchanged.
-:func:`import_map` picks the reader by suffix. GeoTIFF needs the optional ``tifffile`` package
-(``pip install lopa-bench[geo]``); the other formats need nothing beyond numpy.
+netCDF (GEBCO, SRTM15+; read by :mod:`terrain.netcdf`), ESRI ASCII grids or raw arrays; these turn
+them into the same in-memory map that the contract's ``.npz`` gives (contract section 3), so every
+planner and the evaluator work on them unchanged. :func:`import_map` picks the reader by suffix.
+GeoTIFF needs the optional ``tifffile`` package (``pip install lopa-bench[geo]``); the other formats
+need nothing beyond numpy and scipy.
 
 A file's first data row is its northernmost row, and it stays row 0: a map is always indexed
 ``[row, col]`` with row 0 at the top, as it is plotted.
 
-Cell sizes are metres. A geographic grid (degrees: every ``.hgt``, a GeoTIFF in a geographic CRS)
+Cell sizes are metres. A geographic grid (degrees: every ``.hgt``, a GeoTIFF in a geographic CRS, a
+netCDF file on latitude and longitude)
 and non-square pixels become square cells as :mod:`terrain.geogrid` says (the shorter side; the
 longer axis interpolated).
 
 Holes become no-go cells (contract section 3): NODATA cells (a GeoTIFF's ``GDAL_NODATA`` value and
-non-finite values, an ``.hgt`` file's -32768 voids, an ``.asc`` file's ``NODATA_value``) and the
+non-finite values, an ``.hgt`` file's -32768 voids, a netCDF variable's ``_FillValue`` and
+``missing_value``, an ``.asc`` file's ``NODATA_value``) and the
 cells of a ``.npy`` importer's mask. Their elevation is filled with the nearest valid cell's (finite,
 so the map is well-formed; no move ever enters a no-go cell, so no path's cost uses it).
 """
@@ -31,12 +34,13 @@ import scipy.ndimage
 
 from terrain.geogrid import cell_metres, square_cells
 from terrain.maps import TerrainMap, load_map, npy_header
+from terrain.netcdf import read_netcdf
 from terrain.plumbing.errors import MapError
 from terrain.plumbing.limits import check_cells
 
 _ASC_REQUIRED = ("ncols", "nrows", "cellsize")
 _ASC_KEYS = ("ncols", "nrows", "xllcorner", "xllcenter", "yllcorner", "yllcenter", "cellsize", "nodata_value")
-SUPPORTED_SUFFIXES = (".npz", ".tif", ".tiff", ".hgt", ".asc", ".npy")
+SUPPORTED_SUFFIXES = (".npz", ".tif", ".tiff", ".hgt", ".nc", ".asc", ".npy")
 CELL_SIZE_HINT = "python -m terrain.mapsets import FILE --cell-size METRES --out SET"
 """How a user gives the cell size of a file that carries none (a ``.npy``, a plain TIFF)."""
 
@@ -195,6 +199,13 @@ def load_hgt(path: str | Path) -> TerrainMap:
     return _dem_map(path, values.astype(np.float64), values == HGT_VOID, size_m, metadata)
 
 
+def load_netcdf(path: str | Path) -> TerrainMap:
+    """Read a classic netCDF DEM (:mod:`terrain.netcdf`); its holes become no-go cells."""
+    path = Path(path)
+    grid = read_netcdf(path)
+    return _dem_map(path, grid.elevation, grid.holes, grid.size_m, grid.metadata)
+
+
 def _dem_map(
     path: Path,
     elevation: np.ndarray,
@@ -337,7 +348,8 @@ def import_map(
     path: str | Path, cell_size: float | None = None, nogo: np.ndarray | str | Path | None = None
 ) -> TerrainMap:
     """Read a map by suffix: ``.npz`` (the contract's format), ``.tif`` / ``.tiff`` (GeoTIFF), ``.hgt``,
-    ``.asc`` or ``.npy`` (needs ``cell_size``; takes an optional no-go mask ``nogo``, see :func:`load_npy`).
+    ``.nc`` (classic netCDF), ``.asc`` or ``.npy`` (needs ``cell_size``; takes an optional no-go mask
+    ``nogo``, see :func:`load_npy`).
 
     Every format but ``.npy`` and a plain TIFF (no georeferencing tags: it needs ``cell_size``)
     carries its own cell size; a ``cell_size`` that contradicts it is an error rather than
@@ -359,6 +371,8 @@ def import_map(
         terrain = load_geotiff(path, cell_size)
     elif suffix == ".hgt":
         terrain = load_hgt(path)
+    elif suffix == ".nc":
+        terrain = load_netcdf(path)
     else:
         raise MapError(f"{path}: unknown map format {suffix!r} (supported: {', '.join(SUPPORTED_SUFFIXES)})")
     if cell_size is not None and float(cell_size) != terrain.cell_size:

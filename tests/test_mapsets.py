@@ -286,3 +286,17 @@ def test_picture_command_writes_a_small_png(tiny, tmp_path, capsys):
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size < 300_000
     assert main(["picture", str(tiny), "a", str(out), "--query", "zz"]) == 2
     assert "map 'a' has no query 'zz'" in capsys.readouterr().err
+
+
+def test_a_picture_of_a_large_map_is_shaded_from_every_kth_cell():
+    from terrain.maps import TerrainMap
+    from terrain.mapsets.pictures import SHADED_CELLS, _thinned
+
+    small = TerrainMap(np.zeros((SHADED_CELLS, 20)), 50.0, name="small")
+    assert _thinned(small) is small
+    nogo = np.zeros((2 * SHADED_CELLS + 1, 30), dtype=bool)
+    nogo[3, 6] = True
+    big = TerrainMap(np.arange(nogo.size, dtype=float).reshape(nogo.shape), 50.0, name="big", nogo=nogo)
+    thin = _thinned(big)  # k = 3: the least stride that brings 2001 cells to at most 1000
+    assert thin.shape == (667, 10) and thin.cell_size == 150.0
+    assert thin.elevation[1, 2] == big.elevation[3, 6] and thin.nogo_mask[1, 2] and thin.nogo_mask.sum() == 1

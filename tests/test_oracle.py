@@ -94,3 +94,23 @@ def test_the_query_optimum_is_scipys_to_the_last_bit_on_every_query_of_a_map(set
         for q in [q for q in map_set.queries if q.map == name]:
             want = scipy_cost_to_go(terrain, q.goal, model)[q.start]
             assert query_optimum(terrain, q.start, q.goal, model) == (want if np.isfinite(want) else None)
+
+
+@pytest.mark.parametrize(("set_name", "model_name"), [("rugged-test", "paper"), ("canyon-test", "energy")])
+def test_the_lazy_optimal_path_walks_the_optimum_the_whole_map_walk_finds(set_name, model_name):
+    """optimal_path walks the query optimum's own search down from the start (nothing outside it
+    priced): the path costs the optimum, and it is the path best_moves gives on the whole map's
+    cost-to-go (the first optimal move in action order at each cell, wherever the search reached)."""
+    from terrain.cost import path_metrics, validate_path
+    from terrain.graph import best_moves, follow_moves, optimal_path
+
+    map_set = load_map_set(set_name)
+    model = get_cost_model(model_name)
+    for name in map_set.map_names()[:3]:
+        terrain = map_set.load(name)
+        for q in [q for q in map_set.queries if q.map == name]:
+            path = optimal_path(terrain, q.start, q.goal, model)
+            to_go = cost_to_go(terrain, q.goal, model)
+            validate_path(terrain, path, q.start, q.goal, model)
+            assert path_metrics(terrain, path, model).cost == pytest.approx(to_go[q.start], rel=1e-12)
+            assert path == follow_moves(best_moves(terrain, to_go, model), q.start, q.goal)

@@ -5,8 +5,9 @@ was measured on, and a changed file is caught before it is used. The shipped set
 :data:`SHIPPED_SETS_DIR` and are rebuilt byte for byte by ``python -m terrain.mapsets build``
 (:func:`terrain.mapsets.families.build_shipped_sets`).
 
-A set may list maps whose files are not in its folder but in ``generated.json`` (seed and
-generator parameters): files over 2 MB, which are not committed. :meth:`MapSet.load` makes such a
+A set may list maps whose files are not in its folder but in ``generated.json``: files over 2 MB,
+which are not committed, each with its recipe: a seed and generator parameters, or a DEM file that
+ships inside a registry package (:mod:`terrain.mapsets.packaged`). :meth:`MapSet.load` makes such a
 file on first use in the cache folder (:func:`cache_dir`) and checks it against the manifest's
 sha256 like any other.
 
@@ -21,13 +22,14 @@ from __future__ import annotations
 import csv
 import json
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 from terrain.generator import GeneratorParams, generate_map
 from terrain.maps import TerrainMap, load_map, map_file_shape, save_map
+from terrain.mapsets.packaged import packaged_dem, packaged_map
 from terrain.plumbing.errors import ManifestError, MapError, QueryError
 from terrain.plumbing.files import atomic_write_text, csv_text, sha256_file
 from terrain.plumbing.limits import check_cells
@@ -173,7 +175,11 @@ def load_map_set(name_or_path: str | Path) -> MapSet:
 
 
 def write_map_set(
-    root: str | Path, maps: list[TerrainMap], queries: list[Query], generate_above: int | None = None
+    root: str | Path,
+    maps: list[TerrainMap],
+    queries: list[Query],
+    generate_above: int | None = None,
+    recipes: Mapping[str, dict[str, Any]] | None = None,
 ) -> Path:
     """Write maps, manifest and queries into ``root``, deterministically (sorted, fixed format),
     each file atomically: a process reading the set while another rewrites it (runs of one study
@@ -181,7 +187,9 @@ def write_map_set(
 
     Every query is checked on its map first (inside it, start != goal, neither a no-go cell).
     With ``generate_above`` (bytes), a larger map file goes to the cache folder instead, and
-    ``generated.json`` records its seed and generator parameters (the map must carry both).
+    ``generated.json`` records its recipe: ``recipes[name]`` where given (a packaged DEM's,
+    :meth:`terrain.mapsets.packaged.PackagedDem.recipe`), else its seed and generator parameters
+    (the map must carry both).
     """
     root = Path(root)
     root.mkdir(parents=True, exist_ok=True)
@@ -199,13 +207,16 @@ def write_map_set(
         digest = sha256_file(path)
         manifest_rows.append([name, path.name, terrain.rows, terrain.cols, repr(terrain.cell_size), digest])
         if generate_above is not None and path.stat().st_size > generate_above:
-            if "seed" not in terrain.metadata or "generator" not in terrain.metadata:
+            if recipes is not None and name in recipes:
+                generated[path.name] = dict(recipes[name])
+            elif "seed" not in terrain.metadata or "generator" not in terrain.metadata:
                 raise MapError(f"{path}: a map made on first use needs a seed and generator parameters")
-            generated[path.name] = {
-                "map": name,
-                "seed": terrain.metadata["seed"],
-                "generator": terrain.metadata["generator"],
-            }
+            else:
+                generated[path.name] = {
+                    "map": name,
+                    "seed": terrain.metadata["seed"],
+                    "generator": terrain.metadata["generator"],
+                }
             cached = _cache_path(path.name, digest)
             cached.parent.mkdir(parents=True, exist_ok=True)
             path.replace(cached)
@@ -246,7 +257,10 @@ def _read_generated(path: Path) -> dict[str, dict[str, Any]]:
     try:
         recipes = json.loads(path.read_text(encoding="utf-8"))
         for recipe in recipes.values():
-            int(recipe["seed"]), dict(recipe["generator"])
+            if "package" in recipe:
+                packaged_dem(recipe, str(path)), str(recipe["map"])
+            else:
+                int(recipe["seed"]), dict(recipe["generator"])
     except (OSError, ValueError, TypeError, KeyError, AttributeError) as exc:
         raise ManifestError(
             f"{path}: not a valid list of generated maps ({type(exc).__name__}: {exc})"
@@ -255,10 +269,18 @@ def _read_generated(path: Path) -> dict[str, dict[str, Any]]:
 
 
 def _materialise(where: Path, recipe: dict[str, Any], row: _ManifestRow) -> Path:
-    """The cached file of a generated map, made from its seed first if it is not there yet."""
+    """The cached file of a generated map, made from its recipe first if it is not there yet."""
     path = _cache_path(row.file, row.sha256)
     if path.is_file() and sha256_file(path) == row.sha256:
         return path
+    if "package" in recipe:
+        terrain = packaged_map(recipe, f"{where}: {row.file}")
+        if terrain.shape != (row.rows, row.cols):
+            raise ManifestError(
+                f"{where}: {row.file}: the packaged DEM makes {terrain.rows}x{terrain.cols} cells, "
+                f"{where.with_name(MANIFEST_FILE)} says {row.rows}x{row.cols}"
+            )
+        return _save_made(terrain, path, row, where, " (made from the packaged DEM as it says)")
     try:
         params = GeneratorParams(**recipe["generator"])
     except TypeError as exc:
@@ -269,11 +291,14 @@ def _materialise(where: Path, recipe: dict[str, Any], row: _ManifestRow) -> Path
             f"{where.with_name(MANIFEST_FILE)} says {row.rows}x{row.cols}"
         )
     terrain = generate_map(int(recipe["seed"]), params, name=str(recipe.get("map", row.map)))
+    return _save_made(terrain, path, row, where, f" (made from seed {recipe['seed']} as {where} says)")
+
+
+def _save_made(terrain: TerrainMap, path: Path, row: _ManifestRow, where: Path, note: str) -> Path:
+    """Write a map just made from its recipe into its cache ``path`` and check it against the manifest."""
     path.parent.mkdir(parents=True, exist_ok=True)
     save_map(terrain, path)
-    _check_sha256(
-        path, row, where.with_name(MANIFEST_FILE), f" (made from seed {recipe['seed']} as {where} says)"
-    )
+    _check_sha256(path, row, where.with_name(MANIFEST_FILE), note)
     return path
 
 

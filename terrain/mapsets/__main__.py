@@ -21,7 +21,7 @@ from pathlib import Path
 from terrain.importers import SUPPORTED_SUFFIXES
 from terrain.mapsets import SHIPPED_SETS_DIR, load_map_set, shipped_sets
 from terrain.mapsets.difficulty import markdown_table, summarize
-from terrain.mapsets.families import build_shipped_sets, set_names
+from terrain.mapsets.families import build_shipped_sets, set_names, unbuildable_sets
 from terrain.mapsets.imported import DEFAULT_QUERIES, import_map_set
 from terrain.mapsets.pictures import draw_map
 from terrain.plumbing.command import OneLineParser, exit_status, program
@@ -35,8 +35,11 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser = _parser()
     args = parser.parse_args(argv)
     if args.command == "build":
-        for root in build_shipped_sets(args.out, _split(args.sets)):
+        names = _split(args.sets)
+        for root in build_shipped_sets(args.out, names):
             print(f"wrote {root}")
+        for name, hint in ({} if names else unbuildable_sets()).items():
+            print(f"skipped {name}: its DEM is not installed ({hint})")
     elif args.command == "picture":
         print(f"wrote {draw_map(load_map_set(args.set), args.map, args.out, args.query)}")
     elif args.command == "import":
@@ -79,7 +82,7 @@ def _parser() -> argparse.ArgumentParser:
         "georeferencing needs --cell-size",
     )
     imports.add_argument(
-        "dems", nargs="+", type=Path, help="DEM files (GeoTIFF, SRTM .hgt, ESRI .asc, .npz, .npy)"
+        "dems", nargs="+", type=Path, help="DEM files (GeoTIFF, SRTM .hgt, netCDF .nc, ESRI .asc, .npz, .npy)"
     )
     imports.add_argument(
         "--cell-size",

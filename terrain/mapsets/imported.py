@@ -81,7 +81,7 @@ def import_map_set(
     record = {"sources": [_source(Path(dem)) for dem in dems], "options": options}
     out = Path(out)
     _check_out(out, record)
-    maps, query_list = _maps_and_queries(dems, queries, names, crop, min_distance_m, seed, cell_size)
+    maps, query_list = import_contents(dems, queries, names, crop, min_distance_m, seed, cell_size)
     out.mkdir(parents=True, exist_ok=True)
     with folder_lock(out, "another import"):
         _check_out(out, record)  # again, now that no other import can write there
@@ -123,7 +123,7 @@ def _check_out(out: Path, record: dict[str, Any]) -> None:
         )
 
 
-def _maps_and_queries(
+def import_contents(
     dems: Sequence[str | Path],
     queries: int,
     names: Sequence[str] | None,
@@ -132,10 +132,11 @@ def _maps_and_queries(
     seed: int,
     cell_size: float | None,
 ) -> tuple[list[TerrainMap], list[Query]]:
-    """The maps and queries of an import (:func:`import_map_set`), made before anything is written."""
+    """The maps and queries of an import (:func:`import_map_set`), made before anything is written;
+    a shipped set made from a DEM file (``kyrgyz-test``) is made by it too."""
     maps: list[TerrainMap] = []
     for i, dem in enumerate(dems):
-        terrain = _read(Path(dem), names[i] if names is not None else None, cell_size)
+        terrain = read_dem(Path(dem), names[i] if names is not None else None, cell_size)
         maps += _crops(terrain, crop, Path(dem)) if crop is not None else [terrain]
     query_list: list[Query] = []
     for k, terrain in enumerate(maps):
@@ -146,7 +147,7 @@ def _maps_and_queries(
     return maps, query_list
 
 
-def _read(path: Path, name: str | None, cell_size: float | None) -> TerrainMap:
+def read_dem(path: Path, name: str | None, cell_size: float | None) -> TerrainMap:
     """One DEM file as a map named ``name`` (default: the file stem).
 
     What the reader found (format, cell sizes, NODATA count) goes into the map file's ``generator``

@@ -3,6 +3,10 @@
 ``python -m terrain.mapsets picture SET MAP OUT.png [--query ID]`` draws it; the README's
 pictures of the families (``docs/img/``) are made this way. matplotlib is imported when a
 picture is drawn, not with the module.
+
+The picture is 420 pixels wide, so a map of more than :data:`SHADED_CELLS` cells a side is shaded
+from every k-th cell (the least k that brings it to that size): the hillshade of a 2648 x 4398 DEM
+at full size needs about 2 GB, and its picture would look the same.
 """
 
 from __future__ import annotations
@@ -20,6 +24,9 @@ from terrain.moves import line_cells
 from terrain.plumbing.errors import QueryError
 from terrain.query import Query
 
+SHADED_CELLS = 1000
+"""The most cells a side that a picture's hillshade is computed on."""
+
 
 def draw_map(
     map_set: MapSet, map_name: str, out: str | Path, query: str | None = None, dpi: int = 100
@@ -36,7 +43,7 @@ def draw_map(
     if query is not None and not mine:
         raise QueryError(f"{map_set.root}: map {map_name!r} has no query {query!r}")
     z = terrain.elevation
-    shade = hillshade(terrain)
+    shade = hillshade(_thinned(terrain))
     km = terrain.cell_size / 1000.0
     extent = (0, terrain.cols * km, terrain.rows * km, 0)
     fig, ax = plt.subplots(figsize=(4.2, 4.2 * terrain.rows / terrain.cols + 0.4))
@@ -59,6 +66,15 @@ def draw_map(
     # a 256-colour palette keeps a hillshade of a large map's fine relief under 300 KB
     Image.open(buffer).convert("RGB").quantize(256).save(out, optimize=True)
     return out
+
+
+def _thinned(terrain: TerrainMap) -> TerrainMap:
+    """``terrain`` itself, or every k-th cell of it when a side is over :data:`SHADED_CELLS`."""
+    k = -(-max(terrain.shape) // SHADED_CELLS)
+    if k == 1:
+        return terrain
+    nogo = terrain.nogo_mask[::k, ::k]
+    return TerrainMap(terrain.elevation[::k, ::k], terrain.cell_size * k, name=terrain.name, nogo=nogo)
 
 
 def _draw_query(ax, terrain: TerrainMap, q: Query, km: float) -> None:
