@@ -111,3 +111,12 @@ def test_kyrgyz_test_rebuilds_byte_for_byte(tmp_path, monkeypatch):
     build_shipped_sets(tmp_path, ["kyrgyz-test"])
     for name in ("manifest.csv", "queries.csv", "generated.json"):
         assert (tmp_path / "kyrgyz-test" / name).read_bytes() == (KYRGYZ / name).read_bytes()
+
+
+def test_the_default_summary_leaves_out_a_set_whose_package_is_missing(monkeypatch):
+    from terrain.mapsets import __main__ as command
+
+    monkeypatch.setattr(command, "unbuildable_sets", lambda: {"kyrgyz-test": "pip install it"})
+    assert "kyrgyz-test" not in command._family_order() and "large-test" in command._family_order()
+    monkeypatch.setattr(command, "unbuildable_sets", lambda: {})
+    assert command._family_order()[-1] == "kyrgyz-test"

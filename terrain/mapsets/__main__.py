@@ -108,8 +108,9 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _family_order() -> list[str]:
-    """The shipped sets, family by family (paper, rugged, canyon, real, large), then any others."""
-    shipped = shipped_sets()
+    """The shipped sets, family by family (paper, rugged, canyon, real, large, kyrgyz), then any others;
+    not those whose DEM package is not installed (named, they are one error line saying how to get it)."""
+    shipped = [name for name in shipped_sets() if name not in unbuildable_sets()]
     return [n for n in set_names() if n in shipped] + [n for n in shipped if n not in set_names()]
 
 
