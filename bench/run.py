@@ -81,6 +81,7 @@ from terrain.plumbing.command import RESUME, exit_status, parse_command
 from terrain.plumbing.errors import LopaBenchError, QueryError
 from terrain.plumbing.files import sha256_file
 from terrain.plumbing.limits import cell_limit_set
+from terrain.plumbing.names import check_name
 from terrain.plumbing.text import split_commas
 from terrain.query import Query, check_query
 
@@ -353,6 +354,8 @@ def _open_set(name: str, seed: int) -> MapSet:
     path = Path(name)
     if not path.is_file():
         return load_map_set(name)
+    keep = f"rename the file, or keep a set of it: python -m terrain.mapsets import {path} --name NAME"
+    check_name(path.stem, "map", f"--maps {path} ({keep} --out SET, then --maps SET)", BenchConfigError)
     root = Path(tempfile.mkdtemp(prefix="lopa-bench-")) / path.stem
     atexit.register(shutil.rmtree, root.parent, ignore_errors=True)
     map_set = import_map_set([path], root, seed=seed, pictures=False)

@@ -61,14 +61,19 @@ def resample_axis(values: np.ndarray, axis: int, source_m: float, target_m: floa
 
 
 def square_cells(
-    elevation: np.ndarray, holes: np.ndarray, size_m: tuple[float, float], where: str = "grid"
+    elevation: np.ndarray,
+    holes: np.ndarray,
+    size_m: tuple[float, float],
+    where: str = "grid",
+    file_bytes: int | None = None,
 ) -> tuple[np.ndarray, np.ndarray, float]:
     """A grid of ``size_m = (north-south, east-west)`` metre cells on square cells of the shorter
     side, rounded to 1 cm: (elevation, holes, cell size). Square input is returned as it is.
 
     The resampled grid's shape is checked against the cell ceiling (:mod:`terrain.plumbing.limits`)
-    before it is made: a pixel scale of (10 000, 0.01) would turn 100 x 100 cells into 10^10.
-    MapError naming ``where`` (the file) otherwise."""
+    before it is made (and, given the size of the file it came from, ``file_bytes``, against that
+    size: :func:`~terrain.plumbing.limits.check_cells`): a pixel scale of (10 000, 0.01) would turn
+    100 x 100 cells into 10^10. MapError naming ``where`` (the file) otherwise."""
     cell = round(min(size_m), 2)
     if cell <= 0:
         raise MapError(f"{where}: cells of {size_m[0]:g} x {size_m[1]:g} m round to no square cell of 1 cm")
@@ -76,7 +81,7 @@ def square_cells(
         resampled_count(n, side, cell) if round(side, 2) != cell else n
         for n, side in zip(elevation.shape, size_m, strict=True)
     ]
-    check_cells(shape, where, f"{elevation.shape[0]} x {elevation.shape[1]} grid made square")
+    check_cells(shape, where, f"{elevation.shape[0]} x {elevation.shape[1]} grid made square", file_bytes)
     for axis, side in enumerate(size_m):
         if round(side, 2) != cell:
             elevation = resample_axis(elevation, axis, side, cell)

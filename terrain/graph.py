@@ -252,6 +252,32 @@ def query_optimum(
     return float(dist[source]) if slot[source] == -1 else None
 
 
+def move_ends(terrain: TerrainMap, model: CostModel | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """``(leaves, enters)``, bool arrays of the map's shape: whether a passable move leaves a cell
+    that is not no-go, and whether one enters a cell from a cell that is not no-go (the model's
+    prices, as the searches see them). A query whose start leaves nothing or whose goal nothing
+    enters has no path (unless start is goal): what lets a sampler skip its search."""
+    pricing = map_pricing(terrain, model or PaperCost())
+    leaves = np.zeros(terrain.shape, dtype=np.bool_)
+    enters = np.zeros(terrain.shape, dtype=np.bool_)
+    _move_ends(pricing.args, leaves, enters)
+    return leaves, enters
+
+
+@numba.njit(cache=True)
+def _move_ends(pricing: tuple, leaves: np.ndarray, enters: np.ndarray) -> None:
+    nogo, moves = pricing[4], pricing[6]
+    rows, cols = leaves.shape
+    for r in range(rows):
+        for c in range(cols):
+            if nogo.shape[0] > 0 and nogo[r, c]:
+                continue
+            for a in range(8):
+                if step_cost(pricing, a, r, c) != np.inf:
+                    leaves[r, c] = True
+                    enters[r + moves[a, 0], c + moves[a, 1]] = True
+
+
 def move_values(edges: EdgeCosts, to_go: np.ndarray) -> np.ndarray:
     """``Q*(s, a) = cost(s, a) + V*(s')`` for every move, shape (8, rows, cols); ``inf`` if impassable."""
     rows, cols = to_go.shape
@@ -292,9 +318,42 @@ def follow_moves(actions: np.ndarray, start: Cell, goal: Cell, max_moves: int | 
 
 def optimal_path(terrain: TerrainMap, start: Cell, goal: Cell, model: CostModel | None = None) -> list[Cell]:
     """An optimal path from ``start`` to ``goal`` under ``model`` (default: the paper's), empty if the
-    goal is unreachable: :func:`best_moves` followed from the start."""
-    edges = (model or PaperCost()).edge_costs(terrain)
+    goal is unreachable: from the start, each cell's first move (in action order) that minimises
+    ``cost(move) + to_go[next]`` on :func:`cost_to_go`'s values, as :func:`best_moves` and
+    :func:`follow_moves` give it, with only the path's moves priced (a model with a kernel never
+    builds the (8, rows, cols) arrays: a 3000 x 3000 map's picture needs its distances, not 2 GB)."""
+    model = model or PaperCost()
+    edges = None if model.kernel() is not None else model.edge_costs(terrain)
     to_go = cost_to_go(terrain, goal, model, edges)
     if not np.isfinite(to_go[start]):
         return []
-    return follow_moves(best_moves(terrain, to_go, model, edges), start, goal)
+    pricing = map_pricing(terrain, model, edges)
+    cells = _follow_best(pricing.args, to_go, int(start[0]), int(start[1]), int(goal[0]), int(goal[1]))
+    return [(int(r), int(c)) for r, c in cells]
+
+
+@numba.njit(cache=True)
+def _follow_best(pricing: tuple, to_go: np.ndarray, r: int, c: int, goal_r: int, goal_c: int) -> np.ndarray:
+    """The cells ``(k, 2)`` from ``(r, c)`` along each cell's best move (:func:`best_moves`'s: the
+    lowest action of least ``step_cost + to_go[next]``) until the goal, a cell of ``to_go == 0`` or a
+    cell without a finite move; at most one cell per map cell."""
+    moves = pricing[6]
+    rows, cols = to_go.shape
+    out = np.empty((rows * cols, 2), dtype=np.int64)
+    out[0, 0], out[0, 1] = r, c
+    n = 1
+    while (r != goal_r or c != goal_c) and to_go[r, c] != 0.0 and n < rows * cols:
+        best, best_a = np.inf, -1
+        for a in range(8):
+            nr, nc = r + moves[a, 0], c + moves[a, 1]
+            if nr < 0 or nc < 0 or nr >= rows or nc >= cols:
+                continue
+            value = step_cost(pricing, a, r, c) + to_go[nr, nc]
+            if value < best:
+                best, best_a = value, a
+        if best_a < 0:
+            break
+        r, c = r + moves[best_a, 0], c + moves[best_a, 1]
+        out[n, 0], out[n, 1] = r, c
+        n += 1
+    return out[:n]

@@ -83,7 +83,7 @@ def load_geotiff(path: str | Path, cell_size: float | None = None) -> TerrainMap
             shape = tuple(side for side in page.shape if side != 1)  # a band axis of 1 is squeezed away
             if len(shape) != 2 or np.dtype(page.dtype).kind not in "iuf":
                 raise MapError(f"{path}: a DEM must be one band of numbers, not {page.shape} of {page.dtype}")
-            check_cells(shape, str(path), "raster")  # from the header, before a byte is inflated
+            check_cells(shape, str(path), "raster", path.stat().st_size)  # from the header, before inflating
             plain = not ({_TAG_TRANSFORMATION, _TAG_PIXEL_SCALE, _TAG_TIEPOINT} & tags.keys())
             if not (plain and cell_size is not None):
                 scale, tie = _georeference(path, tags, plain)
@@ -207,7 +207,8 @@ def _dem_map(
         raise MapError(f"{path}: every cell is NODATA")
     if not all(np.isfinite(size_m)) or min(size_m) <= 0:
         raise MapError(f"{path}: cell size {size_m} m is not positive")
-    elevation, holes, cell = square_cells(fill_holes(elevation, holes), holes, size_m, str(path))
+    filled = fill_holes(elevation, holes)
+    elevation, holes, cell = square_cells(filled, holes, size_m, str(path), path.stat().st_size)
     metadata |= {"source_cell_m": [round(v, 4) for v in size_m]}
     if holes.any():
         metadata["nodata_cells"] = int(holes.sum())
@@ -252,7 +253,7 @@ def load_asc(path: str | Path) -> TerrainMap:
         raise MapError(f"{path}: bad ESRI ASCII header value ({exc})") from exc
     if ncols < 1 or nrows < 1:
         raise MapError(f"{path}: ncols and nrows must be positive, got {ncols} x {nrows}")
-    check_cells((nrows, ncols), str(path), "grid")
+    check_cells((nrows, ncols), str(path), "grid", len(text))
     tokens = " ".join(lines[n_header:]).split()
     if len(tokens) != nrows * ncols:
         raise MapError(
@@ -315,7 +316,7 @@ def _read_npy(path: Path, what: str) -> np.ndarray:
             shape, _ = npy_header(handle, str(path))
     except OSError as exc:
         raise MapError(f"{path}: not a readable .npy {what} array ({type(exc).__name__}: {exc})") from exc
-    check_cells(shape, str(path), f"{what} array")
+    check_cells(shape, str(path), f"{what} array", path.stat().st_size)
     try:
         array = np.load(path, allow_pickle=False)
     except Exception as exc:  # numpy raises OSError, ValueError or EOFError for bad files

@@ -207,10 +207,11 @@ def map_file_shape(path: str | Path) -> tuple[int, int]:
     with its manifest before it loads the file."""
     path = Path(path)
     headers = npz_headers(path)
+    file_bytes = path.stat().st_size
     if "elevation" not in headers:
         raise MapError(f"{path}: not a lopa-bench map (no 'elevation' array, has {sorted(headers)})")
     for key, (shape, dtype) in headers.items():
-        check_cells(shape, str(path), f"array {key!r}")
+        check_cells(shape, str(path), f"array {key!r}", file_bytes)
         if dtype.hasobject:
             raise MapError(f"{path}: array {key!r} holds Python objects ({dtype}), which are never unpickled")
     shape, dtype = headers["elevation"]

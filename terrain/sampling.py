@@ -2,6 +2,13 @@
 
 :func:`sample_query` draws start and goal cells at a given distance apart, never on a no-go cell,
 and keeps only queries whose goal the start reaches (the exact cost-to-go is finite).
+
+The work is bounded before any search: a map on which no two cells with a passable move lie the
+asked distance apart (every move too steep, or a passable island too small) fails at once, without
+a draw; otherwise at most :data:`_MAX_DRAWS` draws are made, and a draw is searched only when a
+passable move leaves its start and one enters its goal (:func:`terrain.graph.move_ends`). Neither
+changes a query the sampler returns: the draws are the same, only draws that have no path are
+skipped.
 """
 
 from __future__ import annotations
@@ -11,7 +18,7 @@ from collections.abc import Callable
 import numpy as np
 
 from terrain.cost import PaperCost
-from terrain.graph import query_optimum
+from terrain.graph import move_ends, query_optimum
 from terrain.kernels import lower_bound_at
 from terrain.maps import TerrainMap
 from terrain.moves import Cell
@@ -19,6 +26,7 @@ from terrain.plumbing.errors import QueryError
 from terrain.query import Query
 
 _MAX_DRAWS = 100_000
+"""Draws of (start, goal) before the sampler gives up."""
 
 QueryFilter = Callable[[Cell, Cell], bool]
 """``accept(start, goal)``: whether :func:`sample_query` may return that query."""
@@ -43,6 +51,8 @@ def sample_query(
     """
     taken = set() if taken is None else taken
     model = PaperCost()  # each draw's optimum is a lazy search: the map is never priced whole
+    leaves, enters = move_ends(terrain, model)
+    _check_ends(terrain, leaves, enters, min_distance_m)
     best: tuple[float, Cell, Cell] | None = None
     found = 0
     for _ in range(_MAX_DRAWS):
@@ -56,6 +66,7 @@ def sample_query(
         if (
             terrain.is_nogo(start)
             or terrain.is_nogo(goal)
+            or (start != goal and not (leaves[start] and enters[goal]))  # no path: no search
             or (accept is not None and not accept(start, goal))
         ):
             continue
@@ -73,3 +84,21 @@ def sample_query(
         )
     taken.add((best[1], best[2]))
     return Query(terrain.name, query_id, best[1], best[2])
+
+
+def _check_ends(terrain: TerrainMap, leaves: np.ndarray, enters: np.ndarray, min_distance_m: float) -> None:
+    """A one-line :class:`QueryError` when no start (a cell a passable move leaves) and goal (a cell
+    one enters) could lie ``min_distance_m`` apart: their bounding boxes' farthest corners are closer."""
+    if not leaves.any():
+        raise QueryError(
+            f"map {terrain.name!r}: no reachable start/goal: no passable move on the map "
+            "(every move is too steep or enters a no-go cell)"
+        )
+    starts, goals = np.nonzero(leaves), np.nonzero(enters)
+    span = [max(s.max() - g.min(), g.max() - s.min()) for s, g in zip(starts, goals, strict=True)]
+    farthest = terrain.cell_size * float(np.hypot(*span))
+    if farthest < min_distance_m:
+        raise QueryError(
+            f"map {terrain.name!r}: no reachable start/goal {min_distance_m:g} m apart: the cells with a "
+            f"passable move lie at most {farthest:g} m apart"
+        )

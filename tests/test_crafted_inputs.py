@@ -9,6 +9,7 @@ import csv
 import errno
 import io
 import json
+import math
 import os
 import re
 import shutil
@@ -29,7 +30,7 @@ from bench.run import main as bench_main
 from planners.registry import register_planner
 from terrain.env import TerrainEnv
 from terrain.importers import import_map
-from terrain.maps import load_map
+from terrain.maps import TerrainMap, load_map
 from terrain.mapsets import SHIPPED_SETS_DIR, load_map_set
 from terrain.mapsets.__main__ import main as mapsets_main
 from terrain.plumbing.command import exit_status
@@ -202,7 +203,7 @@ def test_npz_of_12000_squared_zeros_is_refused_before_it_is_inflated(tmp_path):
 def test_npz_larger_than_its_manifest_row_is_refused_before_it_is_inflated(tmp_path):
     root = tiny_set(tmp_path / "sets")
     manifest = (root / "manifest.csv").read_text()
-    bomb = _deflated_zeros_npz(root / "a.npz", (6_000, 6_000))  # under the ceiling, not the manifest's 16x16
+    bomb = _deflated_zeros_npz(root / "a.npz", (2_800, 2_800))  # under the ceiling and the size guard
     digest = sha256_file(bomb)
     lines = [
         ",".join([*line.split(",")[:5], digest]) if line.startswith("a,") else line
@@ -211,7 +212,7 @@ def test_npz_larger_than_its_manifest_row_is_refused_before_it_is_inflated(tmp_p
     (root / "manifest.csv").write_text("\n".join(lines) + "\n")
     code = f"from terrain.mapsets import load_map_set\nload_map_set({str(root)!r}).load('a')"
     status, err, peak_mb = bounded(code)
-    assert status == 1 and "ManifestError" in err and "6000x6000 cells, manifest says 16x16" in err, err
+    assert status == 1 and "ManifestError" in err and "2800x2800 cells, manifest says 16x16" in err, err
     assert peak_mb < 400
 
 
@@ -229,6 +230,162 @@ def test_edited_generated_json_is_refused_before_the_map_is_made(tmp_path, monke
     (root / "manifest.csv").write_text(manifest)
     with pytest.raises(MapError, match="20000 x 20000 = 400,000,000 cells is over the limit"):
         load_map_set(root)
+
+
+# --- 2 (continued). a small file's claim held to its size: the decompression-bomb guard --------------
+
+PEAK_WRAPPER = """
+import resource, subprocess, sys
+limit = int(sys.argv[1])
+done = subprocess.run(
+    sys.argv[2:], capture_output=True, text=True,
+    preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_AS, (limit, limit)),
+)
+sys.stderr.write(done.stderr)
+print(done.returncode, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)
+"""
+"""Runs a command as the only child of a small Python process and prints its exit status and peak
+resident memory (``RUSAGE_CHILDREN`` of that process: the test process's own memory, which a child
+forked from it would report, is not counted)."""
+
+
+def command_peak(*argv: str, address_space: int = 2 * BOUND_BYTES) -> tuple[int, str, float]:
+    """Run ``python -m <argv>`` under ``address_space`` bytes (so a regression fails, never takes the
+    machine); returns its exit status, its stderr and its peak resident memory in MB."""
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}
+    env.pop(CELL_LIMIT_ENV, None)
+    done = subprocess.run(
+        [sys.executable, "-c", PEAK_WRAPPER, str(address_space), sys.executable, "-m", *argv],
+        capture_output=True, text=True, env=env, timeout=600, cwd=Path(__file__).resolve().parents[1],
+    )  # fmt: skip
+    status, peak_kb = done.stdout.split()
+    return int(status), done.stderr, int(peak_kb) / 1024
+
+
+def _assert_bomb_refused(status: int, err: str, peak_mb: float, path: Path) -> None:
+    """Exit 2, one line naming the file, the ratio and how to allow it, in well under 1.5 GB."""
+    assert status == 2 and err.startswith("error: ") and err.count("\n") == 1, err
+    assert str(path) in err and "cells a byte, over the 8 a byte" in err, err
+    assert "--max-cells" in err and CELL_LIMIT_ENV in err, err
+    assert peak_mb < 1536, peak_mb
+
+
+BOMB_SIDE = 7000
+"""49 M cells: under the 1e8 ceiling, so only the file-size guard stands between a file of a few
+hundred kilobytes and 0.4 GB of elevations (several GB to import)."""
+
+
+def test_tiff_bomb_under_the_ceiling_is_refused_by_its_size(tmp_path):
+    tif = _lying_tiff(tmp_path / "bomb.tif", (BOMB_SIDE, BOMB_SIDE))
+    assert tif.stat().st_size < 1 << 20
+    argv = ["import", str(tif), "--out", str(tmp_path / "s")]
+    _assert_bomb_refused(*command_peak("terrain.mapsets", *argv), tif)
+    assert not (tmp_path / "s").exists()
+
+
+def test_npz_bomb_under_the_ceiling_is_refused_by_its_size(tmp_path):
+    bomb = _deflated_zeros_npz(tmp_path / "zeros.npz", (BOMB_SIDE, BOMB_SIDE))
+    assert bomb.stat().st_size < 1 << 20
+    argv = ["--maps", str(bomb), "--planners", "straight", "--out", str(tmp_path / "run"), "--no-progress"]
+    _assert_bomb_refused(*command_peak("bench.run", *argv), bomb)
+
+
+def test_npy_bomb_under_the_ceiling_is_refused_by_its_size(tmp_path):
+    bomb = tmp_path / "claims.npy"
+    with open(bomb, "wb") as handle:
+        np.lib.format.write_array_header_1_0(
+            handle, {"descr": "<f8", "fortran_order": False, "shape": (BOMB_SIDE, BOMB_SIDE)}
+        )
+        handle.write(bytes(4096))
+    argv = ["import", str(bomb), "--cell-size", "10", "--out", str(tmp_path / "s")]
+    _assert_bomb_refused(*command_peak("terrain.mapsets", *argv), bomb)
+
+
+def test_asc_header_claiming_more_than_its_text_is_refused_by_its_size(tmp_path):
+    asc = tmp_path / "claims.asc"
+    asc.write_text(f"ncols {BOMB_SIDE}\nnrows {BOMB_SIDE}\ncellsize 10\n" + "1 2\n3 4\n" * 1000)
+    argv = ["import", str(asc), "--out", str(tmp_path / "s")]
+    _assert_bomb_refused(*command_peak("terrain.mapsets", *argv), asc)
+
+
+def test_generated_json_recipe_over_the_free_size_is_refused_before_it_is_made(tmp_path, monkeypatch):
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("LOPA_BENCH_CACHE", str(cache))  # the child's too
+    root, _, _ = made_on_first_use_set(tmp_path / "set", 40, 10)
+    shutil.rmtree(cache)
+    recipes = json.loads((root / "generated.json").read_text())
+    for recipe in recipes.values():
+        recipe["generator"] |= {"rows": 4000, "cols": 4000}
+    (root / "generated.json").write_text(json.dumps(recipes))
+    (root / "manifest.csv").write_text((root / "manifest.csv").read_text().replace(",40,40,", ",4000,4000,"))
+    argv = ["--maps", str(root), "--planners", "straight", "--out", str(tmp_path / "run"), "--no-progress"]
+    status, err, peak_mb = command_peak("bench.run", *argv)
+    _assert_bomb_refused(status, err, peak_mb, root / "generated.json")
+    assert "recipe of g1.npz of 4000 x 4000 = 16,000,000 cells" in err
+    assert not cache.exists()
+
+
+def _zeros_tiff(path: Path, side: int) -> Path:
+    """A deflated ``side x side`` projected GeoTIFF of zeros: a real file, about 200 cells a byte."""
+    tags = [(33550, "d", 3, (100.0, 100.0, 0.0), False), (33922, "d", 6, (0.0,) * 6, False)]
+    tifffile.imwrite(path, np.zeros((side, side), np.int16), compression="zlib", extratags=tags)
+    return path
+
+
+def test_an_explicit_ceiling_lifts_the_size_guard(tmp_path, monkeypatch):
+    from terrain.plumbing import limits
+
+    tif = _zeros_tiff(tmp_path / "ocean.tif", 300)
+    monkeypatch.setattr(limits, "BOMB_FREE_CELLS", 10_000)  # a file of 90 000 cells at 8 a byte: 11 KB
+    assert 8 * tif.stat().st_size < 90_000
+    with pytest.raises(MapError, match=r"ocean.tif: raster of 300 x 300 = 90,000 cells from a file of"):
+        import_map(tif)
+    with limits.cell_limit_set(90_000):
+        assert import_map(tif).shape == (300, 300)
+    monkeypatch.setenv(CELL_LIMIT_ENV, str(DEFAULT_CELL_LIMIT))
+    assert import_map(tif).shape == (300, 300)
+
+
+def test_every_shipped_map_file_is_far_from_the_size_guard():
+    from terrain.maps import map_file_shape
+    from terrain.plumbing.limits import CELLS_PER_BYTE
+
+    files = sorted(SHIPPED_SETS_DIR.glob("*/*.npz"))
+    assert len(files) > 100
+    densest = max(math.prod(map_file_shape(f)) / f.stat().st_size for f in files)
+    assert densest < CELLS_PER_BYTE / 10
+
+
+def _geotiff_3000(path: Path) -> Path:
+    """A 3000 x 3000 float32 projected GeoTIFF of rolling relief (30 m cells) with a NODATA hole, as a
+    user's DEM tile: 30 MB deflated."""
+    import scipy.ndimage
+
+    side = 3000
+    r, c = np.mgrid[0:side, 0:side].astype(np.float32)
+    noise = scipy.ndimage.gaussian_filter(np.random.default_rng(0).normal(size=(side, side)), 8)
+    values = (300 + 40 * (np.sin(r / 60) + np.cos(c / 70)) + 400 * noise).astype(np.float32)
+    values[100:140, 200:260] = -9999.0
+    geokeys = (1, 1, 0, 1, 1024, 0, 1, 1)
+    tags = [
+        (33550, "d", 3, (30.0, 30.0, 0.0), False),
+        (33922, "d", 6, (0.0, 0.0, 0.0, 500000.0, 4000000.0, 0.0), False),
+        (34735, "H", len(geokeys), geokeys, False),
+        (42113, "s", 0, "-9999", False),
+    ]
+    tifffile.imwrite(path, values, compression="zlib", extratags=tags)
+    return path
+
+
+@pytest.mark.slow
+def test_import_of_a_3000_squared_geotiff_stays_under_1_5_gb(tmp_path):
+    tif = _geotiff_3000(tmp_path / "dem3000.tif")
+    status, err, peak_mb = command_peak(
+        "terrain.mapsets", "import", str(tif), "--out", str(tmp_path / "s"), address_space=4 * BOUND_BYTES
+    )
+    assert status == 0, err
+    assert peak_mb < 1536, peak_mb
+    assert load_map_set(tmp_path / "s").load("dem3000").shape == (3000, 3000)
 
 
 # --- 8. inputs that passed silently ------------------------------------------------------------------
@@ -550,3 +707,74 @@ def test_ompl_db_refuses_rows_that_differ_from_their_checksums(finished_run, tmp
     (run / "runs.csv").write_text("\n".join(lines[:-1] + [lines[-1].replace(",True,", ",True,1")]) + "\n")
     assert export_main(["ompl-db", str(run), str(tmp_path / "out.db")]) == 2
     assert "differ from what the harness wrote" in one_error_line(capsys)
+
+
+# --- the rest of the issue's list --------------------------------------------------------------------
+
+
+def test_a_map_file_that_links_outside_the_set_is_refused_before_it_is_read(tmp_path, monkeypatch):
+    from terrain import mapsets
+
+    root = tiny_set(tmp_path / "sets")
+    outside = tmp_path / "secret.npz"
+    shutil.move(root / "a.npz", outside)
+    (root / "a.npz").symlink_to(outside)
+    hashed: list[Path] = []
+    monkeypatch.setattr(mapsets, "sha256_file", lambda path: hashed.append(Path(path)) or "0" * 64)
+    with pytest.raises(ManifestError, match="a.npz: is a link to a file outside the set's folder") as caught:
+        load_map_set(root).load("a")
+    assert hashed == [] and sha256_file(outside) not in str(caught.value)
+    (root / "b-copy.npz").symlink_to(root / "b.npz")  # a link inside the set is a file of the set
+    _rewrite_column(root / "manifest.csv", "file", "b.npz", "b-copy.npz")
+    monkeypatch.undo()
+    assert load_map_set(root).load("b").shape == (16, 16)
+
+
+def _steep_map(island: int = 0, side: int = 60) -> TerrainMap:
+    """A ``side x side`` map of 100 m cells whose every move is too steep (1 km up a row, 2 km up a
+    column, so 1 to 3 km a move), but for a flat ``island x island`` patch at its top-left corner."""
+    rows, cols = np.indices((side, side))
+    elevation = 1000.0 * (rows + 2 * cols)
+    elevation[:island, :island] = 0.0
+    return TerrainMap(elevation, 100.0, name="steep")
+
+
+@pytest.fixture
+def searches(monkeypatch) -> list[tuple]:
+    """The (start, goal) of every exact search the query sampler runs."""
+    from terrain import sampling
+
+    calls: list[tuple] = []
+    search = sampling.query_optimum
+    counted = lambda t, s, g, m: calls.append((s, g)) or search(t, s, g, m)  # noqa: E731
+    monkeypatch.setattr(sampling, "query_optimum", counted)
+    return calls
+
+
+def test_sampling_on_a_map_without_a_passable_move_fails_at_once(searches):
+    from terrain.sampling import sample_query
+
+    rng = np.random.default_rng(0)
+    with pytest.raises(QueryError, match="'steep': no reachable start/goal: no passable move on the map"):
+        sample_query(_steep_map(), "q0", rng, 1000.0)
+    assert searches == [] and rng.integers(1 << 30) == np.random.default_rng(0).integers(1 << 30)
+
+
+def test_sampling_on_a_tiny_passable_island(searches):
+    from terrain.sampling import sample_query
+
+    steep = _steep_map(island=4)
+    with pytest.raises(QueryError, match=r"start/goal 3000 m apart: .* at most 424\.264 m apart"):
+        sample_query(steep, "q0", np.random.default_rng(0), 3000.0)
+    assert searches == []
+    query = sample_query(steep, "q0", np.random.default_rng(0), 200.0)
+    assert max(query.start + query.goal) < 4
+    assert searches and all(max(s + g) < 4 for s, g in searches)  # only draws on the island searched
+
+
+def test_bench_run_of_a_file_whose_stem_is_no_name_points_to_what_exists(tmp_path, capsys):
+    tif = _lying_tiff(tmp_path / "my dem.tif", (16, 16))
+    assert bench_main(["--maps", str(tif), "--planners", "straight", "--out", str(tmp_path / "run")]) == 2
+    line = one_error_line(capsys)
+    assert "map name 'my dem' is not file-safe" in line
+    assert f"python -m terrain.mapsets import {tif} --name NAME --out SET" in line and "--maps SET" in line

@@ -105,6 +105,10 @@ class MapSet:
             path = _materialise(self.root / GENERATED_FILE, self._generated[row.file], row)
         if not path.is_file():
             raise ManifestError(f"{path}: listed in {self.root / MANIFEST_FILE} but missing")
+        if path.parent == self.root and not path.resolve().is_relative_to(self.root.resolve()):
+            raise ManifestError(  # before it is hashed: nothing of a file outside the set is read or shown
+                f"{path}: is a link to a file outside the set's folder {self.root}; a map file must lie in it"
+            )
         _check_sha256(path, row, self.root / MANIFEST_FILE)
         if map_file_shape(path) != (row.rows, row.cols):  # from the header, before anything is inflated
             raise ManifestError(
@@ -268,6 +272,7 @@ def _materialise(where: Path, recipe: dict[str, Any], row: _ManifestRow) -> Path
             f"{where}: {row.file}: makes {params.rows}x{params.cols} cells, "
             f"{where.with_name(MANIFEST_FILE)} says {row.rows}x{row.cols}"
         )
+    check_cells((row.rows, row.cols), str(where), f"recipe of {row.file}", where.stat().st_size)
     terrain = generate_map(int(recipe["seed"]), params, name=str(recipe.get("map", row.map)))
     path.parent.mkdir(parents=True, exist_ok=True)
     save_map(terrain, path)

@@ -3,6 +3,10 @@
 ``python -m terrain.mapsets picture SET MAP OUT.png [--query ID]`` draws it; the README's
 pictures of the families (``docs/img/``) are made this way. matplotlib is imported when a
 picture is drawn, not with the module.
+
+A map over :data:`PICTURE_MAX_SIDE` cells a side is shaded from every ``k``-th cell (the least ``k``
+that brings it under): the figure is about 420 pixels wide, and shading a 3000 x 3000 map whole
+took 1.2 GB of the 1.5 GB an import of it may use.
 """
 
 from __future__ import annotations
@@ -20,6 +24,9 @@ from terrain.moves import line_cells
 from terrain.plumbing.errors import QueryError
 from terrain.query import Query
 
+PICTURE_MAX_SIDE = 2000
+"""The most cells a side that a picture shades (the shipped ``large_2000`` is drawn whole)."""
+
 
 def draw_map(
     map_set: MapSet, map_name: str, out: str | Path, query: str | None = None, dpi: int = 100
@@ -36,7 +43,7 @@ def draw_map(
     if query is not None and not mine:
         raise QueryError(f"{map_set.root}: map {map_name!r} has no query {query!r}")
     z = terrain.elevation
-    shade = hillshade(terrain)
+    shade = hillshade(_thinned(terrain))
     km = terrain.cell_size / 1000.0
     extent = (0, terrain.cols * km, terrain.rows * km, 0)
     fig, ax = plt.subplots(figsize=(4.2, 4.2 * terrain.rows / terrain.cols + 0.4))
@@ -59,6 +66,16 @@ def draw_map(
     # a 256-colour palette keeps a hillshade of a large map's fine relief under 300 KB
     Image.open(buffer).convert("RGB").quantize(256).save(out, optimize=True)
     return out
+
+
+def _thinned(terrain: TerrainMap) -> TerrainMap:
+    """``terrain`` itself, or every ``k``-th cell of it (cells ``k`` times larger) when a side is over
+    :data:`PICTURE_MAX_SIDE`."""
+    k = -(-max(terrain.shape) // PICTURE_MAX_SIDE)
+    if k == 1:
+        return terrain
+    nogo = terrain.nogo[::k, ::k] if terrain.nogo is not None else None
+    return TerrainMap(terrain.elevation[::k, ::k], terrain.cell_size * k, name=terrain.name, nogo=nogo)
 
 
 def _draw_query(ax, terrain: TerrainMap, q: Query, km: float) -> None:

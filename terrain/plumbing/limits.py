@@ -8,6 +8,18 @@ ceiling is a one-line error, not tens of GB asked of the machine.
 
 The ceiling is :data:`DEFAULT_CELL_LIMIT` cells (10 000 x 10 000 maps fit), ``$LOPA_BENCH_MAX_CELLS``
 when set, or the ``--max-cells`` of the command (:func:`cell_limit_set`), which takes precedence.
+
+Under the default ceiling a small file may still claim a large grid: a megabyte of deflated zeros
+holds 1e8 cells, and reading it would take over 0.8 GB of elevations and several times that to
+import. So a file's claim is also held to its size, as Pillow's decompression-bomb check holds an
+image's (:func:`check_cells` with ``file_bytes``): a grid of more than :data:`BOMB_FREE_CELLS`
+cells needs a byte of file for every :data:`CELLS_PER_BYTE` cells. No real elevation file comes
+near it: every shipped map and every large-family, scaling-study and real-DEM map file holds at
+most 0.70 cells a byte, an ``.hgt`` 0.5 (two bytes a cell), an ``.asc`` at most 0.5, the deflated
+3000 x 3000 float32 GeoTIFF of the import's memory test 0.3. A file under 1 MiB thus claims at
+most 8 Mi cells (a 2896 x 2896 map, which imports within 1.5 GB). A ceiling given explicitly
+(``--max-cells`` or ``$LOPA_BENCH_MAX_CELLS``) is the user's word on what a file may claim: it
+lifts this check (a mostly empty ocean tile compresses far better than land).
 """
 
 from __future__ import annotations
@@ -26,8 +38,22 @@ CELL_LIMIT_ENV = "LOPA_BENCH_MAX_CELLS"
 DEFAULT_CELL_LIMIT = 100_000_000
 """10 000 x 10 000 cells: the largest maps the scaling study asks for fit, a 12 000 x 12 000 does not."""
 
+BOMB_FREE_CELLS = 1 << 23
+"""The most cells a file may claim whatever its size: 8 Mi (a 2896 x 2896 grid; a map made from a
+``generated.json`` recipe of a few hundred bytes may be this large, the shipped ``large_2000`` is 4 M)."""
+
+CELLS_PER_BYTE = 8
+"""Above :data:`BOMB_FREE_CELLS`, the most cells a file may claim per byte of its size (11 times the
+densest map file the suite knows)."""
+
 _override: list[int] = []
 """The ceilings :func:`cell_limit_set` put in force, innermost last (a command's ``--max-cells``)."""
+
+
+def cell_limit_explicit() -> bool:
+    """Whether the ceiling in force was given (``--max-cells`` or ``$LOPA_BENCH_MAX_CELLS``), which
+    lifts the file-size check of :func:`check_cells`."""
+    return bool(_override) or bool(os.environ.get(CELL_LIMIT_ENV, "").strip())
 
 
 def cell_limit() -> int:
@@ -73,15 +99,30 @@ def add_max_cells(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def check_cells(shape: Sequence[int], where: str, what: str = "grid") -> None:
+def check_cells(shape: Sequence[int], where: str, what: str = "grid", file_bytes: int | None = None) -> None:
     """Raise a one-line :class:`MapError` when a grid of ``shape`` would hold more cells than the
-    ceiling (or has a negative side); ``where`` names the file, ``what`` the grid."""
+    ceiling (or has a negative side); ``where`` names the file, ``what`` the grid.
+
+    With ``file_bytes`` (the size of the file that claims the grid), also when the claim is more
+    than :data:`BOMB_FREE_CELLS` cells and more than :data:`CELLS_PER_BYTE` a byte of the file,
+    unless the ceiling was given explicitly (see the module docstring)."""
     sides = [int(side) for side in shape]
     if any(side < 0 for side in sides):
         raise MapError(f"{where}: {what} has a negative side, {' x '.join(map(str, sides))}")
     cells, limit = math.prod(sides), cell_limit()
+    size = f"{' x '.join(map(str, sides))} = {cells:,} cells"
     if cells > limit:
         raise MapError(
-            f"{where}: {what} of {' x '.join(map(str, sides))} = {cells:,} cells is over the limit of "
-            f"{limit:,} cells (raise it with --max-cells or ${CELL_LIMIT_ENV})"
+            f"{where}: {what} of {size} is over the limit of {limit:,} cells "
+            f"(raise it with --max-cells or ${CELL_LIMIT_ENV})"
         )
+    if file_bytes is None or cells <= max(BOMB_FREE_CELLS, CELLS_PER_BYTE * file_bytes):
+        return
+    if cell_limit_explicit():
+        return
+    raise MapError(
+        f"{where}: {what} of {size} from a file of {file_bytes:,} bytes is "
+        f"{cells / max(file_bytes, 1):,.0f} cells a byte, over the {CELLS_PER_BYTE} a byte that a claim of "
+        f"more than {BOMB_FREE_CELLS:,} cells may have (a decompression bomb?); if the file is meant, "
+        f"allow it with --max-cells {cells} or ${CELL_LIMIT_ENV}={cells}"
+    )
