@@ -290,13 +290,13 @@ def test_picture_command_writes_a_small_png(tiny, tmp_path, capsys):
 
 def test_a_picture_of_a_large_map_is_shaded_from_every_kth_cell():
     from terrain.maps import TerrainMap
-    from terrain.mapsets.pictures import SHADED_CELLS, _thinned
+    from terrain.mapsets.pictures import PICTURE_MAX_SIDE, _thinned
 
-    small = TerrainMap(np.zeros((SHADED_CELLS, 20)), 50.0, name="small")
+    small = TerrainMap(np.zeros((PICTURE_MAX_SIDE, 20)), 50.0, name="small")
     assert _thinned(small) is small
-    nogo = np.zeros((2 * SHADED_CELLS + 1, 30), dtype=bool)
+    nogo = np.zeros((2 * PICTURE_MAX_SIDE + 1, 30), dtype=bool)
     nogo[3, 6] = True
     big = TerrainMap(np.arange(nogo.size, dtype=float).reshape(nogo.shape), 50.0, name="big", nogo=nogo)
-    thin = _thinned(big)  # k = 3: the least stride that brings 2001 cells to at most 1000
-    assert thin.shape == (667, 10) and thin.cell_size == 150.0
+    thin = _thinned(big)  # k = 3: the least stride that brings 4001 cells to at most 2000
+    assert thin.shape == (1334, 10) and thin.cell_size == 150.0
     assert thin.elevation[1, 2] == big.elevation[3, 6] and thin.nogo_mask[1, 2] and thin.nogo_mask.sum() == 1

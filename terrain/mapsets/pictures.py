@@ -4,9 +4,9 @@
 pictures of the families (``docs/img/``) are made this way. matplotlib is imported when a
 picture is drawn, not with the module.
 
-The picture is 420 pixels wide, so a map of more than :data:`SHADED_CELLS` cells a side is shaded
-from every k-th cell (the least k that brings it to that size): the hillshade of a 2648 x 4398 DEM
-at full size needs about 2 GB, and its picture would look the same.
+A map over :data:`PICTURE_MAX_SIDE` cells a side is shaded from every ``k``-th cell (the least ``k``
+that brings it under): the figure is about 420 pixels wide, and shading a 3000 x 3000 map whole
+took 1.2 GB of the 1.5 GB an import of it may use.
 """
 
 from __future__ import annotations
@@ -24,8 +24,8 @@ from terrain.moves import line_cells
 from terrain.plumbing.errors import QueryError
 from terrain.query import Query
 
-SHADED_CELLS = 1000
-"""The most cells a side that a picture's hillshade is computed on."""
+PICTURE_MAX_SIDE = 2000
+"""The most cells a side that a picture shades (the shipped ``large_2000`` is drawn whole)."""
 
 
 def draw_map(
@@ -69,11 +69,12 @@ def draw_map(
 
 
 def _thinned(terrain: TerrainMap) -> TerrainMap:
-    """``terrain`` itself, or every k-th cell of it when a side is over :data:`SHADED_CELLS`."""
-    k = -(-max(terrain.shape) // SHADED_CELLS)
+    """``terrain`` itself, or every ``k``-th cell of it (cells ``k`` times larger) when a side is over
+    :data:`PICTURE_MAX_SIDE`."""
+    k = -(-max(terrain.shape) // PICTURE_MAX_SIDE)
     if k == 1:
         return terrain
-    nogo = terrain.nogo_mask[::k, ::k]
+    nogo = terrain.nogo[::k, ::k] if terrain.nogo is not None else None
     return TerrainMap(terrain.elevation[::k, ::k], terrain.cell_size * k, name=terrain.name, nogo=nogo)
 
 
