@@ -129,22 +129,46 @@ def _reverse_dijkstra(pricing: tuple, goal: int, stop: int, dist: np.ndarray, sl
                 _heap_up(heap_d, heap_node, slot, seen - 1)
 
 
-HEURISTIC_SHRINK = 1.0 - 1e-12
-"""The query optimum's heuristic is the model's lower bound times this: a bound computed in floating
-point may exceed the true one by an ulp or so, and a heuristic above the optimum by any amount
-could end the search on a Cost a few ulps too high."""
+ROUNDING = 2.0**-52
+"""Twice the unit roundoff of float64: the margin per move of :func:`heuristic_margin`."""
+
+
+def heuristic_margin(cells: int) -> float:
+    """The relative margin ``eps`` by which the oracle's reverse A* lowers its heuristic on a map of
+    ``cells`` cells: a cell ``u`` reached at Cost ``g`` to the goal gets the priority
+    ``g + max(0, h - eps * (g + h))``, ``h`` the model's lower bound from the start, and the start
+    itself (``h = 0``) keeps ``g``.
+
+    Why it keeps the optimum exact: the oracle must return Dijkstra's value ``D``, the floating-point
+    sum along an optimal path ``p`` of its ``M <= cells`` moves, added from the goal. A* stops when it
+    settles the start, so it is exact when, each time a costlier value ``D' > D`` of the start is
+    about to be settled, some open cell ``n`` of ``p`` holding its own exact value ``g`` has a
+    priority ``<= D``. In real numbers ``g + h(n) <= g + R``, ``R`` the Cost of ``p`` from the start
+    to ``n``, since the bound is admissible. In floating point, ``D`` is ``g`` plus ``R`` added move
+    by move, each addition rounded by at most half an ulp of a partial sum ``<= D``: ``D >= g + R -
+    M u D`` (``u = 2**-53``); ``h`` itself comes out a few ulps high (``<= 8 u D``), and the priority's
+    own addition one more. So ``g + h`` may exceed ``D`` by ``(M + 9) u D``, which grows with the
+    path, not with ``h``: a fixed relative shrink of ``h`` (the ``1 - 1e-12`` this replaced) is not
+    enough on paths of ``10**4`` moves and more when the bound is tight and ``n`` lies near the start
+    (``h`` small, ``D`` large). With ``eps = (cells + 16) * 2**-52``, twice ``(M + 9) u`` at least:
+    where ``g + h`` is within that of ``D`` (the only place it matters), ``eps * (g + h) >= (M + 9) u
+    D``, so the priority is at most ``D``; elsewhere it is below ``D`` already. On a 100 x 100 map
+    ``eps`` is 2.2e-12, on an 8000 x 8000 one 1.4e-8: the priorities move by that share, so the
+    search opens about the cells it opened before."""
+    return (cells + 16) * ROUNDING
 
 
 @numba.njit(cache=True)
 def _reverse_astar(
-    pricing: tuple, bound: tuple, goal: int, start: int, dist: np.ndarray, slot: np.ndarray
+    pricing: tuple, bound: tuple, goal: int, start: int, dist: np.ndarray, slot: np.ndarray, eps: float
 ) -> None:
     """A* from ``goal`` over the reversed moves until ``start`` is settled: :func:`_reverse_dijkstra`
     with each cell's priority its Cost to the goal plus a lower bound of the Cost from the start to
     it (``bound``: the model's kernel kind, constants and cell size), so the search spreads towards
     the start instead of in every direction. A cell reached again more cheaply after it was settled
     is opened again, so the Cost found at the start is the optimum whenever the bound is admissible
-    (it is consistent too, so that never happens in exact arithmetic)."""
+    (it is consistent too, so that never happens in exact arithmetic). ``eps`` lowers the bound so
+    that rounding cannot end the search on a Cost above the optimum (:func:`heuristic_margin`)."""
     z = pricing[3]
     moves = pricing[6]
     kind, coef, cell_size = bound
@@ -154,12 +178,13 @@ def _reverse_astar(
     heap_node = np.empty(rows * cols, dtype=np.int32)
     dist[goal], slot[goal] = 0.0, 1
     heap_node[0] = goal
-    heap_f[0] = HEURISTIC_SHRINK * lower_bound(
+    h0 = lower_bound(
         kind,
         coef,
         octile(cell_size, sr, sc, goal // cols, goal % cols),
         z[goal // cols, goal % cols] - z[sr, sc],
     )
+    heap_f[0] = max(0.0, h0 - eps * h0)
     size = 1
     while size > 0:
         v = heap_node[0]
@@ -187,9 +212,8 @@ def _reverse_astar(
             nd = dv + step
             if seen != 0 and nd >= dist[u]:
                 continue
-            h = HEURISTIC_SHRINK * lower_bound(
-                kind, coef, octile(cell_size, sr, sc, ur, uc), z[ur, uc] - z[sr, sc]
-            )
+            h = lower_bound(kind, coef, octile(cell_size, sr, sc, ur, uc), z[ur, uc] - z[sr, sc])
+            h = max(0.0, h - eps * (nd + h))
             dist[u] = nd
             if seen > 0:  # open: its priority falls
                 heap_f[seen - 1] = nd + h
@@ -248,7 +272,7 @@ def query_optimum(
     dist = np.empty(rows * cols)
     slot = np.zeros(rows * cols, dtype=np.int32)
     bound = (kernel.kind, np.array(kernel.coef, dtype=np.float64), float(terrain.cell_size))
-    _reverse_astar(pricing.args, bound, target, source, dist, slot)
+    _reverse_astar(pricing.args, bound, target, source, dist, slot, heuristic_margin(rows * cols))
     return float(dist[source]) if slot[source] == -1 else None
 
 

@@ -159,8 +159,10 @@ def check_kernel_prices(model: CostModel, terrain: TerrainMap, kind: int, coef: 
 
     A kernel's cost is a sum of non-negative multiples of convex functions of the height change, so
     over a move length it is largest at the steepest passable climbs and descents and smallest at the
-    energy term's kink; those moves, for the straight and the diagonal length, are priced here."""
-    span = float(np.ptp(terrain.elevation)) if terrain.elevation.size else 0.0
+    energy term's kink; those moves, for the straight and the diagonal length, are priced here. The
+    elevations' span is the map's (:attr:`terrain.maps.TerrainMap.relief`, computed once per map), so
+    a search on a large map does not pay a pass over it per call."""
+    span = terrain.relief
     for d_xy in terrain.cell_size * np.array([1.0, math.sqrt(2.0)]):
         steepest = min(span, d_xy * math.tan(min(coef[0], math.pi / 2 * (1 - 1e-12))))
         kink = -coef[3] * d_xy if kind == KIND_PAPER else 0.0

@@ -12,6 +12,7 @@ which is what lets the shipped map sets regenerate byte for byte.
 
 from __future__ import annotations
 
+import functools
 import io
 import json
 import zipfile
@@ -89,6 +90,12 @@ class TerrainMap:
     @property
     def rows(self) -> int:
         return self.elevation.shape[0]
+
+    @functools.cached_property
+    def relief(self) -> float:
+        """The span of the elevations, ``max - min`` metres, computed once per map (the elevation is
+        read-only): what :func:`terrain.kernels.check_kernel_prices` needs on every search."""
+        return float(np.ptp(self.elevation))
 
     @property
     def cols(self) -> int:

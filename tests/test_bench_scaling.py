@@ -55,14 +55,54 @@ def test_scaling_generates_its_maps_on_first_use_and_reuses_them(tmp_path):
     out, runs, where = tmp_path / "scaling", tmp_path / "runs", tmp_path / "maps"
     argv = ["--sides", "16,24", "--queries", "2", "--map-dir", str(where), "--planners", "astar"]
     argv += ["--out", str(out), "--runs", str(runs), "--no-progress"]
-    assert main(argv) == 0
-    made = (where / "large_24.npz").stat().st_mtime_ns
+    assert main([*argv, "--repeat", "1"]) == 0
+    made = (where / "large_24" / "large_24.npz").stat().st_mtime_ns
     rows = read_csv(out / "scaling.csv")
     assert sorted((r["map"], r["query"]) for r in rows) == [
         (f"large_{side}", f"q{i}") for side in (16, 24) for i in range(2)
     ]
-    assert main(argv) == 0
-    assert (where / "large_24.npz").stat().st_mtime_ns == made  # not made again
+    assert all(float(r["peak_rss_mb"]) > 10 for r in rows)  # one pass per side: its worker's peak
+    memory = read_csv(out / "scaling_memory.csv")
+    assert [r["planner"] for r in memory] == ["astar"] and set(memory[0]) == {"planner", "side_16", "side_24"}
+    meta = json.loads((out / "meta.json").read_text())
+    assert [(p["maps"].rsplit("/", 1)[1], p["planner"]) for p in meta["scaling_passes"]] == [
+        ("large_16", "astar"),
+        ("large_24", "astar"),
+    ]
+    assert meta["options"]["planners"] == ["astar"]
+    assert main([*argv, "--repeat", "1"]) == 0
+    assert (where / "large_24" / "large_24.npz").stat().st_mtime_ns == made  # not made again
+
+
+def test_the_study_skips_a_planner_above_its_side_limit_and_repeats_less_on_large_sides(tmp_path):
+    from bench.studies.scaling import FEW_REPEATS_ABOVE, study_passes
+
+    sets = {250: tmp_path / "large_250", 8000: tmp_path / "large_8000"}
+    limits = {"rrt": (4000, "too dear")}
+    passes = study_passes(sets, ["astar", "rrt"], limits, 3, 1, tmp_path / "runs")
+    assert [(p.maps.name, p.planner, p.repeat) for p in passes] == [
+        ("large_250", "astar", 3),
+        ("large_250", "rrt", 3),
+        ("large_8000", "astar", 1),  # above FEW_REPEATS_ABOVE
+    ]
+    assert 250 <= FEW_REPEATS_ABOVE < 8000
+    assert {p.runs for p in passes} == {tmp_path / "runs" / "large_250", tmp_path / "runs" / "large_8000"}
+
+
+def test_the_memory_table_marks_sides_a_planner_was_not_run_on_and_says_why():
+    from bench.studies.scaling import memory_table
+
+    table = pd.DataFrame(
+        {
+            "planner": ["astar", "astar", "rrt"],
+            "side": [250.0, 8000.0, 250.0],
+            "peak_rss_mb": [300.0, 1800.0, 900.0],
+        }
+    )
+    shown = memory_table(table, ["astar", "rrt"], {"rrt": (4000, "its set-up prices the map")})
+    assert shown.columns == ("Method", "250", "8000")
+    assert shown.cells == [["A*", "300", "1800"], ["RRT", "900", "-"]]
+    assert "not run above 4000 cells a side: its set-up prices the map" in shown.note
 
 
 def test_bad_sides_are_refused_in_one_line(tmp_path, capsys):

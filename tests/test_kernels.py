@@ -141,3 +141,13 @@ def test_describe_cost_says_which_models_have_a_kernel():
     assert "passage-v1-energy" in text and "weight=1125.3" in text
     assert get_cost_model("passage-v1-energy").weight == 1125.3
     assert math.isclose(get_cost_model("passage-v1-energy").max_slope_deg, 30.0)
+
+
+def test_the_map_relief_that_checks_kernel_prices_is_computed_once_per_map(monkeypatch):
+    terrain = TerrainMap(np.random.default_rng(2).uniform(0.0, 50.0, size=(20, 20)), 100.0)
+    calls = []
+    real_ptp = np.ptp
+    monkeypatch.setattr(np, "ptp", lambda a, *args, **kw: calls.append(1) or real_ptp(a, *args, **kw))
+    for _ in range(3):
+        map_pricing(terrain, PaperCost())
+    assert len(calls) == 1 and terrain.relief == float(real_ptp(terrain.elevation))

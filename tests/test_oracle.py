@@ -94,3 +94,18 @@ def test_the_query_optimum_is_scipys_to_the_last_bit_on_every_query_of_a_map(set
         for q in [q for q in map_set.queries if q.map == name]:
             want = scipy_cost_to_go(terrain, q.goal, model)[q.start]
             assert query_optimum(terrain, q.start, q.goal, model) == (want if np.isfinite(want) else None)
+
+
+def test_the_heuristic_margin_grows_with_the_map_and_keeps_long_optima_exact():
+    from terrain.cost import PaperCost
+    from terrain.graph import heuristic_margin
+    from terrain.maps import TerrainMap
+
+    assert heuristic_margin(100 * 100) == pytest.approx(2.2e-12, rel=0.01)
+    assert heuristic_margin(8000 * 8000) == pytest.approx(1.42e-8, rel=0.01)
+    # a path of 2 x 10^4 moves on flat ground with 0.1 m cells, where the bound is tight (octile
+    # distance) and each move's cost is inexact in binary: the reverse A*'s value is Dijkstra's
+    terrain = TerrainMap(np.zeros((3, 20000)), 0.1)
+    model = PaperCost()
+    for start, goal in (((0, 0), (2, 19999)), ((2, 5), (0, 19990)), ((1, 19999), (1, 0))):
+        assert query_optimum(terrain, start, goal, model) == cost_to_go(terrain, goal, model)[start]

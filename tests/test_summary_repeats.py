@@ -27,3 +27,25 @@ def test_a_query_failed_in_one_repeat_gives_no_ratio() -> None:
     line = summarize_planner(rows, "p")
     assert (line.n_success, line.n_reachable) == (1, 2)
     assert line.mean_ratio == 1.10  # query b's 1.50 does not count: b is not solved
+
+
+def test_the_median_time_over_solved_queries_stands_beside_the_median_over_all() -> None:
+    rows = pd.DataFrame(
+        {
+            "map": ["m"] * 3,
+            "query": ["a", "b", "c"],
+            "planner": ["p"] * 3,
+            "repeat": [0, 0, 0],
+            "success": [True, True, False],  # c ran to the time limit
+            "ratio": [1.0, 1.0, math.nan],
+            "optimum": [1.0] * 3,
+            "time_s": [0.1, 0.3, 60.0],
+            "setup_s": [0.0] * 3,
+            "expanded": [1, 1, 1],
+        }
+    )
+    line = summarize_planner(rows, "p")
+    assert line.median_time_s == 0.3  # over a, b and c
+    assert line.median_time_solved_s == 0.2  # over a and b
+    none_solved = summarize_planner(rows.assign(success=False, ratio=math.nan), "p")
+    assert math.isnan(none_solved.median_time_solved_s) and none_solved.median_time_s == 0.3

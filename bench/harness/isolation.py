@@ -41,6 +41,7 @@ import time
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field, replace
 
+from bench.harness.memory import allowed_cores, pin_to_core
 from bench.harness.runner import (
     BenchConfigError,
     QueryJob,
@@ -106,13 +107,19 @@ def _die_with_parent(parent: int) -> None:
     threading.Thread(target=watch, daemon=True).start()
 
 
-def _worker_main(conn: multiprocessing.connection.Connection, parent: int, output: int) -> None:
+def _worker_main(
+    conn: multiprocessing.connection.Connection, parent: int, output: int, core: tuple[int, list[int]] | None
+) -> None:
     """A worker's life: take a job, report its steps, repeat until told to stop (``None``).
 
-    ``output`` is the write end of the pipe that becomes the worker's stdout and stderr.
+    ``output`` is the write end of the pipe that becomes the worker's stdout and stderr; ``core``
+    is the worker's slot in the pool and the harness's allowed cores, to pin it to one of them
+    (:func:`bench.harness.memory.pin_to_core`), or None to leave it unpinned.
     """
     os.setsid()  # its own process group, so that stopping it stops what its planner started
     _die_with_parent(parent)
+    if core is not None:
+        pin_to_core(*core)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     os.dup2(output, 1)
     os.dup2(output, 2)
@@ -160,6 +167,8 @@ class _Worker:
     conn: multiprocessing.connection.Connection
     output: int
     """The read end of the worker's stdout/stderr pipe (non-blocking); -1 once it is closed."""
+    slot: int = 0
+    """The worker's place in the pool (0 .. workers - 1): which core it is pinned to."""
     job: QueryJob | None = None
     optimum: float | None = None
     optimum_known: bool = False
@@ -210,13 +219,17 @@ class _Worker:
 class WorkerPool:
     """``workers`` worker processes that compute :class:`QueryJob` rows under their time limits.
 
-    Use as a context manager: leaving it (normally, by an error or by Ctrl-C) stops every worker.
+    With ``pin`` each worker is bound to one core (:func:`bench.harness.memory.pin_to_core`: the
+    worker in slot ``i`` to the ``i``-th allowed core, modulo their count; a worker started after a
+    kill takes the free slot). Use as a context manager: leaving it (normally, by an error or by
+    Ctrl-C) stops every worker.
     """
 
-    def __init__(self, workers: int) -> None:
+    def __init__(self, workers: int, pin: bool = True) -> None:
         self.size = workers
         self._context = multiprocessing.get_context("fork")
         self._workers: list[_Worker] = []
+        self._cores = allowed_cores() if pin else None
 
     def __enter__(self) -> WorkerPool:
         return self
@@ -229,15 +242,18 @@ class WorkerPool:
             stream.flush()
         parent_end, child_end = self._context.Pipe()
         output_read, output_write = os.pipe()
+        taken = {w.slot for w in self._workers}
+        slot = min(set(range(len(self._workers) + 1)) - taken)
+        core = None if self._cores is None else (slot, self._cores)
         process = self._context.Process(
-            target=_worker_main, args=(child_end, os.getpid(), output_write), daemon=True
+            target=_worker_main, args=(child_end, os.getpid(), output_write, core), daemon=True
         )
         with _allow_children():
             process.start()
         child_end.close()
         os.close(output_write)
         os.set_blocking(output_read, False)
-        worker = _Worker(process, parent_end, output_read)
+        worker = _Worker(process, parent_end, output_read, slot)
         self._workers.append(worker)
         return worker
 
@@ -367,11 +383,12 @@ def run_isolated(job: QueryJob) -> list[RowResult]:
     them for its later tasks), so that the forked worker inherits them, as the harness's local
     workers inherit the harness's: loading weights is then not charged to the first row's time
     limit. A planner that fails to build here fails again in the worker, which reports it in its row.
+    Its worker is not pinned to a core: several dask workers may share a machine.
     """
     with contextlib.suppress(Exception):  # a plug-in that fails here fails in the worker's rows too
         import_plugins(job.plugins)
     for spec in job.planners:
         with contextlib.suppress(Exception):  # reported by the row (see above)
             build_planner(spec)
-    with WorkerPool(1) as pool:
+    with WorkerPool(1, pin=False) as pool:  # dask's workers may share a machine: core 0 for all is wrong
         return list(pool.run([job]))

@@ -58,17 +58,25 @@ RUN_COLUMNS: tuple[str, ...] = (
     "setup_s",
     "expanded",
     "steps",
+    "peak_rss_mb",
     "error",
 )
 """contract section 5's ``runs.csv`` columns, in order."""
 
-NUMERIC_COLUMNS: tuple[str, ...] = RUN_COLUMNS[5:15]
-"""The numeric columns, ``energy_kj`` .. ``steps``."""
+NUMERIC_COLUMNS: tuple[str, ...] = RUN_COLUMNS[5:16]
+"""The numeric columns, ``energy_kj`` .. ``peak_rss_mb``."""
+
+MEMORY_COLUMN = "peak_rss_mb"
+"""The worker's peak resident memory (:mod:`bench.harness.memory`), added after the clocks: a
+``runs.csv`` written before it (:data:`BEFORE_MEMORY_COLUMNS`) is read with the cell empty."""
+
+BEFORE_MEMORY_COLUMNS: tuple[str, ...] = tuple(column for column in RUN_COLUMNS if column != MEMORY_COLUMN)
+"""The columns of a ``runs.csv`` written before ``peak_rss_mb``; its rows resume and load as they are."""
 
 INT_COLUMNS: tuple[str, ...] = ("expanded", "steps")
 """The numeric columns that hold whole numbers (the others are floats)."""
 
-UNSPLIT_COLUMNS: tuple[str, ...] = tuple(column for column in RUN_COLUMNS if column != "setup_s")
+UNSPLIT_COLUMNS: tuple[str, ...] = tuple(column for column in BEFORE_MEMORY_COLUMNS if column != "setup_s")
 """The columns of a ``runs.csv`` written before ``setup_s``, whose ``time_s`` included pricing the map."""
 
 RowKey = tuple[str, str, str, int]
@@ -121,6 +129,9 @@ class RunRow:
     """The planner's per-map set-up, seconds (``runs.csv`` writes it after ``time_s``)."""
     output: str = field(default="", repr=False)
     """The tail of what the planner printed on this row, in ``output.jsonl``."""
+    peak_rss_mb: float | None = None
+    """The peak resident memory of the worker that computed the row, up to and including it, MB
+    (:func:`bench.harness.memory.peak_rss_mb`); ``None`` where nothing measured it."""
 
     def __post_init__(self) -> None:
         self.error = capped(self.error)
@@ -146,8 +157,13 @@ class RunRow:
         return self._keyed("output", self.output)
 
     def checksum(self) -> str:
-        """sha256 of the row as the files hold it: its ``runs.csv`` cells, path and inputs."""
-        text = json.dumps([self.csv_values(), self.path, self.inputs], separators=(",", ":"), sort_keys=True)
+        """sha256 of the row as the files hold it: its ``runs.csv`` cells, path and inputs. A row
+        without ``peak_rss_mb`` is summed without that cell, as a harness before the column summed it,
+        so that the rows of an older folder keep their checksums."""
+        cells = self.csv_values()
+        if self.peak_rss_mb is None:
+            del cells[RUN_COLUMNS.index(MEMORY_COLUMN)]
+        text = json.dumps([cells, self.path, self.inputs], separators=(",", ":"), sort_keys=True)
         return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
     def _keyed(self, name: str, value: Any) -> dict[str, Any]:
@@ -174,7 +190,7 @@ def _format_cell(value: Any) -> str:
 
 def _parse_row(record: dict[str, str], where: str) -> RunRow:
     def number(column: str, kind: Callable[[str], Any]) -> Any:
-        text = record[column]
+        text = record.get(column, "") if column == MEMORY_COLUMN else record[column]
         return kind(text) if text != "" else None
 
     try:
@@ -259,6 +275,7 @@ class RunStore:
 
     def _read(self) -> None:
         lines = _complete_lines(self.runs_path)
+        header: list[str] = []
         if lines:
             header = next(csv.reader([lines[0]]))
             if tuple(header) == UNSPLIT_COLUMNS:
@@ -266,7 +283,7 @@ class RunStore:
                     f"{self.runs_path}: written before setup_s (its time_s includes pricing the map), "
                     "so its times cannot be resumed with the split clocks; use another --out or delete it"
                 )
-            if tuple(header) != RUN_COLUMNS:
+            if tuple(header) not in (RUN_COLUMNS, BEFORE_MEMORY_COLUMNS):
                 raise RecordsError(
                     f"{self.runs_path}: columns {header} are not runs.csv's {list(RUN_COLUMNS)}; "
                     "use another --out"
@@ -299,7 +316,8 @@ class RunStore:
         self._check_complete()
         self._check_checksums(checksums)
         files = (self.runs_path, self.paths_path, self.inputs_path, self.output_path)
-        if orphans or any(_is_torn(path) for path in files):
+        older = tuple(header) == BEFORE_MEMORY_COLUMNS  # rewritten with the new header before appending
+        if orphans or any(_is_torn(path) for path in files) or (older and not self.read_only):
             if self.read_only:
                 raise RecordsError(
                     f"{self.out}: its row files end part-way (a run stopped while writing?); "

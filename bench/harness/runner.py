@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from bench.harness.memory import peak_rss_mb
 from bench.harness.records import RunRow
 from planners.base import MapSetup, Planner, PlanOptions, PlanResult
 from terrain.cost import CostModel, EdgeCosts, cost_lower_bound, path_metrics, validate_path
@@ -221,7 +222,19 @@ times do not depend on how many cores the others leave free."""
 TIMING_PROTOCOL: dict[str, Any] = {
     "clocks": "time_s: the query alone; setup_s: the planner's per-map set-up (once per map and worker)",
     "warm_up": "one unrecorded warm-up query per planner and worker, before its first recorded row",
+    "median_times": "summaries give the median time over all queries and over the solved ones",
     "threads_per_worker": {"torch": WORKER_THREADS, "numba": WORKER_THREADS},
+    "core_pinning": (
+        "each local worker bound to one core (os.sched_setaffinity): worker i of the pool to the i-th "
+        "of the harness's allowed cores, modulo their count; a worker started again after a kill takes "
+        "the freed slot; dask workers and platforms without sched_setaffinity are not pinned"
+    ),
+    "peak_rss_mb": (
+        "runs.csv's peak_rss_mb: the peak resident memory (getrusage ru_maxrss, MB) of the worker "
+        "that computed the row, from the worker's start up to and including the row; a worker is "
+        "forked from the harness (it counts the pages it shares with it) and serves query after "
+        "query, so the figure never falls within a worker; empty on a row of a killed worker"
+    ),
 }
 """How the rows are timed, recorded in ``meta.json``."""
 
@@ -428,4 +441,6 @@ def query_events(job: QueryJob) -> Iterator[tuple]:
         yield ("prepare", index)  # the kill timer first covers building, set-up and warm-up ...
         prepared = prepare_task(job, planner)
         yield ("start", index)  # ... then, afresh, the recorded query alone
-        yield ("row", index, run_task(job, planner, repeat, optimum, prepared))
+        result = run_task(job, planner, repeat, optimum, prepared)
+        result.row.peak_rss_mb = peak_rss_mb()  # this process's peak up to and including the row
+        yield ("row", index, result)

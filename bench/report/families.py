@@ -71,7 +71,7 @@ def families_table(lines: list[tuple[str, list[PlannerSummary]]]) -> Table:
         cells,
         csv_columns,
         raw,
-        "llrrlrrrlrrr",
+        "llrrlrrrlrrrr",
         frozenset(bold),
         "Planners across terrain families",
         READING,

@@ -11,8 +11,10 @@ resamples queries with a seeded generator, so the same ``runs.csv`` always gives
 interval. A path is optimal when its ratio is at most 1 + 1e-9 (float rounding of equal Costs).
 
 Times: a query's time is the median over its repeats (``time_s``, the query alone); the median
-time is the median of those over queries, with a 95% percentile-bootstrap interval over queries,
-and ``repeat_spread`` is the median over queries of the repeats' range divided by their median
+time is the median of those over queries, with a 95% percentile-bootstrap interval over queries;
+``median_time_solved_s`` is the median over the solved queries only (a planner that fails fast, or
+runs to the time limit, moves the median over all queries but not this one), and ``repeat_spread``
+is the median over queries of the repeats' range divided by their median
 (0 with one repeat). ``median_setup_s`` is the median of ``setup_s`` (the planner's per-map set-up,
 the same on every row of a map). The median time is bold only when its interval lies wholly
 below the next best's (:func:`bench.report.tables.clear_lowest`).
@@ -43,7 +45,8 @@ OPTIMAL_TOLERANCE = 1e-9
 
 READING = (
     "Success is over the queries with a reachable goal; ratios (mean with its 95% bootstrap "
-    "interval, p90, share optimal: ratio <= 1 + 1e-9) are over the successful queries."
+    "interval, p90, share optimal: ratio <= 1 + 1e-9) are over the successful queries; median time "
+    "over all queries, solved time over the successful ones."
 )
 
 
@@ -64,6 +67,8 @@ class PlannerSummary:
     median_time_s: float
     time_ci_low: float
     time_ci_high: float
+    median_time_solved_s: float
+    """The median time over the queries the planner solved (NaN when it solved none)."""
     repeat_spread: float
     median_setup_s: float
     median_expanded: float
@@ -98,13 +103,13 @@ def bootstrap_mean_ci(
     return (float(low), float(high))
 
 
-def query_times(rows: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
-    """Per query of ``rows`` (one planner's): the median ``time_s`` over its repeats, and the
-    repeats' range relative to that median."""
+def query_times(rows: pd.DataFrame) -> tuple[pd.Series, pd.Series]:
+    """Per query of ``rows`` (one planner's), indexed by (map, query): the median ``time_s`` over its
+    repeats, and the repeats' range relative to that median."""
     grouped = rows.dropna(subset=["time_s"]).groupby(["map", "query"])["time_s"]
     median = grouped.median()
     spread = (grouped.max() - grouped.min()) / median.where(median > 0)
-    return median.to_numpy(), spread.fillna(0.0).to_numpy()
+    return median, spread.fillna(0.0)
 
 
 def paired_differences(minuend: pd.Series, subtrahend: pd.Series) -> pd.Series:
@@ -202,7 +207,9 @@ def summarize_planner(runs: pd.DataFrame, planner: str, seed: int = 0) -> Planne
     ratios = by_query[by_query.index.isin(solved)].dropna().to_numpy()
     low, high = bootstrap_mean_ci(ratios, seed)
     some = len(ratios) > 0
-    times, spreads = query_times(mine)
+    by_query_time, spreads = query_times(mine)
+    times = by_query_time.to_numpy()
+    solved_times = by_query_time[by_query_time.index.isin(solved)].to_numpy()
     time_low, time_high = bootstrap_mean_ci(times, seed, statistic=np.median)
     setup = mine["setup_s"].dropna() if "setup_s" in mine else pd.Series(dtype=float)
     optimal = float(np.mean(ratios <= 1.0 + OPTIMAL_TOLERANCE)) if some else float("nan")
@@ -221,6 +228,7 @@ def summarize_planner(runs: pd.DataFrame, planner: str, seed: int = 0) -> Planne
         median_time_s=float(np.median(times)) if len(times) else float("nan"),
         time_ci_low=time_low,
         time_ci_high=time_high,
+        median_time_solved_s=float(np.median(solved_times)) if len(solved_times) else float("nan"),
         repeat_spread=float(np.median(spreads)) if len(spreads) else float("nan"),
         median_setup_s=float(setup.median()) if len(setup) else float("nan"),
         median_expanded=float(mine["expanded"].median()),
@@ -251,7 +259,7 @@ def interval(low: float, high: float) -> str:
 
 DISPLAY_COLUMNS: tuple[str, ...] = (
     "Method", "Success", "Mean ratio", "95% CI", "p90 ratio", "Optimal", "Median time (s)", "Time 95% CI",
-    "Set-up (s)", "Median expanded", "Exp", "Hmean",
+    "Solved time (s)", "Set-up (s)", "Median expanded", "Exp", "Hmean",
 )  # fmt: skip
 TIME_COLUMN = DISPLAY_COLUMNS.index("Median time (s)")
 
@@ -267,6 +275,7 @@ def display_cells(line: PlannerSummary) -> list[str]:
         percent(line.share_optimal),
         fmt(line.median_time_s, 4),
         interval(line.time_ci_low, line.time_ci_high),
+        fmt(line.median_time_solved_s, 4),
         fmt(line.median_setup_s, 4),
         fmt(line.median_expanded, 0),
         percent(line.exp),
@@ -308,7 +317,7 @@ def summary_table(lines: list[PlannerSummary]) -> Table:
         cells=[display_cells(line) for line in lines],
         csv_columns=SUMMARY_COLUMNS,
         csv_rows=[list(asdict(line).values()) for line in lines],
-        align="lrrlrrrlrrrr",
+        align="lrrlrrrlrrrrr",
         bold=frozenset(bold),
         title="Summary over all queries",
         note=READING,

@@ -147,14 +147,22 @@ def sensitivity_tables(folder: Path) -> list[Path]:
 
 
 def scaling_tables(folder: Path) -> list[Path]:
-    """The scaling fit from ``scaling.csv`` (the planners and seed its ``meta.json`` records)."""
-    from bench.studies.scaling import fit_table, growth_fits, measured_sides
+    """The scaling fit from ``scaling.csv`` (the planners and seed its ``meta.json`` records), and
+    the memory table where its rows have the memory column (a study made before it has none)."""
+    from bench.harness.records import MEMORY_COLUMN
+    from bench.studies.scaling import fit_table, growth_fits, measured_sides, memory_table
 
-    options = _meta(folder)["options"]
+    meta = _meta(folder)
+    options = meta["options"]
     import_plugins(options["plugins"], skip_broken=True)  # the planners whose set-up is fitted
     table = _read(folder / "scaling.csv")
-    fits = growth_fits(table, list(options["planners"]), int(options["seed"]))
-    return write_table(folder, "scaling_fit", fit_table(list(fits.values()), measured_sides(table)))
+    planners = list(options["planners"])
+    fits = growth_fits(table, planners, int(options["seed"]))
+    written = write_table(folder, "scaling_fit", fit_table(list(fits.values()), measured_sides(table)))
+    if MEMORY_COLUMN in table:
+        skipped = {p: (int(s["above_side"]), s["why"]) for p, s in meta.get("scaling_skipped", {}).items()}
+        written += write_table(folder, "scaling_memory", memory_table(table, planners, skipped))
+    return written
 
 
 STUDIES = {

@@ -1,28 +1,45 @@
-"""``python -m bench.studies.scaling``: how each planner's set-up and query time grow with the map.
+"""``python -m bench.studies.scaling``: how each planner's set-up, query time and memory grow with the map.
 
 It drives the harness itself (:func:`bench.run.execute`: the same workers, time limits,
 fingerprints, warm-up, repeats and resume) on maps of growing side, keeping the rows in
 ``runs/scaling/`` (git-ignored; a rerun resumes there). The maps are the ``large`` family's
-(:func:`terrain.mapsets.families.large_test_contents`) on ``--sides`` (default 250, 500, 1000, 2000, 4000)
-with ``--queries`` long queries each (default 5), generated on first use into ``--map-dir``
-(default ``runs/scaling_maps/``; the sides ``large-test`` has are its maps, its queries the first
-three); ``--maps`` runs on a map set instead. It writes into ``--out`` (default ``results/scaling/``):
+(:func:`terrain.mapsets.families.large_map`) on ``--sides`` (default 250, 500, 1000, 2000, 4000,
+8000) with ``--queries`` long queries each (default 5), generated on first use, one map set per
+side, into ``--map-dir`` (default ``runs/scaling_maps/``; the sides ``large-test`` has are its maps,
+its queries the first three); ``--maps`` runs on a map set instead.
 
-- ``scaling.csv``: ``planner, side, map, query, success, ratio, time_s, setup_s, expanded``, one
-  line per query (times: the median over its repeats; ``side`` is ``sqrt(rows * cols)``);
-- ``scaling_fit.csv`` / ``.md``: per planner and clock (``query``: ``time_s``; ``setup``:
+Each (side, planner) is a pass of its own (``runs/scaling/large_<side>/``, a harness run with
+fresh workers), so a row's ``peak_rss_mb`` (the worker's peak resident memory, contract section
+5.1) is that of a worker that held one map and ran its exact optima and one planner: the memory
+of that planner on that side, with what the worker shares with the study's process (libraries,
+built planners). With ``--maps`` each planner is one pass over the whole set, and its memory is the
+worker's over every map up to the row. A planner whose cost on large maps is out of reach
+(:data:`SIDE_LIMITS`: its largest side and why) is not run above it, and the fit table says so;
+``--every-side`` runs it all the same. Repeats above :data:`FEW_REPEATS_ABOVE` cells are
+``--large-repeat`` (default 1), so the study fits the time it is given (module's README line).
+
+It writes into ``--out`` (default ``results/scaling/``):
+
+- ``scaling.csv``: ``planner, side, map, query, success, ratio, time_s, setup_s, expanded,
+  peak_rss_mb``, one line per query (times: the median over its repeats; memory: the largest over
+  them; ``side`` is ``sqrt(rows * cols)``);
+- ``scaling_fit.csv`` / ``.md`` / ``.tex``: per planner and clock (``query``: ``time_s``; ``setup``:
   ``setup_s``; ``total``: their sum, a map set up for one query), the growth exponent ``k`` of
   ``time ~ side**k`` (least squares on log time against log side over the successful queries)
   with a 95% bootstrap interval (queries resampled within each side, seeded), and where LOPA's
   fitted line crosses A*'s, for the query time and for set-up plus query;
-- ``scaling.png`` (and ``.pdf``): query time and set-up plus query time against side, log-log, one colour per
-  planner, fitted lines dashed, failures crossed;
-- ``meta.json``: the harness run's own record (inputs, versions, CPU, timing protocol).
+- ``scaling_memory.csv`` / ``.md`` / ``.tex``: per planner and side, the worker's peak resident
+  memory (the largest over the side's rows), and the sides a planner was not run on;
+- ``scaling.png`` (and ``.pdf``): query time, set-up plus query time and peak memory against side,
+  log-log, one colour per planner, fitted lines dashed, failures crossed;
+- ``meta.json``: the last pass's harness record (inputs, versions, CPU, timing protocol) with the
+  study's planners and every pass (side, planner, repeats, rows) in ``scaling_passes``.
 """
 
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import math
 import shutil
@@ -35,7 +52,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pandas as pd
 
-from bench.harness.records import RUN_COLUMNS
+from bench.harness.records import MEMORY_COLUMN, RUN_COLUMNS
 from bench.report.tables import Table, csv_cell, display_name, write_table
 from terrain.plumbing.command import RESUME, OneLineParser, exit_status, parse_command
 from terrain.plumbing.files import atomic_write_text, csv_text, save_figure
@@ -44,11 +61,27 @@ from terrain.plumbing.text import split_commas
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from terrain.mapsets import MapSet
 
-PLANNERS: tuple[str, ...] = ("dijkstra", "astar", "h3dm", "rrt", "lopa")
-SIDES: tuple[int, ...] = (250, 500, 1000, 2000, 4000)
+PLANNERS: tuple[str, ...] = ("dijkstra", "astar", "h3dm", "rrt", "lopa", "learned-astar")
+SIDES: tuple[int, ...] = (250, 500, 1000, 2000, 4000, 8000)
 QUERIES_PER_SIDE = 5
+REPEATS = 3
+FEW_REPEATS_ABOVE = 4000
+"""Sides above this get ``--large-repeat`` timing repeats (default :data:`LARGE_REPEATS`)."""
+LARGE_REPEATS = 1
+SIDE_LIMITS: dict[str, tuple[int, str]] = {
+    "learned-astar": (
+        2000,
+        "its set-up prices every move of the map (about 200 bytes a cell) and its U-Net reads the whole "
+        "map at once (float32 activations of 36 channels a cell): past 6 GB a worker at 4000 cells a side",
+    ),
+    "rrt": (
+        4000,
+        "its set-up prices every move of the map (about 200 bytes a cell: 13 GB at 8000 cells a side)",
+    ),
+}
+"""Planners not run above a side by default: ``planner -> (largest side, why)`` (``--every-side``
+runs them everywhere)."""
 CLOCKS: dict[str, str] = {"query": "time_s", "setup": "setup_s", "total": "total_s"}
 """The fitted clocks and their columns (``total_s = setup_s + time_s``)."""
 BOOTSTRAP_RESAMPLES = 1000
@@ -59,9 +92,11 @@ SCALING_COLUMNS: tuple[str, ...] = (
     "query",
     "success",
     *RUN_COLUMNS[RUN_COLUMNS.index("ratio") : RUN_COLUMNS.index("expanded") + 1],
+    MEMORY_COLUMN,
 )
 """``scaling.csv``'s columns: a query's planner, map side, map, id and success, then its ratio, times
-and expansions as ``runs.csv`` names and orders them (:data:`bench.harness.records.RUN_COLUMNS`)."""
+and expansions as ``runs.csv`` names and orders them (:data:`bench.harness.records.RUN_COLUMNS`), and
+the worker's peak memory."""
 
 
 @dataclass(frozen=True)
@@ -85,11 +120,14 @@ class Growth:
 
 
 def scaling_rows(runs: pd.DataFrame, sides: dict[str, float]) -> pd.DataFrame:
-    """One line per (planner, query): the median times over its repeats, with the map's side."""
+    """One line per (planner, query): the median times over its repeats and the largest peak memory
+    (empty for rows written before the harness measured it), with the map's side."""
     keys = ["planner", "map", "query"]
     first = runs.sort_values("repeat", kind="stable").drop_duplicates(keys)  # repeat 0's row, whole
     times = runs.groupby(keys, as_index=False)[["time_s", "setup_s"]].median()
-    table = first.drop(columns=["time_s", "setup_s"]).merge(times, on=keys)
+    memory = runs.groupby(keys, as_index=False)[MEMORY_COLUMN].max()
+    table = first.drop(columns=["time_s", "setup_s", MEMORY_COLUMN]).merge(times, on=keys)
+    table = table.merge(memory, on=keys)
     table = table.assign(side=table["map"].map(sides), expanded=table["expanded"].astype("Int64"))
     table = table[list(SCALING_COLUMNS)]
     return table.sort_values(["planner", "side", "map", "query"], kind="stable").reset_index(drop=True)
@@ -182,8 +220,37 @@ def fit_table(fits: list[Growth], measured: tuple[float, float]) -> Table:
     )
 
 
+def memory_table(table: pd.DataFrame, planners: Sequence[str], skipped: dict[str, tuple[int, str]]) -> Table:
+    """Per planner (rows) and side (columns): the peak resident memory of its worker, MB, the largest
+    over the side's rows (``scaling.csv``'s ``peak_rss_mb``); ``-`` where it was not run, with why."""
+    sides = sorted(table["side"].unique())
+    peak = table.groupby(["planner", "side"])[MEMORY_COLUMN].max()
+    cells, raw = [], []
+    for planner in planners:
+        values = [peak.get((planner, side), math.nan) for side in sides]
+        cells.append([display_name(planner), *("-" if math.isnan(v) else f"{v:.0f}" for v in values)])
+        raw.append([planner, *values])
+    note = (
+        "Peak resident memory (MB) of the worker that ran the planner on the side's maps: its exact "
+        "optima and that planner, with the pages it shares with the study's process (libraries, built "
+        "planners); the largest over the side's rows."
+    )
+    for planner, (side, reason) in skipped.items():
+        if planner in planners:
+            note += f" {display_name(planner)} is not run above {side} cells a side: {reason}."
+    return Table(
+        ("Method", *(f"{side:g}" for side in sides)),
+        cells,
+        ("planner", *(f"side_{side:g}" for side in sides)),
+        raw,
+        "l" + "r" * len(sides),
+        title="Peak memory against map side",
+        note=note,
+    )
+
+
 def draw_scaling(table: pd.DataFrame, fits: dict[tuple[str, str], Growth], planners: list[str]) -> Figure:
-    """Log-log query time (left) and set-up plus query time (right) against side per planner."""
+    """Log-log query time, set-up plus query time and peak memory against side per planner."""
     import matplotlib.pyplot as plt
     from matplotlib.ticker import NullLocator
 
@@ -191,9 +258,10 @@ def draw_scaling(table: pd.DataFrame, fits: dict[tuple[str, str], Growth], plann
 
     colours = planner_colours(planners)
     table = table.assign(total_s=table["setup_s"].fillna(0.0) + table["time_s"])
-    fig, axes = plt.subplots(1, 2, figsize=(12.0, 4.8), sharey=True)
+    fig, axes = plt.subplots(1, 3, figsize=(17.0, 4.8))
     measured = sorted(table["side"].unique())
-    for ax, clock, title in ((axes[0], "query", "query"), (axes[1], "total", "set-up + query")):
+    panels = ((axes[0], "query", "query time"), (axes[1], "total", "set-up + query time"))
+    for ax, clock, title in panels:
         column = CLOCKS[clock]
         for planner in planners:
             mine = table[(table["planner"] == planner) & (table[column] > 0)]
@@ -205,17 +273,25 @@ def draw_scaling(table: pd.DataFrame, fits: dict[tuple[str, str], Growth], plann
             if fit and len(mine):
                 sides = np.geomspace(mine["side"].min(), mine["side"].max(), 20)
                 ax.plot(sides, [fit.time_at(s) for s in sides], "--", color=colours[planner], linewidth=1)
+        failures = int((~table["success"]).sum())
+        marked = f" (x: {failures} failed)" if failures else ""
+        ax.set_title(f"{title} against map size{marked}")
+        ax.set_ylabel("seconds per query")
+    memory = table.groupby(["planner", "side"], as_index=False)[MEMORY_COLUMN].max().dropna()
+    for planner in planners:
+        mine = memory[memory["planner"] == planner]
+        label = display_name(planner)
+        axes[2].plot(mine["side"], mine[MEMORY_COLUMN], "o-", color=colours[planner], label=label)
+    axes[2].set_title("peak memory of the worker against map size")
+    axes[2].set_ylabel("peak resident memory (MB)")
+    for ax in axes:
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.xaxis.set_minor_locator(NullLocator())
         ax.set_xticks(measured, [f"{side:g}" for side in measured])
         ax.set_xlabel("map side (cells)")
-        failures = int((~table["success"]).sum())
-        marked = f" (x: {failures} failed)" if failures else ""
-        ax.set_title(f"{title} time against map size{marked}")
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=8)
-    axes[0].set_ylabel("seconds per query")
     fig.tight_layout()
     return fig
 
@@ -247,41 +323,84 @@ def measured_sides(table: pd.DataFrame) -> tuple[float, float]:
 
 
 def write_scaling(
-    run_folder: Path, out: Path, map_set: MapSet, planners: list[str], seed: int = 0
+    run_folders: Sequence[Path],
+    out: Path,
+    sides: dict[str, float],
+    planners: list[str],
+    meta: dict,
+    skipped: dict[str, tuple[int, str]],
+    seed: int = 0,
 ) -> list[Path]:
-    """``scaling.csv``, the fit table and ``scaling.png`` in ``out``, from the rows in ``run_folder``."""
+    """``scaling.csv``, the fit and memory tables, ``scaling.png`` and ``meta.json`` in ``out``, from
+    the rows in ``run_folders`` (``sides``: each map's side, from its manifest)."""
+    from bench.harness.meta import write_meta
     from bench.harness.records import RunStore
 
-    runs = RunStore(run_folder).frame()
-    sides = {name: math.sqrt(np.prod(map_set.load(name).shape)) for name in runs["map"].unique()}
+    runs = pd.concat([RunStore(folder, read_only=True).frame() for folder in run_folders], ignore_index=True)
     table = scaling_rows(runs[runs["planner"].isin(planners)], sides)
     cells = [[csv_cell(v) for v in row] for row in table.itertuples(index=False)]
     written = [atomic_write_text(out / "scaling.csv", csv_text(SCALING_COLUMNS, cells))]
     fits = growth_fits(table, planners, seed)
     written += write_table(out, "scaling_fit", fit_table(list(fits.values()), measured_sides(table)))
+    written += write_table(out, "scaling_memory", memory_table(table, planners, skipped))
     written += save_figure(draw_scaling(table, fits, planners), out / "scaling.png")
-    shutil.copyfile(run_folder / "meta.json", out / "meta.json")
-    return [*written, out / "meta.json"]
+    return [*written, write_meta(out / "meta.json", meta)]
 
 
 STUDY_FILE = "study.json"
-"""In ``--map-dir``: the sides and queries its maps were made for (another choice remakes them)."""
+"""In each side's map set of ``--map-dir``: the side, seed index and queries it was made for (another
+choice remakes it)."""
 
 
-def scaling_maps(where: Path, sides: Sequence[int], n_queries: int) -> Path:
-    """The study's map set in ``where``: made on first use (the large family), reused after."""
+def scaling_maps(where: Path, sides: Sequence[int], n_queries: int) -> dict[int, Path]:
+    """The study's map sets in ``where``, one per side (``large_<side>/``, the ``i``-th of ``sides``
+    from the ``large`` family's ``i``-th seed): each made on first use, reused after. One map is
+    generated and held at a time."""
     from terrain.mapsets import write_map_set
-    from terrain.mapsets.families import large_test_contents
+    from terrain.mapsets.families import large_map
 
-    wanted = {"sides": list(sides), "queries": n_queries}
-    study = where / STUDY_FILE
-    if study.is_file() and json.loads(study.read_text(encoding="utf-8")) == wanted:
-        return where
-    if where.exists():
-        shutil.rmtree(where)
-    write_map_set(where, *large_test_contents(tuple(sides), n_queries))
-    atomic_write_text(study, json.dumps(wanted) + "\n")
-    return where
+    folders = {}
+    for index, side in enumerate(sides):
+        folder = where / f"large_{side}"
+        wanted = {"side": side, "index": index, "queries": n_queries}
+        study = folder / STUDY_FILE
+        if not (study.is_file() and json.loads(study.read_text(encoding="utf-8")) == wanted):
+            if folder.exists():
+                shutil.rmtree(folder)
+            terrain, queries = large_map(index, side, n_queries)
+            write_map_set(folder, [terrain], queries)
+            del terrain
+            atomic_write_text(study, json.dumps(wanted) + "\n")
+        folders[side] = folder
+    return folders
+
+
+@dataclass(frozen=True)
+class Pass:
+    """One harness run of the study: a map set (one side's, or ``--maps``) and one planner."""
+
+    maps: Path
+    planner: str
+    repeat: int
+    runs: Path
+
+
+def study_passes(
+    sets: dict[int, Path],
+    planners: Sequence[str],
+    limits: dict[str, tuple[int, str]],
+    repeat: int,
+    large: int,
+    runs: Path,
+) -> list[Pass]:
+    """The passes of a generated study: per side, smallest first, each planner that
+    ``limits`` allows there, with ``large`` repeats above :data:`FEW_REPEATS_ABOVE` cells."""
+    return [
+        Pass(folder, planner, large if side > FEW_REPEATS_ABOVE else repeat, runs / folder.name)
+        for side, folder in sorted(sets.items())
+        for planner in planners
+        if side <= limits.get(planner, (math.inf, ""))[0]
+    ]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -303,7 +422,16 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--planners", default=",".join(PLANNERS), help=f"default {','.join(PLANNERS)}")
     add_study_folders(parser, "scaling", 600.0)
     parser.add_argument(
-        "--repeat", type=int, default=1, help="timing repeats per query and planner (default 1)"
+        "--repeat", type=int, default=REPEATS, help=f"repeats per query and planner (default {REPEATS})"
+    )
+    parser.add_argument(
+        "--large-repeat",
+        type=int,
+        default=LARGE_REPEATS,
+        help=f"timing repeats on sides above {FEW_REPEATS_ABOVE} (default {LARGE_REPEATS})",
+    )
+    parser.add_argument(
+        "--every-side", action="store_true", help="run every planner on every side (no SIDE_LIMITS)"
     )
     add_harness_options(parser, "worker processes (default 1: timings undisturbed)")
     return parser
@@ -311,7 +439,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 @exit_status(interrupted=RESUME)
 def main(argv: Sequence[str] | None = None) -> None:
-    """Run the study (resuming its rows) and write its outputs; one-line errors exit 2."""
+    """Run the study (resuming its rows) pass by pass and write its outputs; one-line errors exit 2."""
+    from bench.harness.meta import portable_path
     from bench.run import BenchConfig, execute
     from bench.studies.cli import print_written
     from terrain.mapsets import load_map_set
@@ -324,16 +453,43 @@ def main(argv: Sequence[str] | None = None) -> None:
         parser.error(f"--sides must be whole numbers >= 8, comma-separated, got {args.sides!r}")
     if args.queries < 1:
         parser.error(f"--queries must be >= 1, got {args.queries}")
+    if args.repeat < 1 or args.large_repeat < 1:
+        parser.error(f"--repeat and --large-repeat must be >= 1, got {args.repeat}, {args.large_repeat}")
 
-    maps = args.maps or str(scaling_maps(args.map_dir, [int(side) for side in sides], args.queries))
-    config = BenchConfig(
-        maps=maps, planners=tuple(planners), out=args.runs, seed=args.seed, time_limit=args.time_limit,
-        workers=args.workers, repeat=args.repeat, figures=False, progress=not args.no_progress,
-        command=tuple(command),
-    )  # fmt: skip
-    report = execute(config)
-    written = write_scaling(report.out, args.out, load_map_set(maps), planners, args.seed)
-    print_written(args.out / "scaling_fit.md", written, args.out, report.out)
+    limits = {} if args.every_side else SIDE_LIMITS
+    if args.maps:
+        passes = [Pass(Path(args.maps), planner, args.repeat, args.runs) for planner in planners]
+    else:
+        sets = scaling_maps(args.map_dir, [int(side) for side in sides], args.queries)
+        passes = study_passes(sets, planners, limits, args.repeat, args.large_repeat, args.runs)
+    done = []
+    for one in passes:
+        config = BenchConfig(
+            maps=str(one.maps), planners=(one.planner,), out=one.runs, seed=args.seed,
+            time_limit=args.time_limit, workers=args.workers, repeat=one.repeat, figures=False,
+            progress=not args.no_progress, command=tuple(command),
+        )  # fmt: skip
+        report = execute(config)
+        rows = {
+            "rows_resumed": sum(resumed for _, _, resumed, _ in report.sets),
+            "rows_computed": sum(computed for *_, computed in report.sets),
+        }
+        done.append({"maps": portable_path(one.maps), "planner": one.planner, "repeat": one.repeat, **rows})
+        gc.collect()  # the pass's maps go before the next pass forks its workers
+    folders = list(dict.fromkeys(one.runs for one in passes))
+    map_sides = {}
+    for one in dict.fromkeys(one.maps for one in passes):
+        map_set = load_map_set(one)
+        map_sides |= {name: math.sqrt(rows * cols) for name, (rows, cols) in map_set.shapes().items()}
+    meta = json.loads((folders[-1] / "meta.json").read_text(encoding="utf-8"))
+    largest = max(map_sides.values())
+    skipped = {p: lim for p, lim in limits.items() if p in planners and lim[0] < largest and not args.maps}
+    maps = portable_path(Path(args.maps) if args.maps else args.map_dir)
+    meta["options"] |= {"planners": planners, "maps": maps}
+    meta["scaling_passes"] = done
+    meta["scaling_skipped"] = {p: {"above_side": side, "why": why} for p, (side, why) in skipped.items()}
+    written = write_scaling(folders, args.out, map_sides, planners, meta, skipped, args.seed)
+    print_written(args.out / "scaling_fit.md", written, args.out, args.runs)
 
 
 if __name__ == "__main__":

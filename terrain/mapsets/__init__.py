@@ -87,6 +87,10 @@ class MapSet:
         """The set's map names, in manifest order (sorted)."""
         return list(self._manifest)
 
+    def shapes(self) -> dict[str, tuple[int, int]]:
+        """Each map's ``(rows, cols)``, in manifest order (from the manifest: no map is read)."""
+        return {name: (row.rows, row.cols) for name, row in self._manifest.items()}
+
     def largest_side(self) -> int:
         """The longest side, in cells, of the set's maps (from the manifest: no map is read)."""
         return max(max(row.rows, row.cols) for row in self._manifest.values())

@@ -174,21 +174,30 @@ def large_test_contents(
     scaling study's 4000-cell map, 5 queries) the maps and queries ``large-test`` has are the same."""
     maps, queries = [], []
     for i, side in enumerate(sizes):
-        seed = LARGE_FIRST_SEED + i
-        terrain = generate_map(seed, large_params(side), name=f"large_{side}")
-        rng = np.random.default_rng([seed, 1])
-        queries += long_queries(terrain, n_queries, rng, LARGE_SPAN * side)
+        terrain, mine = large_map(i, side, n_queries)
         maps.append(terrain)
+        queries += mine
     return maps, queries
+
+
+def large_map(index: int, side: int, n_queries: int = LARGE_QUERIES) -> tuple[TerrainMap, list[Query]]:
+    """The ``index``-th map of the ``large`` family (``large_{side}``, seed ``LARGE_FIRST_SEED +
+    index``) and its ``n_queries`` long queries: one map at a time, so that a study of growing sides
+    holds one of them, not all."""
+    seed = LARGE_FIRST_SEED + index
+    terrain = generate_map(seed, large_params(side), name=f"large_{side}")
+    rng = np.random.default_rng([seed, 1])
+    return terrain, long_queries(terrain, n_queries, rng, LARGE_SPAN * side)
 
 
 def long_queries(terrain: TerrainMap, n: int, rng: np.random.Generator, min_cells: float) -> list[Query]:
     """``n`` reachable queries ``q0..`` whose start and goal are at least ``min_cells`` apart.
 
-    One Dijkstra per query (from a random goal, over the whole map), so that this stays quick on
-    a 2000 x 2000 map: the start is drawn among the cells that reach the goal and lie far enough.
+    One Dijkstra per query (from a random goal, over the whole map, its moves priced as it relaxes
+    them: about 24 bytes a cell, 1.5 GB on an 8000 x 8000 map, where pricing the map first took
+    200), so that this stays feasible on the scaling study's largest maps: the start is drawn among
+    the cells that reach the goal and lie far enough.
     """
-    edges = PaperCost().edge_costs(terrain)
     rows, cols = terrain.shape
     r = np.arange(rows)[:, None]
     c = np.arange(cols)[None, :]
@@ -200,7 +209,7 @@ def long_queries(terrain: TerrainMap, n: int, rng: np.random.Generator, min_cell
         far = (r - goal[0]) ** 2 + (c - goal[1]) ** 2 >= min_cells * min_cells
         if terrain.is_nogo(goal) or not far.any():
             continue
-        ok = far & np.isfinite(cost_to_go(terrain, goal, edges=edges)) & ~terrain.nogo_mask
+        ok = far & np.isfinite(cost_to_go(terrain, goal, PaperCost())) & ~terrain.nogo_mask
         choices = np.flatnonzero(ok.ravel())
         if choices.size == 0:
             continue
