@@ -12,7 +12,7 @@ The graphs: one query of the paper ``test`` set (100 x 100) and the first query 
 from the same edges, networkx's A* with the same heuristic (:func:`terrain.cost.cost_lower_bound`).
 Building the graphs and pricing the moves is outside the timed call, except in
 ``test_astar[with-pricing-...]``, which times set-up and query together (under the paper model,
-whose kernel prices moves lazily, the set-up is nothing: ``tests/benchmarks/test_lazy_search.py``
+whose kernel prices moves lazily, the set-up is nothing: ``tests/benchmarks/test_lazy_vs_eager.py``
 sets lazy against whole-map pricing). ``test_search_core`` times
 :func:`planners.search.best_first_search` alone on the priced table (heuristic computed beforehand). Each
 solver's Cost must equal scipy's optimum, so a fast wrong answer cannot post a time;

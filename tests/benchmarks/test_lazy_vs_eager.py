@@ -2,7 +2,7 @@
 
 A benchmark, deselected by default (pyproject's addopts); run it with ``make benchmark`` or::
 
-    .venv/bin/pytest tests/benchmarks/test_lazy_search.py -m benchmark --benchmark-enable
+    .venv/bin/pytest tests/benchmarks/test_lazy_vs_eager.py -m benchmark --benchmark-enable
 
 The maps: ``large-test``'s 1000 x 1000 map and a 4000 x 4000 mirror-tiling of its 2000 x 2000 one
 (marked ``slow`` as well: its eager A* prices 16 million cells, about 5 GB). One long query each.
