@@ -225,6 +225,43 @@ def _reverse_astar(
                 _heap_up(heap_f, heap_node, slot, size - 1)
 
 
+@numba.njit(cache=True)
+def _reverse_reach(pricing: tuple, goal: int, seen: np.ndarray) -> None:
+    """Mark in ``seen`` every cell from which some path of passable moves reaches ``goal``: a
+    breadth-first search over the reversed moves, a move passable where :func:`step_cost` is finite
+    (the cells :func:`_reverse_dijkstra` reaches, without its heap and its distances)."""
+    z = pricing[3]
+    moves = pricing[6]
+    rows, cols = z.shape
+    queue = np.empty(rows * cols, dtype=np.int64)
+    queue[0], seen[goal] = goal, True
+    head, tail = 0, 1
+    while head < tail:
+        v = queue[head]
+        head += 1
+        vr, vc = v // cols, v % cols
+        for a in range(8):
+            ur, uc = vr - moves[a, 0], vc - moves[a, 1]
+            if ur < 0 or uc < 0 or ur >= rows or uc >= cols:
+                continue
+            u = ur * cols + uc
+            if not seen[u] and step_cost(pricing, a, ur, uc) != np.inf:
+                seen[u] = True
+                queue[tail] = u
+                tail += 1
+
+
+def reaches(terrain: TerrainMap, goal: Cell, model: CostModel | None = None) -> np.ndarray:
+    """The cells from which a valid path reaches ``goal`` under ``model`` (the paper's if ``None``),
+    a (rows, cols) bool array: where :func:`cost_to_go` is finite, found by a breadth-first search
+    (9 bytes a cell, no heap: a few times quicker than the Dijkstra on a large map)."""
+    pricing = map_pricing(terrain, model or PaperCost())
+    rows, cols = terrain.shape
+    seen = np.zeros(rows * cols, dtype=np.bool_)
+    _reverse_reach(pricing.args, int(goal[0]) * cols + int(goal[1]), seen)
+    return seen.reshape(terrain.shape)
+
+
 def _search(
     terrain: TerrainMap, goal: Cell, model: CostModel | None, edges: EdgeCosts | None, stop: int
 ) -> tuple[np.ndarray, np.ndarray]:

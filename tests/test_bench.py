@@ -321,7 +321,7 @@ def test_workers_give_the_same_paths_as_serial(map_set, tmp_path):
     assert read_paths(serial) == read_paths(parallel)
 
     def without_time(rows):
-        return [{k: v for k, v in r.items() if k not in ("time_s", "setup_s")} for r in rows]
+        return [{k: v for k, v in r.items() if k not in ("time_s", "setup_s", "peak_rss_mb")} for r in rows]
 
     assert without_time(read_runs(serial)) == without_time(read_runs(parallel))
 

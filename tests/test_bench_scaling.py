@@ -69,7 +69,8 @@ def test_scaling_generates_its_maps_on_first_use_and_reuses_them(tmp_path):
         ("large_16", "astar"),
         ("large_24", "astar"),
     ]
-    assert meta["options"]["planners"] == ["astar"]
+    assert meta["options"]["planners"] == ["astar"] and meta["scaling_baseline_rss_mb"] > 10
+    assert meta["scaling_skipped"] == {}  # no limited planner among them
     assert main([*argv, "--repeat", "1"]) == 0
     assert (where / "large_24" / "large_24.npz").stat().st_mtime_ns == made  # not made again
 
@@ -130,3 +131,24 @@ def test_the_fit_recovers_a_known_exponent_and_crossing():
     assert crossing_side(lin, Growth("other", 1.0, 0.0, 4, 4)) is None
     one_side = table.assign(side=100.0)
     assert fit_growth(one_side, "quad") is None
+
+
+def test_a_planner_over_its_side_limit_is_not_run_there_and_the_outputs_say_why(tmp_path, monkeypatch):
+    import bench.studies.scaling as scaling
+
+    monkeypatch.setattr(scaling, "SIDE_LIMITS", {"dijkstra": (16, "too dear for the test")})
+    out, runs, where = tmp_path / "scaling", tmp_path / "runs", tmp_path / "maps"
+    argv = ["--sides", "16,24", "--queries", "1", "--map-dir", str(where), "--planners", "astar,dijkstra"]
+    assert main([*argv, "--repeat", "1", "--out", str(out), "--runs", str(runs), "--no-progress"]) == 0
+    rows = read_csv(out / "scaling.csv")
+    assert sorted((r["planner"], r["map"]) for r in rows) == [
+        ("astar", "large_16"),
+        ("astar", "large_24"),
+        ("dijkstra", "large_16"),
+    ]
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["scaling_skipped"] == {"dijkstra": {"above_side": 16, "why": "too dear for the test"}}
+    memory = (out / "scaling_memory.md").read_text()
+    assert "Dijkstra is not run above 16 cells a side: too dear for the test" in memory
+    dijkstra_line = next(line for line in memory.splitlines() if line.startswith("| Dijkstra |"))
+    assert dijkstra_line.endswith("| - |")  # not run on the 24-cell side

@@ -109,3 +109,16 @@ def test_the_heuristic_margin_grows_with_the_map_and_keeps_long_optima_exact():
     model = PaperCost()
     for start, goal in (((0, 0), (2, 19999)), ((2, 5), (0, 19990)), ((1, 19999), (1, 0))):
         assert query_optimum(terrain, start, goal, model) == cost_to_go(terrain, goal, model)[start]
+
+
+@pytest.mark.parametrize("set_name", ["canyon-test", "rugged-test"])
+def test_reaches_is_where_the_cost_to_go_is_finite(set_name):
+    from terrain.graph import reaches
+
+    terrain = load_map_set(set_name).load(load_map_set(set_name).map_names()[0])
+    for goal in ((0, 0), (terrain.rows // 2, terrain.cols // 3)):
+        if terrain.is_nogo(goal):
+            continue
+        reached = reaches(terrain, goal)
+        assert np.array_equal(reached, np.isfinite(cost_to_go(terrain, goal)))
+        assert set_name != "canyon-test" or not reached.all()  # its walls and lakes cut cells off

@@ -11,12 +11,16 @@ its queries the first three); ``--maps`` runs on a map set instead.
 Each (side, planner) is a pass of its own (``runs/scaling/large_<side>/``, a harness run with
 fresh workers), so a row's ``peak_rss_mb`` (the worker's peak resident memory, contract section
 5.1) is that of a worker that held one map and ran its exact optima and one planner: the memory
-of that planner on that side, with what the worker shares with the study's process (libraries,
-built planners). With ``--maps`` each planner is one pass over the whole set, and its memory is the
-worker's over every map up to the row. A planner whose cost on large maps is out of reach
-(:data:`SIDE_LIMITS`: its largest side and why) is not run above it, and the fit table says so;
+of that planner on that side, with what the worker shares with the study's process, which builds
+every planner before the first pass (libraries, weights: the same start for every worker, recorded
+as ``scaling_baseline_rss_mb`` in ``meta.json``). With ``--maps`` each planner is one pass over
+the whole set, and its memory is the worker's over every map up to the row. A planner whose cost
+on large maps is out of reach (:data:`SIDE_LIMITS`: its largest side and why) is not run above it,
+and the memory table and ``meta.json`` say so;
 ``--every-side`` runs it all the same. Repeats above :data:`FEW_REPEATS_ABOVE` cells are
-``--large-repeat`` (default 1), so the study fits the time it is given (module's README line).
+``--large-repeat`` (default 1). With these defaults the study was estimated at about 30 minutes
+with two workers (2026-12-22, from one measured query of each planner at 2000, 4000 and 8000
+cells and a measured run of the 250 and 500 sides), maps generated on first use included.
 
 It writes into ``--out`` (default ``results/scaling/``):
 
@@ -70,14 +74,21 @@ FEW_REPEATS_ABOVE = 4000
 """Sides above this get ``--large-repeat`` timing repeats (default :data:`LARGE_REPEATS`)."""
 LARGE_REPEATS = 1
 SIDE_LIMITS: dict[str, tuple[int, str]] = {
-    "learned-astar": (
+    "dijkstra": (
         2000,
-        "its set-up prices every move of the map (about 200 bytes a cell) and its U-Net reads the whole "
-        "map at once (float32 activations of 36 channels a cell): past 6 GB a worker at 4000 cells a side",
+        "it settles every cell nearer the goal than the start (10.8 million at 4000 cells a side: 56 s "
+        "a query, measured), so 4000 and 8000 would take most of the study's time; every row's "
+        "optimum is the exact oracle's all the same",
     ),
     "rrt": (
-        4000,
-        "its set-up prices every move of the map (about 200 bytes a cell: 13 GB at 8000 cells a side)",
+        2000,
+        "its set-up prices every move of the map: at 4000 cells a side one query took 44 s of set-up, "
+        "102 s of query and 13.1 GB (measured)",
+    ),
+    "learned-astar": (
+        2000,
+        "its set-up prices every move of the map and its U-Net reads the whole map at once (14 input and "
+        "up to 36 float32 channels a cell): past 6 GB a worker at 4000 cells a side",
     ),
 }
 """Planners not run above a side by default: ``planner -> (largest side, why)`` (``--every-side``
@@ -232,8 +243,8 @@ def memory_table(table: pd.DataFrame, planners: Sequence[str], skipped: dict[str
         raw.append([planner, *values])
     note = (
         "Peak resident memory (MB) of the worker that ran the planner on the side's maps: its exact "
-        "optima and that planner, with the pages it shares with the study's process (libraries, built "
-        "planners); the largest over the side's rows."
+        "optima and that planner, with the pages it shares with the study's process (libraries and "
+        "every planner built, the same for every worker); the largest over the side's rows."
     )
     for planner, (side, reason) in skipped.items():
         if planner in planners:
@@ -403,6 +414,20 @@ def study_passes(
     ]
 
 
+def build_all(planners: Sequence[str]) -> float:
+    """Build every planner of the study in this process before the first pass, and return this
+    process's peak resident memory then, MB: each pass's workers are forked from this process, so
+    every one of them starts from the same pages (libraries, weights) whichever pass it serves, and
+    a planner's memory at a side does not depend on which planners ran before it."""
+    from bench.harness.memory import peak_rss_mb
+    from bench.harness.runner import PlannerSpec, build_planner, import_plugins
+
+    import_plugins(())
+    for planner in planners:
+        build_planner(PlannerSpec(planner))
+    return peak_rss_mb()
+
+
 def build_parser() -> argparse.ArgumentParser:
     from bench.studies.cli import add_harness_options, add_study_folders
 
@@ -462,6 +487,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     else:
         sets = scaling_maps(args.map_dir, [int(side) for side in sides], args.queries)
         passes = study_passes(sets, planners, limits, args.repeat, args.large_repeat, args.runs)
+    baseline = build_all(planners)
     done = []
     for one in passes:
         config = BenchConfig(
@@ -487,6 +513,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     maps = portable_path(Path(args.maps) if args.maps else args.map_dir)
     meta["options"] |= {"planners": planners, "maps": maps}
     meta["scaling_passes"] = done
+    meta["scaling_baseline_rss_mb"] = baseline
     meta["scaling_skipped"] = {p: {"above_side": side, "why": why} for p, (side, why) in skipped.items()}
     written = write_scaling(folders, args.out, map_sides, planners, meta, skipped, args.seed)
     print_written(args.out / "scaling_fit.md", written, args.out, args.runs)

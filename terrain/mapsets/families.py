@@ -23,7 +23,7 @@ import numpy as np
 from terrain.canyon import CANYON_PRESET, generate_canyon
 from terrain.cost import PaperCost
 from terrain.generator import PRESETS, GeneratorParams, generate_map
-from terrain.graph import cost_to_go
+from terrain.graph import reaches
 from terrain.maps import TerrainMap
 from terrain.mapsets import SHIPPED_SETS_DIR, write_map_set
 from terrain.moves import Cell, line_cells
@@ -193,10 +193,10 @@ def large_map(index: int, side: int, n_queries: int = LARGE_QUERIES) -> tuple[Te
 def long_queries(terrain: TerrainMap, n: int, rng: np.random.Generator, min_cells: float) -> list[Query]:
     """``n`` reachable queries ``q0..`` whose start and goal are at least ``min_cells`` apart.
 
-    One Dijkstra per query (from a random goal, over the whole map, its moves priced as it relaxes
-    them: about 24 bytes a cell, 1.5 GB on an 8000 x 8000 map, where pricing the map first took
-    200), so that this stays feasible on the scaling study's largest maps: the start is drawn among
-    the cells that reach the goal and lie far enough.
+    One breadth-first search per query (from a random goal, over the whole map, its moves' passability
+    checked as it reaches them: :func:`terrain.graph.reaches`, 9 bytes a cell, where a Dijkstra over
+    the map's priced moves took 200), so that this stays quick on the scaling study's 8000 x 8000
+    map: the start is drawn among the cells that reach the goal and lie far enough.
     """
     rows, cols = terrain.shape
     r = np.arange(rows)[:, None]
@@ -209,7 +209,7 @@ def long_queries(terrain: TerrainMap, n: int, rng: np.random.Generator, min_cell
         far = (r - goal[0]) ** 2 + (c - goal[1]) ** 2 >= min_cells * min_cells
         if terrain.is_nogo(goal) or not far.any():
             continue
-        ok = far & np.isfinite(cost_to_go(terrain, goal, PaperCost())) & ~terrain.nogo_mask
+        ok = far & reaches(terrain, goal, PaperCost()) & ~terrain.nogo_mask
         choices = np.flatnonzero(ok.ravel())
         if choices.size == 0:
             continue
