@@ -114,3 +114,31 @@ def test_the_lazy_optimal_path_walks_the_optimum_the_whole_map_walk_finds(set_na
             validate_path(terrain, path, q.start, q.goal, model)
             assert path_metrics(terrain, path, model).cost == pytest.approx(to_go[q.start], rel=1e-12)
             assert path == follow_moves(best_moves(terrain, to_go, model), q.start, q.goal)
+
+
+def test_the_heuristic_margin_grows_with_the_map_and_keeps_long_optima_exact():
+    from terrain.cost import PaperCost
+    from terrain.graph import heuristic_margin
+    from terrain.maps import TerrainMap
+
+    assert heuristic_margin(100 * 100) == pytest.approx(2.2e-12, rel=0.01)
+    assert heuristic_margin(8000 * 8000) == pytest.approx(1.42e-8, rel=0.01)
+    # a path of 2 x 10^4 moves on flat ground with 0.1 m cells, where the bound is tight (octile
+    # distance) and each move's cost is inexact in binary: the reverse A*'s value is Dijkstra's
+    terrain = TerrainMap(np.zeros((3, 20000)), 0.1)
+    model = PaperCost()
+    for start, goal in (((0, 0), (2, 19999)), ((2, 5), (0, 19990)), ((1, 19999), (1, 0))):
+        assert query_optimum(terrain, start, goal, model) == cost_to_go(terrain, goal, model)[start]
+
+
+@pytest.mark.parametrize("set_name", ["canyon-test", "rugged-test"])
+def test_reaches_is_where_the_cost_to_go_is_finite(set_name):
+    from terrain.graph import reaches
+
+    terrain = load_map_set(set_name).load(load_map_set(set_name).map_names()[0])
+    for goal in ((0, 0), (terrain.rows // 2, terrain.cols // 3)):
+        if terrain.is_nogo(goal):
+            continue
+        reached = reaches(terrain, goal)
+        assert np.array_equal(reached, np.isfinite(cost_to_go(terrain, goal)))
+        assert set_name != "canyon-test" or not reached.all()  # its walls and lakes cut cells off
