@@ -143,11 +143,14 @@ train_drl_families: $(STAMP)
 
 ## learned-astar's U-Net (TransPath's correction factor of the lower bound, exact labels from the
 ## cost-to-go) on the three train families, chosen on their val sets by the planner's own val score:
-## 40 min of one CPU thread (resumable: rerun to continue). Ship it by copying
+## 3519 steps (the shipped run's, so a loaded machine trains the same thing; the learning-rate schedule
+## over steps), about 40 min of one CPU thread (resumable: rerun to continue). `make train_learned_astar
+## SEED=1` writes runs/learned_astar_seed1/ (seed 0: runs/learned_astar/). Ship it by copying
 ## runs/learned_astar/learned-astar.{safetensors,json} to lopa/weights/.
+LEARNED_ASTAR_RUN = runs/learned_astar$(if $(filter-out 0,$(SEED)),_seed$(SEED))
 train_learned_astar: $(STAMP)
-	$(BIN)/python -m lopa.train.heuristic --maps $(TRAIN_SETS) --val $(VAL_SETS) --set num_threads=1 \
-		--set time_budget_s=2400 --out runs/learned_astar --resume
+	$(BIN)/python -m lopa.train.heuristic --maps $(TRAIN_SETS) --val $(VAL_SETS) --seed $(SEED) \
+		--set num_threads=1 --set max_steps=3519 --set time_budget_s=86400 --out $(LEARNED_ASTAR_RUN) --resume
 
 ## The whole-map dueling DQN on the same terms (its canvas: the train maps' 100-cell side).
 train_dqn: $(STAMP)
