@@ -19,7 +19,7 @@ select_best = $(SELECT) $(if $(2),--agent $(2) )--run $(1) --out $(1)/selected.s
 CLEAN_CODE = @git diff --quiet HEAD -- . ':(exclude)results' || { \
 	echo "error: uncommitted code changes (git diff HEAD); commit them first, so meta.json names the code"; exit 2; }
 
-.PHONY: bench results test_all families seeds scaling sensitivity test benchmark maps train train_wide train_ldqn train_dqn train_drl train_drl_families train_learned_astar budget lint clean
+.PHONY: bench results test_all families seeds scaling sensitivity test benchmark maps train train_wide train_ldqn train_dqn train_drl train_drl_families train_learned_astar learned_search budget lint clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -44,7 +44,7 @@ test_all: $(STAMP)
 	$(CLEAN_CODE)
 	rm -rf results/test_all
 	$(BIN)/python -m bench.run --maps test --out results/test_all --repeat $(REPEAT) --workers 2 \
-		--planners dijkstra,astar,wastar,h3dm,rrt,rrtstar,straight,lopa,lopa-wide,ldqn,dqn,lopa-drl,ldqn-drl
+		--planners dijkstra,astar,wastar,h3dm,rrt,rrtstar,straight,lopa,lopa-wide,ldqn,dqn,lopa-drl,ldqn-drl,learned-astar
 
 ## Regenerate the committed cross-family run in results/families/ from scratch (paper, rugged,
 ## canyon and real test sets; one subfolder per set, families.{csv,tex,md} and figures/ at the top),
@@ -53,7 +53,7 @@ families: $(STAMP)
 	$(CLEAN_CODE)
 	rm -rf results/families
 	$(BIN)/python -m bench.run --maps $(FAMILY_TESTS) --repeat $(REPEAT) \
-		--planners lopa,lopa-wide,astar,h3dm,rrt,ldqn,dqn,lopa-drl,ldqn-drl,straight --workers 2 --out results/families
+		--planners lopa,lopa-wide,astar,h3dm,rrt,ldqn,dqn,lopa-drl,ldqn-drl,learned-astar,straight --workers 2 --out results/families
 	$(MAKE) seeds
 
 ## Every training seed of the learned planners on the test families, and claim C2 with the seed
@@ -76,6 +76,13 @@ scaling: $(STAMP)
 sensitivity: $(STAMP)
 	$(CLEAN_CODE)
 	$(BIN)/python -m bench.studies.sensitivity --out results/sensitivity
+
+## learned-astar against weighted A* at a sweep of weights and, per family, at the weight whose median
+## expansions match learned-astar's (results/learned_search/; the rows are kept under runs/learned_search/,
+## so a rerun resumes). One worker: the network and search times are the study's too.
+learned_search: $(STAMP)
+	$(CLEAN_CODE)
+	$(BIN)/python -m bench.studies.learned_search --out results/learned_search
 
 ## Ruff, then the fast tests spread over every core (pytest-xdist; a file stays on one worker, so its
 ## module fixtures are built once). `$(BIN)/pytest -m slow` runs the slow ones.

@@ -189,6 +189,9 @@ class PlanResult:
             (set by :meth:`Planner.run`).
         setup_s: the time of the planner's set-up of this map, seconds (:attr:`MapSetup.seconds`,
             set by :meth:`Planner.run`), whether this query paid it or reused it.
+        network_s: the part of ``time_s`` spent on a network (its inputs and forward pass), seconds,
+            for a planner that guides a search with one (``learned-astar``); ``None`` for the
+            others (``runs.csv``'s ``network_s``, empty for them).
         error: why ``path`` is ``None`` (no path exists, time limit, ...).
         extras: data for figures, e.g. ``"expanded_cells"`` (an (N, 2) array of the cells a
             search expanded) or ``"tree"`` (an (M, 2, 2) array of tree edges in (row, col)
@@ -199,6 +202,7 @@ class PlanResult:
     expanded: int | None = None
     time_s: float = 0.0
     setup_s: float = 0.0
+    network_s: float | None = None
     error: str = ""
     extras: dict[str, Any] = field(default_factory=dict)
 

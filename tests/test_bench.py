@@ -28,7 +28,7 @@ from terrain.mapsets import Query, write_map_set
 CLASSICAL = ("planners.dijkstra", "planners.astar")  # registered explicitly, for loky workers too
 CONTRACT_HEADER = (
     "map,query,planner,repeat,success,energy_kj,distance_m,sum,cost,optimum,ratio,"
-    "time_s,setup_s,expanded,steps,error"
+    "time_s,setup_s,network_s,expanded,steps,error"
 )
 COUNTS: dict[str, Path] = {}
 """Call-count files per test planner: planners run in forked workers, so counts go through files."""

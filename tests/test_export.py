@@ -67,7 +67,7 @@ def stored_rows(folder: Path, frame: pd.DataFrame) -> int:
     would (each with an inputs record and checksum, a path for a solved row); returns how many."""
     store = RunStore(folder)
     for record in frame.to_dict("records"):
-        cells = {c: None if pd.isna(record[c]) else record[c] for c in RUN_COLUMNS}
+        cells = {c: None if pd.isna(record.get(c)) else record[c] for c in RUN_COLUMNS}  # network_s may lack
         for column in ("repeat", *INT_COLUMNS):
             cells[column] = None if cells[column] is None else int(cells[column])
         cells["success"] = bool(cells["success"])

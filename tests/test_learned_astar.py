@@ -7,7 +7,6 @@ from __future__ import annotations
 import json
 
 import numpy as np
-import pandas as pd
 import pytest
 import torch
 
@@ -118,7 +117,7 @@ def test_with_cf_one_the_planner_is_astar(tmp_path):
         validate_path(terrain, ours.path, start, goal, MODEL)
         assert path_metrics(terrain, ours.path).cost == pytest.approx(path_metrics(terrain, exact.path).cost)
         assert ours.expanded == exact.expanded and ours.path == exact.path
-        assert ours.extras["network_s"] > 0 and ours.extras["search_s"] > 0
+        assert 0 < ours.network_s < ours.time_s and exact.network_s is None
 
 
 def test_a_random_network_still_finds_a_valid_path_on_a_tiny_map(tmp_path):
@@ -194,27 +193,6 @@ def test_a_tiny_training_run_writes_its_files_and_resumes(tmp_path, tiny_sets):
     other = HeuristicConfig().with_overrides({**overrides, "width": "5"})
     with pytest.raises(Exception, match="config differs"):
         HeuristicTrainer(other, [tiny_sets["train"]], [tiny_sets["val"]], out).run(resume=True)
-
-
-def test_the_study_compares_at_equal_expansions():
-    """Weighted A*'s ratio is interpolated at learned-astar's share of A*'s expansions; Exp and Hmean
-    follow Neural A*'s definitions."""
-    from bench.studies.learned_search import equal_expansions, point_summary, query_lines
-
-    keys = {"map": ["m", "m"], "query": ["q0", "q1"], "repeat": [0, 0], "optimum": [10.0, 20.0]}
-    astar = pd.DataFrame({**keys, "expanded": [100, 200]})
-    mine = pd.DataFrame({**keys, "success": [True, True], "ratio": [1.0, 1.1], "expanded": [50, 100],
-                         "time_s": [0.001, 0.003]})  # fmt: skip
-    summary = point_summary(query_lines(mine, astar))
-    assert summary["median_share"] == 0.5 and summary["opt"] == 0.5 and summary["exp"] == 0.5
-    assert summary["hmean"] == pytest.approx(0.5) and summary["mean_ratio"] == pytest.approx(1.05)
-    table = pd.DataFrame(
-        {"family": ["f"] * 4, "planner": ["astar", "wastar", "wastar", NAME], "weight": [1.0, 1.1, 1.5, 1.0],
-         "median_share": [1.0, 0.6, 0.2, 0.4], "mean_ratio": [1.0, 1.01, 1.05, 1.02],
-         "success_rate": [1.0] * 4}
-    )  # fmt: skip
-    (line,) = equal_expansions(table).itertuples(index=False)
-    assert line.wastar_ratio == pytest.approx(1.03) and line.learned_ratio == 1.02
 
 
 def test_the_shipped_weights_are_documented_and_plan_valid_paths():

@@ -8,17 +8,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from bench.harness.records import NUMERIC_COLUMNS
+from bench.harness.records import read_rows
 from bench.report.paper import COMPARISON_COLUMNS, comparison, load_paper_tables
 
 RESULTS = Path(__file__).resolve().parents[1] / "results" / "families" / "test"
 
 
 def committed_runs() -> tuple[pd.DataFrame, list[str]]:
-    runs = pd.read_csv(RESULTS / "runs.csv")
-    for column in NUMERIC_COLUMNS:
-        runs[column] = pd.to_numeric(runs[column], errors="coerce").astype(float)
-    runs["success"] = runs["success"].astype(bool)
+    runs = read_rows(RESULTS)  # the harness's reader: a runs.csv written before network_s reads too
     return runs, json.loads((RESULTS / "meta.json").read_text())["options"]["planners"]
 
 

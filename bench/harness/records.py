@@ -56,19 +56,24 @@ RUN_COLUMNS: tuple[str, ...] = (
     "ratio",
     "time_s",
     "setup_s",
+    "network_s",
     "expanded",
     "steps",
     "error",
 )
 """contract section 5's ``runs.csv`` columns, in order."""
 
-NUMERIC_COLUMNS: tuple[str, ...] = RUN_COLUMNS[5:15]
+NUMERIC_COLUMNS: tuple[str, ...] = RUN_COLUMNS[RUN_COLUMNS.index("energy_kj") : RUN_COLUMNS.index("error")]
 """The numeric columns, ``energy_kj`` .. ``steps``."""
 
 INT_COLUMNS: tuple[str, ...] = ("expanded", "steps")
 """The numeric columns that hold whole numbers (the others are floats)."""
 
-UNSPLIT_COLUMNS: tuple[str, ...] = tuple(column for column in RUN_COLUMNS if column != "setup_s")
+PRE_NETWORK_COLUMNS: tuple[str, ...] = tuple(column for column in RUN_COLUMNS if column != "network_s")
+"""The columns of a ``runs.csv`` written before ``network_s``: read and resumed as rows whose
+``network_s`` is empty (its time was in ``time_s``, as it still is), and rewritten with the column."""
+
+UNSPLIT_COLUMNS: tuple[str, ...] = tuple(column for column in PRE_NETWORK_COLUMNS if column != "setup_s")
 """The columns of a ``runs.csv`` written before ``setup_s``, whose ``time_s`` included pricing the map."""
 
 RowKey = tuple[str, str, str, int]
@@ -119,6 +124,8 @@ class RunRow:
     """The row's input fingerprint (:func:`bench.harness.fingerprint.row_inputs`), in ``inputs.jsonl``."""
     setup_s: float | None = None
     """The planner's per-map set-up, seconds (``runs.csv`` writes it after ``time_s``)."""
+    network_s: float | None = None
+    """The part of ``time_s`` the planner's network took (``None``: the planner reports none)."""
     output: str = field(default="", repr=False)
     """The tail of what the planner printed on this row, in ``output.jsonl``."""
 
@@ -129,9 +136,9 @@ class RunRow:
     def key(self) -> RowKey:
         return (self.map, self.query, self.planner, self.repeat)
 
-    def csv_values(self) -> list[str]:
+    def csv_values(self, columns: tuple[str, ...] = RUN_COLUMNS) -> list[str]:
         """The row's cells as ``runs.csv`` writes them (floats round-trip exactly)."""
-        return [_format_cell(getattr(self, column)) for column in RUN_COLUMNS]
+        return [_format_cell(getattr(self, column)) for column in columns]
 
     def path_record(self) -> dict[str, Any]:
         """The row's ``paths.jsonl`` object."""
@@ -146,8 +153,14 @@ class RunRow:
         return self._keyed("output", self.output)
 
     def checksum(self) -> str:
-        """sha256 of the row as the files hold it: its ``runs.csv`` cells, path and inputs."""
-        text = json.dumps([self.csv_values(), self.path, self.inputs], separators=(",", ":"), sort_keys=True)
+        """sha256 of the row as the files hold it: its ``runs.csv`` cells, path and inputs. A row
+        without ``network_s`` is summed over :data:`PRE_NETWORK_COLUMNS`' cells, as a harness
+        before that column summed it, so that its checksum still holds (an empty cell adds nothing;
+        filling it or emptying it changes the sum)."""
+        columns = RUN_COLUMNS if self.network_s is not None else PRE_NETWORK_COLUMNS
+        text = json.dumps(
+            [self.csv_values(columns), self.path, self.inputs], separators=(",", ":"), sort_keys=True
+        )
         return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
     def _keyed(self, name: str, value: Any) -> dict[str, Any]:
@@ -174,7 +187,7 @@ def _format_cell(value: Any) -> str:
 
 def _parse_row(record: dict[str, str], where: str) -> RunRow:
     def number(column: str, kind: Callable[[str], Any]) -> Any:
-        text = record[column]
+        text = record.get(column, "") if column == "network_s" else record[column]  # older files lack it
         return kind(text) if text != "" else None
 
     try:
@@ -259,6 +272,7 @@ class RunStore:
 
     def _read(self) -> None:
         lines = _complete_lines(self.runs_path)
+        legacy = False  # written before network_s
         if lines:
             header = next(csv.reader([lines[0]]))
             if tuple(header) == UNSPLIT_COLUMNS:
@@ -266,7 +280,8 @@ class RunStore:
                     f"{self.runs_path}: written before setup_s (its time_s includes pricing the map), "
                     "so its times cannot be resumed with the split clocks; use another --out or delete it"
                 )
-            if tuple(header) != RUN_COLUMNS:
+            legacy = tuple(header) == PRE_NETWORK_COLUMNS
+            if tuple(header) != RUN_COLUMNS and not legacy:
                 raise RecordsError(
                     f"{self.runs_path}: columns {header} are not runs.csv's {list(RUN_COLUMNS)}; "
                     "use another --out"
@@ -299,6 +314,8 @@ class RunStore:
         self._check_complete()
         self._check_checksums(checksums)
         files = (self.runs_path, self.paths_path, self.inputs_path, self.output_path)
+        if legacy and not self.read_only:  # before a row of the present columns is appended to it
+            self._write(list(self.rows.values()))
         if orphans or any(_is_torn(path) for path in files):
             if self.read_only:
                 raise RecordsError(

@@ -219,7 +219,8 @@ WORKER_THREADS = 1
 times do not depend on how many cores the others leave free."""
 
 TIMING_PROTOCOL: dict[str, Any] = {
-    "clocks": "time_s: the query alone; setup_s: the planner's per-map set-up (once per map and worker)",
+    "clocks": "time_s: the query alone; setup_s: the planner's per-map set-up (once per map and worker); "
+    "network_s: the part of time_s a learned heuristic's network took (empty for the other planners)",
     "warm_up": "one unrecorded warm-up query per planner and worker, before its first recorded row",
     "threads_per_worker": {"torch": WORKER_THREADS, "numba": WORKER_THREADS},
 }
@@ -269,6 +270,11 @@ def malformed(result: Any) -> str | None:
         return f"malformed PlanResult: expanded is {expanded!r}, not a whole number >= 0 or None"
     if not (isinstance(result.time_s, numbers.Real) and math.isfinite(result.time_s) and result.time_s >= 0):
         return f"malformed PlanResult: time_s is {result.time_s!r}, not a number of seconds >= 0"
+    network = result.network_s
+    if network is not None and not (
+        isinstance(network, numbers.Real) and math.isfinite(network) and network >= 0
+    ):
+        return f"malformed PlanResult: network_s is {network!r}, not a number of seconds >= 0 or None"
     if not isinstance(result.error, str):
         return f"malformed PlanResult: error is {type(result.error).__name__}, not a str"
     if not isinstance(result.extras, Mapping):
@@ -289,6 +295,7 @@ def score_result(
     timing = {
         "time_s": float(result.time_s),
         "setup_s": float(result.setup_s),
+        "network_s": None if result.network_s is None else float(result.network_s),
         "expanded": None if result.expanded is None else int(result.expanded),
     }
     spent = max(elapsed, timing["time_s"])

@@ -2,7 +2,8 @@
 
 ``families.csv/.tex/.md``: per family (one map set) and planner, the summary of
 :mod:`bench.report.summary` (success over reachable queries; mean ratio with its 95% interval, p90
-ratio and share optimal over successes; median query time with its interval, per-map set-up time),
+ratio and share optimal over successes; median query time with its interval, per-map set-up time,
+a learned heuristic's network time),
 the best of each measure within a family in bold. ``figures/families_ratio.png``: a heatmap of the
 mean ratio (planner x family) over each planner's own successes, each cell with its success count;
 ``figures/families_success.png``: success per family, one bar per planner with its 95% Wilson
@@ -71,7 +72,7 @@ def families_table(lines: list[tuple[str, list[PlannerSummary]]]) -> Table:
         cells,
         csv_columns,
         raw,
-        "llrrlrrrlrrr",
+        "llrrlrrrlrrrr",
         frozenset(bold),
         "Planners across terrain families",
         READING,

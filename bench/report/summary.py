@@ -14,7 +14,9 @@ Times: a query's time is the median over its repeats (``time_s``, the query alon
 time is the median of those over queries, with a 95% percentile-bootstrap interval over queries,
 and ``repeat_spread`` is the median over queries of the repeats' range divided by their median
 (0 with one repeat). ``median_setup_s`` is the median of ``setup_s`` (the planner's per-map set-up,
-the same on every row of a map). The median time is bold only when its interval lies wholly
+the same on every row of a map), ``median_network_s`` that of ``network_s`` (the part of the query
+time a learned heuristic's network took; NaN for a planner whose rows have none, or rows read from
+a ``runs.csv`` written before the column). The median time is bold only when its interval lies wholly
 below the next best's (:func:`bench.report.tables.clear_lowest`).
 
 Learned-search measures (Neural A*, TransPath), for the planners that search the grid (the
@@ -66,6 +68,8 @@ class PlannerSummary:
     time_ci_high: float
     repeat_spread: float
     median_setup_s: float
+    median_network_s: float
+    """The median ``network_s`` (NaN where the planner reports none)."""
     median_expanded: float
     exp: float
     """The share of A*'s expansions saved (module docstring); NaN where it does not apply."""
@@ -205,6 +209,7 @@ def summarize_planner(runs: pd.DataFrame, planner: str, seed: int = 0) -> Planne
     times, spreads = query_times(mine)
     time_low, time_high = bootstrap_mean_ci(times, seed, statistic=np.median)
     setup = mine["setup_s"].dropna() if "setup_s" in mine else pd.Series(dtype=float)
+    network = mine["network_s"].dropna() if "network_s" in mine else pd.Series(dtype=float)
     optimal = float(np.mean(ratios <= 1.0 + OPTIMAL_TOLERANCE)) if some else float("nan")
     saved = expansions_saved(mine, runs) if searches_the_grid(planner) else float("nan")
     return PlannerSummary(
@@ -223,6 +228,7 @@ def summarize_planner(runs: pd.DataFrame, planner: str, seed: int = 0) -> Planne
         time_ci_high=time_high,
         repeat_spread=float(np.median(spreads)) if len(spreads) else float("nan"),
         median_setup_s=float(setup.median()) if len(setup) else float("nan"),
+        median_network_s=float(network.median()) if len(network) else float("nan"),
         median_expanded=float(mine["expanded"].median()),
         exp=saved,
         hmean=harmonic_mean(optimal, saved),
@@ -251,7 +257,7 @@ def interval(low: float, high: float) -> str:
 
 DISPLAY_COLUMNS: tuple[str, ...] = (
     "Method", "Success", "Mean ratio", "95% CI", "p90 ratio", "Optimal", "Median time (s)", "Time 95% CI",
-    "Set-up (s)", "Median expanded", "Exp", "Hmean",
+    "Set-up (s)", "Network (s)", "Median expanded", "Exp", "Hmean",
 )  # fmt: skip
 TIME_COLUMN = DISPLAY_COLUMNS.index("Median time (s)")
 
@@ -268,6 +274,7 @@ def display_cells(line: PlannerSummary) -> list[str]:
         fmt(line.median_time_s, 4),
         interval(line.time_ci_low, line.time_ci_high),
         fmt(line.median_setup_s, 4),
+        fmt(line.median_network_s, 4),
         fmt(line.median_expanded, 0),
         percent(line.exp),
         percent(line.hmean),
@@ -308,7 +315,7 @@ def summary_table(lines: list[PlannerSummary]) -> Table:
         cells=[display_cells(line) for line in lines],
         csv_columns=SUMMARY_COLUMNS,
         csv_rows=[list(asdict(line).values()) for line in lines],
-        align="lrrlrrrlrrrr",
+        align="lrrlrrrlrrrrr",
         bold=frozenset(bold),
         title="Summary over all queries",
         note=READING,

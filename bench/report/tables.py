@@ -377,6 +377,38 @@ def formatted_frame_table(
     )
 
 
+def fixed(value: Any, digits: int) -> str:
+    """A study's number shown with ``digits`` decimals: NaN, NA and None empty, infinity ``inf``."""
+    return _cell_text(value, lambda number: f"{number:.{digits}f}")
+
+
+def percent(value: Any, digits: int = 0) -> str:
+    """A share (0..1) shown as a percentage with ``digits`` decimals (``83%``); empty where unknown."""
+    return _cell_text(value, lambda number: f"{100 * number:.{digits}f}%")
+
+
+@dataclass(frozen=True)
+class Shown:
+    """One shown column of a study's table: its header, its cell text from a row of the frame (a
+    named tuple of :meth:`pandas.DataFrame.itertuples`) and its alignment."""
+
+    header: str
+    cell: Callable[[Any], str]
+    align: str = "r"
+
+
+def shown_frame_table(
+    frame: pd.DataFrame, shown: Sequence[Shown], title: str = "", note: str = "", keys: int = 1
+) -> Table:
+    """``frame`` as a :class:`Table` showing the columns ``shown`` declares (the ``.csv``: the frame
+    itself, :func:`formatted_frame_table`), so that a study declares its display once, column by
+    column, instead of building its cells, headers and alignment in three parallel lists."""
+    cells = [[column.cell(row) for column in shown] for row in frame.itertuples(index=False)]
+    headers = tuple(column.header for column in shown)
+    align = "".join(column.align for column in shown)
+    return formatted_frame_table(frame, headers, cells, align, title=title, note=note, keys=keys)
+
+
 def write_table(
     folder: str | Path, stem: str, table: Table, after: Sequence[tuple[str, Table]] = ()
 ) -> list[Path]:

@@ -58,10 +58,11 @@ SCALING_COLUMNS: tuple[str, ...] = (
     "map",
     "query",
     "success",
-    *RUN_COLUMNS[RUN_COLUMNS.index("ratio") : RUN_COLUMNS.index("expanded") + 1],
+    *(c for c in RUN_COLUMNS[RUN_COLUMNS.index("ratio") : RUN_COLUMNS.index("steps")] if c != "network_s"),
 )
 """``scaling.csv``'s columns: a query's planner, map side, map, id and success, then its ratio, times
-and expansions as ``runs.csv`` names and orders them (:data:`bench.harness.records.RUN_COLUMNS`)."""
+(not ``network_s``, which only ``learned-astar`` reports, not a planner of the study) and expansions
+as ``runs.csv`` names and orders them (:data:`bench.harness.records.RUN_COLUMNS`)."""
 
 
 @dataclass(frozen=True)

@@ -32,7 +32,7 @@ import numpy as np
 import pandas as pd
 import scipy.stats
 
-from bench.report.tables import Table, display_name, formatted_frame_table, write_table
+from bench.report.tables import Shown, Table, display_name, fixed, percent, shown_frame_table, write_table
 from terrain.cost import CostModel
 from terrain.cost_models import get_cost_model, model_label
 from terrain.plumbing.command import RESUME, OneLineParser, exit_status, parse_command
@@ -142,33 +142,39 @@ def stability(table: pd.DataFrame, reference: str = REFERENCE) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
+SENSITIVITY_SHOWN = (
+    Shown("Family", lambda r: r.family, "l"),
+    Shown("Model", lambda r: r.model, "l"),
+    Shown("Method", lambda r: display_name(r.planner) + (" (transfer)" if r.transfer else ""), "l"),
+    Shown("Success", lambda r: f"{r.n_success}/{r.n_reachable}"),
+    Shown("Rate", lambda r: percent(r.success_rate)),
+    Shown("Mean ratio", lambda r: fixed(r.mean_ratio, 4)),
+    Shown("Rank", lambda r: str(r.rank)),
+)
+
+
 def sensitivity_table(table: pd.DataFrame) -> Table:
-    cells = [
-        [
-            r.family, r.model, display_name(r.planner) + (" (transfer)" if r.transfer else ""),
-            f"{r.n_success}/{r.n_reachable}", f"{100 * r.success_rate:.0f}%",
-            "" if np.isnan(r.mean_ratio) else f"{r.mean_ratio:.4f}", str(r.rank),
-        ]
-        for r in table.itertuples(index=False)
-    ]  # fmt: skip
-    columns = ("Family", "Model", "Method", "Success", "Rate", "Mean ratio", "Rank")
-    return formatted_frame_table(
-        table, columns, cells, "lllrrrr",
+    return shown_frame_table(
+        table, SENSITIVITY_SHOWN,
         title="Planners under other cost models",
         note="Ratios are to the exact optimum under each model; rank: higher success first, then lower mean "
         "ratio. '(transfer)': a learned planner trained on the paper model, run under another.",
     )  # fmt: skip
 
 
+STABILITY_SHOWN = (
+    Shown("Family", lambda r: r.family, "l"),
+    Shown("Model", lambda r: r.model, "l"),
+    Shown("Kendall tau vs paper", lambda r: fixed(r.kendall_tau, 2)),
+    Shown("Same order", lambda r: "yes" if r.same_order else "no", "l"),
+    Shown("Best", lambda r: r.best, "l"),
+    Shown("Worst full-success ratio", lambda r: fixed(r.worst_ratio, 4), "l"),
+)
+
+
 def stability_table(frame: pd.DataFrame) -> Table:
-    cells = [
-        [r.family, r.model, f"{r.kendall_tau:.2f}", "yes" if r.same_order else "no", r.best,
-         "" if np.isnan(r.worst_ratio) else f"{r.worst_ratio:.4f}"]
-        for r in frame.itertuples(index=False)
-    ]  # fmt: skip
-    columns = ("Family", "Model", "Kendall tau vs paper", "Same order", "Best", "Worst full-success ratio")
-    return formatted_frame_table(
-        frame, columns, cells, "llrlll",
+    return shown_frame_table(
+        frame, STABILITY_SHOWN,
         title="Rank stability across cost models",
         note="Kendall's tau between each model's ranking and the paper model's (1: the same order); "
         "the worst mean ratio among planners that reach every reachable goal shows how far the field "

@@ -17,8 +17,8 @@ once when the planner is built (safetensors: no pickled code), and ``weight`` (i
 learned heuristic, default 1).
 
 Timing: the forward pass depends on the goal, so it is part of the query (``time_s``), not of the
-per-map set-up; its own time and the search's are in the result's ``extras`` as ``network_s``
-and ``search_s`` (docs/contract.md section 5.1).
+per-map set-up; its own time (inputs and forward pass) is the result's ``network_s``, ``runs.csv``'s
+column of that name, and the rest of ``time_s`` is the search's (docs/contract.md section 5.1).
 """
 
 from __future__ import annotations
@@ -70,8 +70,8 @@ def load_heuristic_network(path: Path) -> tuple[HeuristicUNet, dict[str, Any]]:
 
 def guided_search(network: HeuristicUNet, problem: PlanningProblem, weight: float = 1.0) -> PlanResult:
     """The planner's answer to ``problem``: the network's forward pass, then the compiled search on
-    ``weight * h_lb / max(cf, CF_FLOOR)`` within what is left of the time limit. ``extras``: the
-    expanded cells, ``network_s`` (inputs and forward pass) and ``search_s`` (heuristic and search).
+    ``weight * h_lb / max(cf, CF_FLOOR)`` within what is left of the time limit. ``network_s``: the
+    inputs and the forward pass; ``extras``: the expanded cells.
 
     The trainer's val evaluation calls this too, so the weights are chosen on the planner's own result.
     """
@@ -88,9 +88,8 @@ def guided_search(network: HeuristicUNet, problem: PlanningProblem, weight: floa
         problem_pricing(problem),
         Heuristic.from_table(learned_heuristic(lower, cf, weight)),
         weight=weight,
-        network_s=searching - started,
     )
-    result.extras["search_s"] = time.perf_counter() - searching
+    result.network_s = searching - started
     return result
 
 
