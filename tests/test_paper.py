@@ -15,7 +15,7 @@ RESULTS = Path(__file__).resolve().parents[1] / "results" / "families" / "test"
 
 
 def committed_runs() -> tuple[pd.DataFrame, list[str]]:
-    runs = read_rows(RESULTS)  # typed as the reports read them (a runs.csv before peak_rss_mb too)
+    runs = read_rows(RESULTS)  # the harness's reader: a runs.csv written before the added columns too
     return runs, json.loads((RESULTS / "meta.json").read_text())["options"]["planners"]
 
 

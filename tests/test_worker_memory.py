@@ -13,7 +13,7 @@ from conftest import query_job, read_csv
 import planners  # noqa: F401 (registers the built-in planners)
 from bench.harness.isolation import WorkerPool
 from bench.harness.memory import allowed_cores, peak_rss_mb, pin_to_core
-from bench.harness.records import BEFORE_MEMORY_COLUMNS, RUN_COLUMNS, RunStore
+from bench.harness.records import RUN_COLUMNS, RunStore, columns_without
 from bench.run import BenchConfig, run_benchmark
 from planners.base import Planner
 from planners.registry import get_planner, register_planner
@@ -106,7 +106,7 @@ def test_rows_written_before_the_memory_column_resume_and_load(tiny, tmp_path):
     store.rewrite()
     runs = (out / "runs.csv").read_text().splitlines()
     old = [line.rsplit(",", 2)[0] + "," + line.rsplit(",", 1)[1] for line in runs]  # drop the empty cell
-    (out / "runs.csv").write_text(csv_text(BEFORE_MEMORY_COLUMNS, []) + "\n".join(old[1:]) + "\n")
+    (out / "runs.csv").write_text(csv_text(columns_without("peak_rss_mb"), []) + "\n".join(old[1:]) + "\n")
     assert "peak_rss_mb" not in (out / "runs.csv").read_text()
     resumed = RunStore(out, read_only=True)  # checksums hold without the column
     assert len(resumed) == 4 and all(row.peak_rss_mb is None for row in resumed.rows.values())

@@ -56,6 +56,7 @@ RUN_COLUMNS: tuple[str, ...] = (
     "ratio",
     "time_s",
     "setup_s",
+    "network_s",
     "expanded",
     "steps",
     "peak_rss_mb",
@@ -63,20 +64,32 @@ RUN_COLUMNS: tuple[str, ...] = (
 )
 """contract section 5's ``runs.csv`` columns, in order."""
 
-NUMERIC_COLUMNS: tuple[str, ...] = RUN_COLUMNS[5:16]
+NUMERIC_COLUMNS: tuple[str, ...] = RUN_COLUMNS[RUN_COLUMNS.index("energy_kj") : RUN_COLUMNS.index("error")]
 """The numeric columns, ``energy_kj`` .. ``peak_rss_mb``."""
 
 MEMORY_COLUMN = "peak_rss_mb"
-"""The worker's peak resident memory (:mod:`bench.harness.memory`), added after the clocks: a
-``runs.csv`` written before it (:data:`BEFORE_MEMORY_COLUMNS`) is read with the cell empty."""
+"""The worker's peak resident memory (:mod:`bench.harness.memory`)."""
 
-BEFORE_MEMORY_COLUMNS: tuple[str, ...] = tuple(column for column in RUN_COLUMNS if column != MEMORY_COLUMN)
-"""The columns of a ``runs.csv`` written before ``peak_rss_mb``; its rows resume and load as they are."""
+ADDED_COLUMNS: tuple[str, ...] = ("network_s", MEMORY_COLUMN)
+"""The columns added to ``runs.csv`` since ``setup_s``: a ``runs.csv`` written before any of them
+is read with their cells empty, keeps its rows' checksums, and is rewritten with them on resume."""
+
+
+def columns_without(*dropped: str) -> tuple[str, ...]:
+    """:data:`RUN_COLUMNS` less ``dropped``: the header of a ``runs.csv`` written before those columns."""
+    return tuple(column for column in RUN_COLUMNS if column not in dropped)
+
+
+OLDER_HEADERS: frozenset[tuple[str, ...]] = frozenset(
+    columns_without(*(c for i, c in enumerate(ADDED_COLUMNS) if subset >> i & 1))
+    for subset in range(1, 2 ** len(ADDED_COLUMNS))
+)
+"""The headers of the ``runs.csv`` files written before one or more of :data:`ADDED_COLUMNS`."""
 
 INT_COLUMNS: tuple[str, ...] = ("expanded", "steps")
 """The numeric columns that hold whole numbers (the others are floats)."""
 
-UNSPLIT_COLUMNS: tuple[str, ...] = tuple(column for column in BEFORE_MEMORY_COLUMNS if column != "setup_s")
+UNSPLIT_COLUMNS: tuple[str, ...] = columns_without("setup_s", *ADDED_COLUMNS)
 """The columns of a ``runs.csv`` written before ``setup_s``, whose ``time_s`` included pricing the map."""
 
 RowKey = tuple[str, str, str, int]
@@ -127,6 +140,8 @@ class RunRow:
     """The row's input fingerprint (:func:`bench.harness.fingerprint.row_inputs`), in ``inputs.jsonl``."""
     setup_s: float | None = None
     """The planner's per-map set-up, seconds (``runs.csv`` writes it after ``time_s``)."""
+    network_s: float | None = None
+    """The part of ``time_s`` the planner's network took (``None``: the planner reports none)."""
     output: str = field(default="", repr=False)
     """The tail of what the planner printed on this row, in ``output.jsonl``."""
     peak_rss_mb: float | None = None
@@ -140,9 +155,9 @@ class RunRow:
     def key(self) -> RowKey:
         return (self.map, self.query, self.planner, self.repeat)
 
-    def csv_values(self) -> list[str]:
+    def csv_values(self, columns: tuple[str, ...] = RUN_COLUMNS) -> list[str]:
         """The row's cells as ``runs.csv`` writes them (floats round-trip exactly)."""
-        return [_format_cell(getattr(self, column)) for column in RUN_COLUMNS]
+        return [_format_cell(getattr(self, column)) for column in columns]
 
     def path_record(self) -> dict[str, Any]:
         """The row's ``paths.jsonl`` object."""
@@ -158,12 +173,15 @@ class RunRow:
 
     def checksum(self) -> str:
         """sha256 of the row as the files hold it: its ``runs.csv`` cells, path and inputs. A row
-        without ``peak_rss_mb`` is summed without that cell, as a harness before the column summed it,
-        so that the rows of an older folder keep their checksums."""
-        cells = self.csv_values()
-        if self.peak_rss_mb is None:
-            del cells[RUN_COLUMNS.index(MEMORY_COLUMN)]
-        text = json.dumps([cells, self.path, self.inputs], separators=(",", ":"), sort_keys=True)
+        without one of :data:`ADDED_COLUMNS` is summed without that cell, as a harness before the
+        column summed it, so that the rows of an older folder keep their checksums (filling the cell
+        or emptying it changes the sum)."""
+        missing = [c for c in ADDED_COLUMNS if getattr(self, c) is None]
+        text = json.dumps(
+            [self.csv_values(columns_without(*missing)), self.path, self.inputs],
+            separators=(",", ":"),
+            sort_keys=True,
+        )
         return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
     def _keyed(self, name: str, value: Any) -> dict[str, Any]:
@@ -190,7 +208,7 @@ def _format_cell(value: Any) -> str:
 
 def _parse_row(record: dict[str, str], where: str) -> RunRow:
     def number(column: str, kind: Callable[[str], Any]) -> Any:
-        text = record.get(column, "") if column == MEMORY_COLUMN else record[column]
+        text = record.get(column, "") if column in ADDED_COLUMNS else record[column]  # older files lack them
         return kind(text) if text != "" else None
 
     try:
@@ -283,7 +301,7 @@ class RunStore:
                     f"{self.runs_path}: written before setup_s (its time_s includes pricing the map), "
                     "so its times cannot be resumed with the split clocks; use another --out or delete it"
                 )
-            if tuple(header) not in (RUN_COLUMNS, BEFORE_MEMORY_COLUMNS):
+            if tuple(header) != RUN_COLUMNS and tuple(header) not in OLDER_HEADERS:
                 raise RecordsError(
                     f"{self.runs_path}: columns {header} are not runs.csv's {list(RUN_COLUMNS)}; "
                     "use another --out"
@@ -316,7 +334,7 @@ class RunStore:
         self._check_complete()
         self._check_checksums(checksums)
         files = (self.runs_path, self.paths_path, self.inputs_path, self.output_path)
-        older = tuple(header) == BEFORE_MEMORY_COLUMNS  # rewritten with the new header before appending
+        older = tuple(header) in OLDER_HEADERS  # rewritten with the present header before appending
         if orphans or any(_is_torn(path) for path in files) or (older and not self.read_only):
             if self.read_only:
                 raise RecordsError(

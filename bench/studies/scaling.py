@@ -106,8 +106,9 @@ SCALING_COLUMNS: tuple[str, ...] = (
     MEMORY_COLUMN,
 )
 """``scaling.csv``'s columns: a query's planner, map side, map, id and success, then its ratio, times
-and expansions as ``runs.csv`` names and orders them (:data:`bench.harness.records.RUN_COLUMNS`), and
-the worker's peak memory."""
+(``network_s``: the part of ``time_s`` a planner's network took, empty for planners without one) and
+expansions as ``runs.csv`` names and orders them (:data:`bench.harness.records.RUN_COLUMNS`), and the
+worker's peak memory."""
 
 
 @dataclass(frozen=True)
@@ -135,9 +136,10 @@ def scaling_rows(runs: pd.DataFrame, sides: dict[str, float]) -> pd.DataFrame:
     (empty for rows written before the harness measured it), with the map's side."""
     keys = ["planner", "map", "query"]
     first = runs.sort_values("repeat", kind="stable").drop_duplicates(keys)  # repeat 0's row, whole
-    times = runs.groupby(keys, as_index=False)[["time_s", "setup_s"]].median()
+    clocks = ["time_s", "setup_s", "network_s"]
+    times = runs.groupby(keys, as_index=False)[clocks].median()
     memory = runs.groupby(keys, as_index=False)[MEMORY_COLUMN].max()
-    table = first.drop(columns=["time_s", "setup_s", MEMORY_COLUMN]).merge(times, on=keys)
+    table = first.drop(columns=[*clocks, MEMORY_COLUMN]).merge(times, on=keys)
     table = table.merge(memory, on=keys)
     table = table.assign(side=table["map"].map(sides), expanded=table["expanded"].astype("Int64"))
     table = table[list(SCALING_COLUMNS)]
