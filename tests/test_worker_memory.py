@@ -43,10 +43,13 @@ class AffinityPlanner(Planner):
 
 
 def test_peak_rss_grows_with_what_the_process_touches():
+    """A peak never falls, and a process inherits its parent's (a long-lived test worker may have
+    peaked high already), so the block touched is larger than the peak so far: resident beside what
+    the process holds now, it must raise the peak by at least its size beyond that peak."""
     before = peak_rss_mb()
-    block = np.ones(200 * 2**20 // 8)
-    after = peak_rss_mb()
-    assert block.sum() > 0 and after - before >= 190
+    block = np.ones(int((before + 100) * 2**20) // 8)
+    assert block.sum() > 0 and peak_rss_mb() - before >= 95
+    del block
 
 
 def flat_map() -> TerrainMap:
