@@ -12,7 +12,7 @@ from conftest import query_job, read_csv
 
 import planners  # noqa: F401 (registers the built-in planners)
 from bench.harness.isolation import WorkerPool
-from bench.harness.memory import allowed_cores, peak_rss_mb, pin_to_core
+from bench.harness.memory import allowed_cores, peak_rss_mb, pin_to_core, pinning_in_force
 from bench.harness.records import RUN_COLUMNS, RunStore, columns_without
 from bench.run import BenchConfig, run_benchmark
 from planners.base import Planner
@@ -80,6 +80,17 @@ def test_pool_workers_are_pinned_to_one_core_each():
 
 
 @pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="no sched_setaffinity here")
+def test_a_pool_of_more_workers_than_cores_pins_none():
+    """Pinned, two of its workers would share a core and each time the other's load."""
+    cores = allowed_cores()
+    jobs = [query_job(flat_map(), f"q{i}", (0, 0), (11, 11), ("test_affinity",)) for i in range(2)]
+    with WorkerPool(len(cores) + 1) as pool:
+        rows = list(pool.run(jobs))
+    assert [r.row.error for r in rows] == [f"cores {cores}"] * 2
+    assert not pinning_in_force(len(cores) + 1) and pinning_in_force(len(cores))
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="no sched_setaffinity here")
 def test_pin_to_core_takes_the_index_modulo_the_cores():
     pid = os.fork()
     if pid == 0:  # the child pins itself; the test process stays as it is
@@ -97,6 +108,7 @@ def test_bench_run_records_the_memory_and_the_pinning(tiny, tmp_path):
     timing = json.loads((out / "meta.json").read_text())["timing"]
     assert "sched_setaffinity" in timing["core_pinning"] and timing["allowed_cores"] == allowed_cores()
     assert "ru_maxrss" in timing["peak_rss_mb"]
+    assert timing["pinned"] is pinning_in_force(1)  # one worker: pinned wherever the platform can
 
 
 def test_rows_written_before_the_memory_column_resume_and_load(tiny, tmp_path):

@@ -219,9 +219,9 @@ class _Worker:
 class WorkerPool:
     """``workers`` worker processes that compute :class:`QueryJob` rows under their time limits.
 
-    With ``pin`` each worker is bound to one core (:func:`bench.harness.memory.pin_to_core`: the
-    worker in slot ``i`` to the ``i``-th allowed core, modulo their count; a worker started after a
-    kill takes the free slot). Use as a context manager: leaving it (normally, by an error or by
+    With ``pin`` and no more workers than allowed cores, each worker is bound to one core
+    (:func:`bench.harness.memory.pin_to_core`: the worker in slot ``i`` to the ``i``-th allowed core;
+    a worker started after a kill takes the free slot); with more workers none is pinned. Use as a context manager: leaving it (normally, by an error or by
     Ctrl-C) stops every worker.
     """
 
@@ -229,7 +229,9 @@ class WorkerPool:
         self.size = workers
         self._context = multiprocessing.get_context("fork")
         self._workers: list[_Worker] = []
-        self._cores = allowed_cores() if pin else None
+        cores = allowed_cores() if pin else []
+        # more workers than cores would put two on one core, each timing the other: pin none then
+        self._cores = cores if 0 < workers <= len(cores) else None
 
     def __enter__(self) -> WorkerPool:
         return self

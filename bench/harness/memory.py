@@ -8,8 +8,10 @@ jobs at that moment) as well as its own, and a worker serves query after query: 
 row is the worker's peak up to and including that row, never less than an earlier row's.
 
 ``pin_to_core`` binds a worker to one core of those the harness may use, worker ``i`` to the
-``i``-th of them modulo their count, so that two workers never share a core and a worker's times do
-not move between cores mid-query.
+``i``-th of them, so that a worker's times do not move between cores mid-query. The pool pins only
+when it has no more workers than allowed cores (:func:`pinning_in_force`), so two of its workers
+never share a core. Two harnesses started side by side both pin from the first allowed core: give
+each its own cores (``taskset -c 1 python -m bench.run ...``; :func:`allowed_cores` respects it).
 """
 
 from __future__ import annotations
@@ -33,6 +35,12 @@ def allowed_cores() -> list[int]:
     if hasattr(os, "sched_getaffinity"):
         return sorted(os.sched_getaffinity(0))
     return list(range(os.cpu_count() or 1))
+
+
+def pinning_in_force(workers: int) -> bool:
+    """Whether a pool of ``workers`` local workers pins them (one core each: no more workers than
+    allowed cores, on a platform with ``sched_setaffinity``)."""
+    return hasattr(os, "sched_setaffinity") and 0 < workers <= len(allowed_cores())
 
 
 def pin_to_core(index: int, cores: list[int]) -> int | None:

@@ -17,7 +17,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from bench.harness.memory import allowed_cores
+from bench.harness.memory import allowed_cores, pinning_in_force
 from bench.harness.runner import TIMING_PROTOCOL
 from terrain.plumbing.files import atomic_write_text, sha256_file
 from terrain.plumbing.provenance import git_commit
@@ -109,7 +109,11 @@ def build_meta(
         "map_files": dict(sorted(map_files.items())),
         "planners": {name: planners[name] for name in sorted(planners)},
         "model_files": {name: planners[name].get("model_files", {}) for name in sorted(planners)},
-        "timing": {**TIMING_PROTOCOL, "allowed_cores": allowed_cores()},
+        "timing": {
+            **TIMING_PROTOCOL,
+            "allowed_cores": allowed_cores(),
+            "pinned": not options.get("scheduler") and pinning_in_force(int(options.get("workers") or 1)),
+        },
         **(extra or {}),
     }
 

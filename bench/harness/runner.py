@@ -227,8 +227,10 @@ TIMING_PROTOCOL: dict[str, Any] = {
     "threads_per_worker": {"torch": WORKER_THREADS, "numba": WORKER_THREADS},
     "core_pinning": (
         "each local worker bound to one core (os.sched_setaffinity): worker i of the pool to the i-th "
-        "of the harness's allowed cores, modulo their count; a worker started again after a kill takes "
-        "the freed slot; dask workers and platforms without sched_setaffinity are not pinned"
+        "of the harness's allowed cores; a worker started again after a kill takes the freed slot; "
+        "none is pinned when there are more workers than allowed cores (timing.pinned says which), "
+        "nor dask workers, nor on platforms without sched_setaffinity; harnesses run side by side each "
+        "pin from their first allowed core (give each its own with taskset)"
     ),
     "peak_rss_mb": (
         "runs.csv's peak_rss_mb: the peak resident memory (getrusage ru_maxrss, MB) of the worker "
