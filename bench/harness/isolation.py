@@ -221,8 +221,8 @@ class WorkerPool:
 
     With ``pin`` and no more workers than allowed cores, each worker is bound to one core
     (:func:`bench.harness.memory.pin_to_core`: the worker in slot ``i`` to the ``i``-th allowed core;
-    a worker started after a kill takes the free slot); with more workers none is pinned. Use as a context manager: leaving it (normally, by an error or by
-    Ctrl-C) stops every worker.
+    a worker started after a kill takes the free slot); with more workers none is pinned. Use as a
+    context manager: leaving it (normally, by an error or by Ctrl-C) stops every worker.
     """
 
     def __init__(self, workers: int, pin: bool = True) -> None:
