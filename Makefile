@@ -69,7 +69,7 @@ seeds: $(STAMP)
 ## on first use; the rows are kept under runs/scaling/, so a rerun resumes).
 scaling: $(STAMP)
 	$(CLEAN_CODE)
-	$(BIN)/python -m bench.studies.scaling --out results/scaling --repeat $(REPEAT)
+	$(BIN)/python -m bench.studies.scaling --out results/scaling --repeat $(REPEAT) --workers 2
 
 ## The real DEM at its own resolution with every planner of make bench: kyrgyz-test (GEBCO 2023's
 ## 15-arc-second grid of Kyrgyzstan, one map of 2648 x 4398 cells of 352 m, 10 queries at least half

@@ -29,6 +29,7 @@ from terrain.cost import CostModel, EdgeCosts, PaperCost
 from terrain.kernels import lower_bound, map_pricing, octile, step_cost
 from terrain.maps import TerrainMap
 from terrain.moves import MOVE_ARRAY, Cell
+from terrain.plumbing.errors import LopaBenchError
 
 
 def grid_graph(
@@ -154,7 +155,9 @@ def heuristic_margin(cells: int) -> float:
     where ``g + h`` is within that of ``D`` (the only place it matters), ``eps * (g + h) >= (M + 9) u
     D``, so the priority is at most ``D``; elsewhere it is below ``D`` already. On a 100 x 100 map
     ``eps`` is 2.2e-12, on an 8000 x 8000 one 1.4e-8: the priorities move by that share, so the
-    search opens about the cells it opened before."""
+    search opens about the cells it opened before. With no margin a flat 3 x 6000 map settles a start
+    one ulp high (``tests/test_oracle.py``); no query found since (48 long ones tried) made the old
+    fixed shrink err, so its replacement rests on this argument, not on a failure seen."""
     return (cells + 16) * ROUNDING
 
 
@@ -423,9 +426,12 @@ def optimal_path(terrain: TerrainMap, start: Cell, goal: Cell, model: CostModel 
         if slot[source] != -1:
             return []
         cols = terrain.shape[1]
-        nodes = _walk_settled(pricing, dist, slot, source, int(goal[0]) * cols + int(goal[1]))
-        if nodes.size == 0:
-            raise RuntimeError(f"map {terrain.name!r}: the optimal path's walk from {start} got stuck")
+        target = int(goal[0]) * cols + int(goal[1])
+        nodes = _walk_settled(pricing, dist, slot, source, target)
+        if nodes.size == 0 or nodes[-1] != target:  # a bug if ever: one line, not a wrong path
+            raise LopaBenchError(
+                f"map {terrain.name!r}: the optimal path's walk from {start} to {goal} got stuck"
+            )
         return [(int(n) // cols, int(n) % cols) for n in nodes]
     edges = model.edge_costs(terrain)
     to_go = cost_to_go(terrain, goal, model, edges)

@@ -152,3 +152,21 @@ def test_a_planner_over_its_side_limit_is_not_run_there_and_the_outputs_say_why(
     assert "Dijkstra is not run above 16 cells a side: too dear for the test" in memory
     dijkstra_line = next(line for line in memory.splitlines() if line.startswith("| Dijkstra |"))
     assert dijkstra_line.endswith("| - |")  # not run on the 24-cell side
+
+
+def test_a_study_in_which_no_planner_runs_is_one_line(tmp_path, monkeypatch, capsys):
+    import bench.studies.scaling as scaling
+
+    monkeypatch.setattr(scaling, "SIDE_LIMITS", {"dijkstra": (8, "too dear for the test")})
+    argv = ["--sides", "16", "--queries", "1", "--map-dir", str(tmp_path / "maps"), "--planners", "dijkstra"]
+    with pytest.raises(SystemExit) as info:
+        main([*argv, "--out", str(tmp_path / "out"), "--runs", str(tmp_path / "runs"), "--no-progress"])
+    err = capsys.readouterr().err
+    assert info.value.code == 2 and "no planner of 'dijkstra' runs" in err and err.count("\n") == 1
+
+
+def test_a_sides_map_does_not_depend_on_the_other_sides_asked():
+    from bench.studies.scaling import SIDES, side_index
+
+    assert [side_index(side) for side in SIDES] == list(range(len(SIDES)))  # the default study's maps
+    assert side_index(300) == 300 and side_index(SIDES[-1]) == len(SIDES) - 1

@@ -8,6 +8,8 @@ no-go cells), under the paper model and under ``energy`` (moves that cost nothin
 
 from __future__ import annotations
 
+from unittest import mock
+
 import numpy as np
 import pytest
 import scipy.sparse.csgraph
@@ -123,12 +125,15 @@ def test_the_heuristic_margin_grows_with_the_map_and_keeps_long_optima_exact():
 
     assert heuristic_margin(100 * 100) == pytest.approx(2.2e-12, rel=0.01)
     assert heuristic_margin(8000 * 8000) == pytest.approx(1.42e-8, rel=0.01)
-    # a path of 2 x 10^4 moves on flat ground with 0.1 m cells, where the bound is tight (octile
-    # distance) and each move's cost is inexact in binary: the reverse A*'s value is Dijkstra's
-    terrain = TerrainMap(np.zeros((3, 20000)), 0.1)
-    model = PaperCost()
-    for start, goal in (((0, 0), (2, 19999)), ((2, 5), (0, 19990)), ((1, 19999), (1, 0))):
-        assert query_optimum(terrain, start, goal, model) == cost_to_go(terrain, goal, model)[start]
+    # a path of 3 x 10^3 moves on flat ground, where the bound is tight (octile distance) and each
+    # move's cost is inexact in binary: with no margin the reverse A* settles the start one ulp high
+    # (the sum along the path rounds below the bound), with the margin its value is Dijkstra's
+    terrain, model = TerrainMap(np.zeros((3, 6000)), 3.3), PaperCost()
+    start, goal = (0, 3122), (1, 0)
+    exact = cost_to_go(terrain, goal, model)[start]
+    assert query_optimum(terrain, start, goal, model) == exact
+    with mock.patch("terrain.graph.heuristic_margin", lambda cells: 0.0):
+        assert query_optimum(terrain, start, goal, model) == np.nextafter(exact, np.inf)
 
 
 @pytest.mark.parametrize("set_name", ["canyon-test", "rugged-test"])

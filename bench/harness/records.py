@@ -27,6 +27,7 @@ from __future__ import annotations
 import csv
 import hashlib
 import io
+import itertools
 import json
 import math
 import os
@@ -67,10 +68,13 @@ RUN_COLUMNS: tuple[str, ...] = (
 NUMERIC_COLUMNS: tuple[str, ...] = RUN_COLUMNS[RUN_COLUMNS.index("energy_kj") : RUN_COLUMNS.index("error")]
 """The numeric columns, ``energy_kj`` .. ``peak_rss_mb``."""
 
+NETWORK_COLUMN = "network_s"
+"""The part of ``time_s`` a planner's network took (``PlanResult.network_s``)."""
+
 MEMORY_COLUMN = "peak_rss_mb"
 """The worker's peak resident memory (:mod:`bench.harness.memory`)."""
 
-ADDED_COLUMNS: tuple[str, ...] = ("network_s", MEMORY_COLUMN)
+ADDED_COLUMNS: tuple[str, ...] = (NETWORK_COLUMN, MEMORY_COLUMN)
 """The columns added to ``runs.csv`` since ``setup_s``: a ``runs.csv`` written before any of them
 is read with their cells empty, keeps its rows' checksums, and is rewritten with them on resume."""
 
@@ -81,8 +85,9 @@ def columns_without(*dropped: str) -> tuple[str, ...]:
 
 
 OLDER_HEADERS: frozenset[tuple[str, ...]] = frozenset(
-    columns_without(*(c for i, c in enumerate(ADDED_COLUMNS) if subset >> i & 1))
-    for subset in range(1, 2 ** len(ADDED_COLUMNS))
+    columns_without(*lacking)
+    for count in range(1, len(ADDED_COLUMNS) + 1)
+    for lacking in itertools.combinations(ADDED_COLUMNS, count)
 )
 """The headers of the ``runs.csv`` files written before one or more of :data:`ADDED_COLUMNS`."""
 

@@ -92,13 +92,20 @@ def family_rows(values: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def _ratio_cell(row) -> str:
+    """After minus before in ratio on the queries both solved, or ``-`` where there are none."""
+    if not row.both_solved:
+        return "- (0)"
+    return f"{row.ratio_difference:+.4f} [{row.ratio_low:+.4f}, {row.ratio_high:+.4f}] ({row.both_solved})"
+
+
 def report(table: pd.DataFrame, planner: str, encodings: dict[str, str]) -> Table:
     """The table of :func:`family_rows`, for ``planner``, with each side's view encoding in the note."""
     rows = [
         [row.family, str(row.queries), f"{100 * row.success_before:.1f} / {100 * row.success_after:.1f}",
          f"{row.mcnemar_p:.3g}", f"{row.penalised_before:.4f} / {row.penalised_after:.4f}",
          f"{row.difference:+.4f} [{row.ci_low:+.4f}, {row.ci_high:+.4f}]", row.verdict,
-         f"{row.ratio_difference:+.4f} [{row.ratio_low:+.4f}, {row.ratio_high:+.4f}] ({row.both_solved})"]
+         _ratio_cell(row)]
         for row in table.itertuples()
     ]  # fmt: skip
     columns = (

@@ -18,9 +18,10 @@ the whole set, and its memory is the worker's over every map up to the row. A pl
 on large maps is out of reach (:data:`SIDE_LIMITS`: its largest side and why) is not run above it,
 and the memory table and ``meta.json`` say so;
 ``--every-side`` runs it all the same. Repeats above :data:`FEW_REPEATS_ABOVE` cells are
-``--large-repeat`` (default 1). With these defaults the study was estimated at about 30 minutes
-with two workers (2026-12-22, from one measured query of each planner at 2000, 4000 and 8000
-cells and a measured run of the 250 and 500 sides), maps generated on first use included.
+``--large-repeat`` (default 1). With these defaults and ``--workers 2`` (what ``make scaling``
+runs; the default is 1) the study was estimated at about 30 minutes (2026-12-22, from one measured
+query of each planner at 2000, 4000 and 8000 cells and a measured run of the 250 and 500 sides),
+maps generated on first use included.
 
 It writes into ``--out`` (default ``results/scaling/``):
 
@@ -365,15 +366,22 @@ STUDY_FILE = "study.json"
 choice remakes it)."""
 
 
+def side_index(side: int) -> int:
+    """The ``large`` family's seed index of a side's map: its place in :data:`SIDES`, else the side
+    itself (sides are >= 8, past that list), so a side's map does not depend on the other sides asked."""
+    return SIDES.index(side) if side in SIDES else side
+
+
 def scaling_maps(where: Path, sides: Sequence[int], n_queries: int) -> dict[int, Path]:
-    """The study's map sets in ``where``, one per side (``large_<side>/``, the ``i``-th of ``sides``
-    from the ``large`` family's ``i``-th seed): each made on first use, reused after. One map is
+    """The study's map sets in ``where``, one per side (``large_<side>/``, made from the ``large``
+    family's seed of index :func:`side_index`): each made on first use, reused after. One map is
     generated and held at a time."""
     from terrain.mapsets import write_map_set
     from terrain.mapsets.families import large_map
 
     folders = {}
-    for index, side in enumerate(sides):
+    for side in sides:
+        index = side_index(side)
         folder = where / f"large_{side}"
         wanted = {"side": side, "index": index, "queries": n_queries}
         study = folder / STUDY_FILE
@@ -489,6 +497,11 @@ def main(argv: Sequence[str] | None = None) -> None:
     else:
         sets = scaling_maps(args.map_dir, [int(side) for side in sides], args.queries)
         passes = study_passes(sets, planners, limits, args.repeat, args.large_repeat, args.runs)
+    if not passes:
+        parser.error(
+            f"no planner of {args.planners!r} runs on a side of {args.sides!r}: each stops at its side in "
+            "SIDE_LIMITS (--every-side runs it on every side)"
+        )
     baseline = build_all(planners)
     done = []
     for one in passes:

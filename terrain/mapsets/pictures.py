@@ -71,8 +71,8 @@ def draw_map(
 def _thinned(terrain: TerrainMap) -> TerrainMap:
     """``terrain`` itself, or every ``k``-th cell of it (cells ``k`` times larger) when a side is over
     :data:`PICTURE_MAX_SIDE`."""
-    k = -(-max(terrain.shape) // PICTURE_MAX_SIDE)
-    if k == 1:
+    k = min(-(-max(terrain.shape) // PICTURE_MAX_SIDE), min(terrain.shape) // 2)  # >= 2 cells a side
+    if k <= 1:
         return terrain
     nogo = terrain.nogo[::k, ::k] if terrain.nogo is not None else None
     return TerrainMap(terrain.elevation[::k, ::k], terrain.cell_size * k, name=terrain.name, nogo=nogo)
