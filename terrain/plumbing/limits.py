@@ -123,6 +123,7 @@ def check_cells(shape: Sequence[int], where: str, what: str = "grid", file_bytes
     raise MapError(
         f"{where}: {what} of {size} from a file of {file_bytes:,} bytes is "
         f"{cells / max(file_bytes, 1):,.0f} cells a byte, over the {CELLS_PER_BYTE} a byte that a claim of "
-        f"more than {BOMB_FREE_CELLS:,} cells may have (a decompression bomb?); if the file is meant, "
+        f"more than {BOMB_FREE_CELLS:,} cells may have (a decompression bomb? a mostly flat or no-go map "
+        "compresses like this too); if the file is meant, "
         f"allow it with --max-cells {cells} or ${CELL_LIMIT_ENV}={cells}"
     )
