@@ -133,6 +133,7 @@ def test_ompl_db_of_a_fresh_process_names_lopa_s_planners_and_an_unregistered_pl
     with sqlite3.connect(tmp_path / "out.db") as db:
         names = [name for (name,) in db.execute("SELECT name FROM plannerConfigs ORDER BY id")]
     assert names == [
-        "LOPA", "LOPA-wide", "A*", "H3DM", "RRT", "LDQN", "DQN", "LOPA-DRL", "LDQN-DRL", "straight",
+        "LOPA", "LOPA-wide", "A*", "H3DM", "RRT", "LDQN", "DQN", "LOPA-DRL", "LDQN-DRL", "learned-astar",
+        "straight",
         "my_plugin_planner (k=3)",
     ]  # fmt: skip

@@ -249,9 +249,9 @@ def memory_table(table: pd.DataFrame, planners: Sequence[str], skipped: dict[str
         "optima and that planner, with the pages it shares with the study's process (libraries and "
         "every planner built, the same for every worker); the largest over the side's rows."
     )
-    for planner, (side, reason) in skipped.items():
-        if planner in planners:
-            note += f" {display_name(planner)} is not run above {side} cells a side: {reason}."
+    for planner in [p for p in planners if p in skipped]:  # in the table's order, however stored
+        side, reason = skipped[planner]
+        note += f" {display_name(planner)} is not run above {side} cells a side: {reason}."
     return Table(
         ("Method", *(f"{side:g}" for side in sides)),
         cells,
