@@ -7,12 +7,15 @@ import signal
 import time
 from typing import Any
 
+import numpy as np
+import pytest
 from conftest import query_job, random_map
 
 from bench.harness.isolation import WorkerPool, grace_s, run_isolated
 from bench.harness.runner import PlannerSpec, QueryJob, build_planner
 from planners.registry import register_planner
 from planners.straight import StraightLinePlanner
+from terrain.maps import TerrainMap
 
 BUILD_S = 1.5
 """How long the slow planner takes to build: longer than a 0.3 s row's limit and its grace."""
@@ -64,3 +67,27 @@ def test_a_changed_weights_variable_builds_the_planner_again(monkeypatch):
     assert build_planner(PlannerSpec("test_slow_build")) is first
     monkeypatch.setenv("TEST_SLOW_BUILD_WEIGHTS", "b")
     assert build_planner(PlannerSpec("test_slow_build")) is not first
+
+
+def test_a_worker_gets_a_map_once_and_its_later_jobs_on_it_come_without():
+    from bench.harness.isolation import map_key, received, transported
+
+    rng = np.random.default_rng(3)
+    first = TerrainMap(rng.uniform(0.0, 5.0, size=(12, 12)), 100.0, name="m")
+    other = TerrainMap(rng.uniform(0.0, 5.0, size=(12, 12)), 100.0, name="n")
+    jobs = [query_job(first, f"q{i}", (0, i), (11, 11 - i), ("astar",)) for i in range(3)]
+    jobs.append(query_job(other, "q0", (0, 0), (11, 11), ("astar",)))
+    light = transported(jobs[1], map_key(jobs[0]))
+    assert light.terrain is None and transported(jobs[3], map_key(jobs[0])).terrain is not None
+    whole, held = received(jobs[0], None)
+    again, still = received(light, held)
+    assert whole is jobs[0] and again.terrain is first and still == held
+    with pytest.raises(RuntimeError, match="came without its map"):
+        received(transported(jobs[3], map_key(jobs[3])), held)
+    with WorkerPool(1) as pool:  # the same rows whether a job carried its map or not
+        pooled = sorted((r.row.map, r.row.query, r.row.cost) for r in pool.run(jobs))
+    alone = []
+    for job in jobs:
+        with WorkerPool(1) as pool:
+            alone += [(r.row.map, r.row.query, r.row.cost) for r in pool.run([job])]
+    assert pooled == sorted(alone) and all(cost is not None for *_, cost in pooled)

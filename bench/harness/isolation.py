@@ -40,6 +40,7 @@ import threading
 import time
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 from bench.harness.memory import allowed_cores, pin_to_core
 from bench.harness.runner import (
@@ -52,6 +53,9 @@ from bench.harness.runner import (
     time_limit_error,
 )
 from terrain.cost import CostModelError
+
+if TYPE_CHECKING:
+    from terrain.maps import TerrainMap
 
 _PR_SET_PDEATHSIG = 1
 OUTPUT_TAIL_BYTES = 4096
@@ -128,6 +132,7 @@ def _worker_main(
     sys.stderr = open(2, "w", encoding="utf-8", errors="replace", closefd=False)  # noqa: SIM115
     if "torch" in sys.modules:  # one thread per worker: the workers are the parallelism
         sys.modules["torch"].set_num_threads(1)
+    held: tuple[MapKey, TerrainMap] | None = None  # the map of the last job, which was sent with it
     while True:
         try:
             job = conn.recv()
@@ -136,6 +141,7 @@ def _worker_main(
         if job is None:
             return
         try:
+            job, held = received(job, held)
             for event in query_events(job):
                 _flush_output()  # what the row printed is in the pipe before the row is reported
                 conn.send(event)
@@ -159,6 +165,32 @@ _LIBC = ctypes.CDLL(None)
 """The C library of this process, whose ``fflush(NULL)`` flushes every ``stdio`` stream."""
 
 
+MapKey = tuple[str, str]
+"""``(set_name, map_name)``: which map a job is on (the harness's set-ups are keyed the same way)."""
+
+
+def map_key(job: QueryJob) -> MapKey:
+    return (job.set_name, job.map_name)
+
+
+def transported(job: QueryJob, held: MapKey | None) -> QueryJob:
+    """What goes down a worker's pipe for ``job``: the job without its map when the worker holds that
+    map already (``held``, the map its last job came with). A map is pickled whole, 128 MB at
+    4000 x 4000 cells, about 0.45 s each way: once per map and worker, not once per query."""
+    return replace(job, terrain=None) if held == map_key(job) else job
+
+
+def received(
+    job: QueryJob, held: tuple[MapKey, TerrainMap] | None
+) -> tuple[QueryJob, tuple[MapKey, TerrainMap]]:
+    """The worker's side of :func:`transported`: the job with its map, and the map it now holds."""
+    if job.terrain is not None:
+        return job, (map_key(job), job.terrain)
+    if held is None or held[0] != map_key(job):  # the pool's record of the worker's map is wrong
+        raise RuntimeError(f"job on {map_key(job)} came without its map, and the worker holds another")
+    return replace(job, terrain=held[1]), held
+
+
 @dataclass
 class _Worker:
     """One worker process and the job it is on."""
@@ -179,6 +211,8 @@ class _Worker:
     started: float = 0.0
     printed: bytearray = field(default_factory=bytearray)
     """The tail of what the current row printed."""
+    held: MapKey | None = None
+    """The map the worker holds (its last job came with it), which its next job need not carry."""
 
     def drain(self) -> None:
         """Read what the worker printed so far, keeping the last :data:`OUTPUT_TAIL_BYTES`."""
@@ -303,7 +337,8 @@ class WorkerPool:
             job = queue.popleft()
             worker.job, worker.done, worker.current, worker.oracle = job, set(), None, False
             worker.optimum, worker.optimum_known = job.optimum, job.optimum_known
-            worker.conn.send(job)
+            worker.conn.send(transported(job, worker.held))
+            worker.held = map_key(job)
 
     def _collect(self, worker: _Worker, queue: collections.deque[QueryJob]) -> Iterator[RowResult]:
         """Handle what ``worker`` said; stop it if it overran or died, requeueing the job's rest."""
