@@ -81,8 +81,9 @@ def lattice_excess(
         (cc[:, None] + (goal[1] - cc[:, None]) * t).ravel(),
     ]
     heights = scipy.ndimage.map_coordinates(terrain.elevation, points, order=1, mode="nearest")
-    climbs = np.diff(heights.reshape(len(rr), samples + 1), axis=1)
-    lookahead = model.move_terms(step, climbs)[2].sum(axis=1)
+    heights = heights.reshape(len(rr), samples + 1)
+    climbs = np.diff(heights, axis=1)
+    lookahead = model.move_terms(step, climbs, terrain=terrain, z_to=heights[:, 1:])[2].sum(axis=1)
     bound = lower_bound_at(terrain, goal, model, rr.astype(np.int64), cc.astype(np.int64))
     excess = np.maximum(lookahead - bound, 0.0).reshape(len(lattice_r), len(lattice_c))
     return excess, lattice_r, lattice_c

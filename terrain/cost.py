@@ -24,6 +24,7 @@ import abc
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
+from typing import ClassVar
 
 import numpy as np
 
@@ -36,9 +37,10 @@ class CostModelError(LopaBenchError):
     """A cost model cannot be built: unknown name, unknown parameter or a value out of range."""
 
 
-KIND_TABLE, KIND_PAPER, KIND_PASSAGE = -1, 0, 1
+KIND_TABLE, KIND_PAPER, KIND_PASSAGE, KIND_PASSAGE_SLOPE, KIND_PASSAGE_ELEVATION = -1, 0, 1, 2, 3
 """The kinds of :class:`MoveKernel` the compiled code knows (:mod:`terrain.kernels`): a whole-map
-table (no kernel), the paper model's form, and PASSAGE's climb-weighted distance."""
+table (no kernel), the paper model's form, PASSAGE's climb-weighted distance, and PASSAGE v1.0's
+relief-normalised slope-uphill and elevation objectives."""
 
 
 @dataclass(frozen=True)
@@ -81,6 +83,10 @@ class CostModel(abc.ABC):
         default=30.0, metadata={"doc": "moves steeper than this are impassable, degrees"}
     )
 
+    map_dependent: ClassVar[bool] = False
+    """Whether the prices depend on the map (its elevation range, a move's destination height):
+    :meth:`move_terms` then needs ``terrain`` and ``z_to``, and :meth:`edge_costs` builds ``z_to``."""
+
     def __post_init__(self) -> None:
         if not 0.0 < self.max_slope_deg <= 90.0:
             self.reject("max_slope_deg", "must be in (0, 90]")
@@ -104,12 +110,19 @@ class CostModel(abc.ABC):
         return np.abs(np.arctan2(dh, d_xy)) <= self.max_slope_rad
 
     def move_terms(
-        self, d_xy: np.ndarray | float, dh: np.ndarray | float
+        self,
+        d_xy: np.ndarray | float,
+        dh: np.ndarray | float,
+        *,
+        terrain: TerrainMap | None = None,
+        z_to: np.ndarray | float | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Energy term, 3-D distance (m), cost and passability of moves, elementwise.
 
         ``d_xy`` and ``dh`` broadcast against each other; so do the results. The energy term
-        is what the metrics report as ``energy_kj`` (kJ for the paper model).
+        is what the metrics report as ``energy_kj`` (kJ for the paper model). ``terrain`` (the map
+        the moves are on) and ``z_to`` (the height of each move's destination) are what a model whose
+        prices depend on the map needs (:attr:`map_dependent`); every caller that has them passes them.
         """
         d_xy = np.asarray(d_xy, dtype=np.float64)
         dh = np.asarray(dh, dtype=np.float64)
@@ -141,10 +154,16 @@ class CostModel(abc.ABC):
         """
         return None
 
+    def map_kernel(self, terrain: TerrainMap) -> MoveKernel | None:
+        """:meth:`kernel` with what it needs of ``terrain`` folded into its constants, once per map
+        (:func:`terrain.kernels.map_pricing`); the default (a model whose prices ignore the map) is
+        :meth:`kernel` itself."""
+        return self.kernel()
+
     def inherits(self, owner: type[CostModel]) -> bool:
         """Whether this model prices exactly as ``owner`` does: a subclass that overrides any of the
         pricing methods (a plug-in deriving from a built-in) must not use ``owner``'s kernel."""
-        names = ("price", "move_terms", "passable_slope", "lower_bound")
+        names = ("price", "move_terms", "passable_slope", "lower_bound", "map_kernel")
         return all(getattr(type(self), name) is getattr(owner, name) for name in names)
 
     def edge_costs(self, terrain: TerrainMap) -> EdgeCosts:
@@ -159,6 +178,7 @@ class CostModel(abc.ABC):
         rows, cols = z.shape
         shape = (len(MOVES), rows, cols)
         dh = np.zeros(shape)
+        z_to = np.zeros(shape) if self.map_dependent else None
         inside = np.zeros(shape, dtype=bool)
         nogo = terrain.nogo
         for a, (dr, dc) in enumerate(MOVES):
@@ -167,9 +187,11 @@ class CostModel(abc.ABC):
             dst_r = slice(max(0, dr), rows - max(0, -dr))
             dst_c = slice(max(0, dc), cols - max(0, -dc))
             dh[a, src_r, src_c] = z[dst_r, dst_c] - z[src_r, src_c]
+            if z_to is not None:
+                z_to[a, src_r, src_c] = z[dst_r, dst_c]
             inside[a, src_r, src_c] = True if nogo is None else ~nogo[dst_r, dst_c]
         d_xy = (terrain.cell_size * MOVE_LENGTH_CELLS)[:, None, None]
-        energy, distance, cost, passable = self.move_terms(d_xy, dh)
+        energy, distance, cost, passable = self.move_terms(d_xy, dh, terrain=terrain, z_to=z_to)
         passable &= inside
         cost = np.where(passable, cost, np.inf)
         check_prices(self, terrain, cost, passable)
@@ -333,7 +355,7 @@ def path_metrics(terrain: TerrainMap, path: Sequence[Cell], model: CostModel | N
     z = terrain.elevation[cells[:, 0], cells[:, 1]]
     steps = np.diff(cells, axis=0)
     d_xy = terrain.cell_size * np.hypot(steps[:, 0], steps[:, 1])
-    energy, distance, cost, _ = model.move_terms(d_xy, np.diff(z))
+    energy, distance, cost, _ = model.move_terms(d_xy, np.diff(z), terrain=terrain, z_to=z[1:])
     e, s = float(energy.sum()), float(distance.sum())
     return PathMetrics(e, s, e + s, float(cost.sum()), len(steps))
 
@@ -386,7 +408,7 @@ def validate_path(
     if len(steps):
         z = terrain.elevation[cells[:, 0], cells[:, 1]]
         d_xy = terrain.cell_size * np.hypot(steps[:, 0], steps[:, 1])
-        _, _, _, passable = model.move_terms(d_xy, np.diff(z))
+        _, _, _, passable = model.move_terms(d_xy, np.diff(z), terrain=terrain, z_to=z[1:])
         if not passable.all():
             i = int(np.argmin(passable))
             raise InvalidPathError(

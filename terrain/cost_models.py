@@ -9,7 +9,15 @@ mu=0.3``), as planners are. The presets:
 - ``energy``: the paper model with ``w_distance = 0`` (slope energy only);
 - ``passage-energy``: :class:`PassageEnergyCost`, ``s + weight * max(0, dh)``, the climb-penalised
   distance of PASSAGE-style energy-aware planners, with no rolling resistance;
-- ``passage-v1-energy``: the same with PASSAGE v1.0's weight, 1125.3.
+- ``passage-v1-energy``: the same with PASSAGE v1.0's weight, 1125.3;
+- ``passage-v1-slope-uphill``: :class:`PassageSlopeUphillCost`, ``s * (1 + weight * max(0, dh) /
+  (h_max - h_min))`` with PASSAGE v1.0's weight 8886.2;
+- ``passage-v1-elevation``: :class:`PassageElevationCost`, ``s * (1 + weight * (h_v - h_min) /
+  (h_max - h_min))`` with PASSAGE v1.0's weight 62.4.
+
+The two relief-normalised models read the map (its lowest and highest elevation, the height ``h_v``
+of the cell moved to); on a flat map (``h_max == h_min``) they price nothing and raise a one-line
+:class:`~terrain.cost.CostModelError`.
 
 Every preset has a compiled kernel (:meth:`terrain.cost.CostModel.kernel`); a plug-in model has
 none unless it defines one, and is then priced map by map (``--describe-cost`` says which).
@@ -37,16 +45,26 @@ equal the exact optimum on random maps.
 
 from __future__ import annotations
 
+import abc
 import dataclasses
 import inspect
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
-from terrain.cost import KIND_PASSAGE, CostModel, CostModelError, MoveKernel, PaperCost, octile_and_climb
+from terrain.cost import (
+    KIND_PASSAGE,
+    KIND_PASSAGE_ELEVATION,
+    KIND_PASSAGE_SLOPE,
+    CostModel,
+    CostModelError,
+    MoveKernel,
+    PaperCost,
+    octile_and_climb,
+)
 from terrain.maps import TerrainMap
 from terrain.moves import Cell
 
@@ -56,6 +74,14 @@ PASSAGE_V1_ENERGY_WEIGHT = 1125.3
 """PASSAGE v1.0's weight of its energy objective ``d + w * max(0, dh)`` (its
 ``docs/generation/cost-models.md``): the ``passage-v1-energy`` preset, so this suite's numbers can
 stand beside PASSAGE's."""
+
+PASSAGE_V1_SLOPE_UPHILL_WEIGHT = 8886.2
+"""PASSAGE v1.0's weight of its slope-uphill objective ``d * (1 + w * max(0, dh) / (h_max - h_min))``
+(the same document): the ``passage-v1-slope-uphill`` preset."""
+
+PASSAGE_V1_ELEVATION_WEIGHT = 62.4
+"""PASSAGE v1.0's weight of its elevation objective ``d * (1 + w * (h_v - h_min) / (h_max - h_min))``
+(the same document): the ``passage-v1-elevation`` preset."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -91,6 +117,128 @@ class PassageEnergyCost(CostModel):
         if not self.inherits(PassageEnergyCost):
             return None
         return MoveKernel(KIND_PASSAGE, (*self.slope_coef, self.weight))
+
+
+@dataclass(frozen=True, kw_only=True)
+class PassageReliefCost(CostModel):
+    """PASSAGE v1.0's relief-normalised objectives: ``s * (1 + weight * x / (h_max - h_min))``.
+
+    ``s`` is the move's 3-D length (the convention of ``passage-energy``, whose PASSAGE ``d`` is
+    this suite's 3-D distance), ``h_min`` and ``h_max`` the map's lowest and highest elevation and
+    ``x`` the subclass's :meth:`excess`. The map's ``weight / (h_max - h_min)`` is computed once
+    (:meth:`scale`), so the vectorised pricing and the compiled kernel multiply by the same number.
+    The reported energy term is ``s * scale * x``, the cost ``s`` plus it. Every move costs at
+    least its 3-D length, so the lower bound is the 3-D distance bound (consistent). A flat map
+    (``h_max == h_min``) has no relief to divide by: a one-line :class:`CostModelError`.
+    """
+
+    map_dependent: ClassVar[bool] = True
+    kind: ClassVar[int]
+    weight: float = field(default=1.0, metadata={"doc": "weight of the relief-normalised term"})
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not self.weight >= 0:
+            self.reject("weight", "must be >= 0")
+
+    def scale(self, terrain: TerrainMap | None) -> float:
+        """``weight / (h_max - h_min)`` of ``terrain``; a one-line error without a map or on a flat one."""
+        if terrain is None:
+            raise CostModelError(f"cost model {self.name!r}: prices depend on the map; pass terrain=")
+        if not terrain.relief > 0:
+            raise CostModelError(
+                f"cost model {self.name!r}: map {terrain.name or terrain.source!r} is flat (every cell "
+                f"{terrain.lowest:g} m high) and the model divides by its relief h_max - h_min"
+            )
+        return self.weight / terrain.relief
+
+    @abc.abstractmethod
+    def excess(self, dh: np.ndarray, z_to: np.ndarray, terrain: TerrainMap) -> np.ndarray:
+        """The term ``x`` that ``weight / (h_max - h_min)`` multiplies, elementwise."""
+
+    def price(self, d_xy: np.ndarray, dh: np.ndarray, distance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        raise CostModelError(f"cost model {self.name!r}: prices depend on the map; use move_terms(terrain=)")
+
+    def move_terms(
+        self,
+        d_xy: np.ndarray | float,
+        dh: np.ndarray | float,
+        *,
+        terrain: TerrainMap | None = None,
+        z_to: np.ndarray | float | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        scale = self.scale(terrain)
+        if z_to is None:
+            raise CostModelError(f"cost model {self.name!r}: prices depend on the moves' heights; pass z_to=")
+        d_xy = np.asarray(d_xy, dtype=np.float64)
+        dh = np.asarray(dh, dtype=np.float64)
+        distance = np.hypot(d_xy, dh)
+        energy = distance * (scale * self.excess(dh, np.asarray(z_to, dtype=np.float64), terrain))
+        return energy, distance, distance + energy, self.passable_slope(d_xy, dh)
+
+    def flat_move_cost(self, cell_size: float) -> float:
+        """``cell_size``: a flat move at the map's lowest height (the cheapest, under both objectives)."""
+        return float(cell_size)
+
+    def lower_bound(self, terrain: TerrainMap, goal: Cell) -> np.ndarray:
+        """``sqrt(L^2 + dz^2)``: every move costs at least its 3-D length (consistent, Minkowski)."""
+        self.scale(terrain)  # a flat map is an error here too
+        octile, dz = octile_and_climb(terrain, goal)
+        return np.hypot(octile, dz)
+
+    def kernel(self) -> MoveKernel | None:
+        """The subclass's kind with the slope limit and ``weight`` (the map's part: :meth:`map_kernel`),
+        unless a plug-in deriving from it prices otherwise."""
+        owner = _RELIEF_KINDS.get(type(self).excess)
+        if owner is None or not self.inherits(owner):
+            return None
+        return MoveKernel(owner.kind, (*self.slope_coef, self.weight))
+
+    def map_kernel(self, terrain: TerrainMap) -> MoveKernel | None:
+        """The kind with the slope limit, the map's ``weight / (h_max - h_min)`` and ``h_min``."""
+        kernel = self.kernel()
+        if kernel is None:
+            return None
+        return MoveKernel(kernel.kind, (*self.slope_coef, self.scale(terrain), terrain.lowest))
+
+
+@dataclass(frozen=True, kw_only=True)
+class PassageSlopeUphillCost(PassageReliefCost):
+    """``s * (1 + weight * max(0, dh) / (h_max - h_min))``: PASSAGE v1.0's slope-uphill objective."""
+
+    name: str = "passage-v1-slope-uphill"
+    kind: ClassVar[int] = KIND_PASSAGE_SLOPE
+    weight: float = field(
+        default=PASSAGE_V1_SLOPE_UPHILL_WEIGHT,
+        metadata={"doc": "weight of the climb over the map's relief (PASSAGE v1.0: 8886.2)"},
+    )
+
+    def excess(self, dh: np.ndarray, z_to: np.ndarray, terrain: TerrainMap) -> np.ndarray:
+        """The move's climb, ``max(0, dh)``."""
+        return np.maximum(0.0, dh)
+
+
+@dataclass(frozen=True, kw_only=True)
+class PassageElevationCost(PassageReliefCost):
+    """``s * (1 + weight * (h_v - h_min) / (h_max - h_min))``: PASSAGE v1.0's elevation objective."""
+
+    name: str = "passage-v1-elevation"
+    kind: ClassVar[int] = KIND_PASSAGE_ELEVATION
+    weight: float = field(
+        default=PASSAGE_V1_ELEVATION_WEIGHT,
+        metadata={"doc": "weight of the destination's height over the map's relief (PASSAGE v1.0: 62.4)"},
+    )
+
+    def excess(self, dh: np.ndarray, z_to: np.ndarray, terrain: TerrainMap) -> np.ndarray:
+        """The height of the cell moved to above the map's lowest, ``h_v - h_min``."""
+        return z_to - terrain.lowest
+
+
+_RELIEF_KINDS: dict[Callable[..., np.ndarray], type[PassageReliefCost]] = {
+    PassageSlopeUphillCost.excess: PassageSlopeUphillCost,
+    PassageElevationCost.excess: PassageElevationCost,
+}
+"""Which built-in class each ``excess`` is: a plug-in that redefines it gets no kernel."""
 
 
 @dataclass(frozen=True)
@@ -270,3 +418,5 @@ register_cost_model(
 )(PaperCost)  # fmt: skip
 register_cost_model("passage-energy")(PassageEnergyCost)
 register_cost_model("passage-v1-energy", weight=PASSAGE_V1_ENERGY_WEIGHT)(PassageEnergyCost)
+register_cost_model("passage-v1-slope-uphill")(PassageSlopeUphillCost)
+register_cost_model("passage-v1-elevation")(PassageElevationCost)

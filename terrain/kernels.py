@@ -35,7 +35,16 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from terrain.cost import KIND_PAPER, KIND_TABLE, CostModel, CostModelError, EdgeCosts, model_parameters
+from terrain.cost import (
+    KIND_PAPER,
+    KIND_PASSAGE,
+    KIND_PASSAGE_SLOPE,
+    KIND_TABLE,
+    CostModel,
+    CostModelError,
+    EdgeCosts,
+    model_parameters,
+)
 from terrain.maps import TerrainMap
 from terrain.moves import MOVE_ARRAY, MOVE_LENGTH_CELLS
 
@@ -64,20 +73,30 @@ def passable_slope(coef: np.ndarray, d_xy: float, dh: float) -> bool:
 
 
 @numba.njit(cache=True)
-def move_terms(kind: int, coef: np.ndarray, d_xy: float, dh: float) -> tuple[float, float, float, bool]:
-    """Energy term, 3-D distance, cost and passability (slope only) of one move, as
-    :meth:`terrain.cost.CostModel.move_terms` gives them for the kernel's model.
+def move_terms(
+    kind: int, coef: np.ndarray, d_xy: float, dh: float, z_to: float
+) -> tuple[float, float, float, bool]:
+    """Energy term, 3-D distance, cost and passability (slope only) of one move of height change
+    ``dh`` to a cell ``z_to`` metres high, as :meth:`terrain.cost.CostModel.move_terms` gives them
+    for the kernel's model.
 
     ``coef[0]`` is the slope limit in radians and ``coef[1]`` its tangent; the paper kind's
     ``coef[2:6]`` are ``mass * g / 1000, mu, w_energy, w_distance``, the PASSAGE kind's ``coef[2]``
-    its climb weight.
+    its climb weight, the PASSAGE v1.0 kinds' ``coef[2:4]`` the map's ``weight / (h_max - h_min)``
+    and ``h_min`` (:meth:`~terrain.cost.CostModel.map_kernel`).
     """
     distance = math.hypot(d_xy, dh)
     if kind == KIND_PAPER:
         energy = max(0.0, coef[2] * (coef[3] * d_xy + dh))
         cost = coef[4] * energy + coef[5] * distance
-    else:
+    elif kind == KIND_PASSAGE:
         energy = coef[2] * max(0.0, dh)
+        cost = distance + energy
+    elif kind == KIND_PASSAGE_SLOPE:
+        energy = distance * (coef[2] * max(0.0, dh))
+        cost = distance + energy
+    else:  # KIND_PASSAGE_ELEVATION
+        energy = distance * (coef[2] * (z_to - coef[3]))
         cost = distance + energy
     return energy, distance, cost, passable_slope(coef, d_xy, dh)
 
@@ -89,7 +108,9 @@ def lower_bound(kind: int, coef: np.ndarray, octile: float, dz: float) -> float:
     if kind == KIND_PAPER:
         energy = max(0.0, coef[2] * (coef[3] * octile + dz))
         return coef[4] * energy + coef[5] * math.hypot(octile, dz)
-    return math.hypot(octile, dz) + coef[2] * max(0.0, dz)
+    if kind == KIND_PASSAGE:
+        return math.hypot(octile, dz) + coef[2] * max(0.0, dz)
+    return math.hypot(octile, dz)  # the PASSAGE v1.0 kinds: every move costs at least its length
 
 
 @numba.njit(cache=True)
@@ -117,7 +138,7 @@ def step_cost(pricing: tuple, a: int, r: int, c: int) -> float:
         return table[a, r, c]
     if nogo.shape[0] > 0 and nogo[nr, nc]:
         return np.inf
-    _, _, cost, passable = move_terms(kind, coef, d_xy[a], z[nr, nc] - z[r, c])
+    _, _, cost, passable = move_terms(kind, coef, d_xy[a], z[nr, nc] - z[r, c], z[nr, nc])
     return cost if passable else np.inf
 
 
@@ -159,15 +180,17 @@ def check_kernel_prices(model: CostModel, terrain: TerrainMap, kind: int, coef: 
 
     A kernel's cost is a sum of non-negative multiples of convex functions of the height change, so
     over a move length it is largest at the steepest passable climbs and descents and smallest at the
-    energy term's kink; those moves, for the straight and the diagonal length, are priced here. The
-    elevations' span is the map's (:attr:`terrain.maps.TerrainMap.relief`, computed once per map), so
-    a search on a large map does not pay a pass over it per call."""
+    energy term's kink; those moves, for the straight and the diagonal length, are priced here, into
+    the map's highest cell (the dearest destination of the elevation kind). The elevations' span and
+    lowest are the map's (:attr:`terrain.maps.TerrainMap.relief`, computed once per map), so a search
+    on a large map does not pay a pass over it per call."""
     span = terrain.relief
+    top = terrain.lowest + span
     for d_xy in terrain.cell_size * np.array([1.0, math.sqrt(2.0)]):
         steepest = min(span, d_xy * math.tan(min(coef[0], math.pi / 2 * (1 - 1e-12))))
         kink = -coef[3] * d_xy if kind == KIND_PAPER else 0.0
         for dh in (-steepest, max(-steepest, min(kink, steepest)), 0.0, steepest):
-            _, _, cost, passable = move_terms(kind, coef, float(d_xy), float(dh))
+            _, _, cost, passable = move_terms(kind, coef, float(d_xy), float(dh), top)
             if passable and not 0.0 <= cost < math.inf:
                 raise CostModelError(
                     f"cost model {model.name or type(model).__name__!r} ({model_parameters(model)}): "
@@ -178,9 +201,10 @@ def check_kernel_prices(model: CostModel, terrain: TerrainMap, kind: int, coef: 
 
 def map_pricing(terrain: TerrainMap, model: CostModel, edges: EdgeCosts | None = None) -> MapPricing:
     """The pricing of ``terrain`` under ``model``: ``edges`` when given (priced already), else the
-    model's kernel (its prices checked on the map: :func:`check_kernel_prices`), else (a model
-    without one) the whole map priced now."""
-    kernel = model.kernel() if edges is None else None
+    model's kernel with the map folded in (:meth:`~terrain.cost.CostModel.map_kernel`; its prices
+    checked on the map: :func:`check_kernel_prices`), else (a model without one) the whole map
+    priced now."""
+    kernel = model.map_kernel(terrain) if edges is None else None
     if kernel is not None:
         coef = np.array(kernel.coef, dtype=np.float64)
         check_kernel_prices(model, terrain, kernel.kind, coef)
@@ -213,7 +237,7 @@ def lower_bound_at(
 ) -> np.ndarray:
     """``model.lower_bound(terrain, goal)[rows, cols]``, computed at those cells only when the model
     has a kernel (the same numbers), from the whole map's bound otherwise."""
-    kernel = model.kernel()
+    kernel = model.map_kernel(terrain)
     rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
     if kernel is None:
         return model.lower_bound(terrain, goal)[rows, cols]

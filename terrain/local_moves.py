@@ -48,5 +48,5 @@ class LocalMoves:
         dh = np.where(inside, z[tr, tc] - z[r, c], 0.0)
         if self.terrain.nogo is not None:
             inside &= ~self.terrain.nogo[tr, tc]
-        passable = self.model.move_terms(self._d_xy, dh)[3]
+        passable = self.model.move_terms(self._d_xy, dh, terrain=self.terrain, z_to=z[tr, tc])[3]
         return passable & inside

@@ -97,6 +97,12 @@ class TerrainMap:
         read-only): what :func:`terrain.kernels.check_kernel_prices` needs on every search."""
         return float(np.ptp(self.elevation))
 
+    @functools.cached_property
+    def lowest(self) -> float:
+        """The lowest elevation, metres, computed once per map: what the relief-normalised PASSAGE
+        v1.0 models (:mod:`terrain.cost_models`) measure a cell's height from."""
+        return float(self.elevation.min())
+
     @property
     def cols(self) -> int:
         return self.elevation.shape[1]

@@ -36,6 +36,8 @@ MODELS = [get_cost_model(name) for name in ("paper", "distance", "energy", "pass
     get_cost_model("paper", {"mu": 0.3}),
     get_cost_model("paper", {"mass": 3000.0, "max_slope_deg": 20.0}),
     get_cost_model("passage-energy", {"weight": 9.81}),
+    get_cost_model("passage-v1-slope-uphill"),
+    get_cost_model("passage-v1-elevation"),
 ]
 
 

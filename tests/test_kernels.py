@@ -27,15 +27,17 @@ PAPER_VARIANTS = [
     {"w_distance": "0", "max_slope_deg": "12.5"},
     {"mu": "0", "w_energy": "7", "w_distance": "0.5", "max_slope_deg": "45"},
 ]
-BUILT_IN = ("paper", "distance", "energy", "passage-energy", "passage-v1-energy")
-MODELS = [(name, {}) for name in BUILT_IN] + [("paper", p) for p in PAPER_VARIANTS[1:]]
+MAP_FREE = ("paper", "distance", "energy", "passage-energy", "passage-v1-energy")
+BUILT_IN = (*MAP_FREE, "passage-v1-slope-uphill", "passage-v1-elevation")
+"""Every preset; the last two read the map (``tests/test_passage_v1_models.py`` checks their kernels)."""
+MODELS = [(name, {}) for name in MAP_FREE] + [("paper", p) for p in PAPER_VARIANTS[1:]]
 
 
 @numba.njit
 def _kernel_terms(kind, coef, d_xy, dh):
     out = np.empty((4, d_xy.size))
     for i in range(d_xy.size):
-        e, s, c, ok = move_terms(kind, coef, d_xy[i], dh[i])
+        e, s, c, ok = move_terms(kind, coef, d_xy[i], dh[i], 0.0)
         out[0, i], out[1, i], out[2, i], out[3, i] = e, s, c, ok
     return out
 

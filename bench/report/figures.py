@@ -291,8 +291,8 @@ def accumulated(terrain: TerrainMap, path: np.ndarray, model: CostModel) -> tupl
     """Energy (kJ) and distance (m) accumulated along a path, one value per cell (0 at the start)."""
     steps = np.diff(path, axis=0)
     d_xy = terrain.cell_size * np.hypot(steps[:, 0], steps[:, 1])
-    dz = np.diff(terrain.elevation[path[:, 0], path[:, 1]])
-    energy, distance, _, _ = model.move_terms(d_xy, dz)
+    z = terrain.elevation[path[:, 0], path[:, 1]]
+    energy, distance, _, _ = model.move_terms(d_xy, np.diff(z), terrain=terrain, z_to=z[1:])
     return np.concatenate([[0.0], np.cumsum(energy)]), np.concatenate([[0.0], np.cumsum(distance)])
 
 
