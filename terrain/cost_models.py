@@ -128,7 +128,8 @@ class PassageReliefCost(CostModel):
     ``x`` the subclass's :meth:`excess`. The map's ``weight / (h_max - h_min)`` is computed once
     (:meth:`scale`), so the vectorised pricing and the compiled kernel multiply by the same number.
     The reported energy term is ``s * scale * x``, the cost ``s`` plus it. Every move costs at
-    least its 3-D length, so the lower bound is the 3-D distance bound (consistent). A flat map
+    least its 3-D length, so the lower bound is the 3-D distance bound, plus what
+    :meth:`climb_bound` can prove of the net climb (consistent). A flat map
     (``h_max == h_min``) has no relief to divide by: a one-line :class:`CostModelError`.
     """
 
@@ -180,11 +181,16 @@ class PassageReliefCost(CostModel):
         """``cell_size``: a flat move at the map's lowest height (the cheapest, under both objectives)."""
         return float(cell_size)
 
+    def climb_bound(self, terrain: TerrainMap) -> float:
+        """What the lower bound charges per metre of net climb to the goal: 0 (the subclass may do better)."""
+        return 0.0
+
     def lower_bound(self, terrain: TerrainMap, goal: Cell) -> np.ndarray:
-        """``sqrt(L^2 + dz^2)``: every move costs at least its 3-D length (consistent, Minkowski)."""
+        """``sqrt(L^2 + dz^2) + climb_bound * max(0, dz)``: every move costs at least its 3-D length,
+        and at least :meth:`climb_bound` more per metre it climbs (both subadditive: consistent)."""
         self.scale(terrain)  # a flat map is an error here too
         octile, dz = octile_and_climb(terrain, goal)
-        return np.hypot(octile, dz)
+        return np.hypot(octile, dz) + self.climb_bound(terrain) * np.maximum(0.0, dz)
 
     def kernel(self) -> MoveKernel | None:
         """The subclass's kind with the slope limit and ``weight`` (the map's part: :meth:`map_kernel`),
@@ -195,11 +201,13 @@ class PassageReliefCost(CostModel):
         return MoveKernel(owner.kind, (*self.slope_coef, self.weight))
 
     def map_kernel(self, terrain: TerrainMap) -> MoveKernel | None:
-        """The kind with the slope limit, the map's ``weight / (h_max - h_min)`` and ``h_min``."""
+        """The kind with the slope limit, the map's ``weight / (h_max - h_min)``, ``h_min`` and
+        :meth:`climb_bound`."""
         kernel = self.kernel()
         if kernel is None:
             return None
-        return MoveKernel(kernel.kind, (*self.slope_coef, self.scale(terrain), terrain.lowest))
+        coef = (*self.slope_coef, self.scale(terrain), terrain.lowest, self.climb_bound(terrain))
+        return MoveKernel(kernel.kind, coef)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -216,6 +224,11 @@ class PassageSlopeUphillCost(PassageReliefCost):
     def excess(self, dh: np.ndarray, z_to: np.ndarray, terrain: TerrainMap) -> np.ndarray:
         """The move's climb, ``max(0, dh)``."""
         return np.maximum(0.0, dh)
+
+    def climb_bound(self, terrain: TerrainMap) -> float:
+        """``scale * cell_size``: a move is at least ``cell_size`` long, so a metre of its climb costs
+        at least that much more than its length."""
+        return self.scale(terrain) * terrain.cell_size
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -314,7 +314,7 @@ def _optimum_search(
 ) -> tuple[tuple, np.ndarray, np.ndarray, int]:
     """:func:`_reverse_astar` from ``goal`` to ``start`` under ``model`` (which has a kernel): the
     pricing it used, its ``dist`` and ``slot``, and the start's node."""
-    kernel = model.kernel()
+    kernel = model.map_kernel(terrain)
     pricing = map_pricing(terrain, model, edges)
     rows, cols = terrain.shape
     source, target = int(start[0]) * cols + int(start[1]), int(goal[0]) * cols + int(goal[1])

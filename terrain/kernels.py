@@ -82,8 +82,9 @@ def move_terms(
 
     ``coef[0]`` is the slope limit in radians and ``coef[1]`` its tangent; the paper kind's
     ``coef[2:6]`` are ``mass * g / 1000, mu, w_energy, w_distance``, the PASSAGE kind's ``coef[2]``
-    its climb weight, the PASSAGE v1.0 kinds' ``coef[2:4]`` the map's ``weight / (h_max - h_min)``
-    and ``h_min`` (:meth:`~terrain.cost.CostModel.map_kernel`).
+    its climb weight, the PASSAGE v1.0 kinds' ``coef[2:5]`` the map's ``weight / (h_max - h_min)``,
+    ``h_min`` and the lower bound's price of a metre of net climb
+    (:meth:`~terrain.cost.CostModel.map_kernel`).
     """
     distance = math.hypot(d_xy, dh)
     if kind == KIND_PAPER:
@@ -110,7 +111,7 @@ def lower_bound(kind: int, coef: np.ndarray, octile: float, dz: float) -> float:
         return coef[4] * energy + coef[5] * math.hypot(octile, dz)
     if kind == KIND_PASSAGE:
         return math.hypot(octile, dz) + coef[2] * max(0.0, dz)
-    return math.hypot(octile, dz)  # the PASSAGE v1.0 kinds: every move costs at least its length
+    return math.hypot(octile, dz) + coef[4] * max(0.0, dz)  # the PASSAGE v1.0 kinds (map constants)
 
 
 @numba.njit(cache=True)

@@ -14,7 +14,7 @@ from test_kernels import _kernel_bound, _kernel_table, random_moves
 from test_oracle import scipy_cost_to_go
 
 from bench.run import BenchConfig, run_benchmark
-from terrain.cost import CostModelError, path_metrics
+from terrain.cost import CostModelError, octile_and_climb, path_metrics
 from terrain.cost_models import get_cost_model
 from terrain.graph import query_optimum
 from terrain.kernels import map_pricing, move_terms
@@ -81,11 +81,17 @@ def test_the_kernel_equals_the_vectorised_pricing_on_random_moves(name, params):
 def test_kernel_bound_and_map_pricing_equal_the_whole_map_arrays(name, params):
     model = get_cost_model(name, params)
     terrain = rough_map()
-    kernel = model.kernel()
+    kernel = model.map_kernel(terrain)
     for goal in [(0, 0), (11, 17), (22, 30)]:
         want = model.lower_bound(terrain, goal)
         got = _kernel_bound(kernel.kind, np.array(kernel.coef), terrain.cell_size, terrain.elevation, *goal)
         assert np.array_equal(got, want)
+        distance_bound = get_cost_model("distance").lower_bound(terrain, goal)
+        climbs = terrain.elevation[goal] > terrain.elevation
+        if name == "passage-v1-slope-uphill":  # a net climb is priced too
+            assert np.all(want[climbs] > distance_bound[climbs]) and climbs.any()
+        else:
+            assert np.array_equal(want, np.hypot(*octile_and_climb(terrain, goal)))
     pricing = map_pricing(terrain, model)
     assert pricing.lazy
     edges = model.edge_costs(terrain)
