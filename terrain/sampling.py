@@ -28,6 +28,17 @@ from terrain.query import Query
 _MAX_DRAWS = 100_000
 """Draws of (start, goal) before the sampler gives up."""
 
+_last_ends: list[tuple[TerrainMap, tuple[np.ndarray, np.ndarray]]] = []
+"""The last map sampled and its :func:`terrain.graph.move_ends` (a pass over every move of the map),
+kept for the next query on the same map object: a set's queries are drawn map by map."""
+
+
+def _passable_ends(terrain: TerrainMap) -> tuple[np.ndarray, np.ndarray]:
+    if not (_last_ends and _last_ends[0][0] is terrain):
+        _last_ends[:] = [(terrain, move_ends(terrain, PaperCost()))]
+    return _last_ends[0][1]
+
+
 QueryFilter = Callable[[Cell, Cell], bool]
 """``accept(start, goal)``: whether :func:`sample_query` may return that query."""
 
@@ -51,7 +62,7 @@ def sample_query(
     """
     taken = set() if taken is None else taken
     model = PaperCost()  # each draw's optimum is a lazy search: the map is never priced whole
-    leaves, enters = move_ends(terrain, model)
+    leaves, enters = _passable_ends(terrain)
     _check_ends(terrain, leaves, enters, min_distance_m)
     best: tuple[float, Cell, Cell] | None = None
     found = 0

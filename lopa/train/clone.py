@@ -108,10 +108,7 @@ class CloneError(common.ConfigError):
 class CloneConfig:
     """Every knob of a behaviour-cloning run."""
 
-    RESUMABLE: ClassVar[tuple[str, ...]] = (
-        "max_steps", "time_budget_s", "num_threads", "checkpoint_every_s", "eval_every_steps",
-    )  # fmt: skip
-    """Config fields a resumed run may change: its length and how it uses the machine."""
+    RESUMABLE: ClassVar[tuple[str, ...]] = common.SUPERVISED_RESUMABLE
 
     agent: str = "lopa"
     """The learned agent to train (:data:`lopa.planner.agents.LEARNED_NAMES`)."""

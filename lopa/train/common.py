@@ -152,6 +152,13 @@ def save_run(
     )
 
 
+SUPERVISED_RESUMABLE: tuple[str, ...] = (
+    "max_steps", "time_budget_s", "num_threads", "checkpoint_every_s", "eval_every_steps",
+)  # fmt: skip
+"""The ``RESUMABLE`` fields of the step-or-clock supervised trainers (:mod:`lopa.train.clone`,
+:mod:`lopa.train.heuristic`): a resumed run may change its length and how it uses the machine."""
+
+
 def warmup_cosine(
     step: int, progress: float, learning_rate: float, lr_final: float, warmup_steps: int
 ) -> float:

@@ -86,10 +86,7 @@ class HeuristicTrainError(common.ConfigError):
 class HeuristicConfig:
     """Every knob of a ``learned-astar`` training run (module docstring)."""
 
-    RESUMABLE: ClassVar[tuple[str, ...]] = (
-        "max_steps", "time_budget_s", "num_threads", "checkpoint_every_s", "eval_every_steps",
-    )  # fmt: skip
-    """Config fields a resumed run may change: its length and how it uses the machine."""
+    RESUMABLE: ClassVar[tuple[str, ...]] = common.SUPERVISED_RESUMABLE
 
     width: int = 12
     """Channels of the U-Net's first level (level ``i`` has ``width * (i + 1)``)."""
