@@ -178,10 +178,11 @@ train_drl_families: $(STAMP)
 
 ## learned-astar's U-Net (TransPath's correction factor of the lower bound, exact labels from the
 ## cost-to-go) on the three train families, chosen on their val sets by the planner's own val score:
-## 3519 steps (the shipped run's, so a loaded machine trains the same thing; the learning-rate schedule
-## over steps), about 40 min of one CPU thread (resumable: rerun to continue). `make train_learned_astar
-## SEED=1` writes runs/learned_astar_seed1/ (seed 0: runs/learned_astar/). Ship it by copying
-## runs/learned_astar/learned-astar.{safetensors,json} to lopa/weights/.
+## 3519 steps (the learning-rate schedule over steps, so a loaded machine trains the same thing), 15-45
+## min of one CPU thread (resumable: rerun to continue). `make train_learned_astar SEED=1` writes
+## runs/learned_astar_seed1/ (seed 0: runs/learned_astar/) and retrains the shipped weights bit for bit
+## (the val-best of seeds 0-2: results/learned_astar_seeds/). Ship a run by copying its
+## learned-astar.{safetensors,json} to lopa/weights/.
 LEARNED_ASTAR_RUN = runs/learned_astar$(if $(filter-out 0,$(SEED)),_seed$(SEED))
 train_learned_astar: $(STAMP)
 	$(BIN)/python -m lopa.train.heuristic --maps $(TRAIN_SETS) --val $(VAL_SETS) --seed $(SEED) \
