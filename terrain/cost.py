@@ -166,51 +166,63 @@ class CostModel(abc.ABC):
         names = ("price", "move_terms", "passable_slope", "lower_bound", "map_kernel")
         return all(getattr(type(self), name) is getattr(owner, name) for name in names)
 
-    def edge_costs(self, terrain: TerrainMap) -> EdgeCosts:
-        """Price every move of the grid at once.
+    def edge_costs(self, terrain: TerrainMap, window: tuple[slice, slice] | None = None) -> EdgeCosts:
+        """Price every move of the grid at once, or every move out of the cells of ``window``.
 
         Returns arrays of shape ``(8, rows, cols)``: entry ``[a, r, c]`` is the move
         ``a`` (see :mod:`terrain.moves`) out of cell ``(r, c)``. A move that leaves the
         map, is too steep or enters a no-go cell is marked not passable and its cost is ``inf``;
         this is how every planner, the environment and the exact optimum honour the mask.
+
+        ``window`` (row and column slices of the map, step 1) prices only the moves out of its cells,
+        to anywhere on the map: the arrays are the window's shape and equal the whole map's
+        arrays there (``learned-astar`` reads a tile's passability so, not the whole map's).
         """
         z = terrain.elevation
         rows, cols = z.shape
-        shape = (len(MOVES), rows, cols)
+        window = window or (slice(None), slice(None))
+        (r0, r1, _), (c0, c1, _) = window[0].indices(rows), window[1].indices(cols)
+        shape = (len(MOVES), max(r1 - r0, 0), max(c1 - c0, 0))
         dh = np.zeros(shape)
         z_to = np.zeros(shape) if self.map_dependent else None
         inside = np.zeros(shape, dtype=bool)
         nogo = terrain.nogo
         for a, (dr, dc) in enumerate(MOVES):
-            src_r = slice(max(0, -dr), rows - max(0, dr))
-            src_c = slice(max(0, -dc), cols - max(0, dc))
-            dst_r = slice(max(0, dr), rows - max(0, -dr))
-            dst_c = slice(max(0, dc), cols - max(0, -dc))
-            dh[a, src_r, src_c] = z[dst_r, dst_c] - z[src_r, src_c]
+            src_r = slice(max(r0, -dr), min(r1, rows - dr))
+            src_c = slice(max(c0, -dc), min(c1, cols - dc))
+            dst_r = slice(src_r.start + dr, src_r.stop + dr)
+            dst_c = slice(src_c.start + dc, src_c.stop + dc)
+            out = (a, slice(src_r.start - r0, src_r.stop - r0), slice(src_c.start - c0, src_c.stop - c0))
+            dh[out] = z[dst_r, dst_c] - z[src_r, src_c]
             if z_to is not None:
-                z_to[a, src_r, src_c] = z[dst_r, dst_c]
-            inside[a, src_r, src_c] = True if nogo is None else ~nogo[dst_r, dst_c]
+                z_to[out] = z[dst_r, dst_c]
+            inside[out] = True if nogo is None else ~nogo[dst_r, dst_c]
         d_xy = (terrain.cell_size * MOVE_LENGTH_CELLS)[:, None, None]
         energy, distance, cost, passable = self.move_terms(d_xy, dh, terrain=terrain, z_to=z_to)
         passable &= inside
         cost = np.where(passable, cost, np.inf)
-        check_prices(self, terrain, cost, passable)
+        check_prices(self, terrain, cost, passable, (r0, c0))
         return EdgeCosts(energy=energy, distance=distance, cost=cost, passable=passable)
 
 
-def check_prices(model: CostModel, terrain: TerrainMap, cost: np.ndarray, passable: np.ndarray) -> None:
+def check_prices(
+    model: CostModel, terrain: TerrainMap, cost: np.ndarray, passable: np.ndarray, origin: Cell = (0, 0)
+) -> None:
     """Raise a one-line :class:`CostModelError` naming ``model`` when a passable move of ``terrain``
-    (``cost`` and ``passable`` as :meth:`CostModel.edge_costs` gives them) costs something that is not
-    a finite number >= 0: a negative cost makes the exact optimum's search unbounded, an infinite or
-    NaN one hides a reachable goal, and either would pass as a silent wrong result."""
+    (``cost`` and ``passable`` as :meth:`CostModel.edge_costs` gives them, of the window whose first
+    cell is the map's ``origin``) costs something that is not a finite number >= 0: a negative cost
+    makes the exact optimum's search unbounded, an infinite or NaN one hides a reachable goal, and
+    either would pass as a silent wrong result."""
     bad = passable & ~((cost >= 0) & (cost < np.inf))  # NaN fails both comparisons
     if bad.any():
         a, r, c = (int(i) for i in np.argwhere(bad)[0])
+        value = float(cost[a, r, c])
+        r, c = r + origin[0], c + origin[1]
         raise CostModelError(
             f"cost model {model.name or type(model).__name__!r} ({model_parameters(model)}): "
             f"{int(bad.sum())} passable moves of map {terrain.name or terrain.source!r} cost no finite "
             "number >= 0 "
-            f"(first: move {MOVES[a]} out of cell ({r}, {c}) costs {float(cost[a, r, c])!r})"
+            f"(first: move {MOVES[a]} out of cell ({r}, {c}) costs {value!r})"
         )
 
 

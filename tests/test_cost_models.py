@@ -96,6 +96,43 @@ def test_every_lower_bound_is_consistent_move_by_move(model):
         assert np.all(h[r, c] <= edges.cost[a, r, c] + h[r + dr, c + dc] + 1e-9), (model_label(model), a)
 
 
+@pytest.mark.parametrize("model", MODELS, ids=model_label)
+def test_a_windows_prices_are_the_whole_maps_there(model):
+    """``edge_costs`` of a window prices the moves out of its cells to anywhere on the map (its
+    neighbours outside it included, map-dependent models with the whole map's constants)."""
+    terrain = RANDOM_MAPS[1]
+    nogo = np.zeros(terrain.shape, dtype=bool)
+    nogo[4:20, 9] = True
+    terrain = TerrainMap(terrain.elevation, terrain.cell_size, "walled", nogo=nogo)
+    whole = model.edge_costs(terrain)
+    for rows, cols in [
+        (slice(0, 24), slice(0, 24)),
+        (slice(3, 11), slice(8, 10)),
+        (slice(20, 24), slice(0, 5)),
+    ]:
+        part = model.edge_costs(terrain, (rows, cols))
+        np.testing.assert_array_equal(part.passable, whole.passable[:, rows, cols])
+        np.testing.assert_array_equal(part.cost, whole.cost[:, rows, cols])
+        keep = part.passable
+        for name in ("energy", "distance"):
+            np.testing.assert_array_equal(
+                getattr(part, name)[keep], getattr(whole, name)[:, rows, cols][keep]
+            )
+
+
+def test_a_windows_bad_price_is_named_by_its_map_cell():
+    @dataclass(frozen=True, kw_only=True)
+    class Negative(PaperCost):
+        name: str = "negative"
+
+        def price(self, d_xy, dh, distance):
+            energy, cost = super().price(d_xy, dh, distance)
+            return energy, -cost
+
+    with pytest.raises(CostModelError, match=r"out of cell \(5, 7\)"):
+        Negative().edge_costs(RANDOM_MAPS[0], (slice(5, 9), slice(7, 12)))
+
+
 def test_an_inconsistent_lower_bound_is_caught_by_the_astar_check():
     assert len(astar_misses(OverconfidentCost())) > 0
 

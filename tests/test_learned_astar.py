@@ -1,6 +1,8 @@
 """``learned-astar``: its network is fully convolutional, training and planning read the same inputs,
-the planner is ``astar`` when the network says ``cf == 1``, its weights round-trip through
-safetensors with their sidecar, and a tiny training run writes its files and resumes."""
+a map larger than a tile gets the whole-map pass's cf from tiles with a halo, the search prices
+moves lazily under a model with a kernel (the whole-map table's answers) and from the table under
+one without, the planner is ``astar`` when the network says ``cf == 1``, its weights round-trip
+through safetensors with their sidecar, and a tiny training run writes its files and resumes."""
 
 from __future__ import annotations
 
@@ -11,7 +13,16 @@ import pytest
 import torch
 
 import lopa  # noqa: F401  (registers learned-astar)
-from lopa.model.heuristic_net import N_INPUTS, HeuristicUNet, heuristic_inputs, predict_cf
+from lopa.model import heuristic_net
+from lopa.model.heuristic_net import (
+    HEIGHT_SCALE_CELLS,
+    N_INPUTS,
+    OFFSET_SCALE,
+    HeuristicUNet,
+    heuristic_inputs,
+    predict_cf,
+    query_cf,
+)
 from lopa.model.weights import save_weights
 from lopa.planner import learned_astar
 from lopa.planner.learned_astar import NAME, load_heuristic_network
@@ -25,9 +36,11 @@ from lopa.train.heuristic import (
 )
 from planners import PlannerError, PlanOptions, get_planner
 from planners.base import MapSetup, PlanningProblem
-from terrain.cost import PaperCost, path_metrics, validate_path
+from terrain.cost import PaperCost, cost_lower_bound, path_metrics, validate_path
+from terrain.cost_models import get_cost_model
 from terrain.generator import GeneratorParams, generate_map
 from terrain.graph import cost_to_go
+from terrain.local_moves import LocalMoves
 from terrain.maps import TerrainMap
 from terrain.mapsets import write_map_set
 from terrain.query import Query
@@ -86,10 +99,109 @@ def test_training_and_planning_read_the_same_inputs(monkeypatch, tmp_path):
         seen.append(planner_inputs)
         return np.ones(planner_inputs.shape[1:])
 
-    monkeypatch.setattr(learned_astar, "predict_cf", spy)
+    monkeypatch.setattr(heuristic_net, "predict_cf", spy)
     path, _ = stub_weights(tmp_path, cf_one=False)
     get_planner(NAME, {"weights": str(path)}).run(terrain, (3, 2), goal, PlanOptions())
     np.testing.assert_array_equal(seen[0], heuristic_inputs(terrain, goal, MODEL))
+
+
+def test_the_inputs_are_their_definitions():
+    """Every channel as the module docstring defines it, the passability cell by cell
+    (:class:`LocalMoves`, ``edge_costs``'s rules priced one cell at a time): training's inputs are
+    those it had before tiles came."""
+    terrain, goal = walled_map(), (20, 25)
+    inputs = heuristic_inputs(terrain, goal, MODEL)
+    rows, cols = terrain.shape
+    z = terrain.elevation
+    np.testing.assert_array_equal(
+        inputs[0], ((z - z[goal]) / (HEIGHT_SCALE_CELLS * 100.0)).astype(np.float32)
+    )
+    assert inputs[1].sum() == 1.0 and inputs[1][goal] == 1.0
+    np.testing.assert_array_equal(inputs[2], terrain.nogo)
+    lower = cost_lower_bound(terrain, goal, MODEL)
+    np.testing.assert_array_equal(inputs[3], np.log1p(lower / MODEL.flat_move_cost(100.0)).astype(np.float32))
+    local = LocalMoves(terrain, MODEL)
+    for r in range(rows):
+        for c in range(cols):
+            np.testing.assert_array_equal(inputs[4:12, r, c], local[:, r, c])
+    offsets = np.tanh((goal[0] - np.arange(rows))[:, None] / OFFSET_SCALE) + np.zeros(cols)
+    np.testing.assert_array_equal(inputs[12], offsets.astype(np.float32))
+    np.testing.assert_array_equal(
+        inputs[13],
+        np.tanh((goal[1] - np.arange(cols)) / OFFSET_SCALE)[None].repeat(rows, 0).astype(np.float32),
+    )
+
+
+@pytest.mark.parametrize("model", [MODEL, get_cost_model("passage-v1-elevation")], ids=lambda m: m.name)
+@pytest.mark.parametrize("window", [(0, 9, 0, 7), (5, 24, 11, 30), (3, 17, 14, 16), (20, 21, 25, 26)])
+def test_a_windows_inputs_are_the_whole_maps_inputs_there(model, window):
+    """A tile's inputs, its moves priced on its own window (no whole-map pricing), are the whole
+    map's: at the map's edge, across the no-go wall, with the goal inside the window or not."""
+    terrain, goal = walled_map(), (20, 25)
+    r0, r1, c0, c1 = window
+    rows_at, cols_at = slice(r0, r1), slice(c0, c1)
+    lower = cost_lower_bound(terrain, goal, model)
+    whole = heuristic_inputs(terrain, goal, model, lower=lower)
+    tile = heuristic_inputs(terrain, goal, model, lower=lower, window=(rows_at, cols_at))
+    np.testing.assert_array_equal(tile, whole[:, rows_at, cols_at])
+    passable = model.edge_costs(terrain).passable
+    np.testing.assert_array_equal(
+        heuristic_inputs(terrain, goal, model, passable, lower, (rows_at, cols_at)), tile
+    )
+
+
+@pytest.mark.parametrize("depth", [2, 3])
+def test_the_receptive_radius_bounds_how_far_one_cell_reaches(depth):
+    """One input cell, perturbed, changes the output no farther than ``receptive_radius`` (and
+    nearly that far: the bound is tight); the halo covers it on the max-pools' grid."""
+    torch.manual_seed(0)
+    network = HeuristicUNet(width=4, depth=depth)
+    side = 256
+    inputs = np.random.default_rng(0).normal(size=(N_INPUTS, side, side)).astype(np.float32)
+    base = predict_cf(network, inputs)
+    reach = 0
+    for offset in range(network.multiple):
+        cell = side // 2 + offset
+        moved = inputs.copy()
+        moved[:, cell, cell] += 5.0
+        rr, cc = np.nonzero(predict_cf(network, moved) != base)
+        reach = max(reach, np.abs(rr - cell).max(), np.abs(cc - cell).max())
+    assert network.receptive_radius - network.multiple < reach <= network.receptive_radius
+    assert network.halo >= network.receptive_radius and network.halo % network.multiple == 0
+
+
+def sharp_network(depth: int = 3) -> HeuristicUNet:
+    """A random U-Net whose weights are doubled, so a cell's output depends visibly on far cells (a
+    freshly initialised one damps them below the tolerance)."""
+    torch.manual_seed(0)
+    network = HeuristicUNet(width=4, depth=depth, initial_cf=0.5)
+    with torch.no_grad():
+        for module in network.modules():
+            if isinstance(module, torch.nn.Conv2d):
+                module.weight.mul_(2.0)
+    return network
+
+
+@pytest.mark.parametrize("depth", [2, 3])
+def test_tiled_cf_is_the_whole_map_cf(monkeypatch, depth):
+    """A 300 x 270 map on 64-cell tiles: the whole-map pass's cf to float rounding, whether the
+    tiles price their own moves or read the whole map's; without the halo it is not."""
+    network = sharp_network(depth)
+    terrain = walled_map(4, rows=300, cols=270)
+    goal = (210, 37)
+    lower = cost_lower_bound(terrain, goal, MODEL)
+    whole = predict_cf(network, heuristic_inputs(terrain, goal, MODEL, lower=lower))
+    np.testing.assert_allclose(
+        query_cf(network, terrain, goal, MODEL, lower, tile=64), whole, rtol=0, atol=1e-5
+    )
+    passable = MODEL.edge_costs(terrain).passable
+    tiled = query_cf(network, terrain, goal, MODEL, lower, passable, tile=64)
+    np.testing.assert_allclose(tiled, whole, rtol=0, atol=1e-5)
+    np.testing.assert_array_equal(query_cf(network, terrain, goal, MODEL, lower), whole)  # fits one tile
+    monkeypatch.setattr(HeuristicUNet, "halo", property(lambda self: self.multiple))
+    assert np.abs(query_cf(network, terrain, goal, MODEL, lower, tile=64) - whole).max() > 1e-4
+    with pytest.raises(ValueError, match="tile must be a positive multiple"):
+        query_cf(network, terrain, goal, MODEL, lower, tile=66)
 
 
 @pytest.mark.parametrize("k", range(8))
@@ -118,6 +230,64 @@ def test_with_cf_one_the_planner_is_astar(tmp_path):
         assert path_metrics(terrain, ours.path).cost == pytest.approx(path_metrics(terrain, exact.path).cost)
         assert ours.expanded == exact.expanded and ours.path == exact.path
         assert 0 < ours.network_s < ours.time_s and exact.network_s is None
+
+
+def test_lazy_pricing_gives_the_whole_map_pricings_answer(tmp_path):
+    """Under a model with a kernel the set-up prices nothing and each query's search and inputs
+    price moves from the map; the path, Cost and expansions are those of the whole-map table."""
+    path, network = stub_weights(tmp_path, cf_one=False, depth=3)
+    planner = get_planner(NAME, {"weights": str(path)})
+    assert not planner.prices_map(MODEL)
+    terrain = walled_map()
+    setup = planner.setup(terrain, MODEL)
+    assert setup.edges is None
+    for start, goal in [((3, 2), (20, 25)), ((22, 28), (0, 0))]:
+        lazy = planner.run(terrain, start, goal, PlanOptions(), setup)
+        table = MapSetup(MODEL.edge_costs(terrain))
+        whole = learned_astar.guided_search(
+            network, PlanningProblem(terrain, start, goal, table, PlanOptions())
+        )
+        validate_path(terrain, lazy.path, start, goal, MODEL)
+        assert lazy.path == whole.path and lazy.expanded == whole.expanded
+        assert lazy.extras["cost"] == whole.extras["cost"]
+
+
+def test_on_tiles_the_planner_finds_a_valid_path(tmp_path, monkeypatch):
+    """A 100 x 90 map on 32-cell tiles: the planner reads the network tile by tile, each window
+    (tile and halo) smaller than the map, and its path is valid (whether it is the whole-map
+    pass's path depends on ties broken by float rounding, so that is not asserted)."""
+    path, _ = stub_weights(tmp_path, cf_one=False, depth=2)
+    monkeypatch.setattr(heuristic_net, "TILE_SIDE", 32)
+    seen = []
+    real = heuristic_net.predict_cf
+    monkeypatch.setattr(heuristic_net, "predict_cf", lambda net, x: seen.append(x.shape) or real(net, x))
+    terrain = walled_map(rows=100, cols=90)
+    result = get_planner(NAME, {"weights": str(path)}).run(terrain, (3, 2), (95, 80), PlanOptions())
+    validate_path(terrain, result.path, (3, 2), (95, 80), MODEL)
+    assert len(seen) == 4 * 3 and all(shape[1:] != terrain.shape for shape in seen)
+
+
+def test_under_a_model_without_a_kernel_it_prices_the_whole_map(tmp_path, monkeypatch):
+    """A plug-in model (no compiled kernel): the set-up prices the map, the network reads its
+    passability from that table, and with cf == 1 the answer is that model's A* path."""
+
+    class PlugIn(PaperCost):
+        def price(self, d_xy, dh, distance):
+            return super().price(d_xy, dh, distance)
+
+    model = PlugIn(name="plug-in", w_energy=0.5)
+    assert model.kernel() is None
+    path, _ = stub_weights(tmp_path, cf_one=True)
+    planner = get_planner(NAME, {"weights": str(path)})
+    assert planner.prices_map(model)
+    seen = []
+    real = heuristic_net.query_cf
+    monkeypatch.setattr(learned_astar, "query_cf", lambda *a: seen.append(a[5]) or real(*a))
+    terrain = walled_map()
+    ours = planner.run(terrain, (3, 2), (20, 25), PlanOptions(cost_model=model))
+    exact = get_planner("astar").run(terrain, (3, 2), (20, 25), PlanOptions(cost_model=model))
+    assert ours.path == exact.path and ours.expanded == exact.expanded
+    np.testing.assert_array_equal(seen[0], model.edge_costs(terrain).passable)
 
 
 def test_a_random_network_still_finds_a_valid_path_on_a_tiny_map(tmp_path):

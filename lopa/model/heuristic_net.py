@@ -54,6 +54,10 @@ OFFSET_SCALE = 50.0
 """Cells over which the ``tanh`` of an offset to the goal rises to 0.76."""
 CF_FLOOR = 0.01
 """The least correction factor the search divides by: ``h <= 100 h_lb``."""
+TILE_SIDE = 512
+"""Side of the tiles :func:`query_cf` computes a map larger than one on (a multiple of the network's
+``2 ** depth``): a tile's window of 656 cells a side (depth 3's halo of 72) holds about 60 MB of
+inputs and 250 MB of activations, whatever the map's size."""
 
 
 def heuristic_inputs(
@@ -62,32 +66,46 @@ def heuristic_inputs(
     model: CostModel | None = None,
     passable: np.ndarray | None = None,
     lower: np.ndarray | None = None,
+    window: tuple[slice, slice] | None = None,
 ) -> np.ndarray:
     """The network's input for a query to ``goal`` on ``terrain``, shape ``(N_INPUTS, rows, cols)``
     float32 (module docstring). ``model``: the run's cost model (default the paper's);
-    ``passable`` and ``lower``: its ``edge_costs(terrain).passable`` and its lower bound to ``goal``
-    when the caller has them (else computed here)."""
+    ``passable`` and ``lower``: its whole-map ``edge_costs(terrain).passable`` and its lower bound to
+    ``goal`` when the caller has them (else computed here).
+
+    ``window`` (row and column slices of the map, step 1): the inputs of those cells alone, equal to
+    the whole map's inputs there; without ``passable`` the window's moves are priced by the model
+    alone (:meth:`~terrain.cost.CostModel.edge_costs` of the window: moves leaving it to a cell of
+    the map are priced as on the whole map), which is what bounds a tile's memory by the tile.
+    """
     model = model or PaperCost()
+    rows_at, cols_at = window or (slice(None), slice(None))
     if passable is None:
-        passable = model.edge_costs(terrain).passable
+        passable = model.edge_costs(terrain, window).passable
+    else:
+        passable = passable[:, rows_at, cols_at]
     if lower is None:
         lower = cost_lower_bound(terrain, goal, model)
-    rows, cols = terrain.shape
-    out = np.empty((N_INPUTS, rows, cols), dtype=np.float32)
-    out[0] = (terrain.elevation - terrain.elevation[goal]) / (HEIGHT_SCALE_CELLS * terrain.cell_size)
-    out[1] = 0.0
-    out[1][goal] = 1.0
-    out[2] = terrain.nogo_mask
-    out[3] = np.log1p(lower / model.flat_move_cost(terrain.cell_size))
+    row_ids = np.arange(terrain.shape[0], dtype=np.float64)[rows_at]
+    col_ids = np.arange(terrain.shape[1], dtype=np.float64)[cols_at]
+    out = np.empty((N_INPUTS, row_ids.size, col_ids.size), dtype=np.float32)
+    z = terrain.elevation
+    out[0] = (z[rows_at, cols_at] - z[goal]) / (HEIGHT_SCALE_CELLS * terrain.cell_size)
+    out[1] = (row_ids == goal[0])[:, None] & (col_ids == goal[1])[None, :]
+    out[2] = terrain.nogo[rows_at, cols_at] if terrain.nogo is not None else 0.0
+    out[3] = np.log1p(lower[rows_at, cols_at] / model.flat_move_cost(terrain.cell_size))
     out[4:12] = passable
-    out[12] = np.tanh((goal[0] - np.arange(rows, dtype=np.float64))[:, None] / OFFSET_SCALE)
-    out[13] = np.tanh((goal[1] - np.arange(cols, dtype=np.float64))[None, :] / OFFSET_SCALE)
+    out[12] = np.tanh((goal[0] - row_ids)[:, None] / OFFSET_SCALE)
+    out[13] = np.tanh((goal[1] - col_ids)[None, :] / OFFSET_SCALE)
     return out
 
 
 def learned_heuristic(lower: np.ndarray, cf: np.ndarray, weight: float = 1.0) -> np.ndarray:
-    """The search's heuristic ``weight * h_lb / max(cf, CF_FLOOR)``, the shape of ``lower``."""
-    return weight * lower / np.maximum(cf, CF_FLOOR)
+    """The search's heuristic ``weight * h_lb / max(cf, CF_FLOOR)``, the shape of ``lower`` (divided
+    in place: one map-sized temporary, not two)."""
+    heuristic = weight * lower
+    heuristic /= np.maximum(cf, CF_FLOOR)
+    return heuristic
 
 
 def _block(in_channels: int, out_channels: int, dilation: int = 1) -> nn.Sequential:
@@ -134,6 +152,22 @@ class HeuristicUNet(nn.Module):
         """The side lengths the network computes on: a map is padded to a multiple of this."""
         return 2**self.depth
 
+    @property
+    def receptive_radius(self) -> int:
+        """How far (cells, along a row or a column) an input cell can change the output: the two 3x3
+        convolutions of each encoder and decoder level ``i`` reach ``2 * 2**i`` cells each way, its
+        2x2 max-pool with the nearest-neighbour up-sampling back ``2**i`` more, and the bottleneck's
+        two dilated convolutions ``4 * 2**depth``: ``5 * (2**depth - 1) + 4 * 2**depth`` in all (67
+        at depth 3; ``tests/test_learned_astar.py`` measures it by perturbing one cell)."""
+        return 5 * (self.multiple - 1) + 4 * self.multiple
+
+    @property
+    def halo(self) -> int:
+        """The margin a tile's inputs need around it for the tile's output to be the whole map's
+        (:func:`query_cf`): :attr:`receptive_radius` rounded up to a multiple of :attr:`multiple`, so
+        that a tile's window starts on the max-pools' grid."""
+        return -(-self.receptive_radius // self.multiple) * self.multiple
+
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """``(B, in_channels, H, W)`` inputs -> ``(B, 1, H, W)`` correction factors, any ``H, W``."""
         height, width = x.shape[-2:]
@@ -158,3 +192,46 @@ def predict_cf(network: HeuristicUNet, inputs: np.ndarray) -> np.ndarray:
     with torch.inference_mode():
         cf = network(batch)[:, 0].double().numpy()
     return cf[0] if inputs.ndim == 3 else cf
+
+
+def query_cf(
+    network: HeuristicUNet,
+    terrain: TerrainMap,
+    goal: Cell,
+    model: CostModel,
+    lower: np.ndarray,
+    passable: np.ndarray | None = None,
+    tile: int | None = None,
+) -> np.ndarray:
+    """The network's correction factors for the query to ``goal``, float64 ``(rows, cols)``.
+
+    A map no larger than ``tile`` (default :data:`TILE_SIDE`) a side is one pass over
+    :func:`heuristic_inputs` of the whole map, as before tiling. A larger one is cut into tiles of
+    ``tile`` cells a side (a multiple of ``network.multiple``,
+    the tiles' origins multiples of ``tile``); each tile's inputs are those of its window, the tile
+    with :attr:`HeuristicUNet.halo` cells around it within the map, whose start is on the
+    max-pools' grid of the whole map, and the tile keeps the window's output at its own cells.
+    Since the halo covers the network's receptive field, that output is the whole-map pass's, to
+    float rounding (the convolutions' kernels may sum in another order on another size). The
+    memory then grows with the tile, not the map, but for the map-sized ``lower`` and the result.
+
+    ``lower``: the model's lower bound to ``goal`` (whole map); ``passable``: the whole map's
+    passability when the caller priced it (a model without a kernel), else each window's moves
+    are priced by the model (:func:`heuristic_inputs`).
+    """
+    tile = tile or TILE_SIDE
+    if tile < network.multiple or tile % network.multiple:
+        raise ValueError(f"query_cf: tile must be a positive multiple of {network.multiple}, got {tile}")
+    rows, cols = terrain.shape
+    if rows <= tile and cols <= tile:
+        return predict_cf(network, heuristic_inputs(terrain, goal, model, passable, lower))
+    halo = network.halo
+    cf = np.empty((rows, cols))
+    for r0 in range(0, rows, tile):
+        for c0 in range(0, cols, tile):
+            top, left = max(r0 - halo, 0), max(c0 - halo, 0)
+            window = (slice(top, min(r0 + tile + halo, rows)), slice(left, min(c0 + tile + halo, cols)))
+            out = predict_cf(network, heuristic_inputs(terrain, goal, model, passable, lower, window))
+            r1, c1 = min(r0 + tile, rows), min(c0 + tile, cols)
+            cf[r0:r1, c0:c1] = out[r0 - top : r1 - top, c0 - left : c1 - left]
+    return cf

@@ -7,9 +7,17 @@ Cost and the expansions depend on the network. Here the network is
 predicts TransPath's correction factor ``cf = h_lb / h*`` per cell; the search is the suite's
 compiled core (:func:`planners.search.search_problem`, the one ``astar`` runs) with
 ``h = weight * h_lb / max(cf, CF_FLOOR)``, ``h_lb`` the run's cost model's lower bound, and the
-moves priced by the run's cost model (``needs_edges``). ``h`` is neither admissible nor
-consistent, so no bound on the Cost holds; the benchmark measures it. With ``cf == 1``
-everywhere and ``weight`` 1 the planner is exactly ``astar``.
+moves priced by the run's cost model as ``astar`` prices them: one by one when the search relaxes
+them under a model with a compiled kernel, from the set-up's whole-map table under one without
+(:meth:`planners.search.SearchPlanner.prices_map`). ``h`` is neither admissible nor consistent, so
+no bound on the Cost holds; the benchmark measures it. With ``cf == 1`` everywhere and ``weight`` 1
+the planner is exactly ``astar``.
+
+Any map size: :func:`lopa.model.heuristic_net.query_cf` runs the network on tiles of
+``TILE_SIDE`` cells a side with a halo over its receptive field (the whole-map pass's output),
+each tile's passability inputs priced from its own window of the map (or read from the whole-map
+table when the set-up priced one), so the network's memory is a tile's; what grows with the map
+is the lower bound, ``cf`` and ``h`` (three float64 arrays) and the search's own arrays.
 
 Parameters: ``weights`` (the ``.safetensors`` file, its ``.json`` sidecar beside it; empty means
 ``$LEARNED_ASTAR_WEIGHTS``, else the shipped ``lopa/weights/learned-astar.safetensors``), loaded
@@ -31,13 +39,13 @@ from typing import Any
 
 import torch
 
-from lopa.model.heuristic_net import HeuristicUNet, heuristic_inputs, learned_heuristic, predict_cf
+from lopa.model.heuristic_net import HeuristicUNet, learned_heuristic, query_cf
 from lopa.model.weights import load_tensors, load_weights, sidecar_path
 from lopa.planner.agents import WEIGHTS_DIR
 from lopa.planner.learned import INFERENCE_THREADS
 from planners.base import Param, PlannerError, PlanningProblem, PlanResult
 from planners.search import Heuristic, SearchPlanner, problem_pricing, search_problem
-from terrain.cost import CostModel, cost_lower_bound
+from terrain.cost import cost_lower_bound
 
 NAME = "learned-astar"
 WEIGHTS_ENV = "LEARNED_ASTAR_WEIGHTS"
@@ -78,8 +86,8 @@ def guided_search(network: HeuristicUNet, problem: PlanningProblem, weight: floa
     started = time.perf_counter()
     model = problem.options.cost_model
     lower = cost_lower_bound(problem.terrain, problem.goal, model)
-    inputs = heuristic_inputs(problem.terrain, problem.goal, model, problem.edges.passable, lower)
-    cf = predict_cf(network, inputs)
+    passable = problem.setup.edges.passable if problem.setup.edges is not None else None
+    cf = query_cf(network, problem.terrain, problem.goal, model, lower, passable)
     searching = time.perf_counter()
     remaining = max(problem.options.time_limit - (searching - started), 0.0)
     options = dataclasses.replace(problem.options, time_limit=remaining)
@@ -106,11 +114,6 @@ class LearnedAStarPlanner(SearchPlanner):
         ),
         Param("weight", 1.0, "inflation of the learned heuristic (>= 1); no Cost bound holds", float),
     )
-
-    def prices_map(self, model: CostModel) -> bool:
-        """Always: the network reads the passability of every move of the map (the search planners
-        it derives from price lazily under a model with a kernel; this one cannot)."""
-        return True
 
     def __init__(self, **params: Any) -> None:
         super().__init__(**params)
