@@ -43,6 +43,7 @@ from terrain.cost import (
     CostModel,
     CostModelError,
     EdgeCosts,
+    check_lower_bound,
     model_parameters,
 )
 from terrain.maps import TerrainMap
@@ -245,3 +246,29 @@ def lower_bound_at(
     coef = np.array(kernel.coef, dtype=np.float64)
     z = terrain.elevation
     return _bounds_at(kernel.kind, coef, terrain.cell_size, z, int(goal[0]), int(goal[1]), rows, cols)
+
+
+@numba.njit(cache=True)
+def _bound_grid(
+    kind: int, coef: np.ndarray, cell_size: float, z: np.ndarray, goal_r: int, goal_c: int
+) -> np.ndarray:
+    out = np.empty(z.shape)
+    for r in range(z.shape[0]):
+        for c in range(z.shape[1]):
+            out[r, c] = lower_bound(
+                kind, coef, octile(cell_size, r, c, goal_r, goal_c), z[goal_r, goal_c] - z[r, c]
+            )
+    return out
+
+
+def lower_bound_map(terrain: TerrainMap, goal: tuple[int, int], model: CostModel) -> np.ndarray:
+    """:func:`terrain.cost.cost_lower_bound` (checked as it checks it), computed cell by cell by the
+    model's kernel when it has one: the same numbers without the vectorised bound's map-sized
+    temporaries (four float64 arrays of the map at a time; 2 GB on an 8000 x 8000 map), which a
+    planner that needs the whole map's bound (``learned-astar``) would otherwise hold at its peak."""
+    kernel = model.map_kernel(terrain)
+    if kernel is None:
+        return check_lower_bound(model, terrain, model.lower_bound(terrain, goal))
+    coef = np.array(kernel.coef, dtype=np.float64)
+    bound = _bound_grid(kernel.kind, coef, terrain.cell_size, terrain.elevation, int(goal[0]), int(goal[1]))
+    return check_lower_bound(model, terrain, bound)

@@ -14,9 +14,9 @@ import numba
 import numpy as np
 import pytest
 
-from terrain.cost import PaperCost
+from terrain.cost import PaperCost, cost_lower_bound
 from terrain.cost_models import available_cost_models, get_cost_model
-from terrain.kernels import lower_bound, map_pricing, move_terms, octile, step_cost
+from terrain.kernels import lower_bound_map, map_pricing, move_terms, step_cost
 from terrain.maps import TerrainMap
 from terrain.moves import MOVE_LENGTH_CELLS
 
@@ -39,17 +39,6 @@ def _kernel_terms(kind, coef, d_xy, dh):
     for i in range(d_xy.size):
         e, s, c, ok = move_terms(kind, coef, d_xy[i], dh[i], 0.0)
         out[0, i], out[1, i], out[2, i], out[3, i] = e, s, c, ok
-    return out
-
-
-@numba.njit
-def _kernel_bound(kind, coef, cell_size, z, goal_r, goal_c):
-    out = np.empty(z.shape)
-    for r in range(z.shape[0]):
-        for c in range(z.shape[1]):
-            out[r, c] = lower_bound(
-                kind, coef, octile(cell_size, r, c, goal_r, goal_c), z[goal_r, goal_c] - z[r, c]
-            )
     return out
 
 
@@ -99,14 +88,37 @@ def test_kernel_lower_bound_and_map_pricing_equal_the_whole_map_arrays(name, par
     z = np.cumsum(rng.normal(0.0, 25.0, (23, 31)), axis=1)
     nogo = rng.random(z.shape) < 0.1
     terrain = TerrainMap(z, 40.0, nogo=nogo)
-    kernel = model.kernel()
     for goal in [(0, 0), (11, 17), (22, 30)]:
-        want = model.lower_bound(terrain, goal)
-        got = _kernel_bound(kernel.kind, np.array(kernel.coef), terrain.cell_size, z, *goal)
-        assert np.array_equal(got, want)
+        assert np.array_equal(lower_bound_map(terrain, goal, model), model.lower_bound(terrain, goal))
     pricing = map_pricing(terrain, model)
     assert pricing.lazy
     assert np.array_equal(_kernel_table(pricing.args, *z.shape), model.edge_costs(terrain).cost)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Halved(PaperCost):
+    """A plug-in without a kernel: the paper model's bound halved (still consistent)."""
+
+    name: str = "halved"
+
+    def lower_bound(self, terrain, goal):
+        return 0.5 * super().lower_bound(terrain, goal)
+
+
+@pytest.mark.parametrize("name", BUILT_IN)
+def test_the_kernels_whole_map_bound_is_the_models(name):
+    """Every preset's (the map-reading ones with the whole map's constants) and a plug-in's (no
+    kernel: its vectorised bound)."""
+    z = np.cumsum(np.random.default_rng(3).normal(0.0, 25.0, (17, 26)), axis=0)
+    terrain = TerrainMap(z, 30.0)
+    model = get_cost_model(name)
+    plug_in = Halved()
+    assert model.map_kernel(terrain) is not None and plug_in.map_kernel(terrain) is None
+    for goal in [(0, 25), (9, 4)]:
+        assert np.array_equal(lower_bound_map(terrain, goal, model), cost_lower_bound(terrain, goal, model))
+        assert np.array_equal(
+            lower_bound_map(terrain, goal, plug_in), cost_lower_bound(terrain, goal, plug_in)
+        )
 
 
 def test_a_plugin_model_without_a_kernel_is_priced_from_the_whole_map_table():

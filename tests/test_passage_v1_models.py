@@ -10,14 +10,14 @@ import numba
 import numpy as np
 import pytest
 from conftest import read_csv
-from test_kernels import _kernel_bound, _kernel_table, random_moves
+from test_kernels import _kernel_table, random_moves
 from test_oracle import scipy_cost_to_go
 
 from bench.run import BenchConfig, run_benchmark
 from terrain.cost import CostModelError, octile_and_climb, path_metrics
 from terrain.cost_models import get_cost_model
 from terrain.graph import query_optimum
-from terrain.kernels import map_pricing, move_terms
+from terrain.kernels import lower_bound_map, map_pricing, move_terms
 from terrain.maps import TerrainMap
 from terrain.mapsets import load_map_set
 
@@ -81,11 +81,10 @@ def test_the_kernel_equals_the_vectorised_pricing_on_random_moves(name, params):
 def test_kernel_bound_and_map_pricing_equal_the_whole_map_arrays(name, params):
     model = get_cost_model(name, params)
     terrain = rough_map()
-    kernel = model.map_kernel(terrain)
+    assert model.map_kernel(terrain) is not None  # the bound below is the kernel's
     for goal in [(0, 0), (11, 17), (22, 30)]:
         want = model.lower_bound(terrain, goal)
-        got = _kernel_bound(kernel.kind, np.array(kernel.coef), terrain.cell_size, terrain.elevation, *goal)
-        assert np.array_equal(got, want)
+        assert np.array_equal(lower_bound_map(terrain, goal, model), want)
         distance_bound = get_cost_model("distance").lower_bound(terrain, goal)
         climbs = terrain.elevation[goal] > terrain.elevation
         if name == "passage-v1-slope-uphill":  # a net climb is priced too

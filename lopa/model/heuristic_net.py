@@ -31,6 +31,12 @@ multiple of ``2 ** depth`` (the down-sampling) and the output cropped back. It c
 ``channels_last`` memory format, which oneDNN's CPU kernels prefer (a training step of width 12,
 batch 8, on one loaded core: 1.49 s -> 0.87 s, measured); safetensors stores the weights
 contiguous either way.
+
+A map larger than a tile (:data:`TILE_SIDE`) is computed on tiles (:func:`query_cf`): each tile's
+inputs are :func:`heuristic_inputs` of a window, the tile and a halo over the network's receptive
+field (:attr:`HeuristicUNet.receptive_radius`) starting on the max-pools' grid, its passability
+priced on that window alone, so the network's memory is a tile's whatever the map's size and its
+output the whole-map pass's. Training reads whole (small) maps, the inputs it always had.
 """
 
 from __future__ import annotations
@@ -56,8 +62,12 @@ CF_FLOOR = 0.01
 """The least correction factor the search divides by: ``h <= 100 h_lb``."""
 TILE_SIDE = 512
 """Side of the tiles :func:`query_cf` computes a map larger than one on (a multiple of the network's
-``2 ** depth``): a tile's window of 656 cells a side (depth 3's halo of 72) holds about 60 MB of
-inputs and 250 MB of activations, whatever the map's size."""
+``2 ** depth``; a window of 656 cells a side at depth 3, whose halo is 72). Measured on the scaling
+study's 2000 x 2000 map with the shipped weights, one thread, the machine loaded, from a process
+at 0.50 GB peak resident memory (map, lower bound, network): tiles of 512 took 8.0 s and raised
+the peak to 0.77 GB, tiles of 1024 7.4 s and 1.06 GB, the whole-map pass 8.4 s and 2.05 GB; the
+three ``cf`` were equal to the bit (the halo's extra cells cost less than the whole map's
+activations lose to the caches)."""
 
 
 def heuristic_inputs(
@@ -101,10 +111,12 @@ def heuristic_inputs(
 
 
 def learned_heuristic(lower: np.ndarray, cf: np.ndarray, weight: float = 1.0) -> np.ndarray:
-    """The search's heuristic ``weight * h_lb / max(cf, CF_FLOOR)``, the shape of ``lower`` (divided
-    in place: one map-sized temporary, not two)."""
-    heuristic = weight * lower
-    heuristic /= np.maximum(cf, CF_FLOOR)
+    """The search's heuristic ``weight * h_lb / max(cf, CF_FLOOR)``, the shape of ``lower``, computed
+    :data:`TILE_SIDE` rows at a time (no map-sized temporaries beside the result)."""
+    heuristic = np.empty(lower.shape)
+    for top in range(0, lower.shape[0], TILE_SIDE):
+        rows = slice(top, top + TILE_SIDE)
+        heuristic[rows] = weight * lower[rows] / np.maximum(cf[rows], CF_FLOOR)
     return heuristic
 
 

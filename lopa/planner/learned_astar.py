@@ -45,7 +45,7 @@ from lopa.planner.agents import WEIGHTS_DIR
 from lopa.planner.learned import INFERENCE_THREADS
 from planners.base import Param, PlannerError, PlanningProblem, PlanResult
 from planners.search import Heuristic, SearchPlanner, problem_pricing, search_problem
-from terrain.cost import cost_lower_bound
+from terrain.kernels import lower_bound_map
 
 NAME = "learned-astar"
 WEIGHTS_ENV = "LEARNED_ASTAR_WEIGHTS"
@@ -85,17 +85,16 @@ def guided_search(network: HeuristicUNet, problem: PlanningProblem, weight: floa
     """
     started = time.perf_counter()
     model = problem.options.cost_model
-    lower = cost_lower_bound(problem.terrain, problem.goal, model)
+    lower = lower_bound_map(problem.terrain, problem.goal, model)
     passable = problem.setup.edges.passable if problem.setup.edges is not None else None
     cf = query_cf(network, problem.terrain, problem.goal, model, lower, passable)
     searching = time.perf_counter()
     remaining = max(problem.options.time_limit - (searching - started), 0.0)
     options = dataclasses.replace(problem.options, time_limit=remaining)
+    heuristic = Heuristic.from_table(learned_heuristic(lower, cf, weight))
+    del lower, cf  # two map-sized arrays the search does not read
     result = search_problem(
-        dataclasses.replace(problem, options=options),
-        problem_pricing(problem),
-        Heuristic.from_table(learned_heuristic(lower, cf, weight)),
-        weight=weight,
+        dataclasses.replace(problem, options=options), problem_pricing(problem), heuristic, weight=weight
     )
     result.network_s = searching - started
     return result
