@@ -21,7 +21,11 @@ and the memory table and ``meta.json`` say so;
 ``--large-repeat`` (default 1). With these defaults and ``--workers 2`` (what ``make scaling``
 runs; the default is 1) the study was estimated at about 30 minutes (2026-12-22, from one measured
 query of each planner at 2000, 4000 and 8000 cells and a measured run of the 250 and 500 sides),
-maps generated on first use included.
+maps generated on first use included. ``learned-astar`` runs on every side since its network
+computes on tiles and its search prices lazily (2026-12-22; it stopped at 2000 before, past 6 GB a
+worker at 4000): one query took 33 s at 4000 cells and 145 s at 8000, nearly all of it the
+network, with 1.19 and 3.04 GB peak (one worker, the machine loaded by two trainings), so its two
+sides add about 25 minutes of worker time (3 repeats at 4000, 1 at 8000, each worker's warm-up).
 
 It writes into ``--out`` (default ``results/scaling/``):
 
@@ -85,11 +89,6 @@ SIDE_LIMITS: dict[str, tuple[int, str]] = {
         2000,
         "its set-up prices every move of the map: at 4000 cells a side one query took 44 s of set-up, "
         "102 s of query and 13.1 GB (measured)",
-    ),
-    "learned-astar": (
-        2000,
-        "its set-up prices every move of the map and its U-Net reads the whole map at once (14 input and "
-        "up to 36 float32 channels a cell): past 6 GB a worker at 4000 cells a side",
     ),
 }
 """Planners not run above a side by default: ``planner -> (largest side, why)`` (``--every-side``
