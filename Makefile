@@ -83,7 +83,7 @@ $(DEM_STAMP): $(STAMP)
 realdem: $(DEM_STAMP)
 	$(CLEAN_CODE)
 	rm -rf results/realdem
-	$(BIN)/python -m bench.run --maps kyrgyz-test --planners lopa,astar,h3dm,rrt,straight \
+	$(BIN)/python -m bench.run --maps kyrgyz-test --planners lopa,astar,h3dm,rrt,learned-astar,straight \
 		--repeat $(REPEAT) --workers 2 --out results/realdem
 
 ## Regenerate the cost-model sensitivity study in results/sensitivity/ (the rows are kept under
