@@ -204,6 +204,31 @@ def test_tiled_cf_is_the_whole_map_cf(monkeypatch, depth):
         query_cf(network, terrain, goal, MODEL, lower, tile=66)
 
 
+def test_a_network_deeper_than_the_default_tile_still_answers():
+    """Depth 10 (maps padded to 1024, more than TILE_SIDE; a sidecar may ask for it): the default
+    tile is rounded up to the network's multiple, so a 520-row map is one pass, not a ValueError."""
+    torch.manual_seed(0)
+    network = HeuristicUNet(width=1, depth=10)
+    terrain = walled_map(rows=520, cols=20)
+    goal = (500, 5)
+    lower = cost_lower_bound(terrain, goal, MODEL)
+    whole = predict_cf(network, heuristic_inputs(terrain, goal, MODEL, lower=lower))
+    np.testing.assert_array_equal(query_cf(network, terrain, goal, MODEL, lower), whole)
+
+
+@pytest.mark.parametrize("shape", [(2, 70), (70, 2), (3, 70), (70, 37)])
+def test_two_row_two_column_and_narrow_maps_tile_as_the_whole_map(shape):
+    """Tiles of 16 (halo 32 at depth 2, wider than the map's short side; maps are 2 x 2 at least):
+    the whole-map pass's cf."""
+    network = sharp_network(depth=2)
+    terrain = TerrainMap(np.cumsum(np.random.default_rng(1).normal(0.0, 20.0, shape), axis=0), 100.0)
+    goal = (shape[0] - 1, shape[1] // 2)
+    lower = cost_lower_bound(terrain, goal, MODEL)
+    whole = predict_cf(network, heuristic_inputs(terrain, goal, MODEL, lower=lower))
+    tiled = query_cf(network, terrain, goal, MODEL, lower, tile=16)
+    np.testing.assert_allclose(tiled, whole, rtol=0, atol=1e-5)
+
+
 @pytest.mark.parametrize("k", range(8))
 def test_turned_labels_are_the_labels_of_the_turned_map(k):
     """The augmentation is exact: the turned cf equals cf computed on the turned map."""

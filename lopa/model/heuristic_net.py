@@ -62,12 +62,12 @@ CF_FLOOR = 0.01
 """The least correction factor the search divides by: ``h <= 100 h_lb``."""
 TILE_SIDE = 512
 """Side of the tiles :func:`query_cf` computes a map larger than one on (a multiple of the network's
-``2 ** depth``; a window of 656 cells a side at depth 3, whose halo is 72). Measured on the scaling
-study's 2000 x 2000 map with the shipped weights, one thread, the machine loaded, from a process
-at 0.50 GB peak resident memory (map, lower bound, network): tiles of 512 took 8.0 s and raised
-the peak to 0.77 GB, tiles of 1024 7.4 s and 1.06 GB, the whole-map pass 8.4 s and 2.05 GB; the
-three ``cf`` were equal to the bit (the halo's extra cells cost less than the whole map's
-activations lose to the caches)."""
+``2 ** depth`` up to depth 9, rounded up for a deeper one; a window of 656 cells a side at depth 3,
+whose halo is 72). Measured on the scaling study's 2000 x 2000 map with the shipped weights, one
+thread, the machine loaded, from a process at 0.50 GB peak resident memory (map, lower bound,
+network): tiles of 512 took 8.0 s and raised the peak to 0.77 GB, tiles of 1024 7.4 s and 1.06 GB,
+the whole-map pass 8.4 s and 2.05 GB; the three ``cf`` were equal to the bit (the halo's extra
+cells cost less than the whole map's activations lose to the caches)."""
 
 
 def heuristic_inputs(
@@ -217,7 +217,8 @@ def query_cf(
 ) -> np.ndarray:
     """The network's correction factors for the query to ``goal``, float64 ``(rows, cols)``.
 
-    A map no larger than ``tile`` (default :data:`TILE_SIDE`) a side is one pass over
+    A map no larger than ``tile`` (default :data:`TILE_SIDE`, rounded up to a multiple of
+    ``network.multiple`` for a network of more than 9 levels) a side is one pass over
     :func:`heuristic_inputs` of the whole map, as before tiling. A larger one is cut into tiles of
     ``tile`` cells a side (a multiple of ``network.multiple``,
     the tiles' origins multiples of ``tile``); each tile's inputs are those of its window, the tile
@@ -231,7 +232,8 @@ def query_cf(
     passability when the caller priced it (a model without a kernel), else each window's moves
     are priced by the model (:func:`heuristic_inputs`).
     """
-    tile = tile or TILE_SIDE
+    if tile is None:
+        tile = -(-TILE_SIDE // network.multiple) * network.multiple
     if tile < network.multiple or tile % network.multiple:
         raise ValueError(f"query_cf: tile must be a positive multiple of {network.multiple}, got {tile}")
     rows, cols = terrain.shape
